@@ -1,0 +1,3 @@
+//! evdevs — placeholder, replaced below.
+pub mod devs;
+pub mod ode;

@@ -1,0 +1,1 @@
+//! The hybrid layer: integrators, zero crossings and the hybrid atomic wrapper.
