@@ -1,3 +1,8 @@
-//! evdevs — placeholder, replaced below.
+//! # evdevs
+//!
+//! A Parallel-DEVS discrete-event simulation framework for electric and hybrid vehicle
+//! powertrains. See [`devs`] for the kernel.
+
 pub mod devs;
+pub mod devstone;
 pub mod ode;

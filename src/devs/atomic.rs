@@ -1,0 +1,126 @@
+//! Atomic models: the leaves of a model tree, with the Parallel-DEVS transition functions.
+
+use std::any::Any;
+use std::fmt::Debug;
+
+use super::port::{InPort, OutPort, PortDecl};
+use super::time::Duration;
+
+/// A message value exchanged between models. Messages are typed: a simulation carries one
+/// message type `M` (an enum of physical quantities, say), never `dyn Any`.
+pub trait Message: Clone + Debug + 'static {}
+impl<T: Clone + Debug + 'static> Message for T {}
+
+/// Lets the simulation hand back a model as its concrete type after a run (never in the event loop).
+pub trait AsAny: Any {
+    /// `self` as `&dyn Any`.
+    fn as_any(&self) -> &dyn Any;
+    /// `self` as `&mut dyn Any`.
+    fn as_any_mut(&mut self) -> &mut dyn Any;
+}
+impl<T: Any> AsAny for T {
+    fn as_any(&self) -> &dyn Any {
+        self
+    }
+    fn as_any_mut(&mut self) -> &mut dyn Any {
+        self
+    }
+}
+
+/// The messages that reached a model at one instant, in a deterministic order: injected
+/// messages first (in injection order), then model outputs by ascending sender index (the
+/// depth-first order of the flattened tree), each sender's messages in the order it sent them,
+/// and for one sent message its receivers in coupling order.
+#[derive(Clone, Copy, Debug)]
+pub struct Bag<'a, M> {
+    msgs: &'a [(InPort, M)],
+}
+
+impl<'a, M> Bag<'a, M> {
+    /// A bag over a slice of `(port, message)` pairs.
+    pub fn new(msgs: &'a [(InPort, M)]) -> Self {
+        Bag { msgs }
+    }
+    /// Number of messages.
+    pub fn len(&self) -> usize {
+        self.msgs.len()
+    }
+    /// True when no message arrived.
+    pub fn is_empty(&self) -> bool {
+        self.msgs.is_empty()
+    }
+    /// Every `(port, message)` in bag order.
+    pub fn iter(&self) -> impl Iterator<Item = (InPort, &'a M)> + 'a {
+        self.msgs.iter().map(|(p, m)| (*p, m))
+    }
+    /// The messages that arrived on `port`, in bag order.
+    pub fn on(&self, port: InPort) -> impl Iterator<Item = &'a M> + 'a {
+        self.msgs
+            .iter()
+            .filter(move |(p, _)| *p == port)
+            .map(|(_, m)| m)
+    }
+    /// The last message that arrived on `port`, if any.
+    pub fn last_on(&self, port: InPort) -> Option<&'a M> {
+        self.msgs
+            .iter()
+            .rev()
+            .find(|(p, _)| *p == port)
+            .map(|(_, m)| m)
+    }
+}
+
+/// Where `λ` writes its outputs. Sending does not allocate once the buffer has grown.
+pub struct Outbox<'a, M> {
+    buf: &'a mut Vec<(OutPort, M)>,
+}
+
+impl<'a, M> Outbox<'a, M> {
+    pub(crate) fn new(buf: &'a mut Vec<(OutPort, M)>) -> Self {
+        Outbox { buf }
+    }
+    /// Emit `msg` on output `port`.
+    #[inline]
+    pub fn send(&mut self, port: OutPort, msg: M) {
+        self.buf.push((port, msg));
+    }
+}
+
+/// A Parallel-DEVS atomic model (Chow & Zeigler).
+///
+/// The kernel calls, at each instant the model takes part in:
+/// - [`lambda`](Atomic::lambda) (output) just before an internal event, through `&self`: the
+///   type system guarantees that output cannot change the state;
+/// - then [`delta_int`](Atomic::delta_int) if no input arrived, [`delta_ext`](Atomic::delta_ext)
+///   if input arrived before the internal event was due, or [`delta_con`](Atomic::delta_con) if
+///   both coincide;
+/// - then [`ta`](Atomic::ta) to reschedule.
+///
+/// `ta` is read right after every transition (and once when the simulation is built); it must
+/// depend on the state only.
+pub trait Atomic: AsAny {
+    /// The message type of the simulation this model lives in.
+    type Msg: Message;
+
+    /// Input ports, in index order ([`InPort`]`(i)` is `input_ports()[i]`). Must not change
+    /// after the model is added to a coupled model.
+    fn input_ports(&self) -> &[PortDecl];
+    /// Output ports, in index order ([`OutPort`]`(i)` is `output_ports()[i]`).
+    fn output_ports(&self) -> &[PortDecl];
+
+    /// Time advance: time until the next internal event from the last transition
+    /// ([`Duration::INFINITY`] when passive).
+    fn ta(&self) -> Duration;
+    /// Internal transition, at the end of `ta`.
+    fn delta_int(&mut self);
+    /// External transition: `bag` arrived `e` after the last transition (`e < ta`).
+    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Self::Msg>);
+    /// Confluent transition: `bag` arrived exactly when the internal event was due.
+    /// Default: `δint` then `δext(0, bag)`.
+    fn delta_con(&mut self, bag: Bag<'_, Self::Msg>) {
+        self.delta_int();
+        self.delta_ext(Duration::ZERO, bag);
+    }
+    /// Output function, called just before `δint`/`δcon`; cannot change the state.
+    fn lambda(&self, out: &mut Outbox<'_, Self::Msg>);
+}

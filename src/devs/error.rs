@@ -1,0 +1,236 @@
+//! Typed errors of the kernel: one enum for building a simulation, one for running it.
+
+use super::time::{Time, TimeError};
+
+/// Port direction, for error messages.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Direction {
+    /// An input port.
+    Input,
+    /// An output port.
+    Output,
+}
+
+impl std::fmt::Display for Direction {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Direction::Input => "input",
+            Direction::Output => "output",
+        })
+    }
+}
+
+fn hint(s: &Option<String>) -> String {
+    match s {
+        Some(s) => format!(" (did you mean \"{s}\"?)"),
+        None => String::new(),
+    }
+}
+
+/// Why a model tree could not be turned into a [`Simulation`](crate::devs::Simulation).
+/// Every variant names the model path (`root.level2.A3`) and, where one is involved, the
+/// coupling and port.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum BuildError {
+    /// A name is empty or contains a `.`.
+    #[error("{model}: invalid name \"{name}\": names must be non-empty and contain no '.'")]
+    InvalidName {
+        /// Path of the model holding the name.
+        model: String,
+        /// The offending name.
+        name: String,
+    },
+    /// Two children share a name.
+    #[error("{model}: duplicate child name \"{name}\"")]
+    DuplicateChild {
+        /// Path of the coupled model.
+        model: String,
+        /// The repeated name.
+        name: String,
+    },
+    /// Two ports of one direction share a name.
+    #[error("{model}: duplicate {direction} port \"{port}\"")]
+    DuplicatePort {
+        /// Path of the model.
+        model: String,
+        /// The repeated port name.
+        port: String,
+        /// Input or output.
+        direction: Direction,
+    },
+    /// A coupling names a child that does not exist.
+    #[error(
+        "{model}: coupling `{coupling}`: unknown child \"{child}\"{}",
+        hint(suggestion)
+    )]
+    UnknownChild {
+        /// Path of the coupled model holding the coupling.
+        model: String,
+        /// The coupling, as written.
+        coupling: String,
+        /// The unknown child name.
+        child: String,
+        /// Nearest existing name.
+        suggestion: Option<String>,
+    },
+    /// A coupling names a port that does not exist.
+    #[error(
+        "{model}: coupling `{coupling}`: \"{owner}\" has no {direction} port \"{port}\"{}",
+        hint(suggestion)
+    )]
+    UnknownPort {
+        /// Path of the coupled model holding the coupling.
+        model: String,
+        /// The coupling, as written.
+        coupling: String,
+        /// Path of the model that should own the port.
+        owner: String,
+        /// The unknown port.
+        port: String,
+        /// The direction the coupling needs.
+        direction: Direction,
+        /// Nearest existing port name of that direction.
+        suggestion: Option<String>,
+    },
+    /// A coupling uses a port against its direction (an input as a source, say).
+    #[error("{model}: coupling `{coupling}`: port \"{owner}.{port}\" is an {actual} port but is used as {needed}")]
+    WrongDirection {
+        /// Path of the coupled model holding the coupling.
+        model: String,
+        /// The coupling, as written.
+        coupling: String,
+        /// Path of the port's owner.
+        owner: String,
+        /// The port.
+        port: String,
+        /// What the port is.
+        actual: Direction,
+        /// What the coupling needs it to be, in words.
+        needed: &'static str,
+    },
+    /// The two ends carry different message kinds.
+    #[error("{model}: coupling `{coupling}`: message kind mismatch: source carries \"{src_kind}\", destination expects \"{dst_kind}\"")]
+    KindMismatch {
+        /// Path of the coupled model holding the coupling.
+        model: String,
+        /// The coupling.
+        coupling: String,
+        /// Kind of the source port.
+        src_kind: String,
+        /// Kind of the destination port.
+        dst_kind: String,
+    },
+    /// A child is coupled to itself (not allowed in DEVS: `i ≠ j` in the influencer sets).
+    #[error("{model}: coupling `{coupling}`: a child cannot be coupled to itself")]
+    SelfCoupling {
+        /// Path of the coupled model.
+        model: String,
+        /// The coupling.
+        coupling: String,
+    },
+    /// The same coupling appears twice.
+    #[error("{model}: coupling `{coupling}` is declared twice")]
+    DuplicateCoupling {
+        /// Path of the coupled model.
+        model: String,
+        /// The coupling.
+        coupling: String,
+    },
+    /// Couplings through coupled-model ports form a cycle with no atomic model on it.
+    #[error("couplings form a loop with no atomic model on it: {}", ports.join(" -> "))]
+    CouplingLoop {
+        /// The ports on the loop, as `path.port`.
+        ports: Vec<String>,
+    },
+    /// A model's initial time advance is negative or NaN (for models that compute it from floats).
+    #[error("{model}: {source}")]
+    Time {
+        /// Path of the model.
+        model: String,
+        /// The conversion error.
+        source: TimeError,
+    },
+}
+
+/// Why a running simulation stopped with an error.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum RunError {
+    /// More than the configured number of steps happened at one instant.
+    #[error("zero-time loop at t = {time}: more than {limit} steps at the same instant; models still firing: {}", models.join(", "))]
+    ZeroTimeLoop {
+        /// The instant that never ends.
+        time: Time,
+        /// The configured bound.
+        limit: u64,
+        /// Paths of the models imminent in the last step (at most 16).
+        models: Vec<String>,
+    },
+    /// A time advance took the next event beyond the scheduler horizon.
+    #[error("{model}: next event time overflows the scheduler horizon (t = {time})")]
+    TimeOverflow {
+        /// Path of the model.
+        model: String,
+        /// Time of the transition.
+        time: Time,
+    },
+    /// A model sent on an output port it does not declare.
+    #[error(
+        "{model}: sent on output port index {port}, but it declares only {declared} output ports"
+    )]
+    BadOutputPort {
+        /// Path of the model.
+        model: String,
+        /// The port index.
+        port: u32,
+        /// Number of declared outputs.
+        declared: usize,
+    },
+    /// An injection names a root input port that does not exist.
+    #[error("the root model has no input port \"{port}\"{}", hint(suggestion))]
+    UnknownInput {
+        /// The port name.
+        port: String,
+        /// Nearest existing name.
+        suggestion: Option<String>,
+    },
+    /// An injection is in the past.
+    #[error("cannot inject at t = {at}: the simulation is already at t = {now}")]
+    InjectInPast {
+        /// The requested time.
+        at: Time,
+        /// The current time.
+        now: Time,
+    },
+    /// A model panicked during a transition; the simulation cannot continue.
+    #[error("{model}: model panicked in {phase} at t = {time}: {message}")]
+    ModelPanicked {
+        /// Path of the model.
+        model: String,
+        /// `lambda`, `delta_int`, `delta_ext`, `delta_con` or `ta`.
+        phase: &'static str,
+        /// Time of the step.
+        time: Time,
+        /// The panic payload, if it was a string.
+        message: String,
+    },
+    /// A previous error left the simulation in an inconsistent state.
+    #[error("the simulation stopped after an earlier error and cannot continue")]
+    Poisoned,
+}
+
+/// Nearest candidate by Jaro–Winkler similarity, if it is close enough to be a plausible typo.
+pub fn did_you_mean<'a>(
+    name: &str,
+    candidates: impl IntoIterator<Item = &'a str>,
+) -> Option<String> {
+    let mut best: Option<(f64, &str)> = None;
+    for c in candidates {
+        let s = strsim::jaro_winkler(name, c);
+        if s > best.map_or(0.0, |b| b.0) {
+            best = Some((s, c));
+        }
+    }
+    best.filter(|(s, _)| *s >= 0.7).map(|(_, c)| c.to_string())
+}

@@ -1,0 +1,540 @@
+//! Flattening a model tree into index tables: done once, when a simulation is built.
+//!
+//! Every port of every model (atomic or coupled) becomes a node; every coupling an edge. A route
+//! is what a depth-first walk from an atomic output port (or a root input port) reaches through
+//! coupled-model ports: atomic input ports and root output ports. Routes are stored in one flat
+//! array indexed by global output-port number, so the event loop never looks up a name.
+
+use super::atomic::{Atomic, Message};
+use super::coupled::{ChildRef, Component, Coupled, Endpoint};
+use super::error::{did_you_mean, BuildError, Direction};
+use super::port::PortDecl;
+
+/// Receiver model index meaning "a root output port".
+pub(crate) const ROOT: u32 = u32::MAX;
+
+/// One receiver of a route: an atomic model's input port, or (model = [`ROOT`]) a root output.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Dest {
+    pub model: u32,
+    pub port: u32,
+}
+
+/// Names and parents of every model, from which paths are built on demand (storing every full
+/// path would cost O(depth) bytes per model: 67 MB for DEVStone HO 300×300).
+#[derive(Default)]
+pub(crate) struct Tree {
+    pub atomic_name: Vec<String>,
+    pub atomic_parent: Vec<u32>,
+    pub coupled_name: Vec<String>,
+    /// Parent of each coupled model (`u32::MAX` for the root, index 0).
+    pub coupled_parent: Vec<u32>,
+}
+
+impl Tree {
+    /// `root.child.grandchild` of a coupled model.
+    pub fn coupled_path(&self, c: u32) -> String {
+        let mut chain = Vec::new();
+        let mut k = c;
+        while k != u32::MAX {
+            chain.push(self.coupled_name[k as usize].as_str());
+            k = self.coupled_parent[k as usize];
+        }
+        chain.reverse();
+        chain.join(".")
+    }
+    /// Full path of an atomic model.
+    pub fn atomic_path(&self, m: u32) -> String {
+        let mut p = self.coupled_path(self.atomic_parent[m as usize]);
+        p.push('.');
+        p.push_str(&self.atomic_name[m as usize]);
+        p
+    }
+}
+
+#[derive(Clone, Copy)]
+enum Node {
+    AtomicIn(u32),
+    AtomicOut,
+    CoupledIn,
+    CoupledOut(u32, u32),
+}
+
+/// Port nodes of one child, for coupling resolution.
+#[derive(Clone, Copy)]
+struct ChildPorts {
+    in_base: u32,
+    out_base: u32,
+    /// Atomic model index or coupled node index.
+    which: Which,
+}
+
+#[derive(Clone, Copy)]
+enum Which {
+    Atomic(u32),
+    Coupled(u32),
+}
+
+struct CoupledInfo {
+    inputs: Vec<PortDecl>,
+    outputs: Vec<PortDecl>,
+    in_base: u32,
+    out_base: u32,
+}
+
+/// The flattened model.
+pub(crate) struct Flat<M> {
+    pub models: Vec<Box<dyn Atomic<Msg = M>>>,
+    pub tree: Tree,
+    /// Per model, the global number of its output port 0 (length models + 1).
+    pub out_base: Vec<u32>,
+    /// Per global output port, start of its receivers in `routes` (length ports + 1).
+    pub route_start: Vec<u32>,
+    pub routes: Vec<Dest>,
+    pub root_inputs: Vec<PortDecl>,
+    pub root_outputs: Vec<PortDecl>,
+    /// Per root input port, start of its receivers in `root_in_routes`.
+    pub root_in_start: Vec<u32>,
+    pub root_in_routes: Vec<Dest>,
+}
+
+struct Flattener<M> {
+    models: Vec<Box<dyn Atomic<Msg = M>>>,
+    tree: Tree,
+    atomic_in_base: Vec<u32>,
+    atomic_out_base: Vec<u32>,
+    nodes: Vec<Node>,
+    coupled: Vec<CoupledInfo>,
+    edges: Vec<(u32, u32)>,
+    edge_owner: Vec<u32>,
+}
+
+/// Names must be non-empty and free of `.` (the path separator); the error is the name.
+fn check_name(name: &str) -> Result<(), String> {
+    if name.is_empty() || name.contains('.') {
+        return Err(name.to_string());
+    }
+    Ok(())
+}
+
+/// Check port names; `model` builds the owner's path, only when there is an error to report.
+fn check_ports(
+    model: &dyn Fn() -> String,
+    decls: &[PortDecl],
+    direction: Direction,
+) -> Result<(), BuildError> {
+    for (i, d) in decls.iter().enumerate() {
+        check_name(&d.name).map_err(|name| BuildError::InvalidName { model: model(), name })?;
+        if decls[..i].iter().any(|e| e.name == d.name) {
+            return Err(BuildError::DuplicatePort {
+                model: model(),
+                port: d.name.to_string(),
+                direction,
+            });
+        }
+    }
+    Ok(())
+}
+
+fn find(decls: &[PortDecl], name: &str) -> Option<usize> {
+    decls.iter().position(|d| d.name == name)
+}
+
+impl<M: Message> Flattener<M> {
+    fn visit(&mut self, c: Coupled<M>, parent: u32) -> Result<u32, BuildError> {
+        let Coupled {
+            name,
+            inputs,
+            outputs,
+            children,
+            couplings,
+        } = c;
+        let cidx = self.coupled.len() as u32;
+        self.tree.coupled_name.push(name);
+        self.tree.coupled_parent.push(parent);
+        let path = || self.tree.coupled_path(cidx);
+        check_ports(&path, &inputs, Direction::Input)?;
+        check_ports(&path, &outputs, Direction::Output)?;
+        let in_base = self.nodes.len() as u32;
+        self.nodes
+            .extend((0..inputs.len() as u32).map(|_| Node::CoupledIn));
+        let out_base = self.nodes.len() as u32;
+        self.nodes
+            .extend((0..outputs.len() as u32).map(|p| Node::CoupledOut(cidx, p)));
+        self.coupled.push(CoupledInfo {
+            inputs,
+            outputs,
+            in_base,
+            out_base,
+        });
+
+        // Children sorted by name: duplicates are neighbours, and names resolve by binary search.
+        let (names, comps): (Vec<String>, Vec<Component<M>>) = children.into_iter().unzip();
+        for n in &names {
+            check_name(n).map_err(|name| BuildError::InvalidName { model: self.tree.coupled_path(cidx), name })?;
+        }
+        let mut sorted: Vec<u32> = (0..names.len() as u32).collect();
+        sorted.sort_unstable_by(|&a, &b| names[a as usize].cmp(&names[b as usize]));
+        for w in sorted.windows(2) {
+            if names[w[0] as usize] == names[w[1] as usize] {
+                return Err(BuildError::DuplicateChild {
+                    model: self.tree.coupled_path(cidx),
+                    name: names[w[0] as usize].clone(),
+                });
+            }
+        }
+
+        let mut child_ports = Vec::with_capacity(comps.len());
+        for (i, comp) in comps.into_iter().enumerate() {
+            let ports = match comp {
+                Component::Atomic(model) => {
+                    let child_path = || format!("{}.{}", self.tree.coupled_path(cidx), names[i]);
+                    check_ports(&child_path, model.input_ports(), Direction::Input)?;
+                    check_ports(&child_path, model.output_ports(), Direction::Output)?;
+                    let idx = self.models.len() as u32;
+                    let in_base = self.nodes.len() as u32;
+                    // Input nodes carry their port index; the model is found through `atomic_in_base`.
+                    self.nodes
+                        .extend((0..model.input_ports().len() as u32).map(Node::AtomicIn));
+                    let out_base = self.nodes.len() as u32;
+                    self.nodes
+                        .extend((0..model.output_ports().len()).map(|_| Node::AtomicOut));
+                    self.atomic_in_base.push(in_base);
+                    self.atomic_out_base.push(out_base);
+                    self.models.push(model);
+                    self.tree.atomic_name.push(String::new());
+                    self.tree.atomic_parent.push(cidx);
+                    ChildPorts {
+                        in_base,
+                        out_base,
+                        which: Which::Atomic(idx),
+                    }
+                }
+                Component::Coupled(sub) => {
+                    let sidx = self.visit(*sub, cidx)?;
+                    let info = &self.coupled[sidx as usize];
+                    ChildPorts {
+                        in_base: info.in_base,
+                        out_base: info.out_base,
+                        which: Which::Coupled(sidx),
+                    }
+                }
+            };
+            child_ports.push(ports);
+        }
+        for cp in couplings {
+            let src = self.resolve(cidx, &names, &sorted, &child_ports, &cp.src, true, &cp)?;
+            let dst = self.resolve(cidx, &names, &sorted, &child_ports, &cp.dst, false, &cp)?;
+            if let (Endpoint::Child(..), Endpoint::Child(..)) = (&cp.src, &cp.dst) {
+                if src.2 == dst.2 {
+                    return Err(BuildError::SelfCoupling {
+                        model: self.tree.coupled_path(cidx),
+                        coupling: cp.to_string(),
+                    });
+                }
+            }
+            if !src.1.kind_compatible(dst.1) {
+                return Err(BuildError::KindMismatch {
+                    model: self.tree.coupled_path(cidx),
+                    coupling: cp.to_string(),
+                    src_kind: src.1.kind.to_string(),
+                    dst_kind: dst.1.kind.to_string(),
+                });
+            }
+            self.edges.push((src.0, dst.0));
+            self.edge_owner.push(cidx);
+        }
+        // The coupled children's names were set by their own visits; give atomics theirs.
+        for (name, ch) in names.into_iter().zip(&child_ports) {
+            if let Which::Atomic(m) = ch.which {
+                self.tree.atomic_name[m as usize] = name;
+            }
+        }
+        Ok(cidx)
+    }
+
+    /// Resolve an endpoint to (node, port declaration, child index or `u32::MAX` for own ports).
+    #[allow(clippy::too_many_arguments)]
+    fn resolve<'a>(
+        &'a self,
+        cidx: u32,
+        names: &[String],
+        sorted: &[u32],
+        children: &[ChildPorts],
+        ep: &Endpoint,
+        is_src: bool,
+        cp: &super::coupled::Coupling,
+    ) -> Result<(u32, &'a PortDecl, u32), BuildError> {
+        let me = &self.coupled[cidx as usize];
+        let here = || self.tree.coupled_path(cidx);
+        let err_port = |owner: String, port: &str, direction: Direction, cands: &[PortDecl]| BuildError::UnknownPort {
+            model: here(),
+            coupling: cp.to_string(),
+            owner,
+            port: port.to_string(),
+            direction,
+            suggestion: did_you_mean(port, cands.iter().map(|d| d.name.as_ref())),
+        };
+        let wrong = |owner: String, port: &str, actual: Direction, needed: &'static str| BuildError::WrongDirection {
+            model: here(),
+            coupling: cp.to_string(),
+            owner,
+            port: port.to_string(),
+            actual,
+            needed,
+        };
+        match ep {
+            Endpoint::Own(p) => {
+                // A source on the model itself must be one of its inputs; a destination an output.
+                let (want, other, dir, base) = if is_src {
+                    (&me.inputs, &me.outputs, Direction::Input, me.in_base)
+                } else {
+                    (&me.outputs, &me.inputs, Direction::Output, me.out_base)
+                };
+                match find(want, p) {
+                    Some(i) => Ok((base + i as u32, &want[i], u32::MAX)),
+                    None if find(other, p).is_some() => Err(if is_src {
+                        wrong(here(), p, Direction::Output, "a source (only an own input can feed children)")
+                    } else {
+                        wrong(here(), p, Direction::Input, "a destination (only an own output can receive from children)")
+                    }),
+                    None => Err(err_port(here(), p, dir, want)),
+                }
+            }
+            Endpoint::Child(cref, p) => {
+                let ci = match cref {
+                    ChildRef::Id(id) if (id.0 as usize) < children.len() => id.0,
+                    ChildRef::Id(id) => {
+                        return Err(BuildError::UnknownChild {
+                            model: here(),
+                            coupling: cp.to_string(),
+                            child: format!("#{}", id.0),
+                            suggestion: None,
+                        })
+                    }
+                    ChildRef::Name(n) => match sorted.binary_search_by(|&k| names[k as usize].as_str().cmp(n.as_ref())) {
+                        Ok(pos) => sorted[pos],
+                        Err(_) => {
+                            return Err(BuildError::UnknownChild {
+                                model: here(),
+                                coupling: cp.to_string(),
+                                child: n.to_string(),
+                                suggestion: did_you_mean(n, names.iter().map(|k| k.as_str())),
+                            })
+                        }
+                    },
+                };
+                let ch = children[ci as usize];
+                let owner = || format!("{}.{}", here(), names[ci as usize]);
+                let (ins, outs): (&[PortDecl], &[PortDecl]) = match ch.which {
+                    Which::Atomic(m) => (self.models[m as usize].input_ports(), self.models[m as usize].output_ports()),
+                    Which::Coupled(c) => {
+                        let info = &self.coupled[c as usize];
+                        (&info.inputs, &info.outputs)
+                    }
+                };
+                // A child source must be one of its outputs; a child destination an input.
+                let (want, other, dir, base) =
+                    if is_src { (outs, ins, Direction::Output, ch.out_base) } else { (ins, outs, Direction::Input, ch.in_base) };
+                match find(want, p) {
+                    Some(i) => Ok((base + i as u32, &want[i], ci)),
+                    None if find(other, p).is_some() => Err(if is_src {
+                        wrong(owner(), p, Direction::Input, "a source (only a child's output can send)")
+                    } else {
+                        wrong(owner(), p, Direction::Output, "a destination (only a child's input can receive)")
+                    }),
+                    None => Err(err_port(owner(), p, dir, want)),
+                }
+            }
+        }
+    }
+
+    fn node_label(&self, node: u32) -> String {
+        // Find the owner by searching the bases (only used for error messages).
+        for (m, (&ib, &ob)) in self
+            .atomic_in_base
+            .iter()
+            .zip(&self.atomic_out_base)
+            .enumerate()
+        {
+            let model = &self.models[m];
+            let ni = model.input_ports().len() as u32;
+            let no = model.output_ports().len() as u32;
+            if node >= ib && node < ib + ni {
+                return format!(
+                    "{}.{}",
+                    self.tree.atomic_path(m as u32),
+                    model.input_ports()[(node - ib) as usize].name
+                );
+            }
+            if node >= ob && node < ob + no {
+                return format!(
+                    "{}.{}",
+                    self.tree.atomic_path(m as u32),
+                    model.output_ports()[(node - ob) as usize].name
+                );
+            }
+        }
+        for (ci, c) in self.coupled.iter().enumerate() {
+            let ni = c.inputs.len() as u32;
+            let no = c.outputs.len() as u32;
+            if node >= c.in_base && node < c.in_base + ni {
+                return format!("{}.{}", self.tree.coupled_path(ci as u32), c.inputs[(node - c.in_base) as usize].name);
+            }
+            if node >= c.out_base && node < c.out_base + no {
+                return format!(
+                    "{}.{}",
+                    self.tree.coupled_path(ci as u32),
+                    c.outputs[(node - c.out_base) as usize].name
+                );
+            }
+        }
+        format!("#{node}")
+    }
+}
+
+/// Flatten `root` into index tables, checking every name and coupling.
+pub(crate) fn flatten<M: Message>(root: Coupled<M>) -> Result<Flat<M>, BuildError> {
+    check_name(&root.name).map_err(|name| BuildError::InvalidName { model: "<root>".into(), name })?;
+    let mut f = Flattener {
+        models: Vec::new(),
+        tree: Tree::default(),
+        atomic_in_base: Vec::new(),
+        atomic_out_base: Vec::new(),
+        nodes: Vec::new(),
+        coupled: Vec::new(),
+        edges: Vec::new(),
+        edge_owner: Vec::new(),
+    };
+    f.visit(root, u32::MAX)?;
+
+    // Atomic input nodes carry their port index; map node -> model through the bases.
+    let n_nodes = f.nodes.len();
+    let mut node_model = vec![u32::MAX; n_nodes];
+    for (m, &ib) in f.atomic_in_base.iter().enumerate() {
+        let ni = f.models[m].input_ports().len() as u32;
+        for p in 0..ni {
+            node_model[(ib + p) as usize] = m as u32;
+        }
+    }
+
+    // Edges in CSR form, by source, keeping declaration order.
+    let mut edge_start = vec![0u32; n_nodes + 1];
+    for &(s, _) in &f.edges {
+        edge_start[s as usize + 1] += 1;
+    }
+    for i in 0..n_nodes {
+        edge_start[i + 1] += edge_start[i];
+    }
+    let mut fill = edge_start.clone();
+    let mut edge_dst = vec![0u32; f.edges.len()];
+    for &(s, d) in &f.edges {
+        edge_dst[fill[s as usize] as usize] = d;
+        fill[s as usize] += 1;
+    }
+
+    // Duplicate couplings: equal (src, dst) pairs share a source, so compare within each
+    // source's (usually short) destination list.
+    let mut scratch: Vec<u32> = Vec::new();
+    for n in 0..n_nodes {
+        let dsts = &edge_dst[edge_start[n] as usize..edge_start[n + 1] as usize];
+        if dsts.len() < 2 {
+            continue;
+        }
+        scratch.clear();
+        scratch.extend_from_slice(dsts);
+        scratch.sort_unstable();
+        if let Some(w) = scratch.windows(2).find(|w| w[0] == w[1]) {
+            let (s, d) = (n as u32, w[0]);
+            let k = f.edges.iter().rposition(|&e| e == (s, d)).unwrap_or(0);
+            let owner = &f.tree.coupled_path(f.edge_owner[k]);
+            let rel = |label: String| {
+                label.strip_prefix(&format!("{owner}.")).map(str::to_string).unwrap_or(label)
+            };
+            return Err(BuildError::DuplicateCoupling {
+                model: owner.clone(),
+                coupling: format!("{} -> {}", rel(f.node_label(s)), rel(f.node_label(d))),
+            });
+        }
+    }
+
+    let mut on_stack = vec![false; n_nodes];
+    let mut stack: Vec<(u32, u32)> = Vec::new();
+    let mut walk = |start: u32, out: &mut Vec<Dest>| -> Result<(), BuildError> {
+        stack.clear();
+        stack.push((start, edge_start[start as usize]));
+        on_stack[start as usize] = true;
+        while let Some(top) = stack.last_mut() {
+            let (n, k) = *top;
+            if k < edge_start[n as usize + 1] {
+                top.1 += 1;
+                let d = edge_dst[k as usize];
+                match f.nodes[d as usize] {
+                    Node::AtomicIn(p) => out.push(Dest {
+                        model: node_model[d as usize],
+                        port: p,
+                    }),
+                    Node::CoupledOut(0, p) => out.push(Dest {
+                        model: ROOT,
+                        port: p,
+                    }),
+                    Node::CoupledIn | Node::CoupledOut(..) => {
+                        if on_stack[d as usize] {
+                            let pos = stack.iter().position(|&(x, _)| x == d).unwrap_or(0);
+                            let mut ports: Vec<String> =
+                                stack[pos..].iter().map(|&(x, _)| f.node_label(x)).collect();
+                            ports.push(f.node_label(d));
+                            return Err(BuildError::CouplingLoop { ports });
+                        }
+                        on_stack[d as usize] = true;
+                        stack.push((d, edge_start[d as usize]));
+                    }
+                    Node::AtomicOut => {}
+                }
+            } else {
+                on_stack[n as usize] = false;
+                stack.pop();
+            }
+        }
+        Ok(())
+    };
+
+    let mut out_base = Vec::with_capacity(f.models.len() + 1);
+    let mut route_start = Vec::new();
+    let mut routes = Vec::new();
+    let mut gport = 0u32;
+    for (m, model) in f.models.iter().enumerate() {
+        out_base.push(gport);
+        for p in 0..model.output_ports().len() as u32 {
+            route_start.push(routes.len() as u32);
+            walk(f.atomic_out_base[m] + p, &mut routes)?;
+            gport += 1;
+        }
+    }
+    out_base.push(gport);
+    route_start.push(routes.len() as u32);
+
+    let root = &f.coupled[0];
+    let mut root_in_start = Vec::with_capacity(root.inputs.len() + 1);
+    let mut root_in_routes = Vec::new();
+    for p in 0..root.inputs.len() as u32 {
+        root_in_start.push(root_in_routes.len() as u32);
+        walk(root.in_base + p, &mut root_in_routes)?;
+    }
+    root_in_start.push(root_in_routes.len() as u32);
+
+    let mut coupled = std::mem::take(&mut f.coupled);
+    let root_inputs = std::mem::take(&mut coupled[0].inputs);
+    let root_outputs = std::mem::take(&mut coupled[0].outputs);
+    Ok(Flat {
+        models: f.models,
+        tree: f.tree,
+        out_base,
+        route_start,
+        routes,
+        root_inputs,
+        root_outputs,
+        root_in_start,
+        root_in_routes,
+    })
+}

@@ -1,0 +1,674 @@
+//! The flattened simulation and its event loop.
+//!
+//! # One step
+//! 1. `t` = the earliest of: the now list (models due at the instant just processed), the heap
+//!    of future events, and the next injection.
+//! 2. Imminent models = the now list ∪ heap entries at `t`, sorted by index.
+//! 3. Injections at `t` are delivered, then `λ` of each imminent model (ascending index) and its
+//!    messages are copied along the precomputed routes into receivers' bags.
+//! 4. Imminent models run `δcon` (input arrived) or `δint`; other receivers run `δext(e)`.
+//! 5. Each model that ran is rescheduled: `ta = 0` goes to the now list, a finite `ta` to the
+//!    heap (`change_priority`), `ta = ∞` leaves the heap.
+//!
+//! Cost per step: O((k + r) · log n) for k imminent models, r receivers and n scheduled models,
+//! and O(k + r) (plus a sort of the k indices) when every rescheduled model stays at the same
+//! instant, since the now list bypasses the heap. Nothing is allocated once the bags and scratch
+//! buffers have grown to their working size.
+
+use std::collections::BTreeMap;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use tracing::{debug, trace, Level};
+
+use super::atomic::{Atomic, Bag, Message, Outbox};
+use super::coupled::Coupled;
+use super::error::{did_you_mean, BuildError, RunError};
+use super::flatten::{flatten, Dest, Tree, ROOT};
+use super::observer::{ModelId, Observer, ObserverId, Receiver, Sender, Transition};
+use super::port::{InPort, OutPort, PortDecl};
+use super::scheduler::Scheduler;
+use super::time::Time;
+
+/// Tracing target of the kernel.
+pub const TRACE_TARGET: &str = "evdevs::devs";
+
+/// Default bound on steps at one instant before a zero-time loop is reported.
+pub const DEFAULT_MAX_STEPS_PER_INSTANT: u64 = 1_000_000;
+
+/// Counters of a run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Stats {
+    /// Steps executed (instants, counting each zero-time step separately).
+    pub steps: u64,
+    /// Internal transitions, counting each confluent transition as one.
+    pub internal_transitions: u64,
+    /// External transitions, counting each confluent transition as one.
+    pub external_transitions: u64,
+    /// Confluent transitions (included in both counts above).
+    pub confluent_transitions: u64,
+    /// Messages delivered to atomic models (injected ones included).
+    pub messages: u64,
+    /// Messages that reached root output ports.
+    pub outputs: u64,
+}
+
+/// Handle of a root input port, for [`Simulation::inject`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RootInput(pub u32);
+
+/// A message observed on a root output port.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RootOutputEvent<M> {
+    /// When it was emitted.
+    pub time: Time,
+    /// Index of the root output port.
+    pub port: u32,
+    /// The value.
+    pub value: M,
+}
+
+/// A flattened, runnable model; see the module docs for the step semantics.
+pub struct Simulation<M: Message> {
+    models: Vec<Box<dyn Atomic<Msg = M>>>,
+    tree: Tree,
+    out_base: Vec<u32>,
+    route_start: Vec<u32>,
+    routes: Vec<Dest>,
+    root_inputs: Vec<PortDecl>,
+    root_outputs: Vec<PortDecl>,
+    root_in_start: Vec<u32>,
+    root_in_routes: Vec<Dest>,
+
+    tl: Vec<Time>,
+    tn: Vec<Time>,
+    bags: Vec<Vec<(InPort, M)>>,
+    heap: Scheduler,
+    now_list: Vec<u32>,
+    now_time: Time,
+    injections: BTreeMap<(Time, u64), (u32, M)>,
+    injection_seq: u64,
+    time: Time,
+
+    imminent: Vec<u32>,
+    touched: Vec<u32>,
+    outbuf: Vec<(OutPort, M)>,
+
+    max_steps_per_instant: u64,
+    instant_steps: u64,
+    last_step: Time,
+    stats: Stats,
+    observers: Vec<Box<dyn Observer<M>>>,
+    record_outputs: bool,
+    outputs: Vec<RootOutputEvent<M>>,
+    poisoned: bool,
+    current: (u32, &'static str),
+}
+
+impl<M: Message> Simulation<M> {
+    /// Validate and flatten `root`, then initialise every model at t = 0 (`tn = ta()`).
+    pub fn new(root: Coupled<M>) -> Result<Self, BuildError> {
+        let f = flatten(root)?;
+        let n = f.models.len();
+        let mut sim = Simulation {
+            tl: vec![Time::ZERO; n],
+            tn: vec![Time::INFINITY; n],
+            bags: (0..n).map(|_| Vec::new()).collect(),
+            heap: Scheduler::with_capacity(n),
+            models: f.models,
+            tree: f.tree,
+            out_base: f.out_base,
+            route_start: f.route_start,
+            routes: f.routes,
+            root_inputs: f.root_inputs,
+            root_outputs: f.root_outputs,
+            root_in_start: f.root_in_start,
+            root_in_routes: f.root_in_routes,
+            now_list: Vec::new(),
+            now_time: Time::ZERO,
+            injections: BTreeMap::new(),
+            injection_seq: 0,
+            time: Time::ZERO,
+            imminent: Vec::new(),
+            touched: Vec::new(),
+            outbuf: Vec::new(),
+            max_steps_per_instant: DEFAULT_MAX_STEPS_PER_INSTANT,
+            instant_steps: 0,
+            last_step: Time::INFINITY,
+            stats: Stats::default(),
+            observers: Vec::new(),
+            record_outputs: false,
+            outputs: Vec::new(),
+            poisoned: false,
+            current: (0, ""),
+        };
+        for i in 0..n {
+            let t = Time::ZERO + sim.models[i].ta();
+            sim.tn[i] = t;
+            if !t.is_infinite() {
+                sim.heap.set(i as u32, t);
+            }
+        }
+        Ok(sim)
+    }
+
+    // ---- configuration and inspection -------------------------------------------------------
+
+    /// Bound on steps at one instant before [`RunError::ZeroTimeLoop`] (default
+    /// [`DEFAULT_MAX_STEPS_PER_INSTANT`]).
+    pub fn set_max_steps_per_instant(&mut self, limit: u64) {
+        self.max_steps_per_instant = limit.max(1);
+    }
+    /// Keep every root output message for [`Simulation::take_outputs`] (off by default).
+    pub fn record_outputs(&mut self, on: bool) {
+        self.record_outputs = on;
+    }
+    /// Root output messages recorded since the last call.
+    pub fn take_outputs(&mut self) -> Vec<RootOutputEvent<M>> {
+        std::mem::take(&mut self.outputs)
+    }
+    /// Register an observer.
+    pub fn add_observer(&mut self, obs: impl Observer<M>) -> ObserverId {
+        self.observers.push(Box::new(obs));
+        ObserverId(self.observers.len() - 1)
+    }
+    /// A registered observer, as its concrete type.
+    pub fn observer<T: Observer<M>>(&self, id: ObserverId) -> Option<&T> {
+        self.observers
+            .get(id.0)
+            .and_then(|o| o.as_any().downcast_ref())
+    }
+    /// A registered observer, mutably.
+    pub fn observer_mut<T: Observer<M>>(&mut self, id: ObserverId) -> Option<&mut T> {
+        self.observers
+            .get_mut(id.0)
+            .and_then(|o| o.as_any_mut().downcast_mut())
+    }
+    /// Current simulation time: the last step, or the bound of the last `run_until`.
+    pub fn time(&self) -> Time {
+        self.time
+    }
+    /// Time of the next step ([`Time::INFINITY`] when nothing is scheduled).
+    pub fn next_time(&self) -> Time {
+        let mut t = self.heap.peek_time();
+        if !self.now_list.is_empty() && self.now_time < t {
+            t = self.now_time;
+        }
+        if let Some(((ti, _), _)) = self.injections.first_key_value() {
+            t = t.min(*ti);
+        }
+        t
+    }
+    /// Counters so far.
+    pub fn stats(&self) -> Stats {
+        self.stats
+    }
+    /// Number of atomic models.
+    pub fn len(&self) -> usize {
+        self.models.len()
+    }
+    /// True when the model has no atomic model.
+    pub fn is_empty(&self) -> bool {
+        self.models.is_empty()
+    }
+    /// Path of an atomic model (`root.child.leaf`), built from the model tree.
+    pub fn model_path(&self, id: ModelId) -> String {
+        self.tree.atomic_path(id.0)
+    }
+    /// Name of an atomic model (the last element of its path).
+    pub fn model_name(&self, id: ModelId) -> &str {
+        &self.tree.atomic_name[id.index()]
+    }
+    /// Every atomic model path, by index.
+    pub fn model_paths(&self) -> Vec<String> {
+        (0..self.models.len() as u32).map(|m| self.tree.atomic_path(m)).collect()
+    }
+    /// Paths of the coupled models, depth-first (the root first).
+    pub fn coupled_paths(&self) -> Vec<String> {
+        (0..self.tree.coupled_name.len() as u32).map(|c| self.tree.coupled_path(c)).collect()
+    }
+    /// Name of the root model.
+    pub fn root_name(&self) -> &str {
+        &self.tree.coupled_name[0]
+    }
+    /// The model at `path`, if it is an atomic model.
+    pub fn find_model(&self, path: &str) -> Option<ModelId> {
+        let leaf = path.rsplit('.').next()?;
+        (0..self.models.len() as u32)
+            .filter(|&m| self.tree.atomic_name[m as usize] == leaf)
+            .find(|&m| self.tree.atomic_path(m) == path)
+            .map(ModelId)
+    }
+    /// An atomic model as its concrete type.
+    pub fn model<T: Atomic<Msg = M>>(&self, id: ModelId) -> Option<&T> {
+        self.models
+            .get(id.index())
+            .and_then(|m| m.as_any().downcast_ref())
+    }
+    /// An atomic model as its concrete type, mutably (between steps only).
+    pub fn model_mut<T: Atomic<Msg = M>>(&mut self, id: ModelId) -> Option<&mut T> {
+        self.models
+            .get_mut(id.index())
+            .and_then(|m| m.as_any_mut().downcast_mut())
+    }
+    /// Every atomic model, by index.
+    pub fn models(&self) -> impl Iterator<Item = &dyn Atomic<Msg = M>> {
+        self.models.iter().map(|m| m.as_ref())
+    }
+    /// Time of the last transition of a model.
+    pub fn last_time(&self, id: ModelId) -> Time {
+        self.tl[id.index()]
+    }
+    /// Scheduled next internal event of a model.
+    pub fn next_event_time(&self, id: ModelId) -> Time {
+        self.tn[id.index()]
+    }
+    /// Root input port declarations.
+    pub fn root_inputs(&self) -> &[PortDecl] {
+        &self.root_inputs
+    }
+    /// Root output port declarations.
+    pub fn root_outputs(&self) -> &[PortDecl] {
+        &self.root_outputs
+    }
+    /// The root input port called `name`.
+    pub fn input(&self, name: &str) -> Result<RootInput, RunError> {
+        match self.root_inputs.iter().position(|d| d.name == name) {
+            Some(i) => Ok(RootInput(i as u32)),
+            None => Err(RunError::UnknownInput {
+                port: name.to_string(),
+                suggestion: did_you_mean(name, self.root_inputs.iter().map(|d| d.name.as_ref())),
+            }),
+        }
+    }
+    /// Receivers of each output port of model `id`: `(port name, [receiver "path.port"])`.
+    pub fn routes_of(&self, id: ModelId) -> Vec<(String, Vec<String>)> {
+        let m = id.index();
+        let mut v = Vec::new();
+        for (p, decl) in self.models[m].output_ports().iter().enumerate() {
+            let g = self.out_base[m] as usize + p;
+            let r = &self.routes[self.route_start[g] as usize..self.route_start[g + 1] as usize];
+            v.push((
+                decl.name.to_string(),
+                r.iter().map(|d| self.dest_label(*d)).collect(),
+            ));
+        }
+        v
+    }
+    /// Receivers of a root input port, as `"path.port"`.
+    pub fn routes_of_input(&self, port: RootInput) -> Vec<String> {
+        let p = port.0 as usize;
+        self.root_in_routes[self.root_in_start[p] as usize..self.root_in_start[p + 1] as usize]
+            .iter()
+            .map(|d| self.dest_label(*d))
+            .collect()
+    }
+    fn dest_label(&self, d: Dest) -> String {
+        if d.model == ROOT {
+            format!(
+                "{}.{}",
+                self.tree.coupled_name[0], self.root_outputs[d.port as usize].name
+            )
+        } else {
+            let m = d.model as usize;
+            format!(
+                "{}.{}",
+                self.tree.atomic_path(m as u32),
+                self.models[m].input_ports()[d.port as usize].name
+            )
+        }
+    }
+
+    // ---- control ------------------------------------------------------------------------------
+
+    /// Schedule `msg` to arrive on root input `port` at `t` (not before the current time).
+    /// Messages injected for the same instant arrive in injection order, before model outputs.
+    pub fn inject(&mut self, t: Time, port: RootInput, msg: M) -> Result<(), RunError> {
+        if t < self.time {
+            return Err(RunError::InjectInPast {
+                at: t,
+                now: self.time,
+            });
+        }
+        if port.0 as usize >= self.root_inputs.len() {
+            return Err(RunError::UnknownInput {
+                port: format!("#{}", port.0),
+                suggestion: None,
+            });
+        }
+        self.injections
+            .insert((t, self.injection_seq), (port.0, msg));
+        self.injection_seq += 1;
+        Ok(())
+    }
+    /// [`Simulation::inject`] by port name.
+    pub fn inject_named(&mut self, t: Time, port: &str, msg: M) -> Result<(), RunError> {
+        let p = self.input(port)?;
+        self.inject(t, p, msg)
+    }
+
+    /// Run every step up to and including `t_end`, then set the clock to `t_end`.
+    pub fn run_until(&mut self, t_end: Time) -> Result<(), RunError> {
+        while self.next_time() <= t_end {
+            if self.step()?.is_none() {
+                break;
+            }
+        }
+        if !t_end.is_infinite() && t_end > self.time {
+            self.time = t_end;
+        }
+        self.debug_counters();
+        Ok(())
+    }
+    /// Run until nothing is scheduled.
+    pub fn run(&mut self) -> Result<(), RunError> {
+        self.run_until(Time::INFINITY)
+    }
+    /// Run steps while `pred` holds (checked before each step) and something is scheduled.
+    pub fn run_while(&mut self, mut pred: impl FnMut(&Self) -> bool) -> Result<(), RunError> {
+        while pred(self) {
+            if self.step()?.is_none() {
+                break;
+            }
+        }
+        self.debug_counters();
+        Ok(())
+    }
+
+    fn debug_counters(&self) {
+        let s = &self.stats;
+        debug!(target: TRACE_TARGET, t = %self.time, steps = s.steps, internal = s.internal_transitions,
+            external = s.external_transitions, confluent = s.confluent_transitions,
+            messages = s.messages, outputs = s.outputs, "counters");
+    }
+
+    /// Execute one step. Returns its time, or `None` when nothing is scheduled.
+    pub fn step(&mut self) -> Result<Option<Time>, RunError> {
+        if self.poisoned {
+            return Err(RunError::Poisoned);
+        }
+        let t = self.next_time();
+        if t.is_infinite() {
+            return Ok(None);
+        }
+        match catch_unwind(AssertUnwindSafe(|| self.step_at(t))) {
+            Ok(Ok(())) => Ok(Some(t)),
+            Ok(Err(e)) => {
+                self.poisoned = true;
+                Err(e)
+            }
+            Err(payload) => {
+                self.poisoned = true;
+                let message = payload
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| payload.downcast_ref::<String>().cloned())
+                    .unwrap_or_else(|| "non-string panic payload".into());
+                let (m, phase) = self.current;
+                Err(RunError::ModelPanicked {
+                    model: if (m as usize) < self.models.len() { self.tree.atomic_path(m) } else { String::new() },
+                    phase,
+                    time: t,
+                    message,
+                })
+            }
+        }
+    }
+
+    #[inline]
+    fn deliver(&mut self, t: Time, dest: Dest, msg: M, hooks: bool, from: Sender) {
+        if dest.model == ROOT {
+            self.stats.outputs += 1;
+            if hooks {
+                self.hook_message(t, from, Receiver::RootOutput(dest.port), &msg);
+            }
+            if self.record_outputs {
+                self.outputs.push(RootOutputEvent {
+                    time: t,
+                    port: dest.port,
+                    value: msg,
+                });
+            }
+            return;
+        }
+        let m = dest.model as usize;
+        self.stats.messages += 1;
+        if hooks {
+            self.hook_message(
+                t,
+                from,
+                Receiver::Model(ModelId(dest.model), InPort(dest.port)),
+                &msg,
+            );
+        }
+        let bag = &mut self.bags[m];
+        if bag.is_empty() && self.tn[m] != t {
+            self.touched.push(dest.model);
+        }
+        bag.push((InPort(dest.port), msg));
+    }
+
+    fn hook_message(&mut self, t: Time, from: Sender, to: Receiver, msg: &M) {
+        if tracing::enabled!(target: TRACE_TARGET, Level::TRACE) {
+            let (sender, port) = match from {
+                Sender::Model(m, p) => (
+                    self.tree.atomic_path(m.0),
+                    self.models[m.index()].output_ports()[p.index()]
+                        .name
+                        .to_string(),
+                ),
+                Sender::Injection(p) => (
+                    self.tree.coupled_name[0].clone(),
+                    self.root_inputs[p as usize].name.to_string(),
+                ),
+            };
+            let receiver = match to {
+                Receiver::Model(m, p) => {
+                    format!(
+                        "{}.{}",
+                        self.tree.atomic_path(m.0),
+                        self.models[m.index()].input_ports()[p.index()].name
+                    )
+                }
+                Receiver::RootOutput(p) => format!(
+                    "{}.{}",
+                    self.tree.coupled_name[0], self.root_outputs[p as usize].name
+                ),
+            };
+            trace!(target: TRACE_TARGET, t = t.as_secs(), sender = %sender, port = %port, receiver = %receiver, value = ?msg, "message");
+        }
+        for o in &mut self.observers {
+            o.on_message(t, from, to, msg);
+        }
+    }
+
+    fn hook_transition(&mut self, t: Time, m: u32, kind: Transition, next: Time) {
+        trace!(target: TRACE_TARGET, t = t.as_secs(), model = %self.tree.atomic_path(m), kind = kind.as_str(), next = next.as_secs(), "transition");
+        for o in &mut self.observers {
+            o.on_transition(t, ModelId(m), kind, next);
+        }
+    }
+
+    fn step_at(&mut self, t: Time) -> Result<(), RunError> {
+        let hooks =
+            !self.observers.is_empty() || tracing::enabled!(target: TRACE_TARGET, Level::TRACE);
+        let _span = if hooks {
+            Some(tracing::trace_span!(target: TRACE_TARGET, "step", t = t.as_secs()).entered())
+        } else {
+            None
+        };
+
+        // Imminent models: the now list (if it is for this instant) and heap entries at t.
+        let mut imminent = std::mem::take(&mut self.imminent);
+        imminent.clear();
+        if self.now_time == t {
+            imminent.append(&mut self.now_list);
+        }
+        while let Some(m) = self.heap.pop_at(t) {
+            imminent.push(m);
+        }
+        imminent.sort_unstable();
+
+        if t == self.last_step {
+            self.instant_steps += 1;
+            if self.instant_steps > self.max_steps_per_instant {
+                let models = imminent
+                    .iter()
+                    .take(16)
+                    .map(|&m| self.tree.atomic_path(m))
+                    .collect();
+                self.imminent = imminent;
+                return Err(RunError::ZeroTimeLoop {
+                    time: t,
+                    limit: self.max_steps_per_instant,
+                    models,
+                });
+            }
+        } else {
+            self.instant_steps = 1;
+            self.last_step = t;
+        }
+        self.time = t;
+        self.stats.steps += 1;
+        if hooks {
+            for o in &mut self.observers {
+                o.on_step(t, &imminent);
+            }
+        }
+
+        // Injections due now, in injection order.
+        while let Some(entry) = self.injections.first_entry() {
+            if entry.key().0 != t {
+                break;
+            }
+            let (port, msg) = entry.remove();
+            let (a, b) = (
+                self.root_in_start[port as usize] as usize,
+                self.root_in_start[port as usize + 1] as usize,
+            );
+            for k in a..b {
+                let d = self.root_in_routes[k];
+                self.deliver(t, d, msg.clone(), hooks, Sender::Injection(port));
+            }
+        }
+
+        // Outputs of imminent models, routed to bags.
+        let mut outbuf = std::mem::take(&mut self.outbuf);
+        for &m in &imminent {
+            self.current = (m, "lambda");
+            self.models[m as usize].lambda(&mut Outbox::new(&mut outbuf));
+            let base = self.out_base[m as usize];
+            let n_out = self.out_base[m as usize + 1] - base;
+            let mut bad_port = None;
+            for (port, msg) in outbuf.drain(..) {
+                if port.0 >= n_out {
+                    bad_port = Some(port.0);
+                    break;
+                }
+                let g = (base + port.0) as usize;
+                let (a, b) = (
+                    self.route_start[g] as usize,
+                    self.route_start[g + 1] as usize,
+                );
+                if a == b {
+                    continue;
+                }
+                let from = Sender::Model(ModelId(m), port);
+                for k in a..b - 1 {
+                    let d = self.routes[k];
+                    self.deliver(t, d, msg.clone(), hooks, from);
+                }
+                let d = self.routes[b - 1];
+                self.deliver(t, d, msg, hooks, from);
+            }
+            if let Some(port) = bad_port {
+                outbuf.clear();
+                self.outbuf = outbuf;
+                self.imminent = imminent;
+                return Err(RunError::BadOutputPort {
+                    model: self.tree.atomic_path(m),
+                    port,
+                    declared: n_out as usize,
+                });
+            }
+        }
+        self.outbuf = outbuf;
+
+        // Transitions of imminent models.
+        for &m in &imminent {
+            let mi = m as usize;
+            let kind = if self.bags[mi].is_empty() {
+                self.current = (m, "delta_int");
+                self.models[mi].delta_int();
+                self.stats.internal_transitions += 1;
+                Transition::Internal
+            } else {
+                self.current = (m, "delta_con");
+                self.models[mi].delta_con(Bag::new(&self.bags[mi]));
+                self.bags[mi].clear();
+                self.stats.internal_transitions += 1;
+                self.stats.external_transitions += 1;
+                self.stats.confluent_transitions += 1;
+                Transition::Confluent
+            };
+            self.reschedule(t, m, false)?;
+            if hooks {
+                self.hook_transition(t, m, kind, self.tn[mi]);
+            }
+        }
+
+        // External transitions of the other receivers.
+        let mut touched = std::mem::take(&mut self.touched);
+        for &m in &touched {
+            let mi = m as usize;
+            self.current = (m, "delta_ext");
+            let e = t - self.tl[mi];
+            self.models[mi].delta_ext(e, Bag::new(&self.bags[mi]));
+            self.bags[mi].clear();
+            self.stats.external_transitions += 1;
+            self.reschedule(t, m, true)?;
+            if hooks {
+                self.hook_transition(t, m, Transition::External, self.tn[mi]);
+            }
+        }
+        touched.clear();
+        self.touched = touched;
+        self.imminent = imminent;
+        Ok(())
+    }
+
+    /// Set `tl = t`, `tn = t + ta` and update the queues. `in_heap_before` is true when the model
+    /// was not imminent (it may still sit in the heap at its old time).
+    #[inline]
+    fn reschedule(&mut self, t: Time, m: u32, in_heap_before: bool) -> Result<(), RunError> {
+        let mi = m as usize;
+        self.current = (m, "ta");
+        let ta = self.models[mi].ta();
+        let old = self.tn[mi];
+        let Some(next) = t.checked_add(ta) else {
+            return Err(RunError::TimeOverflow {
+                model: self.tree.atomic_path(m),
+                time: t,
+            });
+        };
+        self.tl[mi] = t;
+        self.tn[mi] = next;
+        let was_in_heap = in_heap_before && !old.is_infinite();
+        if next == t {
+            if was_in_heap {
+                self.heap.remove(m);
+            }
+            if self.now_time != t {
+                self.now_list.clear();
+                self.now_time = t;
+            }
+            self.now_list.push(m);
+        } else if next.is_infinite() {
+            if was_in_heap {
+                self.heap.remove(m);
+            }
+        } else {
+            self.heap.set(m, next);
+        }
+        Ok(())
+    }
+}
