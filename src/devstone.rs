@@ -11,7 +11,7 @@ use std::str::FromStr;
 use std::time::Instant;
 
 use crate::devs::{
-    Atomic, Bag, BuildError, ChildId, Coupled, Duration, Endpoint, InPort, OutPort, Outbox,
+    Atomic, Bag, BuildError, ChildId, Coupled, Duration, Endpoint, OutPort, Outbox,
     PortDecl, RunError, Simulation, Time,
 };
 
@@ -78,10 +78,22 @@ pub enum DevstoneError {
     },
     /// The model failed to build (a bug in this module).
     #[error(transparent)]
-    Build(#[from] BuildError),
+    Build(Box<BuildError>),
     /// The run failed.
     #[error(transparent)]
-    Run(#[from] RunError),
+    Run(Box<RunError>),
+}
+
+impl From<BuildError> for DevstoneError {
+    fn from(e: BuildError) -> Self {
+        DevstoneError::Build(Box::new(e))
+    }
+}
+
+impl From<RunError> for DevstoneError {
+    fn from(e: RunError) -> Self {
+        DevstoneError::Run(Box::new(e))
+    }
 }
 
 /// The DEVStone atomic model: passive until an input arrives, then one output at once.
@@ -91,7 +103,6 @@ pub struct DevstoneAtomic {
     received: u64,
 }
 
-const IN: InPort = InPort(0);
 const OUT: OutPort = OutPort(0);
 static INS: [PortDecl; 1] = [PortDecl::any("in")];
 static OUTS: [PortDecl; 1] = [PortDecl::any("out")];
@@ -115,7 +126,8 @@ impl Atomic for DevstoneAtomic {
         self.active = false;
     }
     fn delta_ext(&mut self, _e: Duration, bag: Bag<'_, u64>) {
-        self.received += bag.on(IN).count() as u64;
+        // One input port: every message in the bag arrived on it.
+        self.received += bag.len() as u64;
         self.active = true;
     }
     fn lambda(&self, out: &mut Outbox<'_, u64>) {
@@ -135,7 +147,15 @@ fn atom(c: &mut Coupled<u64>, name: String) -> ChildId {
 }
 
 fn level(kind: Kind, width: usize, depth: usize) -> Coupled<u64> {
-    let mut c = Coupled::new(format!("L{depth}"));
+    let w = width;
+    let (children, couplings) = match kind {
+        _ if depth == 1 => (1, 2),
+        Kind::Li => (w, 2 * w),
+        Kind::Hi => (w, 3 * w),
+        Kind::Ho => (w, 4 * w + 2),
+        Kind::HoMod => (w * w, 3 * w * w),
+    };
+    let mut c = Coupled::with_capacity(format!("L{depth}"), children, couplings);
     let two_inputs = matches!(kind, Kind::Ho | Kind::HoMod);
     c.add_input("in");
     if two_inputs {

@@ -116,6 +116,14 @@ impl<M: Message> Coupled<M> {
             couplings: Vec::new(),
         }
     }
+    /// An empty coupled model with room for `children` children and `couplings` couplings
+    /// (saves reallocations when building large models).
+    pub fn with_capacity(name: impl Into<String>, children: usize, couplings: usize) -> Self {
+        let mut c = Coupled::new(name);
+        c.children.reserve_exact(children);
+        c.couplings.reserve_exact(couplings);
+        c
+    }
     /// The model's name (the last element of its path).
     pub fn name(&self) -> &str {
         &self.name

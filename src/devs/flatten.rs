@@ -52,6 +52,44 @@ impl Tree {
     }
 }
 
+/// Receivers per source port in compressed-row form, atomic receivers apart from root outputs
+/// so the event loop's delivery path has no branch for the rare root case.
+#[derive(Default)]
+pub(crate) struct RouteTable {
+    start: Vec<u32>,
+    dests: Vec<Dest>,
+    root_start: Vec<u32>,
+    root_ports: Vec<u32>,
+}
+
+impl RouteTable {
+    fn push_port(&mut self, found: &[Dest]) {
+        if self.start.is_empty() {
+            self.start.push(0);
+            self.root_start.push(0);
+        }
+        for d in found {
+            if d.model == ROOT {
+                self.root_ports.push(d.port);
+            } else {
+                self.dests.push(*d);
+            }
+        }
+        self.start.push(self.dests.len() as u32);
+        self.root_start.push(self.root_ports.len() as u32);
+    }
+    /// Atomic receivers of source port `p`.
+    #[inline]
+    pub fn dests(&self, p: usize) -> &[Dest] {
+        &self.dests[self.start[p] as usize..self.start[p + 1] as usize]
+    }
+    /// Root output ports fed by source port `p`.
+    #[inline]
+    pub fn root_ports(&self, p: usize) -> &[u32] {
+        &self.root_ports[self.root_start[p] as usize..self.root_start[p + 1] as usize]
+    }
+}
+
 #[derive(Clone, Copy)]
 enum Node {
     AtomicIn(u32),
@@ -88,14 +126,12 @@ pub(crate) struct Flat<M> {
     pub tree: Tree,
     /// Per model, the global number of its output port 0 (length models + 1).
     pub out_base: Vec<u32>,
-    /// Per global output port, start of its receivers in `routes` (length ports + 1).
-    pub route_start: Vec<u32>,
-    pub routes: Vec<Dest>,
+    /// Receivers of every atomic output port, by global port number.
+    pub routes: RouteTable,
     pub root_inputs: Vec<PortDecl>,
     pub root_outputs: Vec<PortDecl>,
-    /// Per root input port, start of its receivers in `root_in_routes`.
-    pub root_in_start: Vec<u32>,
-    pub root_in_routes: Vec<Dest>,
+    /// Receivers of every root input port.
+    pub root_in_routes: RouteTable,
 }
 
 struct Flattener<M> {
@@ -500,28 +536,27 @@ pub(crate) fn flatten<M: Message>(root: Coupled<M>) -> Result<Flat<M>, BuildErro
     };
 
     let mut out_base = Vec::with_capacity(f.models.len() + 1);
-    let mut route_start = Vec::new();
-    let mut routes = Vec::new();
+    let mut routes = RouteTable::default();
+    let mut found = Vec::new();
     let mut gport = 0u32;
     for (m, model) in f.models.iter().enumerate() {
         out_base.push(gport);
         for p in 0..model.output_ports().len() as u32 {
-            route_start.push(routes.len() as u32);
-            walk(f.atomic_out_base[m] + p, &mut routes)?;
+            found.clear();
+            walk(f.atomic_out_base[m] + p, &mut found)?;
+            routes.push_port(&found);
             gport += 1;
         }
     }
     out_base.push(gport);
-    route_start.push(routes.len() as u32);
 
     let root = &f.coupled[0];
-    let mut root_in_start = Vec::with_capacity(root.inputs.len() + 1);
-    let mut root_in_routes = Vec::new();
+    let mut root_in_routes = RouteTable::default();
     for p in 0..root.inputs.len() as u32 {
-        root_in_start.push(root_in_routes.len() as u32);
-        walk(root.in_base + p, &mut root_in_routes)?;
+        found.clear();
+        walk(root.in_base + p, &mut found)?;
+        root_in_routes.push_port(&found);
     }
-    root_in_start.push(root_in_routes.len() as u32);
 
     let mut coupled = std::mem::take(&mut f.coupled);
     let root_inputs = std::mem::take(&mut coupled[0].inputs);
@@ -530,11 +565,9 @@ pub(crate) fn flatten<M: Message>(root: Coupled<M>) -> Result<Flat<M>, BuildErro
         models: f.models,
         tree: f.tree,
         out_base,
-        route_start,
         routes,
         root_inputs,
         root_outputs,
-        root_in_start,
         root_in_routes,
     })
 }

@@ -23,7 +23,7 @@ use tracing::{debug, trace, Level};
 use super::atomic::{Atomic, Bag, Message, Outbox};
 use super::coupled::Coupled;
 use super::error::{did_you_mean, BuildError, RunError};
-use super::flatten::{flatten, Dest, Tree, ROOT};
+use super::flatten::{flatten, Dest, RouteTable, Tree};
 use super::observer::{ModelId, Observer, ObserverId, Receiver, Sender, Transition};
 use super::port::{InPort, OutPort, PortDecl};
 use super::scheduler::Scheduler;
@@ -67,17 +67,22 @@ pub struct RootOutputEvent<M> {
     pub value: M,
 }
 
+/// Which route table a delivery uses.
+#[derive(Clone, Copy)]
+enum Table {
+    Models,
+    RootInputs,
+}
+
 /// A flattened, runnable model; see the module docs for the step semantics.
 pub struct Simulation<M: Message> {
     models: Vec<Box<dyn Atomic<Msg = M>>>,
     tree: Tree,
     out_base: Vec<u32>,
-    route_start: Vec<u32>,
-    routes: Vec<Dest>,
+    routes: RouteTable,
     root_inputs: Vec<PortDecl>,
     root_outputs: Vec<PortDecl>,
-    root_in_start: Vec<u32>,
-    root_in_routes: Vec<Dest>,
+    root_in_routes: RouteTable,
 
     tl: Vec<Time>,
     tn: Vec<Time>,
@@ -117,11 +122,9 @@ impl<M: Message> Simulation<M> {
             models: f.models,
             tree: f.tree,
             out_base: f.out_base,
-            route_start: f.route_start,
             routes: f.routes,
             root_inputs: f.root_inputs,
             root_outputs: f.root_outputs,
-            root_in_start: f.root_in_start,
             root_in_routes: f.root_in_routes,
             now_list: Vec::new(),
             now_time: Time::ZERO,
@@ -286,38 +289,27 @@ impl<M: Message> Simulation<M> {
         let mut v = Vec::new();
         for (p, decl) in self.models[m].output_ports().iter().enumerate() {
             let g = self.out_base[m] as usize + p;
-            let r = &self.routes[self.route_start[g] as usize..self.route_start[g + 1] as usize];
-            v.push((
-                decl.name.to_string(),
-                r.iter().map(|d| self.dest_label(*d)).collect(),
-            ));
+            v.push((decl.name.to_string(), self.labels(&self.routes, g)));
         }
         v
     }
     /// Receivers of a root input port, as `"path.port"`.
     pub fn routes_of_input(&self, port: RootInput) -> Vec<String> {
-        let p = port.0 as usize;
-        self.root_in_routes[self.root_in_start[p] as usize..self.root_in_start[p + 1] as usize]
+        self.labels(&self.root_in_routes, port.0 as usize)
+    }
+    fn labels(&self, table: &RouteTable, p: usize) -> Vec<String> {
+        let mut v: Vec<String> = table
+            .dests(p)
             .iter()
-            .map(|d| self.dest_label(*d))
-            .collect()
+            .map(|d| {
+                let m = d.model as usize;
+                format!("{}.{}", self.tree.atomic_path(d.model), self.models[m].input_ports()[d.port as usize].name)
+            })
+            .collect();
+        let root = &self.tree.coupled_name[0];
+        v.extend(table.root_ports(p).iter().map(|&q| format!("{root}.{}", self.root_outputs[q as usize].name)));
+        v
     }
-    fn dest_label(&self, d: Dest) -> String {
-        if d.model == ROOT {
-            format!(
-                "{}.{}",
-                self.tree.coupled_name[0], self.root_outputs[d.port as usize].name
-            )
-        } else {
-            let m = d.model as usize;
-            format!(
-                "{}.{}",
-                self.tree.atomic_path(m as u32),
-                self.models[m].input_ports()[d.port as usize].name
-            )
-        }
-    }
-
     // ---- control ------------------------------------------------------------------------------
 
     /// Schedule `msg` to arrive on root input `port` at `t` (not before the current time).
@@ -414,41 +406,66 @@ impl<M: Message> Simulation<M> {
         }
     }
 
+    /// Deliver `msg` from source port `p` of `table` to every receiver. The common case (no
+    /// observer, no trace) is a tight loop over precomputed indices: one bag push per receiver.
     #[inline]
-    fn deliver(&mut self, t: Time, dest: Dest, msg: M, hooks: bool, from: Sender) {
-        if dest.model == ROOT {
-            self.stats.outputs += 1;
-            if hooks {
-                self.hook_message(t, from, Receiver::RootOutput(dest.port), &msg);
+    fn deliver(&mut self, t: Time, which: Table, p: usize, msg: M, hooks: bool, from: Sender) {
+        let table = match which {
+            Table::Models => &self.routes,
+            Table::RootInputs => &self.root_in_routes,
+        };
+        let roots = table.root_ports(p);
+        if !roots.is_empty() {
+            self.stats.outputs += roots.len() as u64;
+            for &q in roots {
+                if hooks {
+                    for o in &mut self.observers {
+                        o.on_message(t, from, Receiver::RootOutput(q), &msg);
+                    }
+                }
+                if self.record_outputs {
+                    self.outputs.push(RootOutputEvent { time: t, port: q, value: msg.clone() });
+                }
             }
-            if self.record_outputs {
-                self.outputs.push(RootOutputEvent {
-                    time: t,
-                    port: dest.port,
-                    value: msg,
-                });
+            if hooks && tracing::enabled!(target: TRACE_TARGET, Level::TRACE) {
+                for &q in roots {
+                    self.trace_message(t, from, Receiver::RootOutput(q), &msg);
+                }
             }
-            return;
         }
-        let m = dest.model as usize;
-        self.stats.messages += 1;
+        let dests = table.dests(p);
+        let Some((last, rest)) = dests.split_last() else { return };
+        self.stats.messages += dests.len() as u64;
         if hooks {
-            self.hook_message(
-                t,
-                from,
-                Receiver::Model(ModelId(dest.model), InPort(dest.port)),
-                &msg,
-            );
+            for d in dests {
+                let to = Receiver::Model(ModelId(d.model), InPort(d.port));
+                for o in &mut self.observers {
+                    o.on_message(t, from, to, &msg);
+                }
+            }
+            if tracing::enabled!(target: TRACE_TARGET, Level::TRACE) {
+                for d in dests {
+                    self.trace_message(t, from, Receiver::Model(ModelId(d.model), InPort(d.port)), &msg);
+                }
+            }
         }
-        let bag = &mut self.bags[m];
-        if bag.is_empty() && self.tn[m] != t {
-            self.touched.push(dest.model);
+        let (bags, tn, touched) = (&mut self.bags, &self.tn, &mut self.touched);
+        let mut put = |d: &Dest, msg: M| {
+            let m = d.model as usize;
+            let bag = &mut bags[m];
+            if bag.is_empty() && tn[m] != t {
+                touched.push(d.model);
+            }
+            bag.push((InPort(d.port), msg));
+        };
+        for d in rest {
+            put(d, msg.clone());
         }
-        bag.push((InPort(dest.port), msg));
+        put(last, msg);
     }
 
-    fn hook_message(&mut self, t: Time, from: Sender, to: Receiver, msg: &M) {
-        if tracing::enabled!(target: TRACE_TARGET, Level::TRACE) {
+    fn trace_message(&self, t: Time, from: Sender, to: Receiver, msg: &M) {
+        {
             let (sender, port) = match from {
                 Sender::Model(m, p) => (
                     self.tree.atomic_path(m.0),
@@ -475,9 +492,6 @@ impl<M: Message> Simulation<M> {
                 ),
             };
             trace!(target: TRACE_TARGET, t = t.as_secs(), sender = %sender, port = %port, receiver = %receiver, value = ?msg, "message");
-        }
-        for o in &mut self.observers {
-            o.on_message(t, from, to, msg);
         }
     }
 
@@ -541,14 +555,7 @@ impl<M: Message> Simulation<M> {
                 break;
             }
             let (port, msg) = entry.remove();
-            let (a, b) = (
-                self.root_in_start[port as usize] as usize,
-                self.root_in_start[port as usize + 1] as usize,
-            );
-            for k in a..b {
-                let d = self.root_in_routes[k];
-                self.deliver(t, d, msg.clone(), hooks, Sender::Injection(port));
-            }
+            self.deliver(t, Table::RootInputs, port as usize, msg, hooks, Sender::Injection(port));
         }
 
         // Outputs of imminent models, routed to bags.
@@ -565,20 +572,7 @@ impl<M: Message> Simulation<M> {
                     break;
                 }
                 let g = (base + port.0) as usize;
-                let (a, b) = (
-                    self.route_start[g] as usize,
-                    self.route_start[g + 1] as usize,
-                );
-                if a == b {
-                    continue;
-                }
-                let from = Sender::Model(ModelId(m), port);
-                for k in a..b - 1 {
-                    let d = self.routes[k];
-                    self.deliver(t, d, msg.clone(), hooks, from);
-                }
-                let d = self.routes[b - 1];
-                self.deliver(t, d, msg, hooks, from);
+                self.deliver(t, Table::Models, g, msg, hooks, Sender::Model(ModelId(m), port));
             }
             if let Some(port) = bad_port {
                 outbuf.clear();
