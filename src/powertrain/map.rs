@@ -1,0 +1,607 @@
+//! Lookup tables: efficiency maps over load fraction, 1-D tables and 2-D bilinear tables.
+//!
+//! All tables are validated when they are built (and when they are deserialised, through
+//! `#[serde(try_from = ...)]`, so a RON loader reports the error at the table's position) and
+//! **clamp** outside their grid: a query below the first grid point returns the first value,
+//! above the last returns the last (FASTSim's `Extrapolate::Clamp`). A NaN query returns NaN.
+//!
+//! ```
+//! use evdevs::powertrain::map::{EfficiencyMap, Table1D};
+//!
+//! // RON forms: `Constant(0.95)` or `Map(x: [0.0, 0.5, 1.0], eff: [0.80, 0.95, 0.90])`.
+//! let motor: EfficiencyMap = ron::from_str("Map(x: [0.0, 0.5, 1.0], eff: [0.80, 0.95, 0.90])")?;
+//! assert_eq!(motor.eval(0.25), 0.875);
+//! assert_eq!(motor.eval(-1.0), 0.80); // clamped
+//! assert!(ron::from_str::<EfficiencyMap>("Constant(1.5)").is_err());
+//!
+//! let ocv = Table1D::new(vec![0.0, 1.0], vec![3.0, 4.2])?; // OCV(SOC) \[V\]
+//! assert!((ocv.eval(0.5) - 3.6).abs() < 1e-12);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+use serde::{Deserialize, Serialize};
+
+/// Why a table could not be built. Locations read like `x[3]` or `values[2][1]`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum MapError {
+    /// A grid has fewer than two points.
+    #[error("{axis}: a table needs at least 2 points, found {len}")]
+    TooFewPoints {
+        /// The grid (`x`, `y`, …).
+        axis: String,
+        /// Its length.
+        len: usize,
+    },
+    /// Two arrays that must have the same length do not.
+    #[error("{axis} has {len} values but {expected_axis} has {expected}")]
+    LengthMismatch {
+        /// The array of the wrong length.
+        axis: String,
+        /// Its length.
+        len: usize,
+        /// The array it must match.
+        expected_axis: String,
+        /// The required length.
+        expected: usize,
+    },
+    /// A value is NaN or infinite.
+    #[error("{at} = {value} is not finite")]
+    NotFinite {
+        /// Location, e.g. `eff[2]`.
+        at: String,
+        /// The value.
+        value: f64,
+    },
+    /// A grid is not strictly increasing.
+    #[error("grid must be strictly increasing: {at} = {value} does not exceed the previous point {previous}")]
+    NotIncreasing {
+        /// Location of the offending point.
+        at: String,
+        /// Its value.
+        value: f64,
+        /// The point before it.
+        previous: f64,
+    },
+    /// An efficiency is outside (0, 1].
+    #[error("{at} = {value}: an efficiency must be in (0, 1]")]
+    EfficiencyOutOfRange {
+        /// Location, e.g. `eff[0]` or `Constant`.
+        at: String,
+        /// The value.
+        value: f64,
+    },
+}
+
+fn check_finite(axis: &str, v: &[f64]) -> Result<(), MapError> {
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(i) => Err(MapError::NotFinite {
+            at: format!("{axis}[{i}]"),
+            value: v[i],
+        }),
+        None => Ok(()),
+    }
+}
+
+/// A grid must have ≥ 2 finite, strictly increasing points.
+fn check_grid(axis: &str, g: &[f64]) -> Result<(), MapError> {
+    if g.len() < 2 {
+        return Err(MapError::TooFewPoints {
+            axis: axis.into(),
+            len: g.len(),
+        });
+    }
+    check_finite(axis, g)?;
+    match g.windows(2).position(|w| w[1] <= w[0]) {
+        Some(i) => Err(MapError::NotIncreasing {
+            at: format!("{axis}[{}]", i + 1),
+            value: g[i + 1],
+            previous: g[i],
+        }),
+        None => Ok(()),
+    }
+}
+
+fn check_len(axis: &str, len: usize, expected_axis: &str, expected: usize) -> Result<(), MapError> {
+    if len == expected {
+        Ok(())
+    } else {
+        Err(MapError::LengthMismatch {
+            axis: axis.into(),
+            len,
+            expected_axis: expected_axis.into(),
+            expected,
+        })
+    }
+}
+
+fn check_efficiency(at: impl FnOnce() -> String, value: f64) -> Result<(), MapError> {
+    if value > 0.0 && value <= 1.0 {
+        Ok(())
+    } else {
+        Err(MapError::EfficiencyOutOfRange { at: at(), value })
+    }
+}
+
+/// Segment index `i` and weight `w ∈ [0, 1]` such that `x ≈ (1 − w)·g[i] + w·g[i+1]`,
+/// clamped to the grid. `g` is a valid grid (≥ 2 points, increasing); `x` is not NaN.
+fn bracket(g: &[f64], x: f64) -> (usize, f64) {
+    let n = g.len();
+    if x <= g[0] {
+        (0, 0.0)
+    } else if x >= g[n - 1] {
+        (n - 2, 1.0)
+    } else {
+        // First index with g[i] > x; 1 ≤ i ≤ n − 1 here.
+        let i = g.partition_point(|&gi| gi <= x);
+        (i - 1, (x - g[i - 1]) / (g[i] - g[i - 1]))
+    }
+}
+
+/// Linear interpolation of `(xs, ys)` at `x`, clamped at both ends; NaN for a NaN `x`.
+/// `xs` must be a valid grid and `ys.len() == xs.len()` (not checked in release builds).
+pub(crate) fn interp_clamped(xs: &[f64], ys: &[f64], x: f64) -> f64 {
+    debug_assert!(xs.len() >= 2 && xs.len() == ys.len());
+    if x.is_nan() {
+        return f64::NAN;
+    }
+    let (i, w) = bracket(xs, x);
+    (1.0 - w) * ys[i] + w * ys[i + 1]
+}
+
+/// Serde form of [`Table1D`]: `(x: [...], y: [...])`.
+#[derive(Serialize, Deserialize)]
+#[serde(rename = "Table1D", deny_unknown_fields)]
+struct Table1DSpec {
+    x: Vec<f64>,
+    y: Vec<f64>,
+}
+
+/// A piecewise-linear function `y(x)` (e.g. open-circuit voltage \[V\] over SOC [-]), clamped
+/// outside `[x₀, xₙ]`. Invariants: ≥ 2 points, `x` finite and strictly increasing, `y` finite
+/// and of the same length. RON: `(x: [0.0, 1.0], y: [3.0, 4.2])`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "Table1DSpec", into = "Table1DSpec")]
+pub struct Table1D {
+    x: Vec<f64>,
+    y: Vec<f64>,
+}
+
+impl Table1D {
+    /// Builds and validates a table from its grid `x` and values `y` (any unit).
+    pub fn new(x: Vec<f64>, y: Vec<f64>) -> Result<Self, MapError> {
+        Self::with_names(x, y, "x", "y")
+    }
+
+    fn with_names(x: Vec<f64>, y: Vec<f64>, xn: &str, yn: &str) -> Result<Self, MapError> {
+        check_grid(xn, &x)?;
+        check_len(yn, y.len(), xn, x.len())?;
+        check_finite(yn, &y)?;
+        Ok(Table1D { x, y })
+    }
+
+    /// The value at `x`, linearly interpolated, clamped at the ends.
+    pub fn eval(&self, x: f64) -> f64 {
+        interp_clamped(&self.x, &self.y, x)
+    }
+
+    /// The grid points (strictly increasing).
+    pub fn x(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// The values at the grid points.
+    pub fn y(&self) -> &[f64] {
+        &self.y
+    }
+}
+
+impl TryFrom<Table1DSpec> for Table1D {
+    type Error = MapError;
+    fn try_from(s: Table1DSpec) -> Result<Self, MapError> {
+        Table1D::new(s.x, s.y)
+    }
+}
+
+impl From<Table1D> for Table1DSpec {
+    fn from(t: Table1D) -> Self {
+        Table1DSpec { x: t.x, y: t.y }
+    }
+}
+
+/// Serde form of [`EfficiencyMap`]: `Constant(0.95)` or `Map(x: [...], eff: [...])`.
+#[derive(Serialize, Deserialize)]
+#[serde(rename = "EfficiencyMap", deny_unknown_fields)]
+enum EfficiencyMapSpec {
+    Constant(f64),
+    Map { x: Vec<f64>, eff: Vec<f64> },
+}
+
+/// An efficiency η ∈ (0, 1] that is either constant or a piecewise-linear function of the load
+/// fraction `x` (FASTSim convention: `x = P_out / P_max`, nominally in `[0, 1]`; the grid may
+/// extend beyond, and queries outside the grid clamp, so with a grid starting at 0 a negative
+/// (regenerating) fraction gets the efficiency at zero load, as in FASTSim 3.1).
+///
+/// RON: `Constant(0.95)` or `Map(x: [0.0, 0.5, 1.0], eff: [0.80, 0.95, 0.90])`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "EfficiencyMapSpec", into = "EfficiencyMapSpec")]
+pub struct EfficiencyMap(Eff);
+
+#[derive(Clone, Debug, PartialEq)]
+enum Eff {
+    Constant(f64),
+    Map(Table1D),
+}
+
+impl EfficiencyMap {
+    /// A constant efficiency `eta` [-], which must be in (0, 1].
+    pub fn constant(eta: f64) -> Result<Self, MapError> {
+        check_efficiency(|| "Constant".into(), eta)?;
+        Ok(EfficiencyMap(Eff::Constant(eta)))
+    }
+
+    /// A map from load fraction `x` [-] (≥ 2 points, strictly increasing, finite) to
+    /// efficiency `eff` [-] (each in (0, 1]).
+    pub fn map(x: Vec<f64>, eff: Vec<f64>) -> Result<Self, MapError> {
+        let t = Table1D::with_names(x, eff, "x", "eff")?;
+        for (i, &e) in t.y.iter().enumerate() {
+            check_efficiency(|| format!("eff[{i}]"), e)?;
+        }
+        Ok(EfficiencyMap(Eff::Map(t)))
+    }
+
+    /// Efficiency [-] at load fraction `x` [-] (clamped to the grid; NaN for NaN).
+    pub fn eval(&self, x: f64) -> f64 {
+        match &self.0 {
+            Eff::Constant(e) => *e,
+            Eff::Map(t) => t.eval(x),
+        }
+    }
+
+    /// The value if the map is constant.
+    pub fn as_constant(&self) -> Option<f64> {
+        match self.0 {
+            Eff::Constant(e) => Some(e),
+            Eff::Map(_) => None,
+        }
+    }
+
+    /// The table (`x` = load fraction, `y` = efficiency) if the map is not constant.
+    pub fn as_table(&self) -> Option<&Table1D> {
+        match &self.0 {
+            Eff::Constant(_) => None,
+            Eff::Map(t) => Some(t),
+        }
+    }
+}
+
+impl TryFrom<EfficiencyMapSpec> for EfficiencyMap {
+    type Error = MapError;
+    fn try_from(s: EfficiencyMapSpec) -> Result<Self, MapError> {
+        match s {
+            EfficiencyMapSpec::Constant(e) => EfficiencyMap::constant(e),
+            EfficiencyMapSpec::Map { x, eff } => EfficiencyMap::map(x, eff),
+        }
+    }
+}
+
+impl From<EfficiencyMap> for EfficiencyMapSpec {
+    fn from(m: EfficiencyMap) -> Self {
+        match m.0 {
+            Eff::Constant(e) => EfficiencyMapSpec::Constant(e),
+            Eff::Map(t) => EfficiencyMapSpec::Map { x: t.x, eff: t.y },
+        }
+    }
+}
+
+/// Serde form of [`Table2D`]: `(x: [...], y: [...], values: [[...], ...])`.
+#[derive(Serialize, Deserialize)]
+#[serde(rename = "Table2D", deny_unknown_fields)]
+struct Table2DSpec {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    values: Vec<Vec<f64>>,
+}
+
+/// A bilinear table `z(x, y)` over a rectangular grid, clamped outside it on each axis —
+/// e.g. the Bolt's battery efficiency over C-rate [1/h] × temperature [°C].
+/// `values[i][j]` is the value at `(x[i], y[j])`. Invariants: both grids valid (≥ 2 points,
+/// finite, strictly increasing), `values` is `x.len()` rows of `y.len()` finite numbers.
+/// RON: `(x: [...], y: [...], values: [[...], ...])`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "Table2DSpec", into = "Table2DSpec")]
+pub struct Table2D {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    values: Vec<Vec<f64>>,
+}
+
+impl Table2D {
+    /// Builds and validates a table; `values[i][j]` is the value at `(x[i], y[j])`.
+    pub fn new(x: Vec<f64>, y: Vec<f64>, values: Vec<Vec<f64>>) -> Result<Self, MapError> {
+        check_grid("x", &x)?;
+        check_grid("y", &y)?;
+        check_len("values", values.len(), "x", x.len())?;
+        for (i, row) in values.iter().enumerate() {
+            let name = format!("values[{i}]");
+            check_len(&name, row.len(), "y", y.len())?;
+            check_finite(&name, row)?;
+        }
+        Ok(Table2D { x, y, values })
+    }
+
+    /// Bilinear interpolation at `(x, y)`, each coordinate clamped to its grid; NaN if either
+    /// is NaN.
+    pub fn eval(&self, x: f64, y: f64) -> f64 {
+        if x.is_nan() || y.is_nan() {
+            return f64::NAN;
+        }
+        let (i, u) = bracket(&self.x, x);
+        let (j, w) = bracket(&self.y, y);
+        let (r0, r1) = (&self.values[i], &self.values[i + 1]);
+        (1.0 - u) * ((1.0 - w) * r0[j] + w * r0[j + 1]) + u * ((1.0 - w) * r1[j] + w * r1[j + 1])
+    }
+
+    /// Checks that every value is an efficiency in (0, 1] (for efficiency tables).
+    pub fn check_efficiency(&self) -> Result<(), MapError> {
+        for (i, row) in self.values.iter().enumerate() {
+            for (j, &v) in row.iter().enumerate() {
+                check_efficiency(|| format!("values[{i}][{j}]"), v)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The first-axis grid.
+    pub fn x(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// The second-axis grid.
+    pub fn y(&self) -> &[f64] {
+        &self.y
+    }
+
+    /// The values, `values()[i][j]` at `(x[i], y[j])`.
+    pub fn values(&self) -> &[Vec<f64>] {
+        &self.values
+    }
+}
+
+impl TryFrom<Table2DSpec> for Table2D {
+    type Error = MapError;
+    fn try_from(s: Table2DSpec) -> Result<Self, MapError> {
+        Table2D::new(s.x, s.y, s.values)
+    }
+}
+
+impl From<Table2D> for Table2DSpec {
+    fn from(t: Table2D) -> Self {
+        Table2DSpec {
+            x: t.x,
+            y: t.y,
+            values: t.values,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    /// Interpolation is a handful of flops: results must match hand values to rounding.
+    const EXACT: f64 = 1e-14;
+    /// Bilinear evaluation vs FASTSim's own 22 °C slice of the Bolt table (printed to 16 digits).
+    const FASTSIM_SLICE_TOL: f64 = 1e-12;
+
+    fn bolt() -> serde_json::Value {
+        let p = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/data/vehicles/bev_2020_chevrolet_bolt.json"
+        );
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    }
+
+    fn floats(v: &serde_json::Value) -> Vec<f64> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    }
+
+    #[test]
+    fn table1d_interpolates_and_clamps() {
+        let t = Table1D::new(vec![0.0, 1.0, 3.0], vec![10.0, 20.0, 0.0]).unwrap();
+        assert_eq!(t.eval(0.0), 10.0);
+        assert_eq!(t.eval(1.0), 20.0);
+        assert_eq!(t.eval(3.0), 0.0);
+        assert_relative_eq!(t.eval(0.25), 12.5, max_relative = EXACT);
+        assert_relative_eq!(t.eval(2.0), 10.0, max_relative = EXACT);
+        assert_eq!(t.eval(-5.0), 10.0);
+        assert_eq!(t.eval(1e9), 0.0);
+        assert_eq!(t.eval(f64::INFINITY), 0.0);
+        assert!(t.eval(f64::NAN).is_nan());
+    }
+
+    #[test]
+    fn table1d_validation() {
+        use MapError::*;
+        let e = |x: Vec<f64>, y: Vec<f64>| Table1D::new(x, y).unwrap_err();
+        assert!(matches!(
+            e(vec![0.0], vec![1.0]),
+            TooFewPoints { len: 1, .. }
+        ));
+        assert!(matches!(e(vec![], vec![]), TooFewPoints { len: 0, .. }));
+        assert!(matches!(
+            e(vec![0.0, 1.0], vec![1.0]),
+            LengthMismatch {
+                len: 1,
+                expected: 2,
+                ..
+            }
+        ));
+        let err = e(vec![0.0, 1.0, 1.0], vec![1.0; 3]);
+        assert_eq!(
+            err,
+            NotIncreasing {
+                at: "x[2]".into(),
+                value: 1.0,
+                previous: 1.0
+            }
+        );
+        assert!(err.to_string().contains("x[2] = 1"), "{err}");
+        assert!(
+            matches!(e(vec![0.0, f64::NAN], vec![1.0; 2]), NotFinite { at, .. } if at == "x[1]")
+        );
+        assert!(
+            matches!(e(vec![0.0, 1.0], vec![1.0, f64::INFINITY]), NotFinite { at, .. } if at == "y[1]")
+        );
+        // y is unrestricted otherwise.
+        assert!(Table1D::new(vec![0.0, 1.0], vec![-3.0, 400.0]).is_ok());
+    }
+
+    #[test]
+    fn efficiency_map_eval_and_validation() {
+        let c = EfficiencyMap::constant(0.95).unwrap();
+        assert_eq!(c.eval(0.3), 0.95);
+        assert_eq!(c.as_constant(), Some(0.95));
+        assert!(c.as_table().is_none());
+        let m = EfficiencyMap::map(vec![0.0, 0.5, 1.0], vec![0.8, 0.95, 0.9]).unwrap();
+        assert_relative_eq!(m.eval(0.75), 0.925, max_relative = EXACT);
+        assert_eq!(m.eval(-0.2), 0.8);
+        assert_eq!(m.eval(2.0), 0.9);
+        assert!(m.as_constant().is_none());
+        for bad in [0.0, -0.1, 1.0001, f64::NAN, f64::INFINITY] {
+            assert!(matches!(
+                EfficiencyMap::constant(bad),
+                Err(MapError::EfficiencyOutOfRange { .. })
+            ));
+        }
+        assert!(EfficiencyMap::constant(1.0).is_ok());
+        let err = EfficiencyMap::map(vec![0.0, 1.0], vec![0.9, 0.0]).unwrap_err();
+        assert_eq!(
+            err,
+            MapError::EfficiencyOutOfRange {
+                at: "eff[1]".into(),
+                value: 0.0
+            }
+        );
+        assert!(matches!(
+            EfficiencyMap::map(vec![0.0], vec![0.9]),
+            Err(MapError::TooFewPoints { .. })
+        ));
+        assert!(matches!(
+            EfficiencyMap::map(vec![0.0, 1.0], vec![0.9]),
+            Err(MapError::LengthMismatch { ref axis, .. }) if axis == "eff"
+        ));
+        assert!(matches!(
+            EfficiencyMap::map(vec![1.0, 0.0], vec![0.9, 0.9]),
+            Err(MapError::NotIncreasing { .. })
+        ));
+    }
+
+    #[test]
+    fn ron_forms_are_validated_with_position() {
+        let m: EfficiencyMap = ron::from_str("Constant(0.95)").unwrap();
+        assert_eq!(m, EfficiencyMap::constant(0.95).unwrap());
+        let m: EfficiencyMap = ron::from_str("Map(x: [0.0, 1.0], eff: [0.9, 0.8])").unwrap();
+        assert_relative_eq!(m.eval(0.5), 0.85, max_relative = EXACT);
+        // Round trip.
+        let back: EfficiencyMap = ron::from_str(&ron::to_string(&m).unwrap()).unwrap();
+        assert_eq!(back, m);
+
+        let err = ron::from_str::<EfficiencyMap>("Map(\n  x: [0.0, 1.0],\n  eff: [0.9, 1.2],\n)")
+            .unwrap_err();
+        assert!(err.to_string().contains("eff[1] = 1.2"), "{err}");
+        assert!(
+            err.span.end.line >= 3,
+            "span should point into the map: {err}"
+        );
+        let err =
+            ron::from_str::<EfficiencyMap>("Map(x: [0.0, 1.0], eta: [0.9, 0.8])").unwrap_err();
+        assert!(err.to_string().contains("eta"), "{err}");
+
+        let t: Table1D = ron::from_str("(x: [0.0, 1.0], y: [3.0, 4.2])").unwrap();
+        assert_eq!(t.y(), &[3.0, 4.2]);
+        assert!(ron::from_str::<Table1D>("(x: [0.0, 0.0], y: [3.0, 4.2])").is_err());
+        let t2: Table2D =
+            ron::from_str("(x: [0, 1], y: [0, 1], values: [[0, 1], [2, 3]])").unwrap();
+        assert_relative_eq!(t2.eval(0.5, 0.5), 1.5, max_relative = EXACT);
+        assert!(ron::from_str::<Table2D>("(x: [0, 1], y: [0, 1], values: [[0, 1]])").is_err());
+    }
+
+    #[test]
+    fn table2d_bilinear_clamped_and_validated() {
+        // z = 1 + 2x + 3y + 4xy is reproduced exactly by bilinear interpolation.
+        let f = |x: f64, y: f64| 1.0 + 2.0 * x + 3.0 * y + 4.0 * x * y;
+        let (xs, ys) = (vec![0.0, 1.0, 3.0], vec![-1.0, 2.0]);
+        let vals = xs
+            .iter()
+            .map(|&x| ys.iter().map(|&y| f(x, y)).collect())
+            .collect();
+        let t = Table2D::new(xs, ys, vals).unwrap();
+        for (x, y) in [(0.5, 0.0), (2.0, 1.5), (1.0, -1.0), (3.0, 2.0), (0.1, 1.9)] {
+            assert_relative_eq!(t.eval(x, y), f(x, y), max_relative = EXACT);
+        }
+        assert_relative_eq!(t.eval(-9.0, 9.0), f(0.0, 2.0), max_relative = EXACT);
+        assert_relative_eq!(t.eval(9.0, -9.0), f(3.0, -1.0), max_relative = EXACT);
+        assert!(t.eval(f64::NAN, 0.0).is_nan());
+        assert!(t.check_efficiency().is_err());
+
+        let err = Table2D::new(
+            vec![0.0, 1.0],
+            vec![0.0, 1.0],
+            vec![vec![0.0, 1.0], vec![1.0]],
+        );
+        assert!(matches!(err, Err(MapError::LengthMismatch { axis, .. }) if axis == "values[1]"));
+        let err = Table2D::new(vec![0.0, 1.0], vec![0.0, 1.0], vec![vec![0.0, 1.0]]);
+        assert!(matches!(err, Err(MapError::LengthMismatch { axis, .. }) if axis == "values"));
+        let err = Table2D::new(vec![0.0, 1.0], vec![0.0], vec![vec![0.0], vec![1.0]]);
+        assert!(matches!(err, Err(MapError::TooFewPoints { axis, .. }) if axis == "y"));
+        let err = Table2D::new(
+            vec![0.0, 1.0],
+            vec![0.0, 1.0],
+            vec![vec![0.0, 1.0], vec![1.0, f64::NAN]],
+        );
+        assert!(matches!(err, Err(MapError::NotFinite { at, .. }) if at == "values[1][1]"));
+    }
+
+    /// The Bolt battery table (C-rate × °C) evaluated at 22 °C reproduces FASTSim's own
+    /// `eff_vs_crate_at_22C` slice, and the Bolt motor map gives FASTSim's peak and zero-load
+    /// (regen) efficiencies.
+    #[test]
+    fn bolt_tables_match_fastsim() {
+        let v = bolt();
+        let em = &v["battery"]["eff_model"];
+        let grid = em["grid"].as_array().unwrap();
+        let values = em["values_[crate][temp]"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(floats)
+            .collect();
+        let t = Table2D::new(floats(&grid[0]), floats(&grid[1]), values).unwrap();
+        t.check_efficiency().unwrap();
+        let slice = &em["eff_vs_crate_at_22C"];
+        for (c, e) in floats(&slice["crate"])
+            .into_iter()
+            .zip(floats(&slice["eff"]))
+        {
+            assert_relative_eq!(t.eval(c, 22.0), e, max_relative = FASTSIM_SLICE_TOL);
+        }
+
+        let m = &v["motor"];
+        let map = &m["eff_vs_mech_output_power_fraction"];
+        let motor =
+            EfficiencyMap::map(floats(&map["power_fraction"]), floats(&map["eff"])).unwrap();
+        let peak_at = m["at_power_fraction"].as_f64().unwrap();
+        assert_relative_eq!(
+            motor.eval(peak_at),
+            m["peak_eff"].as_f64().unwrap(),
+            max_relative = EXACT
+        );
+        assert_eq!(motor.eval(-0.3), m["eff_at_zero_power"].as_f64().unwrap());
+    }
+}

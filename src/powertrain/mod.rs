@@ -1,0 +1,16 @@
+//! Powertrain building blocks.
+//!
+//! * [`map`]: validated lookup tables — [`EfficiencyMap`] (constant or piecewise-linear over
+//!   load fraction), [`Table1D`] (e.g. OCV(SOC)) and the bilinear [`Table2D`] (e.g. battery
+//!   efficiency over C-rate × temperature).
+//! * [`road_load`]: longitudinal dynamics — aero, rolling and grade forces, `dv/dt`, the
+//!   traction limit and the closed-form coast-down, with the [`RoadLoad`] parameter set.
+//!
+//! The blocks (Driver, Road, Controller, FuelTank, Engine, Generator, Battery, Inverter, Motor,
+//! Wheels; DESIGN §4) build on these, one module per block.
+
+pub mod map;
+pub mod road_load;
+
+pub use map::{EfficiencyMap, MapError, Table1D, Table2D};
+pub use road_load::{CoastDown, DriveType, RoadLoad, RoadLoadError, RotatingMass, Traction};

@@ -1,0 +1,693 @@
+//! Longitudinal vehicle dynamics: road-load forces, the speed derivative, the traction limit
+//! and the closed-form coast-down.
+//!
+//! Sign convention: forces are along the direction of travel, resistances positive when they
+//! oppose motion; `θ` is the road angle \[rad\], positive uphill, `θ = atan(grade)` with grade
+//! = rise/run. DESIGN §4 (replacing the paper's eq. 6):
+//!
+//! ```text
+//! m_eff·dv/dt = F_trac − ½·ρ·C_d·A·v² − m·g·C_rr·cos θ − m·g·sin θ − F_brake,   m_eff = m + m_rot
+//! ```
+//!
+//! ```
+//! use evdevs::powertrain::road_load::{RoadLoad, grade_angle};
+//!
+//! let rl: RoadLoad = ron::from_str(
+//!     "(mass_kg: 1500.0, drag_coef: 0.3, frontal_area_m2: 2.2, rolling_coef: 0.008,
+//!       rotating_mass: Wheels(inertia_kg_m2: 0.8, count: 4, radius_m: 0.32))",
+//! )?;
+//! rl.validate()?;
+//! let theta = grade_angle(0.02); // 2 % uphill
+//! let a = rl.dv_dt(2000.0, 0.0, 20.0, theta); // [m/s²]
+//! assert!(a > 0.0 && a < 2000.0 / 1500.0);
+//! let coast = rl.coast_down(30.0)?;
+//! assert!(coast.speed_at(coast.stop_time_s()).abs() < 1e-9);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+use serde::{Deserialize, Serialize};
+
+/// Standard gravity [m/s²], the default for [`RoadLoad::g_mps2`] (FASTSim uses 9.8).
+pub const STANDARD_GRAVITY_MPS2: f64 = 9.80665;
+/// Default air density [kg/m³] for [`RoadLoad::air_density_kg_m3`] (FASTSim's drag power uses
+/// 1.1728, the density at 180 m and 22 °C).
+pub const DEFAULT_AIR_DENSITY_KG_M3: f64 = 1.2;
+
+/// An invalid road-load parameter. `field` is the RON field path (`traction.wheelbase_m`).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum RoadLoadError {
+    /// A parameter violates its requirement.
+    #[error("{field} = {value}: {requirement}")]
+    Invalid {
+        /// The parameter's field path.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must satisfy.
+        requirement: &'static str,
+    },
+}
+
+fn require(
+    field: &'static str,
+    value: f64,
+    ok: bool,
+    requirement: &'static str,
+) -> Result<(), RoadLoadError> {
+    if ok && value.is_finite() {
+        Ok(())
+    } else {
+        Err(RoadLoadError::Invalid {
+            field,
+            value,
+            requirement,
+        })
+    }
+}
+
+fn positive(field: &'static str, v: f64) -> Result<(), RoadLoadError> {
+    require(field, v, v > 0.0, "must be finite and > 0")
+}
+
+fn non_negative(field: &'static str, v: f64) -> Result<(), RoadLoadError> {
+    require(field, v, v >= 0.0, "must be finite and ≥ 0")
+}
+
+/// Which axle is driven; sets the sign `s` of the weight transfer in the traction limit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum DriveType {
+    /// Front-wheel drive: acceleration unloads the driven axle (`s = +1`).
+    #[serde(rename = "FWD")]
+    Fwd,
+    /// Rear-wheel drive: acceleration loads the driven axle (`s = −1`).
+    #[serde(rename = "RWD")]
+    Rwd,
+    /// All-wheel drive: no net transfer (`s = 0`; use `drive_axle_weight_frac = 1`).
+    #[serde(rename = "AWD")]
+    Awd,
+}
+
+impl DriveType {
+    /// The weight-transfer sign `s` [-]: +1 FWD, −1 RWD, 0 AWD.
+    pub fn transfer_sign(self) -> f64 {
+        match self {
+            DriveType::Fwd => 1.0,
+            DriveType::Rwd => -1.0,
+            DriveType::Awd => 0.0,
+        }
+    }
+}
+
+/// Tyre–road traction limit parameters (FASTSim's chassis model).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Traction {
+    /// Tyre–road friction coefficient μ [-], > 0.
+    pub friction_coef: f64,
+    /// Static fraction of the vehicle weight on the driven axle(s) [-], in (0, 1].
+    pub drive_axle_weight_frac: f64,
+    /// Height of the centre of gravity \[m\], ≥ 0.
+    pub cg_height_m: f64,
+    /// Wheelbase \[m\], > 0.
+    pub wheelbase_m: f64,
+    /// Driven axle(s): `FWD`, `RWD` or `AWD`.
+    pub drive: DriveType,
+}
+
+/// Rotating inertia of wheels and driveline, as an equivalent translating mass.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum RotatingMass {
+    /// Equivalent mass directly \[kg\], ≥ 0. RON: `Equivalent(31.2)`.
+    Equivalent(f64),
+    /// From the wheels: `m_eq = count·J/r²`. RON: `Wheels(inertia_kg_m2: 0.815, count: 4,
+    /// radius_m: 0.3234)`.
+    Wheels {
+        /// Polar moment of inertia per wheel J [kg·m²], ≥ 0.
+        inertia_kg_m2: f64,
+        /// Number of wheels [-].
+        count: u32,
+        /// Rolling radius r \[m\], > 0.
+        radius_m: f64,
+    },
+}
+
+impl Default for RotatingMass {
+    fn default() -> Self {
+        RotatingMass::Equivalent(0.0)
+    }
+}
+
+impl RotatingMass {
+    /// The equivalent translating mass \[kg\].
+    pub fn equivalent_kg(&self) -> f64 {
+        match *self {
+            RotatingMass::Equivalent(m) => m,
+            RotatingMass::Wheels {
+                inertia_kg_m2,
+                count,
+                radius_m,
+            } => f64::from(count) * inertia_kg_m2 / (radius_m * radius_m),
+        }
+    }
+}
+
+fn default_g() -> f64 {
+    STANDARD_GRAVITY_MPS2
+}
+
+fn default_rho() -> f64 {
+    DEFAULT_AIR_DENSITY_KG_M3
+}
+
+/// Road-load parameters of a vehicle. Deserialise with `deny_unknown_fields`, then call
+/// [`RoadLoad::validate`] (the block constructors do).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RoadLoad {
+    /// Vehicle (test) mass m \[kg\], > 0: used for rolling resistance, grade and inertia.
+    pub mass_kg: f64,
+    /// Rotating inertia, added to the inertia only (default none).
+    #[serde(default)]
+    pub rotating_mass: RotatingMass,
+    /// Aerodynamic drag coefficient C_d [-], ≥ 0.
+    pub drag_coef: f64,
+    /// Frontal area A \[m²\], ≥ 0.
+    pub frontal_area_m2: f64,
+    /// Air density ρ [kg/m³], ≥ 0 (default [`DEFAULT_AIR_DENSITY_KG_M3`]).
+    #[serde(default = "default_rho")]
+    pub air_density_kg_m3: f64,
+    /// Rolling-resistance coefficient C_rr [-], ≥ 0.
+    pub rolling_coef: f64,
+    /// Gravitational acceleration g [m/s²], > 0 (default [`STANDARD_GRAVITY_MPS2`]).
+    #[serde(default = "default_g")]
+    pub g_mps2: f64,
+    /// Traction limit; `None` (the default) means unlimited.
+    #[serde(default)]
+    pub traction: Option<Traction>,
+}
+
+/// Road angle θ \[rad\] from grade = rise/run [-]: `θ = atan(grade)`.
+pub fn grade_angle(grade: f64) -> f64 {
+    grade.atan()
+}
+
+/// Aerodynamic drag \[N\] `½·ρ·C_d·A·v·|v|` (opposes the motion for either sign of `v`), with
+/// `rho` [kg/m³], `cd` [-], `area` \[m²\], `v` [m/s].
+pub fn aero_force(rho: f64, cd: f64, area: f64, v: f64) -> f64 {
+    0.5 * rho * cd * area * v * v.abs()
+}
+
+/// Rolling resistance \[N\] `m·g·C_rr·cos θ`, with `m` \[kg\], `g` [m/s²], `crr` [-], `theta` \[rad\].
+pub fn rolling_force(m: f64, g: f64, crr: f64, theta: f64) -> f64 {
+    m * g * crr * theta.cos()
+}
+
+/// Grade resistance \[N\] `m·g·sin θ` (negative downhill), with `m` \[kg\], `g` [m/s²],
+/// `theta` \[rad\].
+pub fn grade_force(m: f64, g: f64, theta: f64) -> f64 {
+    m * g * theta.sin()
+}
+
+/// Maximum acceleration the tyres can transmit [m/s²]:
+/// `a_trac = μ·f_drive·g / (1 + s·h·μ/L)` with `s` from [`DriveType::transfer_sign`]
+/// (FASTSim 3.1 chassis model). `mu` [-], `f_drive` [-], `g` [m/s²], `h` \[m\], `l` \[m\].
+pub fn traction_accel_limit(
+    mu: f64,
+    f_drive: f64,
+    g: f64,
+    h: f64,
+    l: f64,
+    drive: DriveType,
+) -> f64 {
+    mu * f_drive * g / (1.0 + drive.transfer_sign() * h * mu / l)
+}
+
+impl RoadLoad {
+    /// Checks every parameter (finite; mass, g, wheel radius, wheelbase and μ > 0; the rest
+    /// ≥ 0; drive-axle fraction ≤ 1; RWD weight-transfer denominator > 0), naming the field.
+    pub fn validate(&self) -> Result<(), RoadLoadError> {
+        positive("mass_kg", self.mass_kg)?;
+        match self.rotating_mass {
+            RotatingMass::Equivalent(m) => non_negative("rotating_mass", m)?,
+            RotatingMass::Wheels {
+                inertia_kg_m2,
+                radius_m,
+                ..
+            } => {
+                non_negative("rotating_mass.inertia_kg_m2", inertia_kg_m2)?;
+                positive("rotating_mass.radius_m", radius_m)?;
+            }
+        }
+        non_negative("drag_coef", self.drag_coef)?;
+        non_negative("frontal_area_m2", self.frontal_area_m2)?;
+        non_negative("air_density_kg_m3", self.air_density_kg_m3)?;
+        non_negative("rolling_coef", self.rolling_coef)?;
+        positive("g_mps2", self.g_mps2)?;
+        if let Some(t) = &self.traction {
+            positive("traction.friction_coef", t.friction_coef)?;
+            let f = t.drive_axle_weight_frac;
+            require(
+                "traction.drive_axle_weight_frac",
+                f,
+                f > 0.0 && f <= 1.0,
+                "must be in (0, 1]",
+            )?;
+            non_negative("traction.cg_height_m", t.cg_height_m)?;
+            positive("traction.wheelbase_m", t.wheelbase_m)?;
+            let d = 1.0 + t.drive.transfer_sign() * t.cg_height_m * t.friction_coef / t.wheelbase_m;
+            require(
+                "traction.cg_height_m",
+                t.cg_height_m,
+                d > 0.0,
+                "weight transfer 1 − h·μ/L must stay > 0 (RWD)",
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Equivalent mass of the rotating parts \[kg\].
+    pub fn rotating_mass_kg(&self) -> f64 {
+        self.rotating_mass.equivalent_kg()
+    }
+
+    /// Inertial mass `m_eff = m + m_rot` \[kg\].
+    pub fn effective_mass_kg(&self) -> f64 {
+        self.mass_kg + self.rotating_mass_kg()
+    }
+
+    /// Coefficient `b = ½·ρ·C_d·A` [kg/m] of the drag `b·v²`.
+    pub fn drag_factor(&self) -> f64 {
+        0.5 * self.air_density_kg_m3 * self.drag_coef * self.frontal_area_m2
+    }
+
+    /// Aerodynamic drag \[N\] at speed `v` [m/s].
+    pub fn aero_force_n(&self, v: f64) -> f64 {
+        aero_force(
+            self.air_density_kg_m3,
+            self.drag_coef,
+            self.frontal_area_m2,
+            v,
+        )
+    }
+
+    /// Rolling resistance \[N\] at road angle `theta` \[rad\].
+    pub fn rolling_force_n(&self, theta: f64) -> f64 {
+        rolling_force(self.mass_kg, self.g_mps2, self.rolling_coef, theta)
+    }
+
+    /// Grade resistance \[N\] at road angle `theta` \[rad\] (negative downhill).
+    pub fn grade_force_n(&self, theta: f64) -> f64 {
+        grade_force(self.mass_kg, self.g_mps2, theta)
+    }
+
+    /// Net road load \[N\] = aero + rolling + grade at speed `v` [m/s] and angle `theta` \[rad\].
+    pub fn road_load_n(&self, v: f64, theta: f64) -> f64 {
+        self.aero_force_n(v) + self.rolling_force_n(theta) + self.grade_force_n(theta)
+    }
+
+    /// Acceleration dv/dt [m/s²] = `(F_trac − F_aero − F_roll − F_grade − F_brake)/m_eff` for
+    /// tractive force `f_trac` \[N\], brake force `f_brake` [N, ≥ 0], speed `v` [m/s] and road
+    /// angle `theta` \[rad\]. Since v ≥ 0 (DESIGN §4), a vehicle at rest (`v ≤ 0`) whose net
+    /// force is negative is held: the result is then 0 instead of negative. The Wheels block
+    /// should still locate `v = 0` as a state event when decelerating.
+    pub fn dv_dt(&self, f_trac: f64, f_brake: f64, v: f64, theta: f64) -> f64 {
+        let a = (f_trac - self.road_load_n(v, theta) - f_brake) / self.effective_mass_kg();
+        if v <= 0.0 && a < 0.0 {
+            0.0
+        } else {
+            a
+        }
+    }
+
+    /// Traction-limited acceleration [m/s²] (FASTSim: `v(t) ≤ v(t−1) + a_trac·dt`), `None` if
+    /// [`RoadLoad::traction`] is unset.
+    pub fn traction_accel_limit_mps2(&self) -> Option<f64> {
+        self.traction.as_ref().map(|t| {
+            traction_accel_limit(
+                t.friction_coef,
+                t.drive_axle_weight_frac,
+                self.g_mps2,
+                t.cg_height_m,
+                t.wheelbase_m,
+                t.drive,
+            )
+        })
+    }
+
+    /// Maximum tractive force at the tyres \[N\] = `m·a_trac`, `None` if unlimited.
+    pub fn traction_force_limit_n(&self) -> Option<f64> {
+        self.traction_accel_limit_mps2().map(|a| a * self.mass_kg)
+    }
+
+    /// Closed-form coast-down on a flat road from `v0` [m/s] (no traction, no brakes).
+    pub fn coast_down(&self, v0: f64) -> Result<CoastDown, RoadLoadError> {
+        CoastDown::new(
+            self.effective_mass_kg(),
+            self.mass_kg * self.g_mps2 * self.rolling_coef,
+            self.drag_factor(),
+            v0,
+        )
+    }
+}
+
+/// Closed-form coast-down on a flat road: `m_eff·dv/dt = −(a + b·v²)`, `v(0) = v0`.
+/// With `a, b > 0`, `φ₀ = atan(v0·√(b/a))` and `k = √(ab)/m_eff`:
+/// `v(t) = √(a/b)·tan(φ₀ − k·t)` and `x(t) = (m_eff/b)·ln(cos(φ₀ − k·t)/cos φ₀)` until
+/// `t_stop = φ₀/k`; afterwards the vehicle stays at rest. The limits `a = 0` (drag only, never
+/// stops) and `b = 0` (constant deceleration) are handled too.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CoastDown {
+    m_eff: f64,
+    a: f64,
+    b: f64,
+    v0: f64,
+}
+
+impl CoastDown {
+    /// `m_eff` \[kg\] > 0, constant resistance `a` \[N\] ≥ 0, drag factor `b` [kg/m] ≥ 0, initial
+    /// speed `v0` [m/s] ≥ 0.
+    pub fn new(m_eff: f64, a: f64, b: f64, v0: f64) -> Result<Self, RoadLoadError> {
+        positive("m_eff", m_eff)?;
+        non_negative("a", a)?;
+        non_negative("b", b)?;
+        non_negative("v0", v0)?;
+        Ok(CoastDown { m_eff, a, b, v0 })
+    }
+
+    /// Time to standstill \[s\] (∞ when `a = 0` and `v0 > 0`).
+    pub fn stop_time_s(&self) -> f64 {
+        let Self { m_eff, a, b, v0 } = *self;
+        if v0 == 0.0 {
+            0.0
+        } else if a == 0.0 {
+            f64::INFINITY
+        } else if b == 0.0 {
+            m_eff * v0 / a
+        } else {
+            m_eff * (v0 * (b / a).sqrt()).atan() / (a * b).sqrt()
+        }
+    }
+
+    /// Speed [m/s] at time `t` \[s\] ≥ 0 (0 after the stop).
+    pub fn speed_at(&self, t: f64) -> f64 {
+        let Self { m_eff, a, b, v0 } = *self;
+        let t = t.clamp(0.0, self.stop_time_s());
+        if a == 0.0 {
+            v0 / (1.0 + b * v0 * t / m_eff)
+        } else if b == 0.0 {
+            (v0 - a * t / m_eff).max(0.0)
+        } else {
+            let phi = (v0 * (b / a).sqrt()).atan() - t * (a * b).sqrt() / m_eff;
+            ((a / b).sqrt() * phi.tan()).max(0.0)
+        }
+    }
+
+    /// Distance covered \[m\] by time `t` \[s\] ≥ 0 (constant after the stop).
+    pub fn distance_at(&self, t: f64) -> f64 {
+        let Self { m_eff, a, b, v0 } = *self;
+        let t = t.clamp(0.0, self.stop_time_s());
+        if a == 0.0 && b == 0.0 {
+            v0 * t
+        } else if a == 0.0 {
+            (m_eff / b) * (b * v0 * t / m_eff).ln_1p()
+        } else if b == 0.0 {
+            v0 * t - 0.5 * a * t * t / m_eff
+        } else {
+            let phi0 = (v0 * (b / a).sqrt()).atan();
+            let phi = phi0 - t * (a * b).sqrt() / m_eff;
+            (m_eff / b) * (phi.cos() / phi0.cos()).ln()
+        }
+    }
+
+    /// Distance to standstill \[m\] (∞ when `a = 0` and `v0 > 0`): `(m_eff/2b)·ln(1 + b·v0²/a)`.
+    pub fn stop_distance_m(&self) -> f64 {
+        let Self { m_eff, a, b, v0 } = *self;
+        if v0 == 0.0 {
+            0.0
+        } else if a == 0.0 {
+            f64::INFINITY
+        } else if b == 0.0 {
+            0.5 * m_eff * v0 * v0 / a
+        } else {
+            0.5 * (m_eff / b) * (b * v0 * v0 / a).ln_1p()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    /// RK4 with h = 0.01 s on a smooth ODE: global error far below this.
+    const RK4_REL_TOL: f64 = 1e-9;
+    /// Closed forms that are algebraically equal, evaluated two ways.
+    const CLOSED_FORM_TOL: f64 = 1e-12;
+    /// FASTSim prints its time series with 10 significant digits.
+    const FASTSIM_SERIES_TOL: f64 = 1e-8;
+
+    fn data(rel: &str) -> String {
+        std::fs::read_to_string(format!("{}/tests/data/{rel}", env!("CARGO_MANIFEST_DIR"))).unwrap()
+    }
+
+    /// The Bolt's road load, from the FASTSim 3.1.0 parameters in the vehicle JSON.
+    fn bolt() -> RoadLoad {
+        let v: serde_json::Value =
+            serde_json::from_str(&data("vehicles/bev_2020_chevrolet_bolt.json")).unwrap();
+        let c = &v["chassis"];
+        let f = |x: &serde_json::Value| x.as_f64().unwrap();
+        let rl = RoadLoad {
+            mass_kg: f(&v["mass_kg"]),
+            rotating_mass: RotatingMass::Wheels {
+                inertia_kg_m2: f(&c["wheel_inertia_kg_m2_per_wheel"]),
+                count: c["num_wheels"].as_u64().unwrap() as u32,
+                radius_m: f(&c["wheel_radius_m"]),
+            },
+            drag_coef: f(&c["drag_coef"]),
+            frontal_area_m2: f(&c["frontal_area_m2"]),
+            air_density_kg_m3: f(&v["road_load_constants"]["air_density_for_drag_kg_m3"]),
+            rolling_coef: f(&c["wheel_rr_coef"]),
+            g_mps2: f(&v["road_load_constants"]["g_mps2"]),
+            traction: Some(Traction {
+                friction_coef: f(&c["wheel_fric_coef"]),
+                drive_axle_weight_frac: f(&c["drive_axle_weight_frac"]),
+                cg_height_m: f(&c["cg_height_m"]),
+                wheelbase_m: f(&c["wheel_base_m"]),
+                drive: serde_json::from_value(c["drive_type"].clone()).unwrap(),
+            }),
+        };
+        rl.validate().unwrap();
+        assert_relative_eq!(
+            rl.rotating_mass_kg(),
+            f(&c["equiv_rotating_mass_kg"]),
+            max_relative = CLOSED_FORM_TOL
+        );
+        rl
+    }
+
+    #[test]
+    fn bolt_traction_limit() {
+        let rl = bolt();
+        // 0.7·0.59·9.8 / (1 + 0.53·0.7/2.60096) = 3.54216… m/s² (FWD).
+        let expected = 0.7 * 0.59 * 9.8 / (1.0 + 0.53 * 0.7 / 2.60096);
+        let a = rl.traction_accel_limit_mps2().unwrap();
+        assert_relative_eq!(a, expected, max_relative = CLOSED_FORM_TOL);
+        assert_relative_eq!(a, 3.542_16, max_relative = 1e-5);
+        assert_relative_eq!(rl.traction_force_limit_n().unwrap(), a * 1626.129);
+        // RWD gains from the weight transfer, AWD sits in between at equal axle fraction.
+        let l = |d| traction_accel_limit(0.7, 0.59, 9.8, 0.53, 2.60096, d);
+        assert!(l(DriveType::Fwd) < l(DriveType::Awd) && l(DriveType::Awd) < l(DriveType::Rwd));
+        let mut free = rl.clone();
+        free.traction = None;
+        assert_eq!(free.traction_accel_limit_mps2(), None);
+    }
+
+    /// Drag, rolling and wheel-inertia power per FASTSim step (step-average speed, see the
+    /// vehicle JSON notes) over the whole Bolt UDDS series.
+    #[test]
+    fn forces_reproduce_fastsim_bolt_udds_series() {
+        let rl = bolt();
+        let text = data("fastsim_bolt_udds_series.csv");
+        let mut rdr = csv::Reader::from_reader(text.as_bytes());
+        let h = rdr.headers().unwrap().clone();
+        let col = |name| h.iter().position(|c| c == name).unwrap();
+        let (iv, idr, irr, iwi) = (
+            col("speed_achieved_mps"),
+            col("pwr_drag_W"),
+            col("pwr_rr_W"),
+            col("pwr_whl_inertia_W"),
+        );
+        let mut prev = 0.0;
+        let mut rows = 0;
+        for rec in rdr.records() {
+            let rec = rec.unwrap();
+            let g = |i: usize| rec[i].parse::<f64>().unwrap();
+            let (v, vm) = (g(iv), 0.5 * (prev + g(iv)));
+            let close = |ours: f64, theirs: f64| {
+                (ours - theirs).abs() <= FASTSIM_SERIES_TOL * theirs.abs().max(1.0)
+            };
+            assert!(close(rl.aero_force_n(vm) * vm, g(idr)), "drag row {rows}");
+            assert!(close(rl.rolling_force_n(0.0) * vm, g(irr)), "rr row {rows}");
+            let p_whl = 0.5 * rl.rotating_mass_kg() * (v * v - prev * prev);
+            assert!(close(p_whl, g(iwi)), "wheel inertia row {rows}");
+            prev = v;
+            rows += 1;
+        }
+        assert_eq!(rows, 1370);
+    }
+
+    #[test]
+    fn forces_and_dv_dt() {
+        let rl = bolt();
+        let m = rl.mass_kg;
+        let theta = grade_angle(0.05);
+        assert_relative_eq!(theta, 0.05f64.atan());
+        assert_relative_eq!(rl.grade_force_n(theta), m * 9.8 * theta.sin());
+        assert!(rl.grade_force_n(-theta) < 0.0);
+        assert_relative_eq!(
+            rl.rolling_force_n(theta),
+            m * 9.8 * rl.rolling_coef * theta.cos()
+        );
+        assert_relative_eq!(rl.aero_force_n(-10.0), -rl.aero_force_n(10.0));
+        let v = 15.0;
+        let expected = (3000.0 - rl.road_load_n(v, theta) - 500.0) / rl.effective_mass_kg();
+        assert_relative_eq!(rl.dv_dt(3000.0, 500.0, v, theta), expected);
+        // At rest, a net backward force holds the vehicle; a forward one moves it.
+        assert_eq!(rl.dv_dt(0.0, 0.0, 0.0, theta), 0.0);
+        assert!(rl.dv_dt(0.0, 0.0, 0.0, -theta) > 0.0);
+    }
+
+    #[test]
+    fn validation_names_the_field() {
+        let base = bolt();
+        let field = |rl: RoadLoad| match rl.validate() {
+            Err(RoadLoadError::Invalid { field, .. }) => field,
+            Ok(()) => "ok",
+        };
+        let mut r = base.clone();
+        r.mass_kg = 0.0;
+        assert_eq!(field(r), "mass_kg");
+        let mut r = base.clone();
+        r.drag_coef = f64::NAN;
+        assert_eq!(field(r), "drag_coef");
+        let mut r = base.clone();
+        r.rolling_coef = -0.01;
+        assert_eq!(field(r), "rolling_coef");
+        let mut r = base.clone();
+        r.rotating_mass = RotatingMass::Wheels {
+            inertia_kg_m2: 1.0,
+            count: 4,
+            radius_m: 0.0,
+        };
+        assert_eq!(field(r), "rotating_mass.radius_m");
+        let mut r = base.clone();
+        r.traction.as_mut().unwrap().drive_axle_weight_frac = 1.5;
+        assert_eq!(field(r), "traction.drive_axle_weight_frac");
+        let mut r = base.clone();
+        let t = r.traction.as_mut().unwrap();
+        (t.drive, t.cg_height_m, t.friction_coef) = (DriveType::Rwd, 3.0, 1.0);
+        assert_eq!(field(r), "traction.cg_height_m");
+        let err = RoadLoad {
+            g_mps2: f64::INFINITY,
+            ..base
+        }
+        .validate()
+        .unwrap_err();
+        assert!(err.to_string().starts_with("g_mps2 = inf"), "{err}");
+    }
+
+    #[test]
+    fn ron_defaults_and_unknown_fields() {
+        let rl: RoadLoad = ron::from_str(
+            "(mass_kg: 1000.0, drag_coef: 0.3, frontal_area_m2: 2.0, rolling_coef: 0.01,
+              traction: Some((friction_coef: 0.9, drive_axle_weight_frac: 1.0,
+                              cg_height_m: 0.5, wheelbase_m: 2.7, drive: AWD)))",
+        )
+        .unwrap();
+        rl.validate().unwrap();
+        assert_eq!(rl.g_mps2, STANDARD_GRAVITY_MPS2);
+        assert_eq!(rl.air_density_kg_m3, DEFAULT_AIR_DENSITY_KG_M3);
+        assert_eq!(rl.rotating_mass_kg(), 0.0);
+        assert_relative_eq!(
+            rl.traction_accel_limit_mps2().unwrap(),
+            0.9 * STANDARD_GRAVITY_MPS2
+        );
+        let err = ron::from_str::<RoadLoad>(
+            "(mass_kg: 1000.0, drag_coef: 0.3, frontal_area_m2: 2.0, rolling_coef: 0.01,\n mas_kg: 3.0)",
+        )
+        .unwrap_err();
+        assert!(err.to_string().contains("mas_kg"), "{err}");
+        assert_eq!(err.span.start.line, 2, "{err}");
+    }
+
+    /// Classic RK4 on (x, v) from (0, v0) with step `h` \[s\]: (x, v) after `steps` steps.
+    fn rk4_coast(rl: &RoadLoad, v0: f64, h: f64, steps: usize) -> (f64, f64) {
+        let f = |v: f64| rl.dv_dt(0.0, 0.0, v, 0.0);
+        let (mut x, mut v) = (0.0, v0);
+        for _ in 0..steps {
+            let (k1v, k1x) = (f(v), v);
+            let (k2v, k2x) = (f(v + 0.5 * h * k1v), v + 0.5 * h * k1v);
+            let (k3v, k3x) = (f(v + 0.5 * h * k2v), v + 0.5 * h * k2v);
+            let (k4v, k4x) = (f(v + h * k3v), v + h * k3v);
+            v += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+            x += h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
+        }
+        (x, v)
+    }
+
+    #[test]
+    fn coast_down_matches_rk4() {
+        let rl = bolt();
+        let v0 = 30.0;
+        let cd = rl.coast_down(v0).unwrap();
+        let t_stop = cd.stop_time_s();
+        assert!(t_stop > 200.0 && t_stop < 300.0, "t_stop = {t_stop}");
+        assert!(cd.speed_at(t_stop).abs() < 1e-9);
+        assert_eq!(cd.speed_at(t_stop + 10.0), 0.0);
+        assert_relative_eq!(
+            cd.distance_at(t_stop),
+            cd.stop_distance_m(),
+            max_relative = CLOSED_FORM_TOL
+        );
+        assert_eq!(cd.distance_at(t_stop + 10.0), cd.distance_at(t_stop));
+        let h = 0.01;
+        for t in [1.0, 10.0, 60.0, 150.0, (t_stop - 2.0).floor()] {
+            let (x, v) = rk4_coast(&rl, v0, h, (t / h).round() as usize);
+            assert_relative_eq!(v, cd.speed_at(t), max_relative = RK4_REL_TOL);
+            assert_relative_eq!(x, cd.distance_at(t), max_relative = RK4_REL_TOL);
+        }
+    }
+
+    #[test]
+    fn coast_down_limits() {
+        // b = 0: constant deceleration a/m.
+        let c = CoastDown::new(1000.0, 500.0, 0.0, 10.0).unwrap();
+        assert_relative_eq!(c.stop_time_s(), 20.0);
+        assert_relative_eq!(c.speed_at(4.0), 8.0);
+        assert_relative_eq!(c.stop_distance_m(), 100.0);
+        assert_relative_eq!(c.distance_at(20.0), 100.0);
+        // a = 0: v = v0/(1 + b·v0·t/m), never stops.
+        let c = CoastDown::new(1000.0, 0.0, 0.5, 20.0).unwrap();
+        assert_eq!(c.stop_time_s(), f64::INFINITY);
+        assert_relative_eq!(c.speed_at(100.0), 10.0);
+        assert_relative_eq!(c.distance_at(100.0), 2000.0 * 2f64.ln());
+        // Tiny drag approaches the b = 0 limit.
+        let (c0, c1) = (
+            CoastDown::new(1000.0, 500.0, 0.0, 10.0).unwrap(),
+            CoastDown::new(1000.0, 500.0, 1e-9, 10.0).unwrap(),
+        );
+        assert_relative_eq!(
+            c0.stop_distance_m(),
+            c1.stop_distance_m(),
+            max_relative = 1e-6
+        );
+        assert_eq!(
+            CoastDown::new(1000.0, 1.0, 1.0, 0.0).unwrap().stop_time_s(),
+            0.0
+        );
+        assert!(CoastDown::new(0.0, 1.0, 1.0, 1.0).is_err());
+        assert!(CoastDown::new(1.0, -1.0, 1.0, 1.0).is_err());
+    }
+}
