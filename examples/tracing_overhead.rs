@@ -29,7 +29,8 @@ fn run_once(observer: bool) -> f64 {
     }
     let t0 = Instant::now();
     for p in 0..sim.root_inputs().len() {
-        sim.inject(Time::ZERO, RootInput(p as u32), 0).expect("inject");
+        sim.inject(Time::ZERO, RootInput(p as u32), 0)
+            .expect("inject");
     }
     sim.run().expect("runs");
     t0.elapsed().as_secs_f64()
@@ -41,14 +42,20 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn main() {
-    let runs: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(15);
+    let runs: usize = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(15);
     // Interleave configurations so machine noise hits them alike.
     let (mut bare, mut sub, mut obs) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..runs {
         bare.push(run_once(false));
         obs.push(run_once(true));
     }
-    let subscriber = tracing_subscriber::fmt().with_max_level(tracing::Level::INFO).with_writer(std::io::sink).finish();
+    let subscriber = tracing_subscriber::fmt()
+        .with_max_level(tracing::Level::INFO)
+        .with_writer(std::io::sink)
+        .finish();
     tracing::subscriber::with_default(subscriber, || {
         for _ in 0..runs {
             sub.push(run_once(false));

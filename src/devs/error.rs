@@ -1,6 +1,6 @@
 //! Typed errors of the kernel: one enum for building a simulation, one for running it.
 
-use super::time::{Time, TimeError};
+use super::time::Time;
 
 /// Port direction, for error messages.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -143,14 +143,6 @@ pub enum BuildError {
         /// The ports on the loop, as `path.port`.
         ports: Vec<String>,
     },
-    /// A model's initial time advance is negative or NaN (for models that compute it from floats).
-    #[error("{model}: {source}")]
-    Time {
-        /// Path of the model.
-        model: String,
-        /// The conversion error.
-        source: TimeError,
-    },
 }
 
 /// Why a running simulation stopped with an error.
@@ -203,6 +195,9 @@ pub enum RunError {
         /// The current time.
         now: Time,
     },
+    /// An injection at `Time::INFINITY` would never be delivered.
+    #[error("cannot inject at t = inf: the message would never be delivered")]
+    InjectAtInfinity,
     /// A model panicked during a transition; the simulation cannot continue.
     #[error("{model}: model panicked in {phase} at t = {time}: {message}")]
     ModelPanicked {

@@ -160,7 +160,10 @@ fn check_ports(
     direction: Direction,
 ) -> Result<(), BuildError> {
     for (i, d) in decls.iter().enumerate() {
-        check_name(&d.name).map_err(|name| BuildError::InvalidName { model: model(), name })?;
+        check_name(&d.name).map_err(|name| BuildError::InvalidName {
+            model: model(),
+            name,
+        })?;
         if decls[..i].iter().any(|e| e.name == d.name) {
             return Err(BuildError::DuplicatePort {
                 model: model(),
@@ -207,7 +210,10 @@ impl<M: Message> Flattener<M> {
         // Children sorted by name: duplicates are neighbours, and names resolve by binary search.
         let (names, comps): (Vec<String>, Vec<Component<M>>) = children.into_iter().unzip();
         for n in &names {
-            check_name(n).map_err(|name| BuildError::InvalidName { model: self.tree.coupled_path(cidx), name })?;
+            check_name(n).map_err(|name| BuildError::InvalidName {
+                model: self.tree.coupled_path(cidx),
+                name,
+            })?;
         }
         let mut sorted: Vec<u32> = (0..names.len() as u32).collect();
         sorted.sort_unstable_by(|&a, &b| names[a as usize].cmp(&names[b as usize]));
@@ -303,21 +309,25 @@ impl<M: Message> Flattener<M> {
     ) -> Result<(u32, &'a PortDecl, u32), BuildError> {
         let me = &self.coupled[cidx as usize];
         let here = || self.tree.coupled_path(cidx);
-        let err_port = |owner: String, port: &str, direction: Direction, cands: &[PortDecl]| BuildError::UnknownPort {
-            model: here(),
-            coupling: cp.to_string(),
-            owner,
-            port: port.to_string(),
-            direction,
-            suggestion: did_you_mean(port, cands.iter().map(|d| d.name.as_ref())),
+        let err_port = |owner: String, port: &str, direction: Direction, cands: &[PortDecl]| {
+            BuildError::UnknownPort {
+                model: here(),
+                coupling: cp.to_string(),
+                owner,
+                port: port.to_string(),
+                direction,
+                suggestion: did_you_mean(port, cands.iter().map(|d| d.name.as_ref())),
+            }
         };
-        let wrong = |owner: String, port: &str, actual: Direction, needed: &'static str| BuildError::WrongDirection {
-            model: here(),
-            coupling: cp.to_string(),
-            owner,
-            port: port.to_string(),
-            actual,
-            needed,
+        let wrong = |owner: String, port: &str, actual: Direction, needed: &'static str| {
+            BuildError::WrongDirection {
+                model: here(),
+                coupling: cp.to_string(),
+                owner,
+                port: port.to_string(),
+                actual,
+                needed,
+            }
         };
         match ep {
             Endpoint::Own(p) => {
@@ -330,9 +340,19 @@ impl<M: Message> Flattener<M> {
                 match find(want, p) {
                     Some(i) => Ok((base + i as u32, &want[i], u32::MAX)),
                     None if find(other, p).is_some() => Err(if is_src {
-                        wrong(here(), p, Direction::Output, "a source (only an own input can feed children)")
+                        wrong(
+                            here(),
+                            p,
+                            Direction::Output,
+                            "a source (only an own input can feed children)",
+                        )
                     } else {
-                        wrong(here(), p, Direction::Input, "a destination (only an own output can receive from children)")
+                        wrong(
+                            here(),
+                            p,
+                            Direction::Input,
+                            "a destination (only an own output can receive from children)",
+                        )
                     }),
                     None => Err(err_port(here(), p, dir, want)),
                 }
@@ -348,7 +368,9 @@ impl<M: Message> Flattener<M> {
                             suggestion: None,
                         })
                     }
-                    ChildRef::Name(n) => match sorted.binary_search_by(|&k| names[k as usize].as_str().cmp(n.as_ref())) {
+                    ChildRef::Name(n) => match sorted
+                        .binary_search_by(|&k| names[k as usize].as_str().cmp(n.as_ref()))
+                    {
                         Ok(pos) => sorted[pos],
                         Err(_) => {
                             return Err(BuildError::UnknownChild {
@@ -363,21 +385,37 @@ impl<M: Message> Flattener<M> {
                 let ch = children[ci as usize];
                 let owner = || format!("{}.{}", here(), names[ci as usize]);
                 let (ins, outs): (&[PortDecl], &[PortDecl]) = match ch.which {
-                    Which::Atomic(m) => (self.models[m as usize].input_ports(), self.models[m as usize].output_ports()),
+                    Which::Atomic(m) => (
+                        self.models[m as usize].input_ports(),
+                        self.models[m as usize].output_ports(),
+                    ),
                     Which::Coupled(c) => {
                         let info = &self.coupled[c as usize];
                         (&info.inputs, &info.outputs)
                     }
                 };
                 // A child source must be one of its outputs; a child destination an input.
-                let (want, other, dir, base) =
-                    if is_src { (outs, ins, Direction::Output, ch.out_base) } else { (ins, outs, Direction::Input, ch.in_base) };
+                let (want, other, dir, base) = if is_src {
+                    (outs, ins, Direction::Output, ch.out_base)
+                } else {
+                    (ins, outs, Direction::Input, ch.in_base)
+                };
                 match find(want, p) {
                     Some(i) => Ok((base + i as u32, &want[i], ci)),
                     None if find(other, p).is_some() => Err(if is_src {
-                        wrong(owner(), p, Direction::Input, "a source (only a child's output can send)")
+                        wrong(
+                            owner(),
+                            p,
+                            Direction::Input,
+                            "a source (only a child's output can send)",
+                        )
                     } else {
-                        wrong(owner(), p, Direction::Output, "a destination (only a child's input can receive)")
+                        wrong(
+                            owner(),
+                            p,
+                            Direction::Output,
+                            "a destination (only a child's input can receive)",
+                        )
                     }),
                     None => Err(err_port(owner(), p, dir, want)),
                 }
@@ -415,7 +453,11 @@ impl<M: Message> Flattener<M> {
             let ni = c.inputs.len() as u32;
             let no = c.outputs.len() as u32;
             if node >= c.in_base && node < c.in_base + ni {
-                return format!("{}.{}", self.tree.coupled_path(ci as u32), c.inputs[(node - c.in_base) as usize].name);
+                return format!(
+                    "{}.{}",
+                    self.tree.coupled_path(ci as u32),
+                    c.inputs[(node - c.in_base) as usize].name
+                );
             }
             if node >= c.out_base && node < c.out_base + no {
                 return format!(
@@ -431,7 +473,10 @@ impl<M: Message> Flattener<M> {
 
 /// Flatten `root` into index tables, checking every name and coupling.
 pub(crate) fn flatten<M: Message>(root: Coupled<M>) -> Result<Flat<M>, BuildError> {
-    check_name(&root.name).map_err(|name| BuildError::InvalidName { model: "<root>".into(), name })?;
+    check_name(&root.name).map_err(|name| BuildError::InvalidName {
+        model: "<root>".into(),
+        name,
+    })?;
     let mut f = Flattener {
         models: Vec::new(),
         tree: Tree::default(),
@@ -485,12 +530,59 @@ pub(crate) fn flatten<M: Message>(root: Coupled<M>) -> Result<Flat<M>, BuildErro
             let k = f.edges.iter().rposition(|&e| e == (s, d)).unwrap_or(0);
             let owner = &f.tree.coupled_path(f.edge_owner[k]);
             let rel = |label: String| {
-                label.strip_prefix(&format!("{owner}.")).map(str::to_string).unwrap_or(label)
+                label
+                    .strip_prefix(&format!("{owner}."))
+                    .map(str::to_string)
+                    .unwrap_or(label)
             };
             return Err(BuildError::DuplicateCoupling {
                 model: owner.clone(),
                 coupling: format!("{} -> {}", rel(f.node_label(s)), rel(f.node_label(d))),
             });
+        }
+    }
+
+    // Loops of couplings through coupled ports are errors, even where no sender reaches them:
+    // colour every coupled-port node (0 new, 1 on the DFS path, 2 done).
+    let mut colour = vec![0u8; n_nodes];
+    let mut lstack: Vec<(u32, u32)> = Vec::new();
+    for s0 in 0..n_nodes {
+        if colour[s0] != 0 || !matches!(f.nodes[s0], Node::CoupledIn | Node::CoupledOut(..)) {
+            continue;
+        }
+        lstack.push((s0 as u32, edge_start[s0]));
+        colour[s0] = 1;
+        while let Some(top) = lstack.last_mut() {
+            let (n, k) = *top;
+            if k < edge_start[n as usize + 1] {
+                top.1 += 1;
+                let d = edge_dst[k as usize] as usize;
+                if !matches!(f.nodes[d], Node::CoupledIn | Node::CoupledOut(..)) {
+                    continue;
+                }
+                match colour[d] {
+                    0 => {
+                        colour[d] = 1;
+                        lstack.push((d as u32, edge_start[d]));
+                    }
+                    1 => {
+                        let pos = lstack
+                            .iter()
+                            .position(|&(x, _)| x as usize == d)
+                            .unwrap_or(0);
+                        let mut ports: Vec<String> = lstack[pos..]
+                            .iter()
+                            .map(|&(x, _)| f.node_label(x))
+                            .collect();
+                        ports.push(f.node_label(d as u32));
+                        return Err(BuildError::CouplingLoop { ports });
+                    }
+                    _ => {}
+                }
+            } else {
+                colour[n as usize] = 2;
+                lstack.pop();
+            }
         }
     }
 

@@ -35,6 +35,9 @@ pub const TRACE_TARGET: &str = "evdevs::devs";
 /// Default bound on steps at one instant before a zero-time loop is reported.
 pub const DEFAULT_MAX_STEPS_PER_INSTANT: u64 = 1_000_000;
 
+/// Steps before the zero-time bound over which firing models are collected for the error.
+const LOOP_WINDOW: u64 = 64;
+
 /// Counters of a run.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Stats {
@@ -100,6 +103,7 @@ pub struct Simulation<M: Message> {
 
     max_steps_per_instant: u64,
     instant_steps: u64,
+    loop_suspects: Vec<u32>,
     last_step: Time,
     stats: Stats,
     observers: Vec<Box<dyn Observer<M>>>,
@@ -136,6 +140,7 @@ impl<M: Message> Simulation<M> {
             outbuf: Vec::new(),
             max_steps_per_instant: DEFAULT_MAX_STEPS_PER_INSTANT,
             instant_steps: 0,
+            loop_suspects: Vec::new(),
             last_step: Time::INFINITY,
             stats: Stats::default(),
             observers: Vec::new(),
@@ -223,11 +228,15 @@ impl<M: Message> Simulation<M> {
     }
     /// Every atomic model path, by index.
     pub fn model_paths(&self) -> Vec<String> {
-        (0..self.models.len() as u32).map(|m| self.tree.atomic_path(m)).collect()
+        (0..self.models.len() as u32)
+            .map(|m| self.tree.atomic_path(m))
+            .collect()
     }
     /// Paths of the coupled models, depth-first (the root first).
     pub fn coupled_paths(&self) -> Vec<String> {
-        (0..self.tree.coupled_name.len() as u32).map(|c| self.tree.coupled_path(c)).collect()
+        (0..self.tree.coupled_name.len() as u32)
+            .map(|c| self.tree.coupled_path(c))
+            .collect()
     }
     /// Name of the root model.
     pub fn root_name(&self) -> &str {
@@ -303,11 +312,20 @@ impl<M: Message> Simulation<M> {
             .iter()
             .map(|d| {
                 let m = d.model as usize;
-                format!("{}.{}", self.tree.atomic_path(d.model), self.models[m].input_ports()[d.port as usize].name)
+                format!(
+                    "{}.{}",
+                    self.tree.atomic_path(d.model),
+                    self.models[m].input_ports()[d.port as usize].name
+                )
             })
             .collect();
         let root = &self.tree.coupled_name[0];
-        v.extend(table.root_ports(p).iter().map(|&q| format!("{root}.{}", self.root_outputs[q as usize].name)));
+        v.extend(
+            table
+                .root_ports(p)
+                .iter()
+                .map(|&q| format!("{root}.{}", self.root_outputs[q as usize].name)),
+        );
         v
     }
     // ---- control ------------------------------------------------------------------------------
@@ -315,6 +333,12 @@ impl<M: Message> Simulation<M> {
     /// Schedule `msg` to arrive on root input `port` at `t` (not before the current time).
     /// Messages injected for the same instant arrive in injection order, before model outputs.
     pub fn inject(&mut self, t: Time, port: RootInput, msg: M) -> Result<(), RunError> {
+        if self.poisoned {
+            return Err(RunError::Poisoned);
+        }
+        if t.is_infinite() {
+            return Err(RunError::InjectAtInfinity);
+        }
         if t < self.time {
             return Err(RunError::InjectInPast {
                 at: t,
@@ -340,6 +364,9 @@ impl<M: Message> Simulation<M> {
 
     /// Run every step up to and including `t_end`, then set the clock to `t_end`.
     pub fn run_until(&mut self, t_end: Time) -> Result<(), RunError> {
+        if self.poisoned {
+            return Err(RunError::Poisoned);
+        }
         while self.next_time() <= t_end {
             if self.step()?.is_none() {
                 break;
@@ -357,6 +384,9 @@ impl<M: Message> Simulation<M> {
     }
     /// Run steps while `pred` holds (checked before each step) and something is scheduled.
     pub fn run_while(&mut self, mut pred: impl FnMut(&Self) -> bool) -> Result<(), RunError> {
+        if self.poisoned {
+            return Err(RunError::Poisoned);
+        }
         while pred(self) {
             if self.step()?.is_none() {
                 break;
@@ -397,7 +427,11 @@ impl<M: Message> Simulation<M> {
                     .unwrap_or_else(|| "non-string panic payload".into());
                 let (m, phase) = self.current;
                 Err(RunError::ModelPanicked {
-                    model: if (m as usize) < self.models.len() { self.tree.atomic_path(m) } else { String::new() },
+                    model: if (m as usize) < self.models.len() {
+                        self.tree.atomic_path(m)
+                    } else {
+                        String::new()
+                    },
                     phase,
                     time: t,
                     message,
@@ -424,7 +458,11 @@ impl<M: Message> Simulation<M> {
                     }
                 }
                 if self.record_outputs {
-                    self.outputs.push(RootOutputEvent { time: t, port: q, value: msg.clone() });
+                    self.outputs.push(RootOutputEvent {
+                        time: t,
+                        port: q,
+                        value: msg.clone(),
+                    });
                 }
             }
             if hooks && tracing::enabled!(target: TRACE_TARGET, Level::TRACE) {
@@ -434,7 +472,9 @@ impl<M: Message> Simulation<M> {
             }
         }
         let dests = table.dests(p);
-        let Some((last, rest)) = dests.split_last() else { return };
+        let Some((last, rest)) = dests.split_last() else {
+            return;
+        };
         self.stats.messages += dests.len() as u64;
         if hooks {
             for d in dests {
@@ -445,7 +485,12 @@ impl<M: Message> Simulation<M> {
             }
             if tracing::enabled!(target: TRACE_TARGET, Level::TRACE) {
                 for d in dests {
-                    self.trace_message(t, from, Receiver::Model(ModelId(d.model), InPort(d.port)), &msg);
+                    self.trace_message(
+                        t,
+                        from,
+                        Receiver::Model(ModelId(d.model), InPort(d.port)),
+                        &msg,
+                    );
                 }
             }
         }
@@ -524,8 +569,16 @@ impl<M: Message> Simulation<M> {
 
         if t == self.last_step {
             self.instant_steps += 1;
+            // Over the last LOOP_WINDOW steps before the bound, remember who fires: a loop of
+            // models that take turns (ping, pong, ping, …) is then reported whole.
+            if self.instant_steps + LOOP_WINDOW > self.max_steps_per_instant {
+                self.loop_suspects.extend_from_slice(&imminent);
+            }
             if self.instant_steps > self.max_steps_per_instant {
-                let models = imminent
+                let mut suspects = std::mem::take(&mut self.loop_suspects);
+                suspects.sort_unstable();
+                suspects.dedup();
+                let models = suspects
                     .iter()
                     .take(16)
                     .map(|&m| self.tree.atomic_path(m))
@@ -540,6 +593,7 @@ impl<M: Message> Simulation<M> {
         } else {
             self.instant_steps = 1;
             self.last_step = t;
+            self.loop_suspects.clear();
         }
         self.time = t;
         self.stats.steps += 1;
@@ -555,7 +609,14 @@ impl<M: Message> Simulation<M> {
                 break;
             }
             let (port, msg) = entry.remove();
-            self.deliver(t, Table::RootInputs, port as usize, msg, hooks, Sender::Injection(port));
+            self.deliver(
+                t,
+                Table::RootInputs,
+                port as usize,
+                msg,
+                hooks,
+                Sender::Injection(port),
+            );
         }
 
         // Outputs of imminent models, routed to bags.
@@ -572,7 +633,14 @@ impl<M: Message> Simulation<M> {
                     break;
                 }
                 let g = (base + port.0) as usize;
-                self.deliver(t, Table::Models, g, msg, hooks, Sender::Model(ModelId(m), port));
+                self.deliver(
+                    t,
+                    Table::Models,
+                    g,
+                    msg,
+                    hooks,
+                    Sender::Model(ModelId(m), port),
+                );
             }
             if let Some(port) = bad_port {
                 outbuf.clear();
