@@ -11,8 +11,8 @@ use std::str::FromStr;
 use std::time::Instant;
 
 use crate::devs::{
-    Atomic, Bag, BuildError, ChildId, Coupled, Duration, Endpoint, OutPort, Outbox,
-    PortDecl, RunError, Simulation, Time,
+    Atomic, Bag, BuildError, ChildId, Coupled, Duration, Endpoint, OutPort, Outbox, PortDecl,
+    RunError, Simulation, Time,
 };
 
 /// The DEVStone variant.
