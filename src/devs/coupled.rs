@@ -96,13 +96,35 @@ pub struct Coupling {
     pub dst: Endpoint,
 }
 
+/// A coupling as stored: 16 bytes, names interned in [`Coupled`]'s string table.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct RawCoupling {
+    pub src: RawEnd,
+    pub dst: RawEnd,
+}
+
+/// One end of a stored coupling: `child` is [`OWN`], a child index, or [`NAMED`] | a string
+/// index; `port` is a string index.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct RawEnd {
+    pub child: u32,
+    pub port: u32,
+}
+
+/// `RawEnd::child` of the coupled model's own port.
+pub(crate) const OWN: u32 = u32::MAX;
+/// Flag bit of `RawEnd::child` for a child named by a string.
+pub(crate) const NAMED: u32 = 1 << 31;
+
 /// A coupled model under construction; see the module docs.
 pub struct Coupled<M> {
     pub(crate) name: String,
     pub(crate) inputs: Vec<PortDecl>,
     pub(crate) outputs: Vec<PortDecl>,
     pub(crate) children: Vec<(String, Component<M>)>,
-    pub(crate) couplings: Vec<Coupling>,
+    pub(crate) couplings: Vec<RawCoupling>,
+    /// Interned child and port names used by `couplings`.
+    pub(crate) strings: Vec<Cow<'static, str>>,
 }
 
 impl<M: Message> Coupled<M> {
@@ -114,6 +136,7 @@ impl<M: Message> Coupled<M> {
             outputs: Vec::new(),
             children: Vec::new(),
             couplings: Vec::new(),
+            strings: Vec::new(),
         }
     }
     /// An empty coupled model with room for `children` children and `couplings` couplings
@@ -178,10 +201,9 @@ impl<M: Message> Coupled<M> {
     }
     /// Couple `src` to `dst` (an own input or a child output, to an own output or a child input).
     pub fn connect(&mut self, src: impl Into<Endpoint>, dst: impl Into<Endpoint>) -> &mut Self {
-        self.couplings.push(Coupling {
-            src: src.into(),
-            dst: dst.into(),
-        });
+        let src = self.raw_end(src.into());
+        let dst = self.raw_end(dst.into());
+        self.couplings.push(RawCoupling { src, dst });
         self
     }
     /// Input port declarations.
@@ -201,18 +223,69 @@ impl<M: Message> Coupled<M> {
         self.children.is_empty()
     }
     /// Couplings in declaration order.
-    pub fn couplings(&self) -> &[Coupling] {
-        &self.couplings
+    pub fn couplings(&self) -> impl Iterator<Item = Coupling> + '_ {
+        self.couplings.iter().map(|c| Coupling {
+            src: self.endpoint(c.src),
+            dst: self.endpoint(c.dst),
+        })
+    }
+
+    fn intern(&mut self, s: Cow<'static, str>) -> u32 {
+        // Couplings reuse a handful of port names: look back a few entries before adding one.
+        let n = self.strings.len();
+        for k in (n.saturating_sub(8)..n).rev() {
+            if super::port::same_str(&self.strings[k], &s) {
+                return k as u32;
+            }
+        }
+        self.strings.push(s);
+        n as u32
+    }
+
+    fn raw_end(&mut self, e: Endpoint) -> RawEnd {
+        match e {
+            Endpoint::Own(p) => RawEnd {
+                child: OWN,
+                port: self.intern(p),
+            },
+            Endpoint::Child(ChildRef::Id(id), p) => {
+                // An id beyond the named range cannot be valid; keep it out of the flag bits.
+                let child = id.0.min(NAMED - 1);
+                RawEnd {
+                    child,
+                    port: self.intern(p),
+                }
+            }
+            Endpoint::Child(ChildRef::Name(n), p) => {
+                let child = NAMED | self.intern(n);
+                RawEnd {
+                    child,
+                    port: self.intern(p),
+                }
+            }
+        }
+    }
+
+    pub(crate) fn endpoint(&self, e: RawEnd) -> Endpoint {
+        let port = self.strings[e.port as usize].clone();
+        match e.child {
+            OWN => Endpoint::Own(port),
+            c if c & NAMED != 0 => Endpoint::Child(
+                ChildRef::Name(self.strings[(c & !NAMED) as usize].clone()),
+                port,
+            ),
+            c => Endpoint::Child(ChildRef::Id(ChildId(c)), port),
+        }
     }
     /// Counts of (external input, internal, external output) couplings in this model and all
     /// nested coupled models (own-input to own-output feed-throughs count as external input).
     pub fn coupling_counts(&self) -> (usize, usize, usize) {
         let (mut eic, mut ic, mut eoc) = (0, 0, 0);
         for c in &self.couplings {
-            match (&c.src, &c.dst) {
-                (Endpoint::Own(_), _) => eic += 1,
-                (Endpoint::Child(..), Endpoint::Child(..)) => ic += 1,
-                (Endpoint::Child(..), Endpoint::Own(_)) => eoc += 1,
+            match (c.src.child, c.dst.child) {
+                (OWN, _) => eic += 1,
+                (_, OWN) => eoc += 1,
+                _ => ic += 1,
             }
         }
         for (_, ch) in &self.children {

@@ -6,9 +6,11 @@
 //! array indexed by global output-port number, so the event loop never looks up a name.
 
 use super::atomic::{Atomic, Message};
-use super::coupled::{ChildRef, Component, Coupled, Endpoint};
+use std::borrow::Cow;
+
+use super::coupled::{Component, Coupled, RawCoupling, RawEnd, NAMED, OWN};
 use super::error::{did_you_mean, BuildError, Direction};
-use super::port::PortDecl;
+use super::port::{same_str, PortDecl};
 
 /// Receiver model index meaning "a root output port".
 pub(crate) const ROOT: u32 = u32::MAX;
@@ -107,6 +109,33 @@ struct ChildPorts {
     which: Which,
 }
 
+/// What coupling resolution needs to know about the coupled model being visited.
+struct Scope<'a> {
+    cidx: u32,
+    names: &'a [String],
+    sorted: &'a [u32],
+    children: &'a [ChildPorts],
+    strings: &'a [Cow<'static, str>],
+}
+
+impl Scope<'_> {
+    /// The coupling as written (`a.out -> b.in`), with real names for children given by handle.
+    fn describe(&self, c: RawCoupling) -> String {
+        let end = |e: RawEnd| {
+            let port = &self.strings[e.port as usize];
+            match e.child {
+                OWN => port.to_string(),
+                c if c & NAMED != 0 => format!("{}.{port}", self.strings[(c & !NAMED) as usize]),
+                c => match self.names.get(c as usize) {
+                    Some(n) => format!("{n}.{port}"),
+                    None => format!("#{c}.{port}"),
+                },
+            }
+        };
+        format!("{} -> {}", end(c.src), end(c.dst))
+    }
+}
+
 #[derive(Clone, Copy)]
 enum Which {
     Atomic(u32),
@@ -176,7 +205,7 @@ fn check_ports(
 }
 
 fn find(decls: &[PortDecl], name: &str) -> Option<usize> {
-    decls.iter().position(|d| d.name == name)
+    decls.iter().position(|d| same_str(&d.name, name))
 }
 
 impl<M: Message> Flattener<M> {
@@ -187,6 +216,7 @@ impl<M: Message> Flattener<M> {
             outputs,
             children,
             couplings,
+            strings,
         } = c;
         let cidx = self.coupled.len() as u32;
         self.tree.coupled_name.push(name);
@@ -264,21 +294,27 @@ impl<M: Message> Flattener<M> {
             };
             child_ports.push(ports);
         }
-        for cp in couplings {
-            let src = self.resolve(cidx, &names, &sorted, &child_ports, &cp.src, true, &cp)?;
-            let dst = self.resolve(cidx, &names, &sorted, &child_ports, &cp.dst, false, &cp)?;
-            if let (Endpoint::Child(..), Endpoint::Child(..)) = (&cp.src, &cp.dst) {
-                if src.2 == dst.2 {
-                    return Err(BuildError::SelfCoupling {
-                        model: self.tree.coupled_path(cidx),
-                        coupling: cp.to_string(),
-                    });
-                }
+        let scope = Scope {
+            cidx,
+            names: &names,
+            sorted: &sorted,
+            children: &child_ports,
+            strings: &strings,
+        };
+        for cp in &couplings {
+            let text = || scope.describe(*cp);
+            let src = self.resolve(&scope, cp.src, true, &text)?;
+            let dst = self.resolve(&scope, cp.dst, false, &text)?;
+            if cp.src.child != OWN && cp.dst.child != OWN && src.2 == dst.2 {
+                return Err(BuildError::SelfCoupling {
+                    model: self.tree.coupled_path(cidx),
+                    coupling: text(),
+                });
             }
             if !src.1.kind_compatible(dst.1) {
                 return Err(BuildError::KindMismatch {
                     model: self.tree.coupled_path(cidx),
-                    coupling: cp.to_string(),
+                    coupling: text(),
                     src_kind: src.1.kind.to_string(),
                     dst_kind: dst.1.kind.to_string(),
                 });
@@ -286,6 +322,7 @@ impl<M: Message> Flattener<M> {
             self.edges.push((src.0, dst.0));
             self.edge_owner.push(cidx);
         }
+        drop(scope);
         // The coupled children's names were set by their own visits; give atomics theirs.
         for (name, ch) in names.into_iter().zip(&child_ports) {
             if let Which::Atomic(m) = ch.which {
@@ -296,23 +333,22 @@ impl<M: Message> Flattener<M> {
     }
 
     /// Resolve an endpoint to (node, port declaration, child index or `u32::MAX` for own ports).
-    #[allow(clippy::too_many_arguments)]
     fn resolve<'a>(
         &'a self,
-        cidx: u32,
-        names: &[String],
-        sorted: &[u32],
-        children: &[ChildPorts],
-        ep: &Endpoint,
+        scope: &Scope<'_>,
+        ep: RawEnd,
         is_src: bool,
-        cp: &super::coupled::Coupling,
+        text: &dyn Fn() -> String,
     ) -> Result<(u32, &'a PortDecl, u32), BuildError> {
+        let (cidx, names, sorted, children) =
+            (scope.cidx, scope.names, scope.sorted, scope.children);
+        let p: &str = &scope.strings[ep.port as usize];
         let me = &self.coupled[cidx as usize];
         let here = || self.tree.coupled_path(cidx);
         let err_port = |owner: String, port: &str, direction: Direction, cands: &[PortDecl]| {
             BuildError::UnknownPort {
                 model: here(),
-                coupling: cp.to_string(),
+                coupling: text(),
                 owner,
                 port: port.to_string(),
                 direction,
@@ -322,15 +358,15 @@ impl<M: Message> Flattener<M> {
         let wrong = |owner: String, port: &str, actual: Direction, needed: &'static str| {
             BuildError::WrongDirection {
                 model: here(),
-                coupling: cp.to_string(),
+                coupling: text(),
                 owner,
                 port: port.to_string(),
                 actual,
                 needed,
             }
         };
-        match ep {
-            Endpoint::Own(p) => {
+        match ep.child {
+            OWN => {
                 // A source on the model itself must be one of its inputs; a destination an output.
                 let (want, other, dir, base) = if is_src {
                     (&me.inputs, &me.outputs, Direction::Input, me.in_base)
@@ -357,30 +393,31 @@ impl<M: Message> Flattener<M> {
                     None => Err(err_port(here(), p, dir, want)),
                 }
             }
-            Endpoint::Child(cref, p) => {
-                let ci = match cref {
-                    ChildRef::Id(id) if (id.0 as usize) < children.len() => id.0,
-                    ChildRef::Id(id) => {
+            child => {
+                let ci = match child {
+                    c if c & NAMED == 0 && (c as usize) < children.len() => c,
+                    c if c & NAMED == 0 => {
                         return Err(BuildError::UnknownChild {
                             model: here(),
-                            coupling: cp.to_string(),
-                            child: format!("#{}", id.0),
+                            coupling: text(),
+                            child: format!("#{c}"),
                             suggestion: None,
                         })
                     }
-                    ChildRef::Name(n) => match sorted
-                        .binary_search_by(|&k| names[k as usize].as_str().cmp(n.as_ref()))
-                    {
-                        Ok(pos) => sorted[pos],
-                        Err(_) => {
-                            return Err(BuildError::UnknownChild {
-                                model: here(),
-                                coupling: cp.to_string(),
-                                child: n.to_string(),
-                                suggestion: did_you_mean(n, names.iter().map(|k| k.as_str())),
-                            })
+                    c => {
+                        let n: &str = &scope.strings[(c & !NAMED) as usize];
+                        match sorted.binary_search_by(|&k| names[k as usize].as_str().cmp(n)) {
+                            Ok(pos) => sorted[pos],
+                            Err(_) => {
+                                return Err(BuildError::UnknownChild {
+                                    model: here(),
+                                    coupling: text(),
+                                    child: n.to_string(),
+                                    suggestion: did_you_mean(n, names.iter().map(|k| k.as_str())),
+                                })
+                            }
                         }
-                    },
+                    }
                 };
                 let ch = children[ci as usize];
                 let owner = || format!("{}.{}", here(), names[ci as usize]);

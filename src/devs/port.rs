@@ -42,7 +42,7 @@ impl PortDecl {
     }
     /// True when messages may flow from a port of kind `self.kind` into one of kind `other.kind`.
     pub fn kind_compatible(&self, other: &PortDecl) -> bool {
-        self.kind == other.kind || self.kind == ANY_KIND || other.kind == ANY_KIND
+        same_str(&self.kind, &other.kind) || self.kind == ANY_KIND || other.kind == ANY_KIND
     }
 }
 
@@ -71,4 +71,11 @@ impl fmt::Display for PortDecl {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{} ({})", self.name, self.kind)
     }
+}
+
+/// String equality with a pointer fast path: port names and kinds are mostly the same `'static`
+/// literals, and building a large model compares them hundreds of thousands of times.
+#[inline]
+pub(crate) fn same_str(a: &str, b: &str) -> bool {
+    (a.as_ptr() == b.as_ptr() && a.len() == b.len()) || a == b
 }
