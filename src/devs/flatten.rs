@@ -322,7 +322,6 @@ impl<M: Message> Flattener<M> {
             self.edges.push((src.0, dst.0));
             self.edge_owner.push(cidx);
         }
-        drop(scope);
         // The coupled children's names were set by their own visits; give atomics theirs.
         for (name, ch) in names.into_iter().zip(&child_ports) {
             if let Which::Atomic(m) = ch.which {
