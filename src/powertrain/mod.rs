@@ -14,14 +14,20 @@
 //! Wheels; DESIGN §4) build on these, one module per block.
 
 pub mod battery_model;
+pub mod block;
+pub mod ledger;
 pub mod machine;
 pub mod map;
 pub mod road_load;
+pub mod signal;
 
 pub use battery_model::{
     BatteryError, BatteryParams, BatteryState, Capacity, ChargeEfficiency, CurrentSolve, Ocv,
     PowerBalance, RcBranch, ThermalParams,
 };
 pub use machine::{Clamped, Converter, ElectricMachine, Engine, MachineError, TorqueLimit};
+pub use block::{Block, BlockVtable};
+pub use ledger::Ledger;
+pub use signal::{DriverStyle, Msg};
 pub use map::{EfficiencyMap, MapError, Table1D, Table2D};
 pub use road_load::{CoastDown, DriveType, RoadLoad, RoadLoadError, RotatingMass, Traction};

@@ -1,0 +1,114 @@
+//! The energy ledger: every energy flow of a run, in joules.
+//!
+//! Sources are the fuel's chemical energy and the battery's chemical energy; they end up as
+//! losses, as work against the road, as aux consumption, or in the stores (kinetic energy and
+//! height). The run's balance is
+//!
+//! ```text
+//!   fuel + battery_chemical_out
+//!     = engine_loss + generator_loss + inverter_loss + motor_loss + battery_loss
+//!     + driveline_loss + aero + rolling + grade + brakes + aux + slip + Δkinetic
+//! ```
+//!
+//! and [`Ledger::balance_rel_error`] is `|lhs − rhs| / max(|lhs|, |rhs|, 1 J)`. Each block books
+//! its own flows; piecewise-constant powers are booked exactly (power × elapsed time), continuous
+//! ones are integrated as extra states of the block's ODE, with the same steps as the physics.
+
+use serde::Serialize;
+
+/// Energy flows of a run \[J\].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Ledger {
+    /// Fuel chemical energy consumed \[J\].
+    pub fuel: f64,
+    /// Battery chemical energy released, net of charging \[J\] (negative when it ends fuller).
+    pub battery_chemical_out: f64,
+    /// Engine losses: fuel power minus shaft power \[J\].
+    pub engine_loss: f64,
+    /// Generator losses \[J\].
+    pub generator_loss: f64,
+    /// Inverter losses \[J\].
+    pub inverter_loss: f64,
+    /// Motor losses, motoring and regenerating \[J\].
+    pub motor_loss: f64,
+    /// Battery losses: efficiency, I²R and RC branch \[J\].
+    pub battery_loss: f64,
+    /// Driveline (transmission) losses \[J\].
+    pub driveline_loss: f64,
+    /// Work against aerodynamic drag \[J\].
+    pub aero: f64,
+    /// Work against rolling resistance \[J\].
+    pub rolling: f64,
+    /// Work against gravity on grades: potential energy gained \[J\].
+    pub grade: f64,
+    /// Friction brakes \[J\].
+    pub brakes: f64,
+    /// Auxiliary loads \[J\].
+    pub aux: f64,
+    /// Tractive power the tyres could not pass on (launch below the minimum speed, traction
+    /// limit) \[J\].
+    pub slip: f64,
+    /// Change of the vehicle's kinetic energy (rotating masses included) \[J\].
+    pub kinetic_change: f64,
+    /// Energy stored in the battery's RC branch at the end minus at the start \[J\].
+    pub rc_storage_change: f64,
+}
+
+impl Ledger {
+    /// Sources: fuel and battery chemical energy \[J\].
+    pub fn sources(&self) -> f64 {
+        self.fuel + self.battery_chemical_out
+    }
+    /// Sinks and store changes \[J\].
+    pub fn sinks(&self) -> f64 {
+        self.engine_loss
+            + self.generator_loss
+            + self.inverter_loss
+            + self.motor_loss
+            + self.battery_loss
+            + self.driveline_loss
+            + self.aero
+            + self.rolling
+            + self.grade
+            + self.brakes
+            + self.aux
+            + self.slip
+            + self.kinetic_change
+            + self.rc_storage_change
+    }
+    /// `|sources − sinks| / max(|sources|, |sinks|, 1 J)`.
+    pub fn balance_rel_error(&self) -> f64 {
+        let (a, b) = (self.sources(), self.sinks());
+        (a - b).abs() / a.abs().max(b.abs()).max(1.0)
+    }
+    /// Tank-to-wheel efficiency: work delivered to the road (aero + rolling + grade) over the
+    /// sources; ≤ 1 by construction.
+    pub fn tank_to_wheel_efficiency(&self) -> f64 {
+        let s = self.sources();
+        if s > 0.0 {
+            (self.aero + self.rolling + self.grade) / s
+        } else {
+            0.0
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn balance_of_a_closed_ledger_is_zero_and_of_an_open_one_is_not() {
+        let mut l = Ledger {
+            fuel: 100.0,
+            engine_loss: 70.0,
+            aero: 20.0,
+            rolling: 10.0,
+            ..Ledger::default()
+        };
+        assert_eq!(l.balance_rel_error(), 0.0);
+        assert!((l.tank_to_wheel_efficiency() - 0.3).abs() < 1e-12);
+        l.aero = 25.0;
+        assert!((l.balance_rel_error() - 5.0 / 105.0).abs() < 1e-12);
+    }
+}
