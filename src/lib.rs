@@ -8,3 +8,4 @@ pub mod devs;
 pub mod devstone;
 pub mod ode;
 pub mod powertrain;
+pub mod report;

@@ -21,8 +21,8 @@ pub enum DriverStyle {
     Aggressive,
 }
 
-/// A powertrain message.
-#[derive(Clone, Debug, PartialEq)]
+/// A powertrain message. In event scripts: `Value(0.5)`, `Flag(true)`, `Style(Eco)`, `Release`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Msg {
     /// A physical quantity in SI units (the port's kind names it).
     Value(f64),

@@ -1,0 +1,87 @@
+//! Run outputs: the CSV time [`Series`], the JSON/human [`Summary`], the SVG plot
+//! ([`PlotSpec`], [`render_svg`]) and the atomic file writer they share ([`write_atomic`]).
+//!
+//! Every file is written through [`write_atomic`]: the content goes to a temporary file in the
+//! destination's directory, which is renamed over the destination only once it is complete,
+//! so a failed run never leaves a half-written output. [`check_writable`] lets the CLI reject
+//! an unusable `--out`/`--summary`/`--plot` path before it simulates.
+//!
+//! All errors are [`ReportError`]s and name the file concerned.
+
+pub mod output;
+pub mod plot;
+pub mod series;
+pub mod summary;
+
+use std::io;
+use std::path::{Path, PathBuf};
+
+pub use output::{check_writable, write_atomic, write_string_atomic};
+pub use plot::{render_svg, render_svg_string, PlotSpec};
+pub use series::Series;
+pub use summary::{Summary, SummaryInputs};
+
+/// An error of the report layer. Every variant concerning a file names it.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    /// An I/O error while creating, writing or renaming a file.
+    #[error("cannot write {}: {err}", path.display())]
+    Io {
+        /// The destination file.
+        path: PathBuf,
+        /// The underlying error.
+        err: io::Error,
+    },
+    /// The destination's directory does not exist (or is not a directory).
+    #[error("cannot write {}: directory {} does not exist", path.display(), dir.display())]
+    MissingDir {
+        /// The destination file.
+        path: PathBuf,
+        /// Its parent directory.
+        dir: PathBuf,
+    },
+    /// The destination is an existing directory.
+    #[error("cannot write {}: it is a directory", path.display())]
+    IsDir {
+        /// The destination.
+        path: PathBuf,
+    },
+    /// A series row of the wrong width.
+    #[error("series row has {got} values but the series has {expected} columns")]
+    RowLength {
+        /// Number of columns of the series.
+        expected: usize,
+        /// Number of values in the row.
+        got: usize,
+    },
+    /// A series CSV that cannot be read back.
+    #[error("cannot read series CSV: {0}")]
+    Csv(String),
+    /// The summary could not be serialized.
+    #[error("cannot serialize summary: {0}")]
+    Json(#[from] serde_json::Error),
+    /// The plot could not be rendered.
+    #[error("cannot render plot{}: {msg}", fmt_opt_path(path))]
+    Plot {
+        /// The destination, when rendering to a file.
+        path: Option<PathBuf>,
+        /// What went wrong.
+        msg: String,
+    },
+}
+
+impl ReportError {
+    pub(crate) fn io(path: &Path, err: io::Error) -> Self {
+        ReportError::Io {
+            path: path.to_path_buf(),
+            err,
+        }
+    }
+}
+
+fn fmt_opt_path(p: &Option<PathBuf>) -> String {
+    match p {
+        Some(p) => format!(" {}", p.display()),
+        None => String::new(),
+    }
+}
