@@ -110,6 +110,7 @@ pub struct Simulation<M: Message> {
     record_outputs: bool,
     outputs: Vec<RootOutputEvent<M>>,
     poisoned: bool,
+    trace_on: bool,
     current: (u32, &'static str),
 }
 
@@ -147,6 +148,7 @@ impl<M: Message> Simulation<M> {
             record_outputs: false,
             outputs: Vec::new(),
             poisoned: false,
+            trace_on: false,
             current: (0, ""),
         };
         for i in 0..n {
@@ -367,10 +369,12 @@ impl<M: Message> Simulation<M> {
         if self.poisoned {
             return Err(RunError::Poisoned);
         }
-        while self.next_time() <= t_end {
-            if self.step()?.is_none() {
+        loop {
+            let t = self.next_time();
+            if t > t_end || t.is_infinite() {
                 break;
             }
+            self.step_guarded(t)?;
         }
         if !t_end.is_infinite() && t_end > self.time {
             self.time = t_end;
@@ -412,8 +416,13 @@ impl<M: Message> Simulation<M> {
         if t.is_infinite() {
             return Ok(None);
         }
+        self.step_guarded(t).map(|()| Some(t))
+    }
+
+    /// Run the step at `t` (the next event time), turning a model panic into an error.
+    fn step_guarded(&mut self, t: Time) -> Result<(), RunError> {
         match catch_unwind(AssertUnwindSafe(|| self.step_at(t))) {
-            Ok(Ok(())) => Ok(Some(t)),
+            Ok(Ok(())) => Ok(()),
             Ok(Err(e)) => {
                 self.poisoned = true;
                 Err(e)
@@ -465,7 +474,7 @@ impl<M: Message> Simulation<M> {
                     });
                 }
             }
-            if hooks && tracing::enabled!(target: TRACE_TARGET, Level::TRACE) {
+            if self.trace_on {
                 for &q in roots {
                     self.trace_message(t, from, Receiver::RootOutput(q), &msg);
                 }
@@ -483,7 +492,7 @@ impl<M: Message> Simulation<M> {
                     o.on_message(t, from, to, &msg);
                 }
             }
-            if tracing::enabled!(target: TRACE_TARGET, Level::TRACE) {
+            if self.trace_on {
                 for d in dests {
                     self.trace_message(
                         t,
@@ -541,16 +550,19 @@ impl<M: Message> Simulation<M> {
     }
 
     fn hook_transition(&mut self, t: Time, m: u32, kind: Transition, next: Time) {
-        trace!(target: TRACE_TARGET, t = t.as_secs(), model = %self.tree.atomic_path(m), kind = kind.as_str(), next = next.as_secs(), "transition");
+        if self.trace_on {
+            trace!(target: TRACE_TARGET, t = t.as_secs(), model = %self.tree.atomic_path(m), kind = kind.as_str(), next = next.as_secs(), "transition");
+        }
         for o in &mut self.observers {
             o.on_transition(t, ModelId(m), kind, next);
         }
     }
 
     fn step_at(&mut self, t: Time) -> Result<(), RunError> {
-        let hooks =
-            !self.observers.is_empty() || tracing::enabled!(target: TRACE_TARGET, Level::TRACE);
-        let _span = if hooks {
+        // One check per step: is the kernel's TRACE output on? Observers alone need no span.
+        self.trace_on = tracing::enabled!(target: TRACE_TARGET, Level::TRACE);
+        let hooks = self.trace_on || !self.observers.is_empty();
+        let _span = if self.trace_on {
             Some(tracing::trace_span!(target: TRACE_TARGET, "step", t = t.as_secs()).entered())
         } else {
             None

@@ -1,0 +1,669 @@
+//! The hybrid atomic wrapper: a continuous system `ẋ = f(t, x, u)` with located state events,
+//! run as a Parallel-DEVS [`Atomic`] model.
+//!
+//! A [`ContinuousSystem`] describes the dynamics, its zero-crossing functions `gᵢ(t, x, u)`,
+//! what an input or a state event does, and what it outputs. [`Hybrid`] owns one such system,
+//! its state `x`, an [`Integrator`] and an [`EventLocator`], and turns them into DEVS
+//! transitions (the full semantics, with a timeline, are in `docs/ARCHITECTURE.md` §8):
+//!
+//! * **Look-ahead.** After every transition the wrapper integrates a *copy* of the state from
+//!   the last transition towards the earliest of: the next sample instant, the horizon
+//!   (`horizon_steps · h_max_s` ahead) and the first state event, with steps `≤ h_max_s`. The
+//!   end state is cached: `ta` returns its time, `λ` outputs it, and `δint` just adopts it (the
+//!   trajectory is never integrated twice along the internal-event path). Euler and RK4 steps are
+//!   the arithmetic of [`Integrator::step`] on local variables (bit-identical, but kept in
+//!   registers); RK45 runs [`EventLocator::advance`]. With no zero-crossing function (`G == 0`)
+//!   and no sampling the model is passive and integrates only when input arrives.
+//! * **Inputs.** `δext` at elapsed `e` first integrates `x` from the last transition over `e`
+//!   (the look-ahead is discarded), then calls [`ContinuousSystem::on_input`]: the new input acts
+//!   from the input instant on. A state event this re-integration finds at or before the input
+//!   time (possible only inside the location tolerance of the predicted event, which the kernel
+//!   would otherwise have fired first) is handled before the input, and its output is emitted at
+//!   the input instant by a zero-time internal transition, so no event is ever lost.
+//! * **Confluence.** An input arriving exactly at a predicted event or sample (`δcon`): `λ` has
+//!   already emitted the event/sample of the pre-input state; the event is handled, then the input
+//!   is applied.
+//! * **State events** end the segment at the located time (the right end of the final bracket,
+//!   just past the surface): `λ` emits the located state, `δint` calls
+//!   [`ContinuousSystem::on_state_event`], and the next look-ahead continues from there, so a
+//!   second crossing inside the same step is found next, in order.
+//! * **Samples** are at `k · sample_period_s` for `k = 0, 1, 2, …` measured from t = 0 (exact
+//!   picosecond multiples), independent of inputs and events, so equally configured models sample
+//!   at the same instants.
+//!
+//! Time: the kernel's exact [`Time`] of the last transition is kept, and the continuous clock is
+//! `τ`, `f64` seconds since that transition (the derivative sees `t = t_last.as_secs() + τ`).
+//! Sample and horizon instants are exact tick counts that the integrator lands on exactly; a
+//! located event at `τₑ` is scheduled at the nearest picosecond (`Duration::from_secs(τₑ)`), and
+//! the state adopted there is the located state at `τₑ`. The difference (≤ 0.5 ps) never
+//! accumulates: every segment restarts its clock at 0 from an exact `Time`.
+
+use nalgebra::SVector;
+use thiserror::Error;
+
+use super::{
+    Crossing, Direction, EventLocator, Integrator, Method, OdeError, OdeSystem, StepStats,
+};
+use super::{DEFAULT_EVENT_TOLERANCE_S, DEFAULT_MAX_EVENT_ITERATIONS};
+use crate::devs::{Atomic, Bag, Duration, Message, Outbox, PortDecl, Time};
+
+/// Why [`ContinuousSystem::output`] is called.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OutputReason<const G: usize> {
+    /// A sample instant `k · sample_period_s`.
+    Sample,
+    /// A located state event; `fired[i]` is true for each zero-crossing function that crossed.
+    /// The state is the located one, before [`ContinuousSystem::on_state_event`] runs.
+    StateEvent([bool; G]),
+    /// Right after an input was applied (only with [`HybridConfig::output_on_input`]).
+    Input,
+}
+
+/// A continuous system `ẋ = f(t, x, u)` with `N` states and `G` zero-crossing functions, to be
+/// wrapped in a [`Hybrid`] model. Time `t` is in seconds; the input `u` lives in `self` and is
+/// held constant between events. Implementations must not allocate in `derivative` and
+/// `zero_crossings` (they run inside the integration loop).
+pub trait ContinuousSystem<const N: usize, const G: usize>: 'static {
+    /// Message type of the simulation.
+    type Msg: Message;
+
+    /// Input ports (default: none).
+    fn input_ports(&self) -> &[PortDecl] {
+        &[]
+    }
+    /// Output ports.
+    fn output_ports(&self) -> &[PortDecl];
+
+    /// Writes `ẋ` at time `t` \[s\] for state `x` (per second) into `dx`.
+    fn derivative(&self, t: f64, x: &SVector<f64, N>, dx: &mut SVector<f64, N>);
+
+    /// Writes the zero-crossing functions `gᵢ(t, x, u)` into `g`; a sign change along the
+    /// trajectory, in the direction of [`directions`](Self::directions)`()[i]`, is a state event.
+    /// A sign change caused by an input or a reset is not an event (handle it in the callback).
+    fn zero_crossings(&self, _t: f64, _x: &SVector<f64, N>, _g: &mut SVector<f64, G>) {}
+
+    /// Direction of each zero-crossing function (default: [`Direction::Either`]). Read once, when
+    /// the [`Hybrid`] model is built.
+    fn directions(&self) -> [Direction; G] {
+        [Direction::Either; G]
+    }
+
+    /// Applies the inputs in `bag`, which arrived at `t` \[s\] when the state was `x`; may also
+    /// reset `x` (a kick, say).
+    fn on_input(&mut self, _t: f64, _x: &mut SVector<f64, N>, _bag: Bag<'_, Self::Msg>) {}
+
+    /// Handles the state event located at `t` \[s\] (`x` is the located state, just past the
+    /// surface): reverse a velocity, switch a mode, … `fired[i]` tells which functions crossed.
+    fn on_state_event(&mut self, _t: f64, _x: &mut SVector<f64, N>, _fired: &[bool; G]) {}
+
+    /// Emits outputs for state `x` at `t` \[s\]; see [`OutputReason`]. When one instant is both a
+    /// state event and a sample, this is called for the event first, then for the sample.
+    fn output(
+        &self,
+        t: f64,
+        x: &SVector<f64, N>,
+        reason: OutputReason<G>,
+        out: &mut Outbox<'_, Self::Msg>,
+    );
+}
+
+/// Configuration of a [`Hybrid`] model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HybridConfig {
+    /// Integration method (default [`Method::Rk4`]).
+    pub method: Method,
+    /// Maximum (for Euler and RK4: nominal) step \[s\], default 1e-3 s.
+    pub h_max_s: f64,
+    /// Output sample period \[s\]: samples at `k · period` from t = 0, `k = 0, 1, …` (default none).
+    pub sample_period_s: Option<f64>,
+    /// Width of the final bracket around a located state event \[s\] (default
+    /// [`DEFAULT_EVENT_TOLERANCE_S`] = 1e-9 s).
+    pub event_tolerance_s: f64,
+    /// Emit an [`OutputReason::Input`] output at the instant of every input (default false).
+    pub output_on_input: bool,
+    /// The look-ahead stops after at most `horizon_steps · h_max_s` (default 100), bounding the
+    /// work discarded when an input arrives; reaching the horizon is a silent internal transition.
+    pub horizon_steps: u32,
+}
+
+impl Default for HybridConfig {
+    fn default() -> Self {
+        Self {
+            method: Method::Rk4,
+            h_max_s: 1e-3,
+            sample_period_s: None,
+            event_tolerance_s: DEFAULT_EVENT_TOLERANCE_S,
+            output_on_input: false,
+            horizon_steps: 100,
+        }
+    }
+}
+
+/// Why a [`Hybrid`] model could not be built.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum HybridError {
+    /// `h_max_s` is not positive and finite, or shorter than 1 ps.
+    #[error("invalid maximum step {0} s: must be finite and at least 1 ps")]
+    Step(f64),
+    /// The sample period is not positive and finite, or rounds to 0 ps.
+    #[error("invalid sample period {0} s: must be finite and at least 1 ps")]
+    SamplePeriod(f64),
+    /// The event tolerance is not positive and finite.
+    #[error("invalid event tolerance {0} s: must be positive and finite")]
+    Tolerance(f64),
+    /// `horizon_steps` is zero.
+    #[error("horizon_steps must be at least 1")]
+    Horizon,
+    /// The first look-ahead failed (e.g. invalid RK45 tolerances).
+    #[error("integration failed: {0}")]
+    Ode(#[from] OdeError),
+}
+
+/// Counters of a [`Hybrid`] model.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct HybridStats {
+    /// Look-ahead integrations (one after every transition that changes the state or input).
+    pub look_aheads: u64,
+    /// State events handled.
+    pub state_events: u64,
+    /// Samples emitted.
+    pub samples: u64,
+    /// Inputs applied (`δext` and `δcon`).
+    pub inputs: u64,
+    /// Integration steps and derivative evaluations (look-ahead, re-integration over inputs' elapsed
+    /// times, and in-step evaluations during event location).
+    pub steps: StepStats,
+}
+
+/// The system seen by the integrator, in local time `τ` \[s since the last transition\].
+struct Local<'a, S, const G: usize> {
+    sys: &'a S,
+    t0: f64,
+}
+
+impl<S, const N: usize, const G: usize> OdeSystem<N> for Local<'_, S, G>
+where
+    S: ContinuousSystem<N, G>,
+{
+    #[inline]
+    fn derivative(&self, tau: f64, x: &SVector<f64, N>, dx: &mut SVector<f64, N>) {
+        self.sys.derivative(self.t0 + tau, x, dx);
+    }
+}
+
+/// The cached result of the look-ahead: the next internal event.
+#[derive(Debug, Clone, Copy)]
+struct Next<const N: usize, const G: usize> {
+    /// Time advance from the last transition \[ps\].
+    ta: Duration,
+    /// Local time of `x` \[s\]: `ta` exactly for samples and horizons, the located time for events.
+    tau: f64,
+    /// State at `tau`.
+    x: SVector<f64, N>,
+    /// The event is a sample instant.
+    sample: bool,
+    /// The event is a located state event with these functions fired.
+    event: Option<[bool; G]>,
+}
+
+/// Outputs owed at the current instant by a zero-time internal transition (after an input).
+#[derive(Debug, Clone, Copy)]
+struct Pending<const N: usize, const G: usize> {
+    active: bool,
+    input: bool,
+    /// A state event found while integrating over an input's elapsed time: `(t \[s\], x, fired)`.
+    event: Option<(f64, SVector<f64, N>, [bool; G])>,
+}
+
+/// A [`ContinuousSystem`] as a DEVS atomic model; see the module docs for the semantics.
+pub struct Hybrid<S, const N: usize, const G: usize> {
+    sys: S,
+    /// State at `t_last`.
+    x: SVector<f64, N>,
+    /// Exact time of the last transition, and the same in seconds.
+    t_last: Time,
+    t_last_s: f64,
+    config: HybridConfig,
+    /// The RK45 integrator (Euler and RK4 steps are taken by [`fixed_step`]).
+    integrator: Integrator<N>,
+    locator: EventLocator<G>,
+    /// Sample period \[ps\] (`None` without sampling).
+    period: Option<Duration>,
+    /// Horizon \[ps\] (`INFINITY` when passive).
+    horizon: Duration,
+    /// The next sample instant not yet emitted (`INFINITY` without sampling).
+    next_sample: Time,
+    next: Next<N, G>,
+    pending: Pending<N, G>,
+    stats: HybridStats,
+}
+
+/// One Euler or classic RK4 step of size `h` from `(t, x)`: the arithmetic of
+/// [`Integrator::step`], operation for operation (a unit test checks the results are
+/// bit-identical), but on locals, so the look-ahead loop keeps the stages in registers whatever
+/// the inliner decides about `Integrator::step`.
+#[inline(always)]
+fn fixed_step<S: OdeSystem<N>, const N: usize>(
+    euler: bool,
+    sys: &S,
+    t: f64,
+    x: &SVector<f64, N>,
+    h: f64,
+) -> SVector<f64, N> {
+    let mut k1 = SVector::zeros();
+    sys.derivative(t, x, &mut k1);
+    if euler {
+        return x + k1 * h;
+    }
+    let (mut k2, mut k3, mut k4) = (SVector::zeros(), SVector::zeros(), SVector::zeros());
+    let half = 0.5 * h;
+    sys.derivative(t + half, &(x + k1 * half), &mut k2);
+    sys.derivative(t + half, &(x + k2 * half), &mut k3);
+    sys.derivative(t + h, &(x + k3 * h), &mut k4);
+    x + (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0)
+}
+
+/// A final fixed step may exceed `h_max` by this fraction to land on the stop time instead of
+/// leaving a sliver step (as in [`Integrator::attempt_step`]).
+const SNAP_FRACTION: f64 = 1e-9;
+
+/// Integrates `x` from local time `tau` \[s\] towards `tau_end` with steps `≤ h_max`, stopping at
+/// the earliest state event; returns the time reached and the event, and adds to `stats`.
+///
+/// Euler and RK4 run a lean version of [`EventLocator::advance`]: fixed steps of `h_max` (the
+/// last one shortened to land on `tau_end`), `g` checked after each step, and the locator called
+/// only for a step in which a crossing was detected (in-step states are re-stepped from the
+/// step's start, as [`Integrator::state_at`] does). RK45 goes through `EventLocator::advance`.
+#[allow(clippy::too_many_arguments)]
+fn advance<S, const N: usize, const G: usize>(
+    integ: &mut Integrator<N>,
+    locator: &EventLocator<G>,
+    sys: &S,
+    t0: f64,
+    mut tau: f64,
+    x: &mut SVector<f64, N>,
+    tau_end: f64,
+    h_max: f64,
+    stats: &mut StepStats,
+) -> Result<(f64, Option<Crossing<G>>), OdeError>
+where
+    S: ContinuousSystem<N, G>,
+{
+    let local = Local::<S, G> { sys, t0 };
+    let euler = match integ.method() {
+        Method::Euler => true,
+        Method::Rk4 => false,
+        Method::Rk45 { .. } => {
+            let g = |tau: f64, x: &SVector<f64, N>, g: &mut SVector<f64, G>| {
+                sys.zero_crossings(t0 + tau, x, g)
+            };
+            let adv = locator.advance(integ, &local, g, tau, x, tau_end, h_max)?;
+            stats.accepted += adv.stats.accepted;
+            stats.rejected += adv.stats.rejected;
+            stats.evaluations += adv.stats.evaluations;
+            return Ok((adv.t, adv.event));
+        }
+    };
+    let evals_per_step = if euler { 1 } else { 4 };
+    let (mut g0, mut g1) = (SVector::<f64, G>::zeros(), SVector::<f64, G>::zeros());
+    if G > 0 {
+        sys.zero_crossings(t0 + tau, x, &mut g0);
+    }
+    // Direction::crosses without branches on the (loop-invariant) directions, which would
+    // otherwise be unswitched into one copy of the loop per direction.
+    let rising = locator.directions.map(|d| d != Direction::Falling);
+    let falling = locator.directions.map(|d| d != Direction::Rising);
+    let snap = h_max * (1.0 + SNAP_FRACTION);
+    let (mut tau_prev, mut x_prev) = (tau, *x);
+    let mut steps = 0;
+    let mut crossed = false;
+    while tau < tau_end && !crossed {
+        (tau_prev, x_prev) = (tau, *x);
+        let rest = tau_end - tau;
+        let h = if rest <= snap { rest } else { h_max };
+        *x = fixed_step(euler, &local, tau, x, h);
+        tau = if h == rest { tau_end } else { tau + h };
+        steps += 1;
+        if G > 0 {
+            sys.zero_crossings(t0 + tau, x, &mut g1);
+            crossed = (0..G).any(|i| {
+                (rising[i] & (g0[i] < 0.0) & (g1[i] >= 0.0))
+                    | (falling[i] & (g0[i] > 0.0) & (g1[i] <= 0.0))
+            });
+            g0 = if crossed { g0 } else { g1 };
+        }
+    }
+    stats.accepted += steps;
+    stats.evaluations += steps * evals_per_step;
+    if !crossed {
+        return Ok((tau, None));
+    }
+    let mut restep = |tm: f64| {
+        stats.evaluations += evals_per_step;
+        fixed_step(euler, &local, tau_prev, &x_prev, tm - tau_prev)
+    };
+    let c = locator
+        .locate(tau_prev, &g0, tau, &g1, |tm, out| {
+            sys.zero_crossings(t0 + tm, &restep(tm), out)
+        })
+        .expect("a detected crossing is located");
+    if c.t < tau {
+        *x = restep(c.t);
+    }
+    Ok((c.t, Some(c)))
+}
+
+fn positive_ticks(secs: f64) -> Option<Duration> {
+    if secs.is_finite() && secs > 0.0 {
+        Duration::from_secs(secs).ok().filter(|d| d.ticks() > 0)
+    } else {
+        None
+    }
+}
+
+impl<S, const N: usize, const G: usize> Hybrid<S, N, G>
+where
+    S: ContinuousSystem<N, G>,
+{
+    /// A model starting at t = 0 in state `x0`. With sampling, the first sample (of `x0`) is at
+    /// t = 0. Fails on an invalid configuration or if the first look-ahead fails.
+    pub fn new(sys: S, x0: SVector<f64, N>, config: HybridConfig) -> Result<Self, HybridError> {
+        let h = positive_ticks(config.h_max_s).ok_or(HybridError::Step(config.h_max_s))?;
+        let period = match config.sample_period_s {
+            Some(p) => Some(positive_ticks(p).ok_or(HybridError::SamplePeriod(p))?),
+            None => None,
+        };
+        let tol = config.event_tolerance_s;
+        if !(tol.is_finite() && tol > 0.0) {
+            return Err(HybridError::Tolerance(tol));
+        }
+        if config.horizon_steps == 0 {
+            return Err(HybridError::Horizon);
+        }
+        let horizon = if G == 0 && period.is_none() {
+            Duration::INFINITY
+        } else {
+            Duration::from_ticks(h.ticks().saturating_mul(u64::from(config.horizon_steps)))
+        };
+        let locator = EventLocator {
+            directions: sys.directions(),
+            tolerance: tol,
+            max_iterations: DEFAULT_MAX_EVENT_ITERATIONS,
+        };
+        let mut model = Hybrid {
+            sys,
+            x: x0,
+            t_last: Time::ZERO,
+            t_last_s: 0.0,
+            config,
+            integrator: Integrator::new(config.method),
+            locator,
+            period,
+            horizon,
+            next_sample: if period.is_some() {
+                Time::ZERO
+            } else {
+                Time::INFINITY
+            },
+            next: Next {
+                ta: Duration::INFINITY,
+                tau: f64::INFINITY,
+                x: x0,
+                sample: false,
+                event: None,
+            },
+            pending: Pending {
+                active: false,
+                input: false,
+                event: None,
+            },
+            stats: HybridStats::default(),
+        };
+        model.look_ahead()?;
+        Ok(model)
+    }
+
+    /// The wrapped system.
+    pub fn system(&self) -> &S {
+        &self.sys
+    }
+    /// The state at [`last_time`](Self::last_time).
+    pub fn state(&self) -> &SVector<f64, N> {
+        &self.x
+    }
+    /// Exact time of the last transition.
+    pub fn last_time(&self) -> Time {
+        self.t_last
+    }
+    /// The predicted state at the next internal event (`last_time() + ta()`).
+    pub fn predicted_state(&self) -> &SVector<f64, N> {
+        &self.next.x
+    }
+    /// The configuration.
+    pub fn config(&self) -> &HybridConfig {
+        &self.config
+    }
+    /// Counters so far.
+    pub fn stats(&self) -> HybridStats {
+        self.stats
+    }
+
+    /// Integrates a copy of `x` from `t_last` to the earliest of the next sample, the horizon and
+    /// the first state event, and caches the result in `self.next`.
+    fn look_ahead(&mut self) -> Result<(), OdeError> {
+        let to_sample = self.next_sample.since(self.t_last);
+        let stop = to_sample.min(self.horizon);
+        let sample = !self.next_sample.is_infinite() && stop == to_sample;
+        self.next = Next {
+            ta: stop,
+            tau: stop.as_secs(),
+            x: self.x,
+            sample,
+            event: None,
+        };
+        if stop.is_infinite() || stop == Duration::ZERO {
+            return Ok(());
+        }
+        self.stats.look_aheads += 1;
+        let (_, event) = advance(
+            &mut self.integrator,
+            &self.locator,
+            &self.sys,
+            self.t_last_s,
+            0.0,
+            &mut self.next.x,
+            self.next.tau,
+            self.config.h_max_s,
+            &mut self.stats.steps,
+        )?;
+        if let Some(c) = event {
+            let ta = Duration::from_secs(c.t).unwrap_or(stop).min(stop);
+            self.next.ta = ta;
+            self.next.tau = c.t;
+            self.next.sample = sample && ta == stop;
+            self.next.event = Some(c.fired);
+        }
+        Ok(())
+    }
+
+    /// Integrates `x` from `t_last` over `e`, handling (and recording for output) any state event
+    /// found on the way.
+    fn integrate_over(&mut self, e: Duration) -> Result<(), OdeError> {
+        let (t0, tau_end) = (self.t_last_s, e.as_secs());
+        let mut tau = 0.0;
+        while tau < tau_end {
+            let (t, event) = advance(
+                &mut self.integrator,
+                &self.locator,
+                &self.sys,
+                t0,
+                tau,
+                &mut self.x,
+                tau_end,
+                self.config.h_max_s,
+                &mut self.stats.steps,
+            )?;
+            tau = t;
+            if let Some(c) = event {
+                self.pending.active = true;
+                match &mut self.pending.event {
+                    Some((_, _, fired)) => fired.iter_mut().zip(c.fired).for_each(|(f, c)| *f |= c),
+                    None => self.pending.event = Some((t0 + c.t, self.x, c.fired)),
+                }
+                self.sys.on_state_event(t0 + c.t, &mut self.x, &c.fired);
+                self.integrator.reset();
+                self.stats.state_events += 1;
+            }
+        }
+        Ok(())
+    }
+
+    /// Adopts the cached look-ahead (the internal event). Returns false for a zero-time
+    /// transition that only emitted pending outputs (the look-ahead stays valid).
+    fn internal(&mut self) -> bool {
+        if self.pending.active {
+            self.pending = Pending {
+                active: false,
+                input: false,
+                event: None,
+            };
+            return false;
+        }
+        let next = self.next;
+        let t = self.t_last_s + next.tau;
+        self.move_by(next.ta);
+        self.x = next.x;
+        if next.sample {
+            self.stats.samples += 1;
+            self.next_sample = self.next_sample + self.period.unwrap_or(Duration::INFINITY);
+        }
+        if let Some(fired) = next.event {
+            self.sys.on_state_event(t, &mut self.x, &fired);
+            self.integrator.reset();
+            self.stats.state_events += 1;
+        }
+        true
+    }
+
+    /// Moves the clock `d` ahead.
+    fn move_by(&mut self, d: Duration) {
+        self.t_last = self.t_last + d;
+        self.t_last_s = self.t_last.as_secs();
+    }
+
+    /// Applies `bag` at `t_last` (the state is already there).
+    fn input(&mut self, bag: Bag<'_, S::Msg>) {
+        self.sys.on_input(self.t_last_s, &mut self.x, bag);
+        self.integrator.reset();
+        self.stats.inputs += 1;
+        if self.config.output_on_input {
+            self.pending.active = true;
+            self.pending.input = true;
+        }
+    }
+
+    fn redo_look_ahead(&mut self) {
+        if let Err(err) = self.look_ahead() {
+            panic!(
+                "hybrid model: integration failed after t = {}: {err}",
+                self.t_last
+            );
+        }
+    }
+}
+
+impl<S, const N: usize, const G: usize> Atomic for Hybrid<S, N, G>
+where
+    S: ContinuousSystem<N, G>,
+{
+    type Msg = S::Msg;
+
+    fn input_ports(&self) -> &[PortDecl] {
+        self.sys.input_ports()
+    }
+    fn output_ports(&self) -> &[PortDecl] {
+        self.sys.output_ports()
+    }
+
+    #[inline]
+    fn ta(&self) -> Duration {
+        if self.pending.active {
+            Duration::ZERO
+        } else {
+            self.next.ta
+        }
+    }
+
+    fn delta_int(&mut self) {
+        if self.internal() {
+            self.redo_look_ahead();
+        }
+    }
+
+    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, S::Msg>) {
+        if let Err(err) = self.integrate_over(e) {
+            panic!(
+                "hybrid model: integration failed after t = {}: {err}",
+                self.t_last
+            );
+        }
+        self.move_by(e);
+        self.input(bag);
+        self.redo_look_ahead();
+    }
+
+    fn delta_con(&mut self, bag: Bag<'_, S::Msg>) {
+        self.internal();
+        self.input(bag);
+        self.redo_look_ahead();
+    }
+
+    fn lambda(&self, out: &mut Outbox<'_, S::Msg>) {
+        let t0 = self.t_last_s;
+        if self.pending.active {
+            if let Some((t, x, fired)) = &self.pending.event {
+                self.sys
+                    .output(*t, x, OutputReason::StateEvent(*fired), out);
+            }
+            if self.pending.input {
+                self.sys.output(t0, &self.x, OutputReason::Input, out);
+            }
+            return;
+        }
+        let next = &self.next;
+        if let Some(fired) = next.event {
+            self.sys
+                .output(t0 + next.tau, &next.x, OutputReason::StateEvent(fired), out);
+        }
+        if next.sample {
+            self.sys
+                .output(t0 + next.tau, &next.x, OutputReason::Sample, out);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector2;
+
+    fn oscillator(_t: f64, x: &Vector2<f64>, dx: &mut Vector2<f64>) {
+        dx[0] = x[1];
+        dx[1] = -x[0] - 0.1 * x[1] + 0.3;
+    }
+
+    #[test]
+    fn fixed_step_is_bit_identical_to_integrator_step() {
+        for (method, euler) in [(Method::Euler, true), (Method::Rk4, false)] {
+            let mut integ = Integrator::new(method);
+            let (mut a, mut b) = (Vector2::new(1.0, -0.5), Vector2::new(1.0, -0.5));
+            for k in 0..1000 {
+                let (t, h) = (k as f64 * 0.013, 0.013 + 1e-4 * (k % 7) as f64);
+                integ.step(&oscillator, t, &mut a, h);
+                b = fixed_step(euler, &oscillator, t, &b, h);
+            }
+            assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "{method:?}");
+        }
+    }
+}
