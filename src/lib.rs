@@ -9,3 +9,4 @@ pub mod devstone;
 pub mod ode;
 pub mod powertrain;
 pub mod report;
+pub mod topology;

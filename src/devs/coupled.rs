@@ -147,6 +147,10 @@ impl<M: Message> Coupled<M> {
         c.couplings.reserve_exact(couplings);
         c
     }
+    /// Give the model another name (a sub-topology takes its component's name, say).
+    pub fn rename(&mut self, name: impl Into<String>) {
+        self.name = name.into();
+    }
     /// The model's name (the last element of its path).
     pub fn name(&self) -> &str {
         &self.name

@@ -5,7 +5,7 @@
 //! height). The run's balance is
 //!
 //! ```text
-//!   fuel + battery_chemical_out
+//!   fuel + battery_chemical_out + unserved
 //!     = engine_loss + generator_loss + inverter_loss + motor_loss + battery_loss
 //!     + driveline_loss + aero + rolling + grade + brakes + aux + slip + Δkinetic
 //! ```
@@ -23,6 +23,10 @@ pub struct Ledger {
     pub fuel: f64,
     /// Battery chemical energy released, net of charging \[J\] (negative when it ends fuller).
     pub battery_chemical_out: f64,
+    /// Terminal energy requested from the battery beyond what it could deliver \[J\]. Counted
+    /// as a source so the balance closes; non-zero means loads ran past the battery's limits
+    /// (an empty battery with the aux load still on, say) and is reported in the summary.
+    pub unserved: f64,
     /// Engine losses: fuel power minus shaft power \[J\].
     pub engine_loss: f64,
     /// Generator losses \[J\].
@@ -57,7 +61,7 @@ pub struct Ledger {
 impl Ledger {
     /// Sources: fuel and battery chemical energy \[J\].
     pub fn sources(&self) -> f64 {
-        self.fuel + self.battery_chemical_out
+        self.fuel + self.battery_chemical_out + self.unserved
     }
     /// Sinks and store changes \[J\].
     pub fn sinks(&self) -> f64 {

@@ -1,0 +1,916 @@
+//! The Battery block: a continuous block on the hybrid layer ([`Hybrid`], RK4 by default).
+//!
+//! Ports (docs/POWERTRAIN.md): → `load_w` (power_w, DC drawn by the inverter), `source_w`
+//! (power_w, DC fed by a generator), `aux_w` (power_w, auxiliary load on the battery terminal);
+//! ← `soc` (soc), `voltage_v` (voltage_v), `current_a` (current_a, positive discharging),
+//! `max_discharge_w`, `max_charge_w` (power_w, available terminal powers as positive
+//! magnitudes: the power limits of [`BatteryParams`], the resistance limit `V_oc²/(4R₀)` and
+//! 0 at the SOC bounds).
+//!
+//! **Model.** The held terminal power request is `P = load_w − source_w + aux_w`. With `R₀ = 0`
+//! and no RC branch the battery is the energy bucket (paper eqs. 4–5:
+//! `dSOC/dt = −P_chem/E_max`, `P_chem = P/η` discharging, `P·η` charging); otherwise the
+//! internal-resistance model of [`battery_model`](super::battery_model) (current from the
+//! quadratic, optional 1-RC branch); the lumped thermal model runs if configured.
+//!
+//! **State** `x = [SOC, V₁, T, E_chem, E_loss, E_rc, E_term, E_aux, E_req]` (see the index
+//! constants): the physics, then the energies \[J\] of the ledger integrated with the same steps,
+//! so `E_chem = E_term + E_loss + E_rc` holds to rounding: chemical energy released (net),
+//! losses (efficiency, `I²R₀`, `V₁²/R₁`), energy stored in `C₁`, terminal energy delivered,
+//! aux energy requested and terminal energy requested.
+//!
+//! **Limits.** The delivered power is the request limited by the power limits, the resistance
+//! limit and the SOC bounds. If an input asks for more than the battery can deliver (or
+//! accept), the battery delivers the limited power and emits all its outputs at once, so the
+//! controller re-plans in the same instant; `E_req − E_term` is the energy requested but not
+//! delivered ([`Battery::unserved_j`], probe `unserved_j`), which stays 0 while the controller
+//! respects the limits.
+//!
+//! **Events.** Samples every `sample_period_s` from t = 0; state events SOC = `soc_min`
+//! (falling: discharge is blocked, `max_discharge_w` drops to 0), SOC = `soc_max` (rising:
+//! charging blocked, `max_charge_w` = 0), and the request crossing the resistance limit
+//! `V_oc²/(4R₀)` (either way); each emits all outputs. A bound is released by the first input
+//! after the SOC has moved back inside.
+//!
+//! **Ledger.** `battery_chemical_out = E_chem`, `battery_loss = E_loss`,
+//! `rc_storage_change = E_rc`, `aux = E_aux` (the aux drawn from the terminal). `ledger(t)` and
+//! `probe(t)` integrate a copy of the state from the last transition to `t`.
+
+use nalgebra::SVector;
+use serde::{Deserialize, Serialize};
+
+use crate::devs::{Atomic, Bag, Duration, InPort, OutPort, Outbox, PortDecl, Time};
+use crate::ode::{
+    ContinuousSystem, Direction, Hybrid, HybridConfig, HybridError, Integrator, Method,
+    OutputReason,
+};
+
+use super::battery_model::{BatteryError, BatteryParams, BatteryState};
+use super::block::Block;
+use super::ledger::Ledger;
+use super::signal::{port, Msg, CURRENT_A, POWER_W, SOC, VOLTAGE_V};
+
+/// Number of states.
+pub const N: usize = 9;
+/// Number of zero-crossing functions.
+pub const G: usize = 3;
+/// State index: SOC [-].
+pub const X_SOC: usize = 0;
+/// State index: RC voltage `V₁` \[V\].
+pub const X_V1: usize = 1;
+/// State index: temperature \[°C\].
+pub const X_TEMP: usize = 2;
+/// State index: chemical energy released, net \[J\].
+pub const X_CHEM: usize = 3;
+/// State index: losses \[J\].
+pub const X_LOSS: usize = 4;
+/// State index: energy stored in `C₁` since the start \[J\].
+pub const X_RC: usize = 5;
+/// State index: terminal energy delivered, net \[J\].
+pub const X_TERM: usize = 6;
+/// State index: aux energy \[J\].
+pub const X_AUX: usize = 7;
+/// State index: terminal energy requested, net \[J\].
+pub const X_REQ: usize = 8;
+
+fn default_sample_period_s() -> f64 {
+    1.0
+}
+fn default_h_max_s() -> f64 {
+    0.1
+}
+
+/// Battery block parameters. RON:
+/// `(battery: (capacity: EnergyWh(66000.0), ocv: Constant(350.0), soc_min: 0.05),
+///   initial_soc: 0.9, aux_w: 300.0)`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BatteryBlockParams {
+    /// The battery physics.
+    pub battery: BatteryParams,
+    /// SOC at t = 0 [-], in [`soc_min`, `soc_max`].
+    pub initial_soc: f64,
+    /// Aux load on the terminal before any `aux_w` input arrives \[W\], ≥ 0 (default 0).
+    #[serde(default)]
+    pub aux_w: f64,
+    /// Output sample period \[s\], > 0 (default 1).
+    #[serde(default = "default_sample_period_s")]
+    pub sample_period_s: f64,
+    /// Integration method (default `Rk4`).
+    #[serde(default)]
+    pub method: Method,
+    /// Maximum (RK4: nominal) step \[s\], > 0 (default 0.1).
+    #[serde(default = "default_h_max_s")]
+    pub h_max_s: f64,
+}
+
+/// An invalid battery block parameter.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum BatteryBlockError {
+    /// A parameter of `battery` (the field path is inside `battery.`).
+    #[error("battery.{0}")]
+    Battery(#[from] BatteryError),
+    /// A block-level parameter violates its requirement.
+    #[error("{field} = {value}: {requirement}")]
+    Invalid {
+        /// The field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must satisfy.
+        requirement: &'static str,
+    },
+    /// The hybrid model could not be built (e.g. invalid RK45 tolerances in `method`).
+    #[error("method: {0}")]
+    Hybrid(#[from] HybridError),
+}
+
+impl BatteryBlockError {
+    /// The field path the error is about (`battery.soc_min`, `initial_soc`, `method`).
+    pub fn field(&self) -> String {
+        match self {
+            BatteryBlockError::Battery(
+                BatteryError::Invalid { field, .. } | BatteryError::Table { field, .. },
+            ) => format!("battery.{field}"),
+            BatteryBlockError::Invalid { field, .. } => field.to_string(),
+            BatteryBlockError::Hybrid(_) => "method".into(),
+        }
+    }
+}
+
+impl BatteryBlockParams {
+    /// Checks every parameter, naming the field.
+    pub fn validate(&self) -> Result<(), BatteryBlockError> {
+        self.battery.validate()?;
+        let b = &self.battery;
+        let check = |field, value: f64, ok: bool, requirement| {
+            if ok && value.is_finite() {
+                Ok(())
+            } else {
+                Err(BatteryBlockError::Invalid {
+                    field,
+                    value,
+                    requirement,
+                })
+            }
+        };
+        check(
+            "initial_soc",
+            self.initial_soc,
+            self.initial_soc >= b.soc_min && self.initial_soc <= b.soc_max,
+            "must be in [battery.soc_min, battery.soc_max]",
+        )?;
+        check(
+            "aux_w",
+            self.aux_w,
+            self.aux_w >= 0.0,
+            "must be finite and ≥ 0",
+        )?;
+        check(
+            "sample_period_s",
+            self.sample_period_s,
+            self.sample_period_s >= 1e-12,
+            "must be finite and ≥ 1 ps",
+        )?;
+        check(
+            "h_max_s",
+            self.h_max_s,
+            self.h_max_s >= 1e-12,
+            "must be finite and ≥ 1 ps",
+        )?;
+        if let Method::Rk45 { rtol, atol } = self.method {
+            let ok = rtol >= 0.0 && atol >= 0.0 && (rtol > 0.0 || atol > 0.0);
+            check(
+                "method.rtol",
+                rtol,
+                ok && atol.is_finite(),
+                "tolerances must be finite, ≥ 0 and not both 0",
+            )?;
+            check(
+                "method.atol",
+                atol,
+                ok,
+                "tolerances must be finite, ≥ 0 and not both 0",
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// Input `load_w`.
+pub const LOAD_W: InPort = InPort(0);
+/// Input `source_w`.
+pub const SOURCE_W: InPort = InPort(1);
+/// Input `aux_w`.
+pub const AUX_W: InPort = InPort(2);
+/// Output `soc`.
+pub const SOC_OUT: OutPort = OutPort(0);
+/// Output `voltage_v`.
+pub const VOLTAGE_OUT: OutPort = OutPort(1);
+/// Output `current_a`.
+pub const CURRENT_OUT: OutPort = OutPort(2);
+/// Output `max_discharge_w`.
+pub const MAX_DISCHARGE_W: OutPort = OutPort(3);
+/// Output `max_charge_w`.
+pub const MAX_CHARGE_W: OutPort = OutPort(4);
+static INPUTS: [PortDecl; 3] = [
+    port("load_w", POWER_W),
+    port("source_w", POWER_W),
+    port("aux_w", POWER_W),
+];
+static OUTPUTS: [PortDecl; 5] = [
+    port("soc", SOC),
+    port("voltage_v", VOLTAGE_V),
+    port("current_a", CURRENT_A),
+    port("max_discharge_w", POWER_W),
+    port("max_charge_w", POWER_W),
+];
+
+/// The operating point at a state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OperatingPoint {
+    /// Terminal power delivered \[W\] (positive discharging).
+    pub power_w: f64,
+    /// Terminal current \[A\].
+    pub current_a: f64,
+    /// Terminal voltage \[V\].
+    pub voltage_v: f64,
+    /// Chemical power \[W\].
+    pub chemical_w: f64,
+    /// Loss power \[W\].
+    pub loss_w: f64,
+    /// Rate of energy stored in `C₁` \[W\].
+    pub rc_storage_w: f64,
+    /// `d[SOC, V₁, T]/dt`.
+    pub rates: BatteryState,
+}
+
+/// The battery's continuous system (wrapped by [`Battery`]).
+#[derive(Clone, Debug)]
+pub struct BatterySystem {
+    p: BatteryParams,
+    bucket: bool,
+    e_max_j: f64,
+    load_w: f64,
+    source_w: f64,
+    aux_w: f64,
+    /// Discharge blocked at `soc_min`.
+    at_min: bool,
+    /// Charging blocked at `soc_max`.
+    at_max: bool,
+    /// The last input asked for more than the battery can deliver or accept.
+    limited: bool,
+}
+
+fn bstate(x: &SVector<f64, N>) -> BatteryState {
+    BatteryState {
+        soc: x[X_SOC],
+        v1_v: x[X_V1],
+        temp_c: x[X_TEMP],
+    }
+}
+
+impl BatterySystem {
+    /// The terminal power requested, `load − source + aux` \[W\].
+    pub fn request_w(&self) -> f64 {
+        self.load_w - self.source_w + self.aux_w
+    }
+
+    /// The request after the SOC bounds and the power limits (not the resistance limit).
+    fn bounded_request_w(&self, at_min: bool, at_max: bool) -> f64 {
+        let mut p = self.request_w();
+        if (at_min && p > 0.0) || (at_max && p < 0.0) {
+            p = 0.0;
+        }
+        let dis = self.p.max_discharge_power_w.unwrap_or(f64::INFINITY);
+        let chg = self.p.max_charge_power_w.unwrap_or(f64::INFINITY);
+        p.clamp(-chg, dis)
+    }
+
+    /// The operating point at state `x` with the given SOC-bound flags.
+    pub fn operating(&self, x: &SVector<f64, N>, at_min: bool, at_max: bool) -> OperatingPoint {
+        let bs = bstate(x);
+        let p_req = self.bounded_request_w(at_min, at_max);
+        if self.bucket {
+            let ocv = self.p.ocv.eval(bs.soc);
+            let chem = self.p.bucket_chemical_power_w(p_req, bs.temp_c);
+            let current_a = p_req / ocv;
+            let mut rates = self.p.derivative(&bs, current_a);
+            rates.soc = -chem / self.e_max_j;
+            OperatingPoint {
+                power_w: p_req,
+                current_a,
+                voltage_v: ocv,
+                chemical_w: chem,
+                loss_w: chem - p_req,
+                rc_storage_w: 0.0,
+                rates,
+            }
+        } else {
+            let current_a = self.p.terminal_current(&bs, p_req).current_a();
+            let pb = self.p.power_balance(&bs, current_a);
+            OperatingPoint {
+                power_w: pb.terminal_w,
+                current_a,
+                voltage_v: self.p.terminal_voltage(&bs, current_a),
+                chemical_w: pb.chemical_w,
+                loss_w: pb.efficiency_loss_w + pb.r0_loss_w + pb.rc_loss_w,
+                rc_storage_w: pb.rc_storage_rate_w,
+                rates: self.p.derivative(&bs, current_a),
+            }
+        }
+    }
+
+    /// Available discharge power at `x` \[W\] (0 when blocked at `soc_min`).
+    pub fn max_discharge_w(&self, x: &SVector<f64, N>, at_min: bool) -> f64 {
+        if at_min {
+            0.0
+        } else {
+            self.p.available_discharge_power_w(&bstate(x), None)
+        }
+    }
+
+    /// Available charge power at `x` \[W\] (0 when blocked at `soc_max`).
+    pub fn max_charge_w(&self, x: &SVector<f64, N>, at_max: bool) -> f64 {
+        if at_max {
+            0.0
+        } else {
+            self.p.available_charge_power_w(&bstate(x), None)
+        }
+    }
+
+    /// Whether discharge is blocked at `soc_min` / charging at `soc_max`.
+    pub fn bounds(&self) -> (bool, bool) {
+        (self.at_min, self.at_max)
+    }
+
+    /// The battery parameters.
+    pub fn params(&self) -> &BatteryParams {
+        &self.p
+    }
+
+    /// The SOC-bound flags as the outputs report them: a bound still set in the dynamics is
+    /// reported released once the SOC has moved back inside (the next input releases it).
+    fn reported_bounds(&self, x: &SVector<f64, N>) -> (bool, bool) {
+        (
+            self.at_min && x[X_SOC] <= self.p.soc_min,
+            self.at_max && x[X_SOC] >= self.p.soc_max,
+        )
+    }
+
+    /// Emits every output: the operating point with `op_bounds`, the limits with `lim_bounds`.
+    fn emit(
+        &self,
+        x: &SVector<f64, N>,
+        op_bounds: (bool, bool),
+        lim_bounds: (bool, bool),
+        out: &mut Outbox<'_, Msg>,
+    ) {
+        let op = self.operating(x, op_bounds.0, op_bounds.1);
+        out.send(SOC_OUT, Msg::Value(x[X_SOC]));
+        out.send(VOLTAGE_OUT, Msg::Value(op.voltage_v));
+        out.send(CURRENT_OUT, Msg::Value(op.current_a));
+        out.send(
+            MAX_DISCHARGE_W,
+            Msg::Value(self.max_discharge_w(x, lim_bounds.0)),
+        );
+        out.send(MAX_CHARGE_W, Msg::Value(self.max_charge_w(x, lim_bounds.1)));
+    }
+}
+
+impl ContinuousSystem<N, G> for BatterySystem {
+    type Msg = Msg;
+
+    fn input_ports(&self) -> &[PortDecl] {
+        &INPUTS
+    }
+    fn output_ports(&self) -> &[PortDecl] {
+        &OUTPUTS
+    }
+
+    fn derivative(&self, _t: f64, x: &SVector<f64, N>, dx: &mut SVector<f64, N>) {
+        let op = self.operating(x, self.at_min, self.at_max);
+        dx[X_SOC] = op.rates.soc;
+        dx[X_V1] = op.rates.v1_v;
+        dx[X_TEMP] = op.rates.temp_c;
+        dx[X_CHEM] = op.chemical_w;
+        dx[X_LOSS] = op.loss_w;
+        dx[X_RC] = op.rc_storage_w;
+        dx[X_TERM] = op.power_w;
+        dx[X_AUX] = self.aux_w;
+        dx[X_REQ] = self.request_w();
+    }
+
+    fn zero_crossings(&self, _t: f64, x: &SVector<f64, N>, g: &mut SVector<f64, G>) {
+        g[0] = x[X_SOC] - self.p.soc_min;
+        g[1] = x[X_SOC] - self.p.soc_max;
+        g[2] = if self.bucket || self.p.r0_ohm == 0.0 {
+            1.0
+        } else {
+            self.p.resistance_power_limit_w(&bstate(x))
+                - self.bounded_request_w(self.at_min, self.at_max)
+        };
+    }
+
+    fn directions(&self) -> [Direction; G] {
+        [Direction::Falling, Direction::Rising, Direction::Either]
+    }
+
+    fn on_input(&mut self, _t: f64, x: &mut SVector<f64, N>, bag: Bag<'_, Msg>) {
+        for (port, m) in bag.iter() {
+            if let Some(v) = m.value() {
+                match port {
+                    LOAD_W => self.load_w = v,
+                    SOURCE_W => self.source_w = v,
+                    AUX_W => self.aux_w = v,
+                    _ => {}
+                }
+            }
+        }
+        let soc = x[X_SOC];
+        if self.at_min && soc > self.p.soc_min {
+            self.at_min = false;
+        }
+        if self.at_max && soc < self.p.soc_max {
+            self.at_max = false;
+        }
+        let p = self.request_w();
+        self.limited =
+            p > self.max_discharge_w(x, self.at_min) || -p > self.max_charge_w(x, self.at_max);
+    }
+
+    fn on_state_event(&mut self, _t: f64, _x: &mut SVector<f64, N>, fired: &[bool; G]) {
+        self.at_min |= fired[0];
+        self.at_max |= fired[1];
+    }
+
+    fn output(
+        &self,
+        _t: f64,
+        x: &SVector<f64, N>,
+        reason: OutputReason<G>,
+        out: &mut Outbox<'_, Msg>,
+    ) {
+        let flags = (self.at_min, self.at_max);
+        match reason {
+            OutputReason::Sample => self.emit(x, flags, self.reported_bounds(x), out),
+            OutputReason::StateEvent(fired) => {
+                let after = (self.at_min || fired[0], self.at_max || fired[1]);
+                self.emit(x, after, after, out)
+            }
+            OutputReason::Input => {
+                if self.limited {
+                    self.emit(x, flags, self.reported_bounds(x), out)
+                }
+            }
+        }
+    }
+}
+
+/// The Battery block; see the module docs.
+pub struct Battery {
+    hy: Hybrid<BatterySystem, N, G>,
+}
+
+impl Battery {
+    /// A validated battery at `initial_soc`, relaxed RC branch, initial temperature.
+    pub fn new(params: BatteryBlockParams) -> Result<Battery, BatteryBlockError> {
+        params.validate()?;
+        let b = params.battery;
+        let s0 = b.initial_state(params.initial_soc);
+        let mut x0 = SVector::<f64, N>::zeros();
+        x0[X_SOC] = s0.soc;
+        x0[X_V1] = s0.v1_v;
+        x0[X_TEMP] = s0.temp_c;
+        let sys = BatterySystem {
+            bucket: b.r0_ohm == 0.0 && b.rc.is_none(),
+            e_max_j: b.energy_capacity_j(),
+            load_w: 0.0,
+            source_w: 0.0,
+            aux_w: params.aux_w,
+            at_min: params.initial_soc <= b.soc_min,
+            at_max: params.initial_soc >= b.soc_max,
+            limited: false,
+            p: b,
+        };
+        let config = HybridConfig {
+            method: params.method,
+            h_max_s: params.h_max_s,
+            sample_period_s: Some(params.sample_period_s),
+            output_on_input: true,
+            ..HybridConfig::default()
+        };
+        Ok(Battery {
+            hy: Hybrid::new(sys, x0, config)?,
+        })
+    }
+
+    /// The wrapped continuous system.
+    pub fn system(&self) -> &BatterySystem {
+        self.hy.system()
+    }
+    /// The hybrid model.
+    pub fn hybrid(&self) -> &Hybrid<BatterySystem, N, G> {
+        &self.hy
+    }
+    /// Whether the battery uses the energy-bucket model.
+    pub fn is_bucket(&self) -> bool {
+        self.hy.system().bucket
+    }
+
+    /// The state at `t` ≥ the last transition: a copy integrated from the last transition with
+    /// the model's method and step (the same steps the model itself will take).
+    pub fn state_at(&self, t: Time) -> SVector<f64, N> {
+        let mut x = *self.hy.state();
+        let tl = self.hy.last_time();
+        if t <= tl {
+            return x;
+        }
+        let tau = t.since(tl).as_secs();
+        let sys = self.hy.system();
+        let f = |tt: f64, x: &SVector<f64, N>, dx: &mut SVector<f64, N>| sys.derivative(tt, x, dx);
+        let cfg = self.hy.config();
+        let mut integ = Integrator::<N>::new(cfg.method);
+        if let Err(e) = integ.advance(&f, 0.0, &mut x, tau, cfg.h_max_s) {
+            panic!("battery: extrapolation to t = {t} failed: {e}");
+        }
+        x
+    }
+
+    /// Terminal energy requested but not delivered up to `t` \[J\] (0 while the requests stay
+    /// within the limits).
+    pub fn unserved_j(&self, t: Time) -> f64 {
+        let x = self.state_at(t);
+        x[X_REQ] - x[X_TERM]
+    }
+
+    /// The operating point at `t`.
+    pub fn operating_at(&self, t: Time) -> OperatingPoint {
+        let s = self.hy.system();
+        s.operating(&self.state_at(t), s.at_min, s.at_max)
+    }
+}
+
+impl Atomic for Battery {
+    type Msg = Msg;
+    fn input_ports(&self) -> &[PortDecl] {
+        self.hy.input_ports()
+    }
+    fn output_ports(&self) -> &[PortDecl] {
+        self.hy.output_ports()
+    }
+    fn ta(&self) -> Duration {
+        self.hy.ta()
+    }
+    fn delta_int(&mut self) {
+        self.hy.delta_int()
+    }
+    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) {
+        self.hy.delta_ext(e, bag)
+    }
+    fn delta_con(&mut self, bag: Bag<'_, Msg>) {
+        self.hy.delta_con(bag)
+    }
+    fn lambda(&self, out: &mut Outbox<'_, Msg>) {
+        self.hy.lambda(out)
+    }
+}
+
+impl Block for Battery {
+    fn ledger(&self, t: Time, ledger: &mut Ledger) {
+        let x = self.state_at(t);
+        ledger.battery_chemical_out += x[X_CHEM];
+        ledger.battery_loss += x[X_LOSS];
+        ledger.rc_storage_change += x[X_RC];
+        ledger.aux += x[X_AUX];
+        // Requested but not delivered (the battery at a limit): see `Ledger::unserved`.
+        ledger.unserved += x[X_REQ] - x[X_TERM];
+    }
+    fn probe(&self, t: Time, out: &mut Vec<(&'static str, f64)>) {
+        let x = self.state_at(t);
+        let s = self.hy.system();
+        let op = s.operating(&x, s.at_min, s.at_max);
+        out.push(("soc", x[X_SOC]));
+        out.push(("voltage_v", op.voltage_v));
+        out.push(("current_a", op.current_a));
+        out.push(("power_w", op.power_w));
+        out.push(("temperature_c", x[X_TEMP]));
+        out.push(("v1_v", x[X_V1]));
+        let (lo, hi) = s.reported_bounds(&x);
+        out.push(("max_discharge_w", s.max_discharge_w(&x, lo)));
+        out.push(("max_charge_w", s.max_charge_w(&x, hi)));
+        out.push(("unserved_j", x[X_REQ] - x[X_TERM]));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::battery_model::{Capacity, ChargeEfficiency, Ocv, RcBranch};
+    use super::super::inverter::rig::{on, rel, t, Rig, LEDGER_TOL};
+    use super::super::map::Table1D;
+    use super::*;
+
+    /// Located state events: the locator's bracket (1e-9 s) plus the picosecond rounding.
+    const EVENT_TOL_S: f64 = 1e-6;
+    /// Linear dynamics (bucket, constant OCV): RK4 is exact to rounding.
+    const LINEAR_TOL: f64 = 1e-12;
+    /// RK4 with 0.1 s steps against closed forms with time constants ≥ 10 s.
+    const RK4_TOL: f64 = 1e-7;
+
+    fn bucket(e_wh: f64, eta: f64, soc_min: f64) -> BatteryParams {
+        BatteryParams {
+            capacity: Capacity::EnergyWh(e_wh),
+            ocv: Ocv::Constant(350.0),
+            r0_ohm: 0.0,
+            rc: None,
+            thermal: None,
+            efficiency: ChargeEfficiency::Constant(eta),
+            soc_min,
+            soc_max: 0.95,
+            max_discharge_power_w: None,
+            max_charge_power_w: None,
+        }
+    }
+
+    fn block(battery: BatteryParams, soc0: f64) -> BatteryBlockParams {
+        BatteryBlockParams {
+            battery,
+            initial_soc: soc0,
+            aux_w: 0.0,
+            sample_period_s: 1.0,
+            method: Method::Rk4,
+            h_max_s: 0.1,
+        }
+    }
+
+    fn ledger_closes(r: &Rig, secs: f64) -> Ledger {
+        let l = r.ledger::<Battery>(secs);
+        let x = r.block::<Battery>().state_at(t(secs));
+        let rhs = x[X_TERM] + l.battery_loss + l.rc_storage_change;
+        assert!(
+            rel(l.battery_chemical_out, rhs) < LEDGER_TOL,
+            "{} vs {rhs}",
+            l.battery_chemical_out
+        );
+        l
+    }
+
+    #[test]
+    fn bucket_constant_power_discharge_is_linear_and_closes() {
+        let (e_wh, eta, soc0) = (10_000.0, 0.95, 0.9);
+        let mut p = block(bucket(e_wh, eta, 0.1), soc0);
+        p.aux_w = 500.0;
+        let b = Battery::new(p).unwrap();
+        assert!(b.is_bucket());
+        let mut r = Rig::new(b);
+        r.value(0.0, "load_w", 9_500.0).run_until(600.5);
+        let p_w = 10_000.0;
+        let e_j = e_wh * 3600.0;
+        let outs = r.outputs();
+        let soc = on(&outs, "soc");
+        assert_eq!(soc.len(), 601); // samples at 0, 1, …, 600 s
+        for &(ts, s) in &soc {
+            assert!(
+                rel(s, soc0 - p_w * ts / (eta * e_j)) < LINEAR_TOL,
+                "{ts}: {s}"
+            );
+        }
+        // The sample at 0 is of the initial state, before the input (same instant, bag order).
+        assert!(on(&outs, "current_a")
+            .iter()
+            .skip(1)
+            .all(|&(_, i)| rel(i, p_w / 350.0) < LINEAR_TOL));
+        let l = ledger_closes(&r, 600.5);
+        assert!(rel(l.battery_chemical_out, p_w * 600.5 / eta) < LINEAR_TOL);
+        assert!(rel(l.battery_loss, p_w * 600.5 * (1.0 / eta - 1.0)) < 1e-9);
+        assert!(rel(l.aux, 500.0 * 600.5) < LINEAR_TOL);
+        assert_eq!(l.rc_storage_change, 0.0);
+        assert!(r.block::<Battery>().unserved_j(t(600.5)).abs() < 1e-6);
+        // Charging: P·η goes in.
+        let mut r = Rig::new(Battery::new(block(bucket(e_wh, eta, 0.1), 0.5)).unwrap());
+        r.value(0.0, "source_w", 20_000.0).run_until(100.0);
+        let s = r.probe::<Battery>(100.0, "soc");
+        assert!(rel(s, 0.5 + 20e3 * 100.0 * eta / e_j) < LINEAR_TOL);
+        let l = ledger_closes(&r, 100.0);
+        assert!(rel(l.battery_chemical_out, -20e3 * 100.0 * eta) < LINEAR_TOL);
+    }
+
+    #[test]
+    fn internal_resistance_matches_closed_forms() {
+        // OCV 360 V, R₀ = 0.1 Ω, 35 kW: I = 100 A, V = 350 V.
+        let bp = BatteryParams {
+            capacity: Capacity::ChargeAh {
+                charge_ah: 50.0,
+                nominal_voltage_v: 360.0,
+            },
+            ocv: Ocv::Constant(360.0),
+            r0_ohm: 0.1,
+            ..bucket(1.0, 1.0, 0.0)
+        };
+        let b = Battery::new(block(bp, 0.8)).unwrap();
+        assert!(!b.is_bucket());
+        let mut r = Rig::new(b);
+        r.value(0.0, "load_w", 35_000.0).run_until(600.0);
+        let outs = r.outputs();
+        let cur = on(&outs, "current_a");
+        let volt = on(&outs, "voltage_v");
+        let (_, i_end) = *cur.last().unwrap();
+        assert!(rel(i_end, 100.0) < 1e-12);
+        assert!(rel(volt.last().unwrap().1, 350.0) < 1e-12);
+        let soc = on(&outs, "soc");
+        let &(ts, s) = soc.last().unwrap();
+        assert_eq!(ts, 600.0);
+        assert!(rel(s, 0.8 - 100.0 * 600.0 / (3600.0 * 50.0)) < LINEAR_TOL);
+        let l = ledger_closes(&r, 600.0);
+        assert!(rel(l.battery_loss, 100.0 * 100.0 * 0.1 * 600.0) < 1e-9);
+        assert!(rel(l.battery_chemical_out, 360.0 * 100.0 * 600.0) < 1e-9);
+        // 324 kW resistance limit reported.
+        let md = on(&outs, "max_discharge_w");
+        assert!(rel(md.last().unwrap().1, 360.0 * 360.0 / 0.4) < 1e-12);
+    }
+
+    #[test]
+    fn rc_branch_ledger_closes_and_stores_half_c_v_squared() {
+        let (r1, c1) = (0.02, 1000.0); // τ = 20 s
+        let bp = BatteryParams {
+            capacity: Capacity::ChargeAh {
+                charge_ah: 50.0,
+                nominal_voltage_v: 360.0,
+            },
+            ocv: Ocv::Table(Table1D::new(vec![0.0, 1.0], vec![320.0, 400.0]).unwrap()),
+            r0_ohm: 0.05,
+            rc: Some(RcBranch {
+                r1_ohm: r1,
+                c1_f: c1,
+            }),
+            efficiency: ChargeEfficiency::Constant(0.98),
+            ..bucket(1.0, 1.0, 0.0)
+        };
+        let mut r = Rig::new(Battery::new(block(bp, 0.7)).unwrap());
+        r.value(0.0, "load_w", 30_000.0)
+            .value(50.0, "load_w", -20_000.0)
+            .value(80.3, "aux_w", 1_000.0)
+            .run_until(120.25);
+        let l = ledger_closes(&r, 120.25);
+        let x = r.block::<Battery>().state_at(t(120.25));
+        let half_cv2 = 0.5 * c1 * x[X_V1] * x[X_V1];
+        assert!(rel(l.rc_storage_change, half_cv2) < RK4_TOL, "{half_cv2}");
+        assert!(rel(l.aux, 1000.0 * (120.25 - 80.3)) < 1e-9);
+        assert!(r.block::<Battery>().unserved_j(t(120.25)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn soc_min_event_at_the_analytic_time_then_recharge() {
+        // 1 kWh, 10 kW from SOC 0.5 to 0.2: 108 s.
+        let mut r = Rig::new(Battery::new(block(bucket(1000.0, 1.0, 0.2), 0.5)).unwrap());
+        r.value(0.0, "load_w", 10_000.0).run_until(150.0);
+        let outs = r.outputs();
+        let md = on(&outs, "max_discharge_w");
+        let (t0, _) = *md.iter().find(|&&(_, p)| p == 0.0).unwrap();
+        assert!((t0 - 108.0).abs() < EVENT_TOL_S, "{t0}");
+        assert!(md.iter().all(|&(ts, p)| (ts < t0) == (p > 0.0)));
+        let soc_ev = on(&outs, "soc");
+        let ev = soc_ev.iter().find(|&&(ts, _)| ts == t0).unwrap();
+        assert!((ev.1 - 0.2).abs() < 1e-8);
+        // The current drops to 0 at the event; the SOC stays at the bound.
+        let cur = on(&outs, "current_a");
+        assert!(cur
+            .iter()
+            .filter(|&&(ts, _)| ts >= t0)
+            .all(|&(_, i)| i == 0.0));
+        let s150 = r.probe::<Battery>(150.0, "soc");
+        assert!((s150 - 0.2).abs() < 1e-8);
+        // The request beyond the bound is not delivered.
+        let unserved = r.block::<Battery>().unserved_j(t(150.0));
+        assert!(rel(unserved, 10e3 * (150.0 - 108.0)) < 1e-6, "{unserved}");
+        ledger_closes(&r, 150.0);
+        // Charging moves the SOC back inside: the samples report discharge available again
+        // (the dynamics release the bound at the next input).
+        r.value(150.0, "load_w", -5_000.0)
+            .value(160.0, "load_w", 1_000.0)
+            .run_until(170.0);
+        let outs = r.outputs();
+        let md = on(&outs, "max_discharge_w");
+        assert!(
+            md.iter().all(|&(ts, p)| (ts > 150.0) == (p > 0.0)),
+            "{md:?}"
+        );
+        let s = r.probe::<Battery>(170.0, "soc");
+        let expect = 0.2 + (5e3 * 10.0 - 1e3 * 10.0) / 3.6e6;
+        assert!((s - expect).abs() < 1e-8, "{s} vs {expect}");
+        ledger_closes(&r, 170.0);
+    }
+
+    #[test]
+    fn soc_max_event_blocks_charging() {
+        // 1 kWh from 0.9 to 0.95 at 18 kW charge: 10 s.
+        let mut r = Rig::new(Battery::new(block(bucket(1000.0, 1.0, 0.1), 0.9)).unwrap());
+        r.value(0.0, "source_w", 18_000.0).run_until(20.0);
+        let outs = r.outputs();
+        let mc = on(&outs, "max_charge_w");
+        let (t1, _) = *mc.iter().find(|&&(_, p)| p == 0.0).unwrap();
+        assert!((t1 - 10.0).abs() < EVENT_TOL_S, "{t1}");
+        assert!((r.probe::<Battery>(20.0, "soc") - 0.95).abs() < 1e-8);
+    }
+
+    #[test]
+    fn limited_request_is_delivered_limited_and_signalled_at_once() {
+        let mut bp = bucket(10_000.0, 1.0, 0.1);
+        bp.max_discharge_power_w = Some(20_000.0);
+        let mut r = Rig::new(Battery::new(block(bp, 0.8)).unwrap());
+        r.value(0.5, "load_w", 30_000.0)
+            .value(0.5, "aux_w", 1_000.0)
+            .value(2.25, "load_w", 10_000.0)
+            .run_until(5.0);
+        let outs = r.outputs();
+        let md = on(&outs, "max_discharge_w");
+        // Emitted at the input instant (not only at the samples).
+        assert!(md.contains(&(0.5, 20_000.0)), "{md:?}");
+        assert!(!md.iter().any(|&(ts, _)| ts == 2.25));
+        let cur = on(&outs, "current_a");
+        assert!(cur.contains(&(0.5, 20_000.0 / 350.0)));
+        let unserved = r.block::<Battery>().unserved_j(t(5.0));
+        assert!(rel(unserved, 11_000.0 * 1.75) < 1e-9);
+        ledger_closes(&r, 5.0);
+    }
+
+    #[test]
+    fn resistance_limit_crossing_is_an_event() {
+        // OCV 100..200 V over SOC, R₀ = 1 Ω: V_oc²/4 = 5 kW at OCV = 141.42 V (SOC 0.4142).
+        let bp = BatteryParams {
+            capacity: Capacity::ChargeAh {
+                charge_ah: 1.0,
+                nominal_voltage_v: 150.0,
+            },
+            ocv: Ocv::Table(Table1D::new(vec![0.0, 1.0], vec![100.0, 200.0]).unwrap()),
+            r0_ohm: 1.0,
+            ..bucket(1.0, 1.0, 0.0)
+        };
+        let mut r = Rig::new(Battery::new(block(bp, 0.5)).unwrap());
+        r.value(0.0, "load_w", 5_000.0).run_until(100.0);
+        let outs = r.outputs();
+        let md = on(&outs, "max_discharge_w");
+        let ev = md
+            .iter()
+            .find(|&&(ts, _)| ts.fract() != 0.0)
+            .expect("an event between samples");
+        assert!(rel(ev.1, 5_000.0) < 1e-6, "{ev:?}");
+        let soc = on(&outs, "soc");
+        let s = soc.iter().find(|&&(ts, _)| ts == ev.0).unwrap().1;
+        assert!((s - (2f64.sqrt() - 1.0)).abs() < 1e-6, "{s}");
+        ledger_closes(&r, 100.0);
+        assert!(r.block::<Battery>().unserved_j(t(100.0)) > 0.0);
+    }
+
+    #[test]
+    fn ledger_extrapolates_between_transitions() {
+        let mut r = Rig::new(Battery::new(block(bucket(10_000.0, 1.0, 0.1), 0.8)).unwrap());
+        r.value(0.0, "load_w", 3_600.0).run_until(0.25);
+        // Last transition at 0.0 (input); the copy is integrated to 0.75.
+        let l = r.ledger::<Battery>(0.75);
+        assert!(rel(l.battery_chemical_out, 3600.0 * 0.75) < LINEAR_TOL);
+    }
+
+    #[test]
+    fn params_from_ron_and_errors_name_the_field() {
+        let p: BatteryBlockParams = ron::from_str(
+            "(battery: (capacity: EnergyWh(66000.0), ocv: Constant(350.0), soc_min: 0.05),
+              initial_soc: 0.9, aux_w: 300.0)",
+        )
+        .unwrap();
+        assert_eq!(p.sample_period_s, 1.0);
+        assert_eq!(p.h_max_s, 0.1);
+        assert_eq!(p.method, Method::Rk4);
+        Battery::new(p.clone()).unwrap();
+        assert!(ron::from_str::<BatteryBlockParams>(
+            "(battery: (capacity: EnergyWh(1.0), ocv: Constant(1.0)), initial_soc: 0.5, dt: 1.0)"
+        )
+        .is_err());
+        let field = |f: fn(&mut BatteryBlockParams)| {
+            let mut q = p.clone();
+            f(&mut q);
+            Battery::new(q).err().unwrap().field()
+        };
+        assert_eq!(field(|q| q.initial_soc = 0.01), "initial_soc");
+        assert_eq!(field(|q| q.initial_soc = 1.5), "initial_soc");
+        assert_eq!(field(|q| q.aux_w = -1.0), "aux_w");
+        assert_eq!(field(|q| q.sample_period_s = 0.0), "sample_period_s");
+        assert_eq!(field(|q| q.h_max_s = f64::NAN), "h_max_s");
+        assert_eq!(field(|q| q.battery.soc_min = -0.1), "battery.soc_min");
+        assert_eq!(
+            field(|q| q.method = Method::Rk45 {
+                rtol: -1.0,
+                atol: 0.0
+            }),
+            "method.rtol"
+        );
+        let e = Battery::new(BatteryBlockParams {
+            initial_soc: 2.0,
+            ..p
+        })
+        .err()
+        .unwrap();
+        assert!(e.to_string().starts_with("initial_soc = 2"), "{e}");
+    }
+}

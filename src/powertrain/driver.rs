@@ -1,0 +1,902 @@
+//! The Driver block: follows the drive cycle by demanding wheel power (DESIGN §4,
+//! docs/POWERTRAIN.md).
+//!
+//! ```text
+//!   speed_mps ─► v ─┐   v_tgt(t + Δ) (cycle, 0 after its end)
+//!   grade ──► θ ────┤   a = a_ff + k_p·e + k_i·I          (capped per style / parameters)
+//!   pedal, brake ─┐ │   F = m_eff·a + F_aero(v̄) + F_roll(θ) + F_grade(θ)
+//!   style ──────┐ │ └─► demand_w = F·max(v̄, v_min)  ─────────────────────────► demand_w
+//!               │ └───► override: pedal f → f·P_drive,max; brake f → −f·P_brake,max
+//!               └─────► Eco / Normal / Aggressive
+//! ```
+//!
+//! # Control law
+//!
+//! On every `speed_mps` message `v` at absolute time `t` (the block keeps the exact [`Time`] of
+//! its last transition and adds the elapsed `e`, starting at [`Time::ZERO`]):
+//!
+//! * `v_next = v_tgt(t + Δ)` with `Δ = lookahead_s` (default 0.1 s, the Wheels' sample
+//!   period) and `v_tgt` the cycle's speed, 0 after the cycle end;
+//! * feed-forward `a_ff = (v_next − v)/Δ`, PI on the error `e = v_tgt(t) − v` with `I` its
+//!   trapezoidal integral over the time between speed messages;
+//! * the commanded acceleration `a = a_ff + k_p·e + k_i·I` is clamped to the style's and the
+//!   parameters' caps (`max_accel_mps2`, `max_decel_mps2`; Eco at most 1.5 m/s² either way);
+//! * `v̄ = (v + v_next)/2`, `F = m_eff·a + F_aero(v̄) + F_roll(θ) + F_grade(θ)` with the road
+//!   load of the vehicle model and the held grade (all three only when `v̄ > 0`, i.e. moving or
+//!   about to move);
+//! * `demand_w = F·max(v̄, v_min)`.
+//!
+//! Holding the power `F·v̄` for `Δ` changes the kinetic energy by exactly `m_eff·a·v̄·Δ =
+//! ½·m_eff·(v_next² − v²)` when `a = a_ff`, so the feed-forward alone tracks a smooth trace
+//! closely; the PI terms only remove the drift left by the road-load approximation at `v̄` and
+//! by `v_min` at launch.
+//!
+//! Anti-windup: the integral is frozen while the command is saturated in the direction the
+//! error pushes, and clamped to `|k_i·I| ≤ max_integral_accel_mps2`. A vehicle at rest with a
+//! zero target gets demand 0 and its integral is reset.
+//!
+//! # Vehicle model
+//!
+//! [`Driver::set_vehicle`] sets the feed-forward road load (normally the Wheels' own
+//! [`RoadLoad`]). Until it is called the Driver assumes a nominal 1500 kg vehicle without
+//! rotating mass, aerodynamic drag or rolling resistance (grade force only); the PI terms then
+//! have to make up the difference.
+//!
+//! # Overrides, style and events
+//!
+//! * `pedal` `Value(f)` (f clamped to 0..1) sets `demand_w = f·max_drive_power_w`, `brake`
+//!   `Value(f)` sets `demand_w = −f·max_brake_power_w`, at once, until `Release` arrives on the
+//!   port of the active override (a `Release` on the other port is ignored; the latest value
+//!   on either port wins). While overridden the cycle is ignored: no PI integration and no
+//!   trace-miss tracking. On `Release` the demand is recomputed from the cycle at once, with the
+//!   held speed and a fresh integral.
+//! * `style` `Style(s)` switches the style from the next speed message on (Eco: gains halved,
+//!   |a| ≤ 1.5 m/s²; Aggressive: gains doubled).
+//! * `grade` `Value(g)` is held and used from the next speed message on.
+//! * `demand_w` is emitted only when it changes: δext sets σ = 0, λ emits, δint goes passive.
+//! * An internal event at the cycle end commands 0 (unless overridden); stopping is then left
+//!   to the target 0 on the following speed messages.
+//!
+//! The trace miss is `max |v_tgt(t) − v|` over the speed messages at `t ≤` the cycle end while
+//! not overridden ([`Driver::max_trace_miss_mps`], probe `trace_miss_mps`).
+
+use serde::{Deserialize, Serialize};
+
+use super::block::Block;
+use super::ledger::Ledger;
+use super::road_load::{grade_angle, RoadLoad, DEFAULT_AIR_DENSITY_KG_M3, STANDARD_GRAVITY_MPS2};
+use super::signal::{port, DriverStyle, Msg, FRACTION, GRADE, POWER_W, SPEED_MPS, STYLE};
+use crate::cycle::DriveCycle;
+use crate::devs::{Atomic, Bag, Duration, InPort, OutPort, Outbox, PortDecl, Time};
+
+/// Input port: vehicle speed [m/s].
+pub const SPEED_IN: InPort = InPort(0);
+/// Input port: road grade [-].
+pub const GRADE_IN: InPort = InPort(1);
+/// Input port: accelerator-pedal override, fraction [-] or `Release`.
+pub const PEDAL_IN: InPort = InPort(2);
+/// Input port: brake override, fraction [-] or `Release`.
+pub const BRAKE_IN: InPort = InPort(3);
+/// Input port: driving style (`Style(..)`).
+pub const STYLE_IN: InPort = InPort(4);
+/// Output port: wheel-power demand \[W\].
+pub const DEMAND_OUT: OutPort = OutPort(0);
+
+static INPUTS: [PortDecl; 5] = [
+    port("speed_mps", SPEED_MPS),
+    port("grade", GRADE),
+    port("pedal", FRACTION),
+    port("brake", FRACTION),
+    port("style", STYLE),
+];
+static OUTPUTS: [PortDecl; 1] = [port("demand_w", POWER_W)];
+
+/// Eco style: cap on |commanded acceleration| [m/s²].
+pub const ECO_ACCEL_CAP_MPS2: f64 = 1.5;
+/// Mass of the nominal vehicle used until [`Driver::set_vehicle`] \[kg\].
+pub const NOMINAL_MASS_KG: f64 = 1500.0;
+
+/// An invalid Driver parameter.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum DriverError {
+    /// A parameter violates its requirement; `field` is the RON field path.
+    #[error("{field} = {value}: {requirement}")]
+    Invalid {
+        /// The parameter's field path.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must satisfy.
+        requirement: &'static str,
+    },
+}
+
+fn require(
+    field: &'static str,
+    value: f64,
+    ok: bool,
+    requirement: &'static str,
+) -> Result<(), DriverError> {
+    if ok && value.is_finite() {
+        Ok(())
+    } else {
+        Err(DriverError::Invalid {
+            field,
+            value,
+            requirement,
+        })
+    }
+}
+
+fn default_kp() -> f64 {
+    1.0
+}
+fn default_ki() -> f64 {
+    0.1
+}
+fn default_lookahead() -> f64 {
+    0.1
+}
+fn default_v_min() -> f64 {
+    0.1
+}
+fn default_power() -> f64 {
+    100_000.0
+}
+fn default_integral_accel() -> f64 {
+    1.0
+}
+
+/// Parameters of the [`Driver`] block (RON, `deny_unknown_fields`).
+///
+/// ```
+/// use evdevs::powertrain::driver::DriverParams;
+/// use evdevs::powertrain::DriverStyle;
+/// let p: DriverParams = ron::from_str("(kp: 2.0, style: Eco, max_accel_mps2: Some(2.5))")?;
+/// p.validate()?;
+/// assert_eq!((p.ki, p.lookahead_s, p.style), (0.1, 0.1, DriverStyle::Eco));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DriverParams {
+    /// Proportional gain k_p \[1/s\] (acceleration per m/s of speed error, multiplied by the
+    /// vehicle's effective mass), ≥ 0 (default 1).
+    #[serde(default = "default_kp")]
+    pub kp: f64,
+    /// Integral gain k_i \[1/s²\] (acceleration per metre of integrated speed error), ≥ 0
+    /// (default 0.1).
+    #[serde(default = "default_ki")]
+    pub ki: f64,
+    /// Feed-forward lookahead Δ \[s\], ≥ 1 ps (default 0.1, the Wheels' sample period).
+    #[serde(default = "default_lookahead")]
+    pub lookahead_s: f64,
+    /// Speed [m/s] below which the demand is computed at `v_min` (`F·max(v̄, v_min)`), > 0
+    /// (default 0.1, as the Wheels).
+    #[serde(default = "default_v_min")]
+    pub v_min_mps: f64,
+    /// Initial driving style (default `Normal`).
+    #[serde(default)]
+    pub style: DriverStyle,
+    /// Wheel power of a fully pressed pedal override \[W\], ≥ 0 (default 100 kW).
+    #[serde(default = "default_power")]
+    pub max_drive_power_w: f64,
+    /// Braking wheel power of a fully pressed brake override \[W\], ≥ 0 (default 100 kW).
+    #[serde(default = "default_power")]
+    pub max_brake_power_w: f64,
+    /// Optional cap on the commanded acceleration [m/s²], > 0 (default none).
+    #[serde(default)]
+    pub max_accel_mps2: Option<f64>,
+    /// Optional cap on the commanded deceleration [m/s²], > 0 (default none).
+    #[serde(default)]
+    pub max_decel_mps2: Option<f64>,
+    /// Anti-windup: cap on `|k_i·I|` [m/s²], ≥ 0 (default 1).
+    #[serde(default = "default_integral_accel")]
+    pub max_integral_accel_mps2: f64,
+}
+
+impl Default for DriverParams {
+    fn default() -> Self {
+        DriverParams {
+            kp: default_kp(),
+            ki: default_ki(),
+            lookahead_s: default_lookahead(),
+            v_min_mps: default_v_min(),
+            style: DriverStyle::Normal,
+            max_drive_power_w: default_power(),
+            max_brake_power_w: default_power(),
+            max_accel_mps2: None,
+            max_decel_mps2: None,
+            max_integral_accel_mps2: default_integral_accel(),
+        }
+    }
+}
+
+impl DriverParams {
+    /// Checks every parameter, naming the offending field.
+    pub fn validate(&self) -> Result<(), DriverError> {
+        require("kp", self.kp, self.kp >= 0.0, "must be finite and ≥ 0")?;
+        require("ki", self.ki, self.ki >= 0.0, "must be finite and ≥ 0")?;
+        let l = self.lookahead_s;
+        require("lookahead_s", l, l >= 1e-12, "must be finite and ≥ 1 ps")?;
+        let v = self.v_min_mps;
+        require("v_min_mps", v, v > 0.0, "must be finite and > 0")?;
+        let p = self.max_drive_power_w;
+        require("max_drive_power_w", p, p >= 0.0, "must be finite and ≥ 0")?;
+        let p = self.max_brake_power_w;
+        require("max_brake_power_w", p, p >= 0.0, "must be finite and ≥ 0")?;
+        if let Some(a) = self.max_accel_mps2 {
+            require("max_accel_mps2", a, a > 0.0, "must be finite and > 0")?;
+        }
+        if let Some(a) = self.max_decel_mps2 {
+            require("max_decel_mps2", a, a > 0.0, "must be finite and > 0")?;
+        }
+        let a = self.max_integral_accel_mps2;
+        require(
+            "max_integral_accel_mps2",
+            a,
+            a >= 0.0,
+            "must be finite and ≥ 0",
+        )?;
+        Ok(())
+    }
+}
+
+/// An active manual override.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Override {
+    /// Pedal fraction [-].
+    Pedal(f64),
+    /// Brake fraction [-].
+    Brake(f64),
+}
+
+/// The nominal vehicle used until [`Driver::set_vehicle`]: 1500 kg, no rotating mass, no
+/// aerodynamic drag, no rolling resistance.
+fn nominal_vehicle() -> RoadLoad {
+    RoadLoad {
+        mass_kg: NOMINAL_MASS_KG,
+        rotating_mass: Default::default(),
+        drag_coef: 0.0,
+        frontal_area_m2: 0.0,
+        air_density_kg_m3: DEFAULT_AIR_DENSITY_KG_M3,
+        rolling_coef: 0.0,
+        g_mps2: STANDARD_GRAVITY_MPS2,
+        traction: None,
+    }
+}
+
+/// The Driver block; see the [module docs](self).
+pub struct Driver {
+    params: DriverParams,
+    cycle: DriveCycle,
+    cycle_end_s: f64,
+    cycle_end: Time,
+    vehicle: RoadLoad,
+    m_eff: f64,
+    style: DriverStyle,
+    /// Absolute time of the last transition.
+    t_last: Time,
+    /// Whether the cycle-end internal event has happened.
+    end_done: bool,
+    /// Held inputs.
+    v: f64,
+    theta: f64,
+    over: Option<Override>,
+    /// PI state: integral of the error [m] and the last (time [s], error [m/s]) sample.
+    integral: f64,
+    last_err: Option<(f64, f64)>,
+    /// Current demand, last emitted demand [W], and whether an emission is due now.
+    demand: f64,
+    emitted: f64,
+    pending: bool,
+    trace_miss: f64,
+}
+
+impl Driver {
+    /// Validates `params` and builds the block at t = 0 (speed 0, flat road, demand 0, nothing
+    /// emitted until the first speed message).
+    pub fn new(params: DriverParams, cycle: DriveCycle) -> Result<Driver, DriverError> {
+        params.validate()?;
+        let cycle_end_s = cycle.duration_s();
+        let cycle_end = Time::from_secs(cycle_end_s).map_err(|_| DriverError::Invalid {
+            field: "cycle.duration_s",
+            value: cycle_end_s,
+            requirement: "must be within the scheduler horizon",
+        })?;
+        let vehicle = nominal_vehicle();
+        Ok(Driver {
+            style: params.style,
+            params,
+            cycle,
+            cycle_end_s,
+            cycle_end,
+            m_eff: vehicle.effective_mass_kg(),
+            vehicle,
+            t_last: Time::ZERO,
+            end_done: false,
+            v: 0.0,
+            theta: 0.0,
+            over: None,
+            integral: 0.0,
+            last_err: None,
+            demand: 0.0,
+            emitted: 0.0,
+            pending: false,
+            trace_miss: 0.0,
+        })
+    }
+
+    /// Sets the feed-forward vehicle model (normally the Wheels' [`RoadLoad`], already
+    /// validated there). Until called, a nominal 1500 kg vehicle without drag or rolling
+    /// resistance is assumed.
+    pub fn set_vehicle(&mut self, road_load: RoadLoad) {
+        self.m_eff = road_load.effective_mass_kg();
+        self.vehicle = road_load;
+    }
+
+    /// The feed-forward vehicle model.
+    pub fn vehicle(&self) -> &RoadLoad {
+        &self.vehicle
+    }
+
+    /// Largest `|v_tgt(t) − v|` [m/s] over the speed messages so far at `t ≤` the cycle end,
+    /// overrides excluded.
+    pub fn max_trace_miss_mps(&self) -> f64 {
+        self.trace_miss
+    }
+
+    /// The drive cycle followed.
+    pub fn cycle(&self) -> &DriveCycle {
+        &self.cycle
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &DriverParams {
+        &self.params
+    }
+
+    /// The current driving style.
+    pub fn style(&self) -> DriverStyle {
+        self.style
+    }
+
+    /// The current demand \[W\].
+    pub fn demand_w(&self) -> f64 {
+        self.demand
+    }
+
+    /// Whether a pedal or brake override is active.
+    pub fn is_overridden(&self) -> bool {
+        self.over.is_some()
+    }
+
+    /// Target speed [m/s] at `t` \[s\]: the cycle, 0 after its end.
+    pub fn target_at(&self, t: f64) -> f64 {
+        if t > self.cycle_end_s {
+            0.0
+        } else {
+            self.cycle.speed_at(t)
+        }
+    }
+
+    /// `(k_p, k_i)` of the current style.
+    fn gains(&self) -> (f64, f64) {
+        let f = match self.style {
+            DriverStyle::Eco => 0.5,
+            DriverStyle::Normal => 1.0,
+            DriverStyle::Aggressive => 2.0,
+        };
+        (f * self.params.kp, f * self.params.ki)
+    }
+
+    /// `(max acceleration, max deceleration)` [m/s², both ≥ 0] of the current style and
+    /// parameters.
+    fn accel_caps(&self) -> (f64, f64) {
+        let style = if self.style == DriverStyle::Eco {
+            ECO_ACCEL_CAP_MPS2
+        } else {
+            f64::INFINITY
+        };
+        let up = self.params.max_accel_mps2.unwrap_or(f64::INFINITY);
+        let down = self.params.max_decel_mps2.unwrap_or(f64::INFINITY);
+        (up.min(style), down.min(style))
+    }
+
+    fn override_demand(&self, o: Override) -> f64 {
+        match o {
+            Override::Pedal(f) => f * self.params.max_drive_power_w,
+            Override::Brake(f) => -f * self.params.max_brake_power_w,
+        }
+    }
+
+    /// The cycle-following demand \[W\] at `t` \[s\] with the held speed; `sample` updates the
+    /// PI integral and the trace miss (a speed message), otherwise (release of an override)
+    /// only the demand is computed.
+    fn cycle_demand(&mut self, t: f64, sample: bool) -> f64 {
+        let v = self.v;
+        let look = self.params.lookahead_s;
+        let v_next = self.target_at(t + look);
+        let v_now = self.target_at(t);
+        let err = v_now - v;
+        if sample && t <= self.cycle_end_s {
+            self.trace_miss = self.trace_miss.max(err.abs());
+        }
+        if v <= 0.0 && v_next <= 0.0 {
+            // At rest and staying there: nothing to track.
+            self.integral = 0.0;
+            self.last_err = sample.then_some((t, err));
+            return 0.0;
+        }
+        let (kp, ki) = self.gains();
+        let (up, down) = self.accel_caps();
+        let a_ff = (v_next - v) / look;
+        let mut integral = self.integral;
+        if sample {
+            if let Some((t0, e0)) = self.last_err {
+                integral += 0.5 * (err + e0) * (t - t0).max(0.0);
+            }
+            let raw = a_ff + kp * err + ki * integral;
+            // Conditional integration: freeze while saturated in the error's direction.
+            if (raw > up && err > 0.0) || (raw < -down && err < 0.0) {
+                integral = self.integral;
+            }
+            if ki > 0.0 {
+                let lim = self.params.max_integral_accel_mps2 / ki;
+                integral = integral.clamp(-lim, lim);
+            }
+            self.integral = integral;
+            self.last_err = Some((t, err));
+        }
+        let a = (a_ff + kp * err + ki * integral).clamp(-down, up);
+        let v_bar = 0.5 * (v + v_next);
+        let rl = &self.vehicle;
+        let road = if v_bar > 0.0 {
+            rl.aero_force_n(v_bar) + rl.rolling_force_n(self.theta) + rl.grade_force_n(self.theta)
+        } else {
+            0.0
+        };
+        let f = self.m_eff * a + road;
+        f * v_bar.max(self.params.v_min_mps)
+    }
+
+    fn set_demand(&mut self, d: f64) {
+        self.demand = d;
+        self.pending = d.to_bits() != self.emitted.to_bits();
+    }
+
+    /// Whether the cycle-end event is the next internal event (nothing pending).
+    fn end_due(&self) -> bool {
+        !self.pending && !self.end_done
+    }
+}
+
+impl Atomic for Driver {
+    type Msg = Msg;
+
+    fn input_ports(&self) -> &[PortDecl] {
+        &INPUTS
+    }
+    fn output_ports(&self) -> &[PortDecl] {
+        &OUTPUTS
+    }
+
+    fn ta(&self) -> Duration {
+        if self.pending {
+            Duration::ZERO
+        } else if !self.end_done {
+            self.cycle_end.since(self.t_last)
+        } else {
+            Duration::INFINITY
+        }
+    }
+
+    fn delta_int(&mut self) {
+        let now = self.t_last + self.ta();
+        if self.pending {
+            self.emitted = self.demand;
+            self.pending = false;
+        } else if !self.end_done {
+            self.end_done = true;
+            if self.over.is_none() {
+                self.demand = 0.0;
+                self.emitted = 0.0;
+            }
+        }
+        self.t_last = now;
+    }
+
+    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) {
+        let now = self.t_last + e;
+        self.t_last = now;
+        let t = now.as_secs();
+        let mut released = false;
+        for (p, m) in bag.iter() {
+            match (p, m) {
+                (GRADE_IN, Msg::Value(g)) if g.is_finite() => self.theta = grade_angle(*g),
+                (STYLE_IN, Msg::Style(s)) => self.style = *s,
+                (PEDAL_IN, Msg::Value(f)) if !f.is_nan() => {
+                    self.over = Some(Override::Pedal(f.clamp(0.0, 1.0)))
+                }
+                (BRAKE_IN, Msg::Value(f)) if !f.is_nan() => {
+                    self.over = Some(Override::Brake(f.clamp(0.0, 1.0)))
+                }
+                (PEDAL_IN, Msg::Release) if matches!(self.over, Some(Override::Pedal(_))) => {
+                    self.over = None;
+                    released = true;
+                }
+                (BRAKE_IN, Msg::Release) if matches!(self.over, Some(Override::Brake(_))) => {
+                    self.over = None;
+                    released = true;
+                }
+                _ => {}
+            }
+        }
+        let speed = bag
+            .last_on(SPEED_IN)
+            .and_then(Msg::value)
+            .filter(|v| v.is_finite());
+        if let Some(v) = speed {
+            self.v = v.max(0.0);
+        }
+        if let Some(o) = self.over {
+            // The cycle is ignored: the PI restarts from scratch on release.
+            self.integral = 0.0;
+            self.last_err = None;
+            let d = self.override_demand(o);
+            self.set_demand(d);
+        } else if speed.is_some() {
+            let d = self.cycle_demand(t, true);
+            self.set_demand(d);
+        } else if released {
+            let d = self.cycle_demand(t, false);
+            self.set_demand(d);
+        }
+    }
+
+    fn lambda(&self, out: &mut Outbox<'_, Msg>) {
+        if self.pending {
+            out.send(DEMAND_OUT, Msg::Value(self.demand));
+        } else if self.end_due() && self.over.is_none() && self.emitted != 0.0 {
+            out.send(DEMAND_OUT, Msg::Value(0.0));
+        }
+    }
+}
+
+impl Block for Driver {
+    /// The Driver books no energy.
+    fn ledger(&self, _t: Time, _ledger: &mut Ledger) {}
+
+    fn probe(&self, t: Time, out: &mut Vec<(&'static str, f64)>) {
+        out.push(("target_mps", self.target_at(t.as_secs())));
+        out.push(("demand_w", self.demand));
+        out.push(("trace_miss_mps", self.trace_miss));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::devs::{Coupled, Simulation};
+    use crate::powertrain::wheels::{Wheels, WheelsParams};
+
+    /// Trapezoid (1.5 m/s² ramps, 15 m/s hold) with the Bolt-like road load: max trace miss.
+    const TRAPEZOID_MISS_TOL_MPS: f64 = 0.1;
+    /// Bundled UDDS: max trace miss.
+    const UDDS_MISS_TOL_MPS: f64 = 0.3;
+    /// Back on the trace after an override has been released [m/s].
+    const RECOVERED_TOL_MPS: f64 = 0.1;
+
+    fn bolt() -> RoadLoad {
+        RoadLoad {
+            mass_kg: 1626.0,
+            rotating_mass: Default::default(),
+            drag_coef: 0.309,
+            frontal_area_m2: 2.397,
+            air_density_kg_m3: DEFAULT_AIR_DENSITY_KG_M3,
+            rolling_coef: 0.0078,
+            g_mps2: STANDARD_GRAVITY_MPS2,
+            traction: None,
+        }
+    }
+
+    fn trapezoid() -> DriveCycle {
+        DriveCycle::from_points(
+            "trapezoid",
+            &[(0.0, 0.0), (10.0, 15.0), (30.0, 15.0), (40.0, 0.0)],
+        )
+        .unwrap()
+    }
+
+    fn at(t: f64) -> Time {
+        Time::from_secs(t).unwrap()
+    }
+
+    /// Driver and Wheels in a loop (demand_w → motor_w directly, driveline η = 1); root inputs
+    /// `pedal`, `brake`, `style`, `grade` go to the driver, root output `demand_w` records the
+    /// driver's demand.
+    fn rig(params: DriverParams, cycle: DriveCycle, rl: RoadLoad) -> Simulation<Msg> {
+        let mut top = Coupled::new("top");
+        for name in ["pedal", "brake", "style", "grade"] {
+            top.add_input(name);
+            top.connect(name, format!("d.{name}"));
+        }
+        top.add_output("demand_w");
+        let mut d = Driver::new(params, cycle).unwrap();
+        d.set_vehicle(rl.clone());
+        top.add_atomic("d", d);
+        top.add_atomic("w", Wheels::new(&WheelsParams::new(rl)).unwrap());
+        top.connect("d.demand_w", "w.motor_w")
+            .connect("w.speed_mps", "d.speed_mps")
+            .connect("d.demand_w", "demand_w");
+        let mut sim = Simulation::new(top).unwrap();
+        sim.record_outputs(true);
+        sim
+    }
+
+    fn driver(sim: &Simulation<Msg>) -> &Driver {
+        sim.model::<Driver>(sim.find_model("top.d").unwrap())
+            .unwrap()
+    }
+
+    fn wheels(sim: &Simulation<Msg>) -> &Wheels {
+        sim.model::<Wheels>(sim.find_model("top.w").unwrap())
+            .unwrap()
+    }
+
+    /// `(time, demand)` of every emitted demand.
+    fn demands(sim: &mut Simulation<Msg>) -> Vec<(Time, f64)> {
+        sim.take_outputs()
+            .into_iter()
+            .map(|o| (o.time, o.value.value().unwrap()))
+            .collect()
+    }
+
+    #[test]
+    fn follows_a_trapezoid_within_tolerance_and_stops() {
+        let mut sim = rig(DriverParams::default(), trapezoid(), bolt());
+        sim.run_until(at(45.0)).unwrap();
+        let miss = driver(&sim).max_trace_miss_mps();
+        eprintln!("trapezoid max trace miss {miss:.4} m/s");
+        assert!(miss < TRAPEZOID_MISS_TOL_MPS, "trace miss {miss}");
+        assert!(wheels(&sim).speed_mps(at(45.0)) < 1e-9);
+        let d = demands(&mut sim);
+        // Emitted at t = 0 (first sample), only on change, and 0 at the end.
+        assert_eq!(d[0].0, Time::ZERO);
+        assert!(d.windows(2).all(|w| w[0].1 != w[1].1 || w[0].0 != w[1].0));
+        assert_eq!(d.last().unwrap().1, 0.0);
+        assert!(d.iter().any(|&(_, p)| p < 0.0), "braking demand");
+        let mut probe = Vec::new();
+        driver(&sim).probe(at(20.0), &mut probe);
+        assert_eq!(
+            probe.iter().map(|p| p.0).collect::<Vec<_>>(),
+            ["target_mps", "demand_w", "trace_miss_mps"]
+        );
+        assert_eq!(probe[0].1, 15.0);
+        let mut l = Ledger::default();
+        driver(&sim).ledger(at(45.0), &mut l);
+        assert_eq!(l, Ledger::default());
+    }
+
+    #[test]
+    fn follows_the_bundled_udds() {
+        let cycle = DriveCycle::bundled("udds").unwrap();
+        let end = cycle.duration_s();
+        let mut sim = rig(DriverParams::default(), cycle, bolt());
+        sim.run_until(at(end + 2.0)).unwrap();
+        let miss = driver(&sim).max_trace_miss_mps();
+        eprintln!("UDDS max trace miss {miss:.4} m/s");
+        assert!(miss < UDDS_MISS_TOL_MPS, "trace miss {miss}");
+        // Distance within 0.5 % of the trace's.
+        let x = wheels(&sim).position_m(at(end + 2.0));
+        let x_cycle = driver(&sim).cycle().distance_m();
+        assert!((x - x_cycle).abs() < 5e-3 * x_cycle, "{x} vs {x_cycle}");
+    }
+
+    #[test]
+    fn without_a_vehicle_model_the_pi_still_follows() {
+        // Nominal 1500 kg, no road load, against the Bolt: PI makes up the difference.
+        let mut d = Driver::new(DriverParams::default(), trapezoid()).unwrap();
+        assert_eq!(d.vehicle().mass_kg, NOMINAL_MASS_KG);
+        d.set_vehicle(bolt());
+        assert_eq!(d.vehicle().mass_kg, 1626.0);
+        let mut top = Coupled::new("top");
+        top.add_atomic(
+            "d",
+            Driver::new(DriverParams::default(), trapezoid()).unwrap(),
+        );
+        top.add_atomic("w", Wheels::new(&WheelsParams::new(bolt())).unwrap());
+        top.connect("d.demand_w", "w.motor_w")
+            .connect("w.speed_mps", "d.speed_mps");
+        let mut sim = Simulation::new(top).unwrap();
+        sim.run_until(at(45.0)).unwrap();
+        let miss = driver(&sim).max_trace_miss_mps();
+        eprintln!("trapezoid, nominal vehicle: max trace miss {miss:.4} m/s");
+        assert!(miss < 1.0, "trace miss {miss}");
+    }
+
+    #[test]
+    fn pedal_and_brake_override_then_release_returns_to_the_cycle() {
+        let p = DriverParams::default();
+        let mut sim = rig(p.clone(), trapezoid(), bolt());
+        sim.run_until(at(5.0)).unwrap();
+        let miss_before = driver(&sim).max_trace_miss_mps();
+        sim.take_outputs();
+        sim.inject_named(at(5.05), "pedal", Msg::Value(0.3))
+            .unwrap();
+        sim.inject_named(at(7.05), "brake", Msg::Release).unwrap(); // not the active one
+        sim.inject_named(at(8.05), "pedal", Msg::Release).unwrap();
+        sim.run_until(at(8.0)).unwrap();
+        // Trace miss not tracked while overridden, although the vehicle is off the trace.
+        let off = (wheels(&sim).speed_mps(at(8.0)) - 12.0).abs();
+        assert!(off > 10.0 * miss_before, "off the trace by {off}");
+        assert_eq!(driver(&sim).max_trace_miss_mps(), miss_before);
+        assert!(driver(&sim).is_overridden());
+        sim.run_until(at(9.0)).unwrap();
+        let d = demands(&mut sim);
+        // The pedal demand at once, nothing else while overridden, the cycle again on release.
+        assert_eq!(d[0], (at(5.05), 0.3 * p.max_drive_power_w));
+        let during: Vec<_> = d.iter().filter(|(t, _)| *t < at(8.05)).collect();
+        assert_eq!(during.len(), 1, "{during:?}");
+        let after: Vec<_> = d.iter().filter(|(t, _)| *t >= at(8.05)).collect();
+        assert_eq!(after[0].0, at(8.05));
+        assert_ne!(after[0].1, 0.3 * p.max_drive_power_w);
+        assert!(after.len() >= 9, "follows the samples again");
+        assert!(!driver(&sim).is_overridden());
+        // Back on the trace during the hold.
+        sim.run_until(at(25.0)).unwrap();
+        let v = wheels(&sim).speed_mps(at(25.0));
+        assert!((v - 15.0).abs() < RECOVERED_TOL_MPS, "v = {v}");
+        // Brake override: negative demand, a Release on `pedal` is ignored.
+        sim.take_outputs();
+        sim.inject_named(at(25.05), "brake", Msg::Value(0.5))
+            .unwrap();
+        sim.inject_named(at(25.55), "pedal", Msg::Release).unwrap();
+        sim.run_until(at(26.0)).unwrap();
+        let d = demands(&mut sim);
+        assert_eq!(d, vec![(at(25.05), -0.5 * p.max_brake_power_w)]);
+        assert!(driver(&sim).is_overridden());
+        sim.inject_named(at(26.05), "brake", Msg::Release).unwrap();
+        sim.run_until(at(29.0)).unwrap();
+        let d = demands(&mut sim);
+        assert_eq!(d[0].0, at(26.05));
+        assert!(d[0].1 > 0.0, "accelerates back to the trace");
+        assert!(!driver(&sim).is_overridden());
+    }
+
+    #[test]
+    fn eco_style_reduces_peak_demand_on_an_aggressive_ramp() {
+        let ramp =
+            DriveCycle::from_points("ramp", &[(0.0, 0.0), (5.0, 20.0), (30.0, 20.0)]).unwrap();
+        let peak = |style: Option<DriverStyle>| {
+            let mut sim = rig(DriverParams::default(), ramp.clone(), bolt());
+            if let Some(s) = style {
+                sim.inject_named(Time::ZERO, "style", Msg::Style(s))
+                    .unwrap();
+            }
+            sim.run_until(at(30.0)).unwrap();
+            let p = demands(&mut sim)
+                .iter()
+                .map(|d| d.1)
+                .fold(f64::NEG_INFINITY, f64::max);
+            (p, driver(&sim).style(), wheels(&sim).speed_mps(at(30.0)))
+        };
+        let (normal, s_n, _) = peak(None);
+        let (eco, s_e, v_e) = peak(Some(DriverStyle::Eco));
+        let (aggr, s_a, _) = peak(Some(DriverStyle::Aggressive));
+        eprintln!("peak demand: normal {normal:.0} W, eco {eco:.0} W, aggressive {aggr:.0} W");
+        assert_eq!(
+            (s_n, s_e, s_a),
+            (
+                DriverStyle::Normal,
+                DriverStyle::Eco,
+                DriverStyle::Aggressive
+            )
+        );
+        assert!(eco < 0.5 * normal, "eco {eco} vs normal {normal}");
+        // Eco: m_eff·1.5 m/s² plus the road load at 20 m/s, bounds the peak.
+        let rl = bolt();
+        let cap = (rl.effective_mass_kg() * ECO_ACCEL_CAP_MPS2 + rl.road_load_n(20.0, 0.0)) * 20.0;
+        assert!(eco <= cap * 1.01, "eco {eco} vs cap {cap}");
+        assert!(aggr >= normal * 0.99);
+        assert!(
+            (v_e - 20.0).abs() < 0.5,
+            "eco reaches the hold speed: {v_e}"
+        );
+        // The style parameter has the same effect as the event.
+        let mut sim = rig(
+            DriverParams {
+                style: DriverStyle::Eco,
+                ..DriverParams::default()
+            },
+            ramp,
+            bolt(),
+        );
+        sim.run_until(at(30.0)).unwrap();
+        let p = demands(&mut sim).iter().map(|d| d.1).fold(0.0, f64::max);
+        assert_eq!(p, eco);
+    }
+
+    #[test]
+    fn bad_params_name_the_field() {
+        let p: DriverParams =
+            ron::from_str("(ki: 0.2, style: Aggressive, max_decel_mps2: Some(3.0))").unwrap();
+        p.validate().unwrap();
+        assert_eq!((p.kp, p.lookahead_s, p.v_min_mps), (1.0, 0.1, 0.1));
+        assert_eq!(p.max_drive_power_w, 100_000.0);
+        assert!(ron::from_str::<DriverParams>("(kp: 1.0, lookahead: 0.1)").is_err());
+        let bad = |f: fn(&mut DriverParams)| {
+            let mut p = DriverParams::default();
+            f(&mut p);
+            let e = p.validate().unwrap_err();
+            assert!(Driver::new(p, trapezoid()).is_err());
+            e.to_string()
+        };
+        assert!(bad(|p| p.kp = -1.0).starts_with("kp"));
+        assert!(bad(|p| p.ki = f64::NAN).starts_with("ki"));
+        assert!(bad(|p| p.lookahead_s = 0.0).starts_with("lookahead_s"));
+        assert!(bad(|p| p.v_min_mps = 0.0).starts_with("v_min_mps"));
+        assert!(bad(|p| p.max_drive_power_w = f64::INFINITY).starts_with("max_drive_power_w"));
+        assert!(bad(|p| p.max_brake_power_w = -1.0).starts_with("max_brake_power_w"));
+        assert!(bad(|p| p.max_accel_mps2 = Some(0.0)).starts_with("max_accel_mps2"));
+        assert!(bad(|p| p.max_decel_mps2 = Some(-2.0)).starts_with("max_decel_mps2"));
+        assert!(bad(|p| p.max_integral_accel_mps2 = -0.1).starts_with("max_integral_accel_mps2"));
+        let e = DriverParams {
+            kp: -2.0,
+            ..DriverParams::default()
+        }
+        .validate()
+        .unwrap_err();
+        assert!(matches!(e, DriverError::Invalid { field: "kp", value, .. } if value == -2.0));
+    }
+
+    #[test]
+    fn cycle_end_event_commands_zero_without_speed_messages() {
+        // No Wheels: inject speeds by hand, check timing and the end event.
+        let mut top = Coupled::new("top");
+        top.add_input("speed_mps");
+        top.add_output("demand_w");
+        top.add_atomic(
+            "d",
+            Driver::new(DriverParams::default(), trapezoid()).unwrap(),
+        );
+        top.connect("speed_mps", "d.speed_mps")
+            .connect("d.demand_w", "demand_w");
+        let mut sim = Simulation::new(top).unwrap();
+        sim.record_outputs(true);
+        sim.inject_named(at(20.0), "speed_mps", Msg::Value(15.0))
+            .unwrap();
+        sim.inject_named(at(20.1), "speed_mps", Msg::Value(15.0))
+            .unwrap();
+        sim.run_until(at(50.0)).unwrap();
+        let d = demands(&mut sim);
+        // Nominal vehicle without road load at the target speed: PI zero, demand 0 → at 20 s
+        // nothing changes, so nothing is emitted; then the hold needs nothing either.
+        assert!(d
+            .iter()
+            .all(|&(t, _)| t == at(20.0) || t == at(20.1) || t == at(40.0)));
+        assert!(driver(&sim).max_trace_miss_mps() == 0.0);
+        // A speed error at 35 s (target 7.5 m/s): positive demand, then 0 at the cycle end.
+        let mut top = Coupled::new("top");
+        top.add_input("speed_mps");
+        top.add_output("demand_w");
+        top.add_atomic(
+            "d",
+            Driver::new(DriverParams::default(), trapezoid()).unwrap(),
+        );
+        top.connect("speed_mps", "d.speed_mps")
+            .connect("d.demand_w", "demand_w");
+        let mut sim = Simulation::new(top).unwrap();
+        sim.record_outputs(true);
+        sim.inject_named(at(35.0), "speed_mps", Msg::Value(9.0))
+            .unwrap();
+        sim.run_until(at(50.0)).unwrap();
+        let d = demands(&mut sim);
+        assert_eq!(d.len(), 2, "{d:?}");
+        assert_eq!(d[0].0, at(35.0));
+        assert!(d[0].1 < 0.0, "too fast: brakes");
+        assert_eq!(d[1], (at(40.0), 0.0));
+        assert!((driver(&sim).max_trace_miss_mps() - 1.5).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,318 @@
+//! The Engine block: a zero-delay combustion engine (FASTSim conventions, paper eqs. 1, 8).
+//!
+//! Ports (docs/POWERTRAIN.md): → `request_w` (power_w, requested shaft power to the
+//! drivetrain or generator), `on` (flag), `aux_w` (power_w, auxiliary load the engine serves,
+//! for conventional vehicles); ← `shaft_w` (power_w, shaft power delivered, excluding aux),
+//! `fuel_w` (power_w, fuel chemical power).
+//!
+//! While on, the engine serves the aux load first (`P_aux,served = min(aux_w, P_max)`), then
+//! `P_shaft = clamp(request, 0, P_max − P_aux,served)`; the fuel power is
+//! `P_fuel = max((P_shaft + P_aux)/η((P_shaft + P_aux)/P_max), idle_fuel_w)`. While off every
+//! output is 0 and the aux load is not served (nor booked). Books
+//! `engine_loss = ∫(P_fuel − P_shaft − P_aux) dt` and `aux = ∫P_aux dt`. The fuel itself is
+//! booked by the [`FuelTank`](super::fuel_tank) that `fuel_w` feeds.
+//!
+//! No transient (ramp-lag) power limit is modelled: the shaft power follows the request at
+//! once. Timing as the [`Inverter`](super::inverter).
+
+use serde::{Deserialize, Serialize};
+
+use crate::devs::{Atomic, Bag, Duration, InPort, OutPort, Outbox, PortDecl, Time};
+
+use super::block::Block;
+use super::ledger::Ledger;
+use super::machine::{self, MachineError};
+use super::map::EfficiencyMap;
+use super::signal::{port, Msg, FLAG, POWER_W};
+
+/// Engine parameters. RON:
+/// `(max_power_w: 71000.0, efficiency: Map(x: [0.0, 0.14, 1.0], eff: [0.1, 0.38, 0.3]),
+///   idle_fuel_w: 2000.0, aux_w: 700.0, on_at_start: true)`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EngineParams {
+    /// Rated shaft power `P_max` \[W\], > 0 (shaft plus aux).
+    pub max_power_w: f64,
+    /// Efficiency over the output fraction `(P_shaft + P_aux)/P_max` [-].
+    pub efficiency: EfficiencyMap,
+    /// Fuel power while running at no load (the minimum while on) \[W\], ≥ 0 (default 0).
+    #[serde(default)]
+    pub idle_fuel_w: f64,
+    /// Aux load served before any `aux_w` input arrives \[W\], ≥ 0 (default 0).
+    #[serde(default)]
+    pub aux_w: f64,
+    /// Whether the engine runs before any `on` input arrives (default false; a conventional
+    /// vehicle sets it true).
+    #[serde(default)]
+    pub on_at_start: bool,
+}
+
+impl EngineParams {
+    /// Checks `max_power_w > 0`, `idle_fuel_w ≥ 0`, `aux_w ≥ 0`, naming the field.
+    pub fn validate(&self) -> Result<(), MachineError> {
+        self.machine().validate()?;
+        if !(self.aux_w.is_finite() && self.aux_w >= 0.0) {
+            return Err(MachineError::Invalid {
+                field: "aux_w",
+                value: self.aux_w,
+                requirement: "must be finite and ≥ 0",
+            });
+        }
+        Ok(())
+    }
+
+    /// The engine model (its fuel LHV and density are unused here: the FuelTank converts
+    /// fuel energy to mass, so they are set to 1).
+    pub fn machine(&self) -> machine::Engine {
+        machine::Engine {
+            max_power_w: self.max_power_w,
+            efficiency: self.efficiency.clone(),
+            idle_fuel_w: self.idle_fuel_w,
+            fuel_lhv_j_per_kg: 1.0,
+            fuel_density_kg_per_l: 1.0,
+        }
+    }
+}
+
+/// Input `request_w`.
+pub const REQUEST_W: InPort = InPort(0);
+/// Input `on`.
+pub const ON: InPort = InPort(1);
+/// Input `aux_w`.
+pub const AUX_W: InPort = InPort(2);
+/// Output `shaft_w`.
+pub const SHAFT_W: OutPort = OutPort(0);
+/// Output `fuel_w`.
+pub const FUEL_W: OutPort = OutPort(1);
+static INPUTS: [PortDecl; 3] = [
+    port("request_w", POWER_W),
+    port("on", FLAG),
+    port("aux_w", POWER_W),
+];
+static OUTPUTS: [PortDecl; 2] = [port("shaft_w", POWER_W), port("fuel_w", POWER_W)];
+
+/// The Engine block (named so as not to clash with the [`machine::Engine`] model); see the
+/// module docs.
+#[derive(Clone, Debug)]
+pub struct EngineBlock {
+    engine: machine::Engine,
+    on: bool,
+    request_w: f64,
+    aux_in_w: f64,
+    /// `[shaft, fuel, aux served]` \[W\].
+    flow_w: [f64; 3],
+    /// Last `[shaft, fuel]` emitted \[W\] (receivers start from 0).
+    emitted_w: [f64; 2],
+    t_last: Time,
+    /// `[shaft, fuel, aux]` energies booked up to `t_last` \[J\].
+    energy_j: [f64; 3],
+}
+
+impl EngineBlock {
+    /// A validated engine, on or off per `on_at_start`, with no request.
+    pub fn new(params: EngineParams) -> Result<EngineBlock, MachineError> {
+        params.validate()?;
+        let mut e = EngineBlock {
+            engine: params.machine(),
+            on: params.on_at_start,
+            request_w: 0.0,
+            aux_in_w: params.aux_w,
+            flow_w: [0.0; 3],
+            emitted_w: [0.0; 2],
+            t_last: Time::ZERO,
+            energy_j: [0.0; 3],
+        };
+        e.update();
+        Ok(e)
+    }
+
+    fn update(&mut self) {
+        self.flow_w = if self.on {
+            let p_max = self.engine.max_power_w;
+            let aux = self.aux_in_w.clamp(0.0, p_max);
+            let shaft = self.request_w.clamp(0.0, p_max - aux);
+            [shaft, self.engine.fuel_power_for_shaft(shaft + aux), aux]
+        } else {
+            [0.0; 3]
+        };
+    }
+
+    /// Whether the engine runs.
+    pub fn is_on(&self) -> bool {
+        self.on
+    }
+    /// Shaft power delivered \[W\].
+    pub fn shaft_w(&self) -> f64 {
+        self.flow_w[0]
+    }
+    /// Fuel power \[W\].
+    pub fn fuel_w(&self) -> f64 {
+        self.flow_w[1]
+    }
+    /// Aux power served \[W\].
+    pub fn aux_served_w(&self) -> f64 {
+        self.flow_w[2]
+    }
+    /// `[shaft, fuel, aux]` energies up to `t` \[J\].
+    pub fn energies_j(&self, t: Time) -> [f64; 3] {
+        let dt = t.since(self.t_last).as_secs();
+        std::array::from_fn(|i| self.energy_j[i] + self.flow_w[i] * dt)
+    }
+}
+
+impl Atomic for EngineBlock {
+    type Msg = Msg;
+    fn input_ports(&self) -> &[PortDecl] {
+        &INPUTS
+    }
+    fn output_ports(&self) -> &[PortDecl] {
+        &OUTPUTS
+    }
+    fn ta(&self) -> Duration {
+        if self.flow_w[..2] != self.emitted_w {
+            Duration::ZERO
+        } else {
+            Duration::INFINITY
+        }
+    }
+    fn delta_int(&mut self) {
+        self.emitted_w = [self.flow_w[0], self.flow_w[1]];
+    }
+    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) {
+        let dt = e.as_secs();
+        for (acc, p) in self.energy_j.iter_mut().zip(self.flow_w) {
+            *acc += p * dt;
+        }
+        self.t_last = self.t_last + e;
+        if let Some(v) = bag.on(REQUEST_W).filter_map(Msg::value).last() {
+            self.request_w = v;
+        }
+        if let Some(v) = bag.on(AUX_W).filter_map(Msg::value).last() {
+            self.aux_in_w = v;
+        }
+        if let Some(on) = bag
+            .on(ON)
+            .filter_map(|m| match m {
+                Msg::Flag(b) => Some(*b),
+                _ => None,
+            })
+            .last()
+        {
+            self.on = on;
+        }
+        self.update();
+    }
+    fn lambda(&self, out: &mut Outbox<'_, Msg>) {
+        for (i, port) in [SHAFT_W, FUEL_W].into_iter().enumerate() {
+            if self.flow_w[i] != self.emitted_w[i] {
+                out.send(port, Msg::Value(self.flow_w[i]));
+            }
+        }
+    }
+}
+
+impl Block for EngineBlock {
+    fn ledger(&self, t: Time, ledger: &mut Ledger) {
+        let [shaft, fuel, aux] = self.energies_j(t);
+        ledger.engine_loss += fuel - shaft - aux;
+        ledger.aux += aux;
+    }
+    fn probe(&self, _t: Time, out: &mut Vec<(&'static str, f64)>) {
+        out.push(("on", if self.on { 1.0 } else { 0.0 }));
+        out.push(("request_w", self.request_w));
+        out.push(("shaft_w", self.flow_w[0]));
+        out.push(("fuel_w", self.flow_w[1]));
+        out.push(("aux_w", self.flow_w[2]));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::inverter::rig::{on, rel, t, Rig, LEDGER_TOL};
+    use super::*;
+
+    fn params() -> EngineParams {
+        ron::from_str(
+            "(max_power_w: 50000.0, efficiency: Map(x: [0.0, 0.2, 1.0], eff: [0.1, 0.35, 0.3]),
+              idle_fuel_w: 3000.0)",
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn on_off_request_clamp_idle_and_ledger() {
+        let e = EngineBlock::new(params()).unwrap();
+        let m = params().machine();
+        let mut r = Rig::new(e);
+        r.value(0.0, "request_w", 10_000.0) // off: nothing
+            .inject(1.0, "on", Msg::Flag(true)) // 10 kW at η(0.2) = 0.35
+            .value(3.0, "request_w", 80_000.0) // clamped to 50 kW
+            .value(4.0, "request_w", 0.0) // idle fuel
+            .value(6.0, "request_w", -5.0) // still idle: unchanged, no output
+            .inject(7.0, "on", Msg::Flag(false))
+            .run_until(10.0);
+        let outs = r.outputs();
+        assert_eq!(
+            on(&outs, "shaft_w"),
+            vec![(1.0, 10e3), (3.0, 50e3), (4.0, 0.0)]
+        );
+        let fuel = on(&outs, "fuel_w");
+        assert_eq!(fuel.len(), 4, "{fuel:?}");
+        assert!(rel(fuel[0].1, 10e3 / 0.35) < 1e-12);
+        assert!(rel(fuel[1].1, 50e3 / 0.3) < 1e-12);
+        assert_eq!(fuel[2], (4.0, 3000.0));
+        assert_eq!(fuel[3], (7.0, 0.0));
+        let l = r.ledger::<EngineBlock>(10.0);
+        let [s, f, a] = r.block::<EngineBlock>().energies_j(t(10.0));
+        assert_eq!(a, 0.0);
+        assert!(rel(f - s - a, l.engine_loss) < LEDGER_TOL);
+        let fuel_j = 2.0 * m.fuel_power_for_shaft(10e3) + 50e3 / 0.3 + 3.0 * 3000.0;
+        assert!(rel(f, fuel_j) < LEDGER_TOL);
+        assert!(rel(s, 2.0 * 10e3 + 50e3) < LEDGER_TOL);
+    }
+
+    #[test]
+    fn conventional_engine_serves_aux_from_the_start() {
+        let mut p = params();
+        p.aux_w = 1000.0;
+        p.on_at_start = true;
+        let m = p.machine();
+        let mut r = Rig::new(EngineBlock::new(p).unwrap());
+        r.value(2.0, "request_w", 9_000.0)
+            .value(4.0, "aux_w", 2000.0)
+            .value(5.0, "request_w", 60_000.0) // 48 kW left after the aux
+            .run_until(6.0);
+        let outs = r.outputs();
+        // At t = 0 the engine idles with 1 kW of aux: fuel at 2 % load, above idle.
+        let fuel = on(&outs, "fuel_w");
+        assert_eq!(fuel[0].0, 0.0);
+        assert!(rel(fuel[0].1, m.fuel_power_for_shaft(1000.0)) < 1e-12);
+        assert!(on(&outs, "shaft_w").contains(&(5.0, 48e3)));
+        // Load fraction (shaft + aux)/P_max = 0.2 at t = 2.
+        assert!(rel(fuel[1].1, 10e3 / 0.35) < 1e-12);
+        let l = r.ledger::<EngineBlock>(6.0);
+        assert!(rel(l.aux, 1000.0 * 4.0 + 2000.0 * 2.0) < LEDGER_TOL);
+        let [s, f, a] = r.block::<EngineBlock>().energies_j(t(6.0));
+        assert!(rel(f - s - a, l.engine_loss) < LEDGER_TOL);
+        assert!(rel(f, l.engine_loss + s + l.aux) < LEDGER_TOL);
+        assert!(l.engine_loss > 0.0);
+    }
+
+    #[test]
+    fn bad_params_name_the_field() {
+        let bad = |f: fn(&mut EngineParams)| {
+            let mut p = params();
+            f(&mut p);
+            match EngineBlock::new(p).unwrap_err() {
+                MachineError::Invalid { field, .. } => field,
+            }
+        };
+        assert_eq!(bad(|p| p.max_power_w = -1.0), "max_power_w");
+        assert_eq!(bad(|p| p.idle_fuel_w = f64::NAN), "idle_fuel_w");
+        assert_eq!(bad(|p| p.aux_w = -1.0), "aux_w");
+        assert!(ron::from_str::<EngineParams>(
+            "(max_power_w: 1.0, efficiency: Constant(0.3), ramp: 2.0)"
+        )
+        .is_err());
+    }
+}

@@ -1,0 +1,169 @@
+//! The Generator block: a zero-delay fixed-efficiency mechanical-to-electrical converter.
+//!
+//! Ports (docs/POWERTRAIN.md): → `shaft_w` (power_w, the engine's shaft power into the
+//! generator); ← `elec_w` (power_w, electrical power fed to the bus): `P_elec = η·P_shaft` for
+//! `P_shaft ≥ 0` (and `P_shaft/η` for a negative shaft power, motoring the engine:
+//! [`Converter::output_for_input`]). Books `generator_loss = ∫(P_shaft − P_elec) dt` (≥ 0).
+//! Timing as the [`Inverter`](super::inverter).
+
+use serde::{Deserialize, Serialize};
+
+use crate::devs::{Atomic, Bag, Duration, InPort, OutPort, Outbox, PortDecl, Time};
+
+use super::block::Block;
+use super::ledger::Ledger;
+use super::machine::{Converter, MachineError};
+use super::signal::{port, Msg, POWER_W};
+
+/// Generator parameters. RON: `(efficiency: 0.93)`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GeneratorParams {
+    /// Efficiency η [-] in (0, 1].
+    pub efficiency: f64,
+}
+
+impl GeneratorParams {
+    /// Checks `efficiency ∈ (0, 1]` (error names the field `efficiency`).
+    pub fn validate(&self) -> Result<(), MachineError> {
+        self.converter().validate()
+    }
+    /// The equivalent [`Converter`].
+    pub fn converter(&self) -> Converter {
+        Converter {
+            efficiency: self.efficiency,
+        }
+    }
+}
+
+/// Input `shaft_w`.
+pub const SHAFT_W: InPort = InPort(0);
+/// Output `elec_w`.
+pub const ELEC_W: OutPort = OutPort(0);
+static INPUTS: [PortDecl; 1] = [port("shaft_w", POWER_W)];
+static OUTPUTS: [PortDecl; 1] = [port("elec_w", POWER_W)];
+
+/// The Generator block; see the module docs.
+#[derive(Clone, Debug)]
+pub struct Generator {
+    conv: Converter,
+    shaft_w: f64,
+    elec_w: f64,
+    emitted_elec_w: f64,
+    t_last: Time,
+    shaft_j: f64,
+    elec_j: f64,
+}
+
+impl Generator {
+    /// A validated generator at rest.
+    pub fn new(params: GeneratorParams) -> Result<Generator, MachineError> {
+        params.validate()?;
+        Ok(Generator {
+            conv: params.converter(),
+            shaft_w: 0.0,
+            elec_w: 0.0,
+            emitted_elec_w: 0.0,
+            t_last: Time::ZERO,
+            shaft_j: 0.0,
+            elec_j: 0.0,
+        })
+    }
+    /// Held shaft power \[W\].
+    pub fn shaft_w(&self) -> f64 {
+        self.shaft_w
+    }
+    /// Electrical output \[W\].
+    pub fn elec_w(&self) -> f64 {
+        self.elec_w
+    }
+    /// `(shaft energy, electrical energy)` up to `t` \[J\].
+    pub fn energies_j(&self, t: Time) -> (f64, f64) {
+        let dt = t.since(self.t_last).as_secs();
+        (
+            self.shaft_j + self.shaft_w * dt,
+            self.elec_j + self.elec_w * dt,
+        )
+    }
+}
+
+impl Atomic for Generator {
+    type Msg = Msg;
+    fn input_ports(&self) -> &[PortDecl] {
+        &INPUTS
+    }
+    fn output_ports(&self) -> &[PortDecl] {
+        &OUTPUTS
+    }
+    fn ta(&self) -> Duration {
+        if self.elec_w != self.emitted_elec_w {
+            Duration::ZERO
+        } else {
+            Duration::INFINITY
+        }
+    }
+    fn delta_int(&mut self) {
+        self.emitted_elec_w = self.elec_w;
+    }
+    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) {
+        let dt = e.as_secs();
+        self.shaft_j += self.shaft_w * dt;
+        self.elec_j += self.elec_w * dt;
+        self.t_last = self.t_last + e;
+        if let Some(v) = bag.on(SHAFT_W).filter_map(Msg::value).last() {
+            self.shaft_w = v;
+            self.elec_w = self.conv.output_for_input(v);
+        }
+    }
+    fn lambda(&self, out: &mut Outbox<'_, Msg>) {
+        out.send(ELEC_W, Msg::Value(self.elec_w));
+    }
+}
+
+impl Block for Generator {
+    fn ledger(&self, t: Time, ledger: &mut Ledger) {
+        let (shaft, elec) = self.energies_j(t);
+        ledger.generator_loss += shaft - elec;
+    }
+    fn probe(&self, _t: Time, out: &mut Vec<(&'static str, f64)>) {
+        out.push(("shaft_w", self.shaft_w));
+        out.push(("elec_w", self.elec_w));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::inverter::rig::{on, rel, t, Rig, LEDGER_TOL};
+    use super::*;
+
+    #[test]
+    fn converts_and_books_loss() {
+        let mut r = Rig::new(Generator::new(GeneratorParams { efficiency: 0.9 }).unwrap());
+        r.value(0.5, "shaft_w", 30_000.0)
+            .value(10.5, "shaft_w", 30_000.0)
+            .value(20.5, "shaft_w", 10_000.0)
+            .run_until(30.0);
+        let outs = r.outputs();
+        let elec = on(&outs, "elec_w");
+        assert_eq!(elec.len(), 2);
+        assert_eq!(elec[0].0, 0.5);
+        assert!(rel(elec[0].1, 27_000.0) < 1e-12);
+        assert!(rel(elec[1].1, 9_000.0) < 1e-12);
+        let l = r.ledger::<Generator>(30.0);
+        let (s, e) = r.block::<Generator>().energies_j(t(30.0));
+        assert!(rel(s - e, l.generator_loss) < LEDGER_TOL);
+        assert!(rel(l.generator_loss, 3000.0 * 20.0 + 1000.0 * 9.5) < LEDGER_TOL);
+    }
+
+    #[test]
+    fn bad_params_name_the_field() {
+        assert!(matches!(
+            Generator::new(GeneratorParams { efficiency: -0.1 }).unwrap_err(),
+            MachineError::Invalid {
+                field: "efficiency",
+                ..
+            }
+        ));
+        assert!(ron::from_str::<GeneratorParams>("(efficiency: 0.9, x: 1.0)").is_err());
+    }
+}

@@ -1,0 +1,253 @@
+//! The Motor block: a zero-delay electric machine (FASTSim conventions, paper eqs. 2, 9).
+//!
+//! Ports (docs/POWERTRAIN.md): → `request_w` (power_w, requested shaft power, negative to
+//! regenerate); ← `shaft_w` (power_w, the shaft power delivered, the request clamped to
+//! `±max_power_w`), `elec_w` (power_w, the electrical power drawn, negative when
+//! regenerating): motoring `P_elec = P_shaft/η(P_shaft/P_max)`, regenerating
+//! `P_elec = P_shaft·η_regen` (η_regen = `regen_efficiency`, default the map at zero load).
+//! Books `motor_loss = ∫(P_elec − P_shaft) dt` (≥ 0).
+//!
+//! The machine's torque limit is speed dependent and the block has no speed input; the
+//! Controller applies it (see [`ElectricMachine::max_mech_power_at_w`]). Timing as the
+//! [`Inverter`](super::inverter): book the held powers over `e`, recompute, emit the outputs
+//! that changed at the same instant.
+
+use serde::{Deserialize, Serialize};
+
+use crate::devs::{Atomic, Bag, Duration, InPort, OutPort, Outbox, PortDecl, Time};
+
+use super::block::Block;
+use super::ledger::Ledger;
+use super::machine::{ElectricMachine, MachineError};
+use super::map::EfficiencyMap;
+use super::signal::{port, Msg, POWER_W};
+
+/// Motor parameters. RON:
+/// `(max_power_w: 150000.0, efficiency: Map(x: [0.0, 0.4, 1.0], eff: [0.85, 0.94, 0.92]))`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MotorParams {
+    /// Rated mechanical power `P_max` \[W\], > 0: the clamp in both directions.
+    pub max_power_w: f64,
+    /// Efficiency over the mechanical output fraction `P_shaft/P_max` [-].
+    pub efficiency: EfficiencyMap,
+    /// Regeneration efficiency [-] in (0, 1] (default: the map at zero load, FASTSim 3.1).
+    #[serde(default)]
+    pub regen_efficiency: Option<f64>,
+}
+
+impl MotorParams {
+    /// The machine model.
+    pub fn machine(&self) -> ElectricMachine {
+        ElectricMachine {
+            max_power_w: self.max_power_w,
+            efficiency: self.efficiency.clone(),
+            regen_efficiency: self.regen_efficiency,
+            torque_limit: None,
+        }
+    }
+    /// Checks `max_power_w > 0` and `regen_efficiency ∈ (0, 1]`, naming the field (the map is
+    /// checked when deserialised).
+    pub fn validate(&self) -> Result<(), MachineError> {
+        self.machine().validate()
+    }
+}
+
+/// Input `request_w`.
+pub const REQUEST_W: InPort = InPort(0);
+/// Output `shaft_w`.
+pub const SHAFT_W: OutPort = OutPort(0);
+/// Output `elec_w`.
+pub const ELEC_W: OutPort = OutPort(1);
+static INPUTS: [PortDecl; 1] = [port("request_w", POWER_W)];
+static OUTPUTS: [PortDecl; 2] = [port("shaft_w", POWER_W), port("elec_w", POWER_W)];
+
+/// The Motor block; see the module docs.
+#[derive(Clone, Debug)]
+pub struct Motor {
+    machine: ElectricMachine,
+    request_w: f64,
+    /// Current outputs `[shaft, elec]` \[W\].
+    out_w: [f64; 2],
+    /// Last outputs emitted \[W\] (receivers start from 0).
+    emitted_w: [f64; 2],
+    t_last: Time,
+    /// `[shaft, elec]` energies booked up to `t_last` \[J\].
+    energy_j: [f64; 2],
+}
+
+impl Motor {
+    /// A validated motor at rest.
+    pub fn new(params: MotorParams) -> Result<Motor, MachineError> {
+        params.validate()?;
+        Ok(Motor {
+            machine: params.machine(),
+            request_w: 0.0,
+            out_w: [0.0; 2],
+            emitted_w: [0.0; 2],
+            t_last: Time::ZERO,
+            energy_j: [0.0; 2],
+        })
+    }
+    /// The machine model.
+    pub fn machine(&self) -> &ElectricMachine {
+        &self.machine
+    }
+    /// Delivered shaft power \[W\].
+    pub fn shaft_w(&self) -> f64 {
+        self.out_w[0]
+    }
+    /// Electrical power \[W\].
+    pub fn elec_w(&self) -> f64 {
+        self.out_w[1]
+    }
+    /// Whether the held request exceeds `±P_max`.
+    pub fn limited(&self) -> bool {
+        self.request_w != self.out_w[0]
+    }
+    /// `(shaft energy, electrical energy)` up to `t` \[J\].
+    pub fn energies_j(&self, t: Time) -> (f64, f64) {
+        let dt = t.since(self.t_last).as_secs();
+        (
+            self.energy_j[0] + self.out_w[0] * dt,
+            self.energy_j[1] + self.out_w[1] * dt,
+        )
+    }
+}
+
+impl Atomic for Motor {
+    type Msg = Msg;
+    fn input_ports(&self) -> &[PortDecl] {
+        &INPUTS
+    }
+    fn output_ports(&self) -> &[PortDecl] {
+        &OUTPUTS
+    }
+    fn ta(&self) -> Duration {
+        if self.out_w != self.emitted_w {
+            Duration::ZERO
+        } else {
+            Duration::INFINITY
+        }
+    }
+    fn delta_int(&mut self) {
+        self.emitted_w = self.out_w;
+    }
+    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) {
+        let dt = e.as_secs();
+        for (acc, p) in self.energy_j.iter_mut().zip(self.out_w) {
+            *acc += p * dt;
+        }
+        self.t_last = self.t_last + e;
+        if let Some(v) = bag.on(REQUEST_W).filter_map(Msg::value).last() {
+            self.request_w = v;
+            let shaft = self.machine.clamp_mech_power(v, None).power_w;
+            self.out_w = [shaft, self.machine.electrical_power_for_mech(shaft)];
+        }
+    }
+    fn lambda(&self, out: &mut Outbox<'_, Msg>) {
+        for (i, port) in [SHAFT_W, ELEC_W].into_iter().enumerate() {
+            if self.out_w[i] != self.emitted_w[i] {
+                out.send(port, Msg::Value(self.out_w[i]));
+            }
+        }
+    }
+}
+
+impl Block for Motor {
+    fn ledger(&self, t: Time, ledger: &mut Ledger) {
+        let (shaft, elec) = self.energies_j(t);
+        ledger.motor_loss += elec - shaft;
+    }
+    fn probe(&self, _t: Time, out: &mut Vec<(&'static str, f64)>) {
+        out.push(("request_w", self.request_w));
+        out.push(("shaft_w", self.out_w[0]));
+        out.push(("elec_w", self.out_w[1]));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::inverter::rig::{on, rel, t, Rig, LEDGER_TOL};
+    use super::*;
+
+    fn params() -> MotorParams {
+        ron::from_str(
+            "(max_power_w: 50000.0, efficiency: Map(x: [0.0, 0.4, 1.0], eff: [0.85, 0.95, 0.9]))",
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn motoring_regen_clamp_and_ledger() {
+        let m = Motor::new(params()).unwrap();
+        let machine = m.machine().clone();
+        let mut r = Rig::new(m);
+        r.value(0.0, "request_w", 20_000.0) // 40 %: η = 0.95
+            .value(2.0, "request_w", 80_000.0) // clamped to 50 kW, η = 0.9
+            .value(3.0, "request_w", -10_000.0) // regen at η(0) = 0.85
+            .value(7.0, "request_w", -10_000.0) // unchanged
+            .value(8.0, "request_w", 0.0)
+            .run_until(12.0);
+        let outs = r.outputs();
+        let shaft = on(&outs, "shaft_w");
+        let elec = on(&outs, "elec_w");
+        assert_eq!(
+            shaft,
+            vec![(0.0, 20e3), (2.0, 50e3), (3.0, -10e3), (8.0, 0.0)]
+        );
+        assert_eq!(elec.len(), 4);
+        assert!(rel(elec[0].1, 20e3 / 0.95) < 1e-12);
+        assert!(rel(elec[1].1, 50e3 / 0.9) < 1e-12);
+        assert!(rel(elec[2].1, -8500.0) < 1e-12);
+        assert_eq!(elec[3], (8.0, 0.0));
+        // Ledger: elec energy − shaft energy = motor loss booked.
+        let l = r.ledger::<Motor>(12.0);
+        let (es, ee) = r.block::<Motor>().energies_j(t(12.0));
+        assert!(rel(ee - es, l.motor_loss) < LEDGER_TOL);
+        let expected = 2.0 * machine.loss_w(20e3) + machine.loss_w(50e3) + 5.0 * 1500.0;
+        assert!(rel(l.motor_loss, expected) < LEDGER_TOL, "{}", l.motor_loss);
+        assert!(rel(es, 2.0 * 20e3 + 50e3 - 5.0 * 10e3) < LEDGER_TOL);
+    }
+
+    #[test]
+    fn explicit_regen_efficiency_and_extrapolation() {
+        let mut p = params();
+        p.regen_efficiency = Some(0.9);
+        let mut r = Rig::new(Motor::new(p).unwrap());
+        r.value(1.0, "request_w", -1000.0).run_until(1.0);
+        assert!(r.block::<Motor>().elec_w() == -900.0);
+        // 100 W loss for 4 s after the last transition.
+        assert!(rel(r.ledger::<Motor>(5.0).motor_loss, 400.0) < LEDGER_TOL);
+        assert_eq!(r.probe::<Motor>(5.0, "shaft_w"), -1000.0);
+    }
+
+    #[test]
+    fn bad_params_name_the_field() {
+        let mut p = params();
+        p.max_power_w = 0.0;
+        assert!(matches!(
+            Motor::new(p).unwrap_err(),
+            MachineError::Invalid {
+                field: "max_power_w",
+                ..
+            }
+        ));
+        let mut p = params();
+        p.regen_efficiency = Some(0.0);
+        assert!(matches!(
+            Motor::new(p).unwrap_err(),
+            MachineError::Invalid {
+                field: "regen_efficiency",
+                ..
+            }
+        ));
+        assert!(ron::from_str::<MotorParams>(
+            "(max_power_w: 1.0, efficiency: Constant(0.9), torque: 3.0)"
+        )
+        .is_err());
+        assert!(
+            ron::from_str::<MotorParams>("(max_power_w: 1.0, efficiency: Constant(1.5))").is_err()
+        );
+    }
+}

@@ -1,0 +1,107 @@
+//! Errors of loading a topology or an event script. Each names the file and, where the problem
+//! is in the text, its line and column; cross-reference problems name the component path.
+
+use std::path::PathBuf;
+
+use crate::devs::BuildError;
+
+/// Why a topology (or an event script) could not be loaded or built.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum TopologyError {
+    /// The file could not be read.
+    #[error("{}: cannot read: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The RON text is malformed, or a field is unknown, missing or of the wrong type.
+    #[error("{}:{line}:{col}: {message}", path.display())]
+    Syntax {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        col: usize,
+        /// What is wrong, with a did-you-mean where one applies.
+        message: String,
+    },
+    /// A component's parameters are out of range.
+    #[error("{}: component \"{component}\": {message}", path.display())]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// Component path (`top.sub.battery`).
+        component: String,
+        /// What is wrong, naming the field.
+        message: String,
+    },
+    /// The model tree failed validation (unknown port, wrong direction, kind mismatch, …).
+    #[error("{}: {source}", path.display())]
+    Build {
+        /// The top-level file.
+        path: PathBuf,
+        /// The kernel's error, naming the model path and coupling.
+        source: Box<BuildError>,
+    },
+    /// A coupling is not of the form `component.port` or `port`.
+    #[error("{}: couplings[{index}]: {message}", path.display())]
+    Coupling {
+        /// The file.
+        path: PathBuf,
+        /// Index in the `couplings` list.
+        index: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// A required input port has no coupling.
+    #[error("{}: component \"{component}\": required input port \"{port}\" is not connected", path.display())]
+    Unconnected {
+        /// The file.
+        path: PathBuf,
+        /// Component path.
+        component: String,
+        /// The port.
+        port: String,
+    },
+    /// Sub-topology files include each other.
+    #[error("sub-topologies include each other: {}", chain.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(" -> "))]
+    IncludeLoop {
+        /// The chain of files.
+        chain: Vec<PathBuf>,
+    },
+    /// Something the topology needs is missing (a drive cycle for a Driver, say).
+    #[error("{}: {message}", path.display())]
+    Missing {
+        /// The file.
+        path: PathBuf,
+        /// What is missing.
+        message: String,
+    },
+}
+
+/// Turn a RON error into [`TopologyError::Syntax`], adding a did-you-mean to unknown
+/// variants and fields.
+pub(crate) fn syntax(path: &std::path::Path, e: ron::error::SpannedError) -> TopologyError {
+    use ron::error::Error as E;
+    let hint = match &e.code {
+        E::NoSuchEnumVariant {
+            expected, found, ..
+        }
+        | E::NoSuchStructField {
+            expected, found, ..
+        } => crate::devs::did_you_mean(found, expected.iter().copied())
+            .map(|s| format!(" (did you mean `{s}`?)"))
+            .unwrap_or_default(),
+        _ => String::new(),
+    };
+    TopologyError::Syntax {
+        path: path.to_path_buf(),
+        line: e.span.start.line,
+        col: e.span.start.col,
+        message: format!("{}{hint}", e.code),
+    }
+}
