@@ -9,4 +9,5 @@ pub mod devstone;
 pub mod ode;
 pub mod powertrain;
 pub mod report;
+pub mod run;
 pub mod topology;

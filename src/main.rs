@@ -2,10 +2,16 @@
 
 use std::process::ExitCode;
 
-use anyhow::{Context, Result};
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 
+use evdevs::cycle::DriveCycle;
 use evdevs::devstone;
+use evdevs::report::{self, PlotSpec};
+use evdevs::run::{self as runner, RunOptions};
+use evdevs::topology::{self, EventScript, LoadOptions};
 
 /// Parallel-DEVS simulation of electric and hybrid vehicle powertrains.
 #[derive(Parser)]
@@ -17,6 +23,24 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run a powertrain topology over a drive cycle.
+    Run(RunArgs),
+    /// Validate a topology and print its flattened model tree.
+    Check {
+        /// Topology file (RON).
+        topology: PathBuf,
+        /// Drive cycle used to build Driver blocks (default: udds).
+        #[arg(long)]
+        cycle: Option<String>,
+    },
+    /// Print the flattened model as a Graphviz DOT graph (edges labelled with ports).
+    Graph {
+        /// Topology file (RON).
+        topology: PathBuf,
+        /// Write the DOT text here instead of stdout.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Run the DEVStone kernel benchmark (zero transition delays).
     Devstone {
         /// Variant: li, hi, ho or homod.
@@ -34,19 +58,193 @@ enum Command {
     },
 }
 
+#[derive(clap::Args)]
+struct RunArgs {
+    /// Topology file (RON), e.g. models/bev_bolt.ron.
+    topology: PathBuf,
+    /// Drive cycle: a bundled name (udds, hwfet) or a CSV path `time_s,speed_mps[,grade]`.
+    #[arg(long)]
+    cycle: Option<String>,
+    /// Event script (RON): timed and distance-triggered events.
+    #[arg(long)]
+    events: Option<PathBuf>,
+    /// Stop time [s] (default: the end of the cycle).
+    #[arg(long)]
+    until: Option<f64>,
+    /// Time-series CSV output.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Time-series period [s].
+    #[arg(long, default_value_t = 1.0)]
+    sample: f64,
+    /// Summary JSON output (without it, a human summary is printed).
+    #[arg(long)]
+    summary: Option<PathBuf>,
+    /// SVG plot: speed vs target, SOC, power by source, fuel.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Write every kernel message and transition as JSON lines.
+    #[arg(long)]
+    trace_json: Option<PathBuf>,
+}
+
 fn parse_kind(s: &str) -> Result<devstone::Kind, String> {
     s.parse()
         .map_err(|e: devstone::DevstoneError| e.to_string())
 }
 
-fn init_tracing() {
-    use tracing_subscriber::EnvFilter;
+/// Logs to stderr filtered by `RUST_LOG`; with `trace_json`, also every kernel event as JSON
+/// lines into that file.
+fn init_tracing(trace_json: Option<std::fs::File>) {
+    use tracing_subscriber::prelude::*;
+    use tracing_subscriber::{filter::Targets, EnvFilter};
     let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("warn"));
-    tracing_subscriber::fmt()
-        .with_env_filter(filter)
+    let stderr = tracing_subscriber::fmt::layer()
         .with_writer(std::io::stderr)
         .with_target(true)
+        .with_filter(filter);
+    let json = trace_json.map(|f| {
+        tracing_subscriber::fmt::layer()
+            .json()
+            .with_writer(std::sync::Mutex::new(f))
+            .with_filter(Targets::new().with_target("evdevs::devs", tracing::Level::TRACE))
+    });
+    tracing_subscriber::registry()
+        .with(stderr)
+        .with(json)
         .init();
+}
+
+fn models_dir(topology: &Path) -> PathBuf {
+    topology
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("."))
+}
+
+fn resolve_cycle(name: &str, topology: &Path) -> Result<DriveCycle> {
+    Ok(DriveCycle::resolve(name, Some(&models_dir(topology)))?)
+}
+
+fn run_cmd(a: RunArgs, trace_tmp: Option<tempfile::NamedTempFile>) -> Result<()> {
+    // Validate every output location before simulating, so a bad path fails fast.
+    for p in [&a.out, &a.summary, &a.plot, &a.trace_json]
+        .into_iter()
+        .flatten()
+    {
+        report::check_writable(p)?;
+    }
+    if !(a.sample.is_finite() && a.sample > 0.0) {
+        bail!(
+            "--sample must be a positive number of seconds, got {}",
+            a.sample
+        );
+    }
+    if let Some(u) = a.until {
+        if !(u.is_finite() && u >= 0.0) {
+            bail!("--until must be a non-negative number of seconds, got {u}");
+        }
+    }
+    let cycle = a
+        .cycle
+        .as_deref()
+        .map(|c| resolve_cycle(c, &a.topology))
+        .transpose()?;
+    let events = a.events.as_deref().map(EventScript::load).transpose()?;
+    let opts = LoadOptions {
+        cycle,
+        events: events.clone(),
+    };
+    let mut model = topology::load(&a.topology, &opts)?;
+    let run_opts = RunOptions {
+        until_s: a.until,
+        sample_s: a.sample,
+        progress: true,
+    };
+    let res = runner::run(&mut model, events.as_ref(), &run_opts)
+        .with_context(|| format!("running {}", a.topology.display()))?;
+    if let Some(p) = &a.out {
+        res.series.write_csv_file(p)?;
+    }
+    if let Some(p) = &a.plot {
+        let title = format!("{} on {}", res.summary.topology, res.summary.cycle);
+        report::render_svg(&PlotSpec::from_series(&title, &res.series), p)?;
+    }
+    if let (Some(tmp), Some(p)) = (trace_tmp, &a.trace_json) {
+        tmp.persist(p)
+            .map_err(|e| anyhow::anyhow!("{}: cannot write: {}", p.display(), e.error))?;
+    }
+    match &a.summary {
+        Some(p) => res.summary.write_json_file(p)?,
+        None => print!("{}", res.summary.human_table()),
+    }
+    Ok(())
+}
+
+fn check_cmd(path: &Path, cycle: Option<&str>) -> Result<()> {
+    let cycle = match cycle {
+        Some(c) => resolve_cycle(c, path)?,
+        None => DriveCycle::bundled("udds")?,
+    };
+    let model = topology::load(
+        path,
+        &LoadOptions {
+            cycle: Some(cycle),
+            events: None,
+        },
+    )?;
+    let sim = &model.sim;
+    println!("{}: ok, {} blocks", path.display(), model.blocks.len());
+    for c in sim.coupled_paths() {
+        println!("coupled {c}");
+    }
+    for b in &model.blocks {
+        println!("  {} [{}]", b.path, b.kind);
+        for (port, to) in sim.routes_of(b.id) {
+            if to.is_empty() {
+                println!("    {port} -> (unconnected)");
+            } else {
+                println!("    {port} -> {}", to.join(", "));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn graph_cmd(path: &Path, out: Option<&Path>) -> Result<()> {
+    let cycle = DriveCycle::bundled("udds")?;
+    let model = topology::load(
+        path,
+        &LoadOptions {
+            cycle: Some(cycle),
+            events: None,
+        },
+    )?;
+    let sim = &model.sim;
+    let mut dot = String::from("digraph evdevs {\n  rankdir=LR;\n  node [shape=box];\n");
+    for b in &model.blocks {
+        dot.push_str(&format!(
+            "  \"{}\" [label=\"{}\\n{}\"];\n",
+            b.path, b.name, b.kind
+        ));
+    }
+    for b in &model.blocks {
+        for (port, to) in sim.routes_of(b.id) {
+            for dest in to {
+                let (node, in_port) = dest.rsplit_once('.').unwrap_or((dest.as_str(), ""));
+                dot.push_str(&format!(
+                    "  \"{}\" -> \"{node}\" [label=\"{port} -> {in_port}\"];\n",
+                    b.path
+                ));
+            }
+        }
+    }
+    dot.push_str("}\n");
+    match out {
+        Some(p) => report::write_string_atomic(p, &dot)?,
+        None => print!("{dot}"),
+    }
+    Ok(())
 }
 
 fn devstone_cmd(kind: devstone::Kind, width: usize, depth: usize, json: bool) -> Result<()> {
@@ -68,8 +266,28 @@ fn devstone_cmd(kind: devstone::Kind, width: usize, depth: usize, json: bool) ->
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    init_tracing();
+    // The JSON trace goes to a temporary file next to its destination, renamed after the run.
+    let mut trace_tmp = None;
+    if let Command::Run(a) = &cli.command {
+        if let Some(p) = &a.trace_json {
+            let dir = p
+                .parent()
+                .filter(|d| !d.as_os_str().is_empty())
+                .unwrap_or(Path::new("."));
+            match tempfile::NamedTempFile::new_in(dir) {
+                Ok(t) => trace_tmp = Some(t),
+                Err(e) => {
+                    eprintln!("error: {}: cannot write: {e}", p.display());
+                    return ExitCode::FAILURE;
+                }
+            }
+        }
+    }
+    init_tracing(trace_tmp.as_ref().and_then(|t| t.reopen().ok()));
     let res = match cli.command {
+        Command::Run(a) => run_cmd(a, trace_tmp),
+        Command::Check { topology, cycle } => check_cmd(&topology, cycle.as_deref()),
+        Command::Graph { topology, out } => graph_cmd(&topology, out.as_deref()),
         Command::Devstone {
             kind,
             depth,

@@ -264,6 +264,10 @@ impl<M: Message> Simulation<M> {
             .get_mut(id.index())
             .and_then(|m| m.as_any_mut().downcast_mut())
     }
+    /// An atomic model as a trait object.
+    pub fn model_dyn(&self, id: ModelId) -> &dyn Atomic<Msg = M> {
+        self.models[id.index()].as_ref()
+    }
     /// Every atomic model, by index.
     pub fn models(&self) -> impl Iterator<Item = &dyn Atomic<Msg = M>> {
         self.models.iter().map(|m| m.as_ref())

@@ -48,6 +48,16 @@ impl Series {
         self.len() == 0
     }
 
+    /// Apply `f` to every value of column `col` (a unit conversion once the run is over).
+    pub fn map_column(&mut self, col: usize, f: impl Fn(f64) -> f64) {
+        let w = self.columns.len();
+        if col >= w {
+            return;
+        }
+        for r in self.rows.chunks_mut(w) {
+            r[col] = f(r[col]);
+        }
+    }
     /// Appends a row; it must have exactly one value per column.
     pub fn push_row(&mut self, row: &[f64]) -> Result<(), ReportError> {
         if row.len() != self.width() || row.is_empty() {
