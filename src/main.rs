@@ -168,7 +168,22 @@ fn run_cmd(a: RunArgs, trace_tmp: Option<tempfile::NamedTempFile>) -> Result<()>
     }
     if let Some(p) = &a.plot {
         let title = format!("{} on {}", res.summary.topology, res.summary.cycle);
-        report::render_svg(&PlotSpec::from_series(&title, &res.series), p)?;
+        let mut spec = PlotSpec::from_series(&title, &res.series);
+        // Panels and lines for parts the model does not have would only show zeros.
+        let has = |kind: &str| model.blocks.iter().any(|b| b.kind == kind);
+        if !has("FuelTank") {
+            spec.fuel_l = None;
+        }
+        if !has("Battery") {
+            spec.soc = None;
+        }
+        spec.powers_w.retain(|(name, _)| match name.as_str() {
+            "battery" => has("Battery"),
+            "motor" => has("Motor"),
+            "engine" => has("Engine"),
+            _ => true,
+        });
+        report::render_svg(&spec, p)?;
     }
     if let (Some(tmp), Some(p)) = (trace_tmp, &a.trace_json) {
         tmp.persist(p)

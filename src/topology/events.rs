@@ -47,8 +47,9 @@ pub struct ScriptedEvent {
     pub value: Msg,
 }
 
-/// A parsed event script.
+/// A parsed event script: `Events([ … ])`.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(rename = "Events")]
 pub struct EventScript(pub Vec<ScriptedEvent>);
 
 /// Name of the root input port that feeds `component.port`.

@@ -1,0 +1,303 @@
+//! End-to-end tests of `evdevs run`, `check` and `graph`, and a table of malformed inputs, each
+//! with the error it must produce: a clear message, a non-zero exit, no panic, no output file.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_evdevs");
+/// The ledger must close to this relative error on a bundled model.
+const BALANCE_TOL: f64 = 1e-6;
+
+fn repo(p: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
+}
+
+fn evdevs(args: &[&str]) -> Output {
+    Command::new(BIN)
+        .args(args)
+        .env_remove("RUST_LOG")
+        .output()
+        .expect("binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn run_writes_summary_series_and_plot() {
+    let dir = tempfile::tempdir().unwrap();
+    let (s, c, p) = (
+        dir.path().join("s.json"),
+        dir.path().join("s.csv"),
+        dir.path().join("p.svg"),
+    );
+    let o = evdevs(&[
+        "run",
+        repo("models/bev_bolt.ron").to_str().unwrap(),
+        "--cycle",
+        "udds",
+        "--until",
+        "200",
+        "--summary",
+        s.to_str().unwrap(),
+        "--out",
+        c.to_str().unwrap(),
+        "--plot",
+        p.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&s).unwrap()).unwrap();
+    for key in [
+        "duration_s",
+        "distance_km",
+        "battery_dc_energy_kwh",
+        "battery_wh_per_km",
+        "fuel_l",
+        "fuel_l_per_100km",
+        "soc_initial",
+        "soc_final",
+        "max_trace_miss_mps",
+        "energy_balance_rel_error",
+        "events",
+        "wall_s",
+    ] {
+        assert!(v.get(key).is_some(), "summary lacks {key}");
+    }
+    assert_eq!(v["duration_s"].as_f64(), Some(200.0));
+    assert!(v["energy_balance_rel_error"].as_f64().unwrap() <= BALANCE_TOL);
+    assert!(v["distance_km"].as_f64().unwrap() > 0.5);
+    let csv = std::fs::read_to_string(&c).unwrap();
+    let mut lines = csv.lines();
+    assert!(lines
+        .next()
+        .unwrap()
+        .starts_with("time_s,target_mps,speed_mps"));
+    assert_eq!(lines.count(), 201, "one row per second, 0..=200");
+    let svg = std::fs::read_to_string(&p).unwrap();
+    assert!(svg.contains("<svg") && svg.contains("Speed vs target"));
+}
+
+#[test]
+fn run_without_summary_prints_the_human_table() {
+    let o = evdevs(&[
+        "run",
+        repo("models/bev_bolt.ron").to_str().unwrap(),
+        "--cycle",
+        "hwfet",
+        "--until",
+        "60",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("distance") && out.contains("energy balance"),
+        "{out}"
+    );
+}
+
+#[test]
+fn check_prints_the_flattened_tree_and_graph_prints_dot() {
+    let o = evdevs(&["check", repo("models/bev_bolt.ron").to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("bev_bolt.battery [Battery]") && out.contains("-> bev_bolt.controller.soc"),
+        "{out}"
+    );
+    let o = evdevs(&["graph", repo("models/bev_bolt.ron").to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let dot = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        dot.starts_with("digraph") && dot.contains("\"bev_bolt.motor\" -> \"bev_bolt.wheels\""),
+        "{dot}"
+    );
+}
+
+#[test]
+fn trace_json_writes_one_json_object_per_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = dir.path().join("t.jsonl");
+    let o = evdevs(&[
+        "run",
+        repo("models/bev_bolt.ron").to_str().unwrap(),
+        "--cycle",
+        "udds",
+        "--until",
+        "2",
+        "--trace-json",
+        t.to_str().unwrap(),
+        "--summary",
+        dir.path().join("s.json").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&t).unwrap();
+    assert!(text.lines().count() > 10);
+    for line in text.lines() {
+        let v: serde_json::Value = serde_json::from_str(line).expect("each line is JSON");
+        assert_eq!(v["target"], "evdevs::devs");
+    }
+    assert!(text.contains("\"sender\":\"bev_bolt.wheels\""));
+}
+
+/// Write `text` to a file in `dir` and return its path.
+fn file(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn malformed_inputs_fail_cleanly_with_a_precise_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let bolt = std::fs::read_to_string(repo("models/bev_bolt.ron")).unwrap();
+    let truncated = &bolt[..bolt.len() / 2];
+    let typo_block = bolt.replacen("Motor(", "Motr(", 1);
+    let typo_port = bolt.replacen("\"motor.shaft_w\"", "\"motor.shaft\"", 1);
+    let negative_mass = bolt.replacen("mass_kg: 1626.129", "mass_kg: -1626.129", 1);
+    let nan_mass = bolt.replacen("mass_kg: 1626.129", "mass_kg: NaN", 1);
+    let unknown_field = bolt.replacen("mass_kg: 1626.129", "mass_kg: 1626.129, colour: 3.0", 1);
+    let cases: Vec<(&str, Vec<String>, &[&str])> = vec![
+        (
+            "missing topology",
+            vec!["run".into(), d.join("nope.ron").display().to_string()],
+            &["nope.ron", "cannot read"],
+        ),
+        (
+            "truncated RON",
+            vec![
+                "run".into(),
+                file(d, "t.ron", truncated).display().to_string(),
+                "--cycle".into(),
+                "udds".into(),
+            ],
+            &["t.ron:"],
+        ),
+        (
+            "unknown block",
+            vec![
+                "check".into(),
+                file(d, "b.ron", &typo_block).display().to_string(),
+            ],
+            &["b.ron:", "Motr", "did you mean `Motor`"],
+        ),
+        (
+            "unknown port",
+            vec![
+                "check".into(),
+                file(d, "p.ron", &typo_port).display().to_string(),
+            ],
+            &["p.ron", "shaft", "did you mean \"shaft_w\""],
+        ),
+        (
+            "negative mass",
+            vec![
+                "check".into(),
+                file(d, "m.ron", &negative_mass).display().to_string(),
+            ],
+            &["m.ron", "wheels", "mass_kg"],
+        ),
+        (
+            "NaN mass",
+            vec![
+                "check".into(),
+                file(d, "n.ron", &nan_mass).display().to_string(),
+            ],
+            &["n.ron", "mass_kg"],
+        ),
+        (
+            "unknown field",
+            vec![
+                "check".into(),
+                file(d, "f.ron", &unknown_field).display().to_string(),
+            ],
+            &["f.ron:", "colour"],
+        ),
+        (
+            "missing cycle file",
+            vec![
+                "run".into(),
+                repo("models/bev_bolt.ron").display().to_string(),
+                "--cycle".into(),
+                d.join("none.csv").display().to_string(),
+            ],
+            &["none.csv"],
+        ),
+        (
+            "unknown cycle name",
+            vec![
+                "run".into(),
+                repo("models/bev_bolt.ron").display().to_string(),
+                "--cycle".into(),
+                "udsd".into(),
+            ],
+            &["udsd", "udds"],
+        ),
+        (
+            "empty cycle",
+            vec![
+                "run".into(),
+                repo("models/bev_bolt.ron").display().to_string(),
+                "--cycle".into(),
+                file(d, "e.csv", "time_s,speed_mps\n").display().to_string(),
+            ],
+            &["e.csv"],
+        ),
+        (
+            "non-monotonic cycle",
+            vec![
+                "run".into(),
+                repo("models/bev_bolt.ron").display().to_string(),
+                "--cycle".into(),
+                file(d, "nm.csv", "time_s,speed_mps\n0,0\n2,1\n1,2\n")
+                    .display()
+                    .to_string(),
+            ],
+            &["nm.csv:4"],
+        ),
+        (
+            "no cycle for a driver",
+            vec![
+                "run".into(),
+                repo("models/bev_bolt.ron").display().to_string(),
+            ],
+            &["cycle"],
+        ),
+        (
+            "bad event script",
+            vec![
+                "run".into(),
+                repo("models/bev_bolt.ron").display().to_string(),
+                "--cycle".into(),
+                "udds".into(),
+                "--events".into(),
+                file(
+                    d,
+                    "ev.ron",
+                    "Events([(at: Time(1.0), target: \"drivr.pedal\", value: Value(0.5))])",
+                )
+                .display()
+                .to_string(),
+            ],
+            &["drivr", "did you mean \"driver\""],
+        ),
+    ];
+    for (what, args, needles) in cases {
+        let out_json = d.join(format!("{}.json", what.replace(' ', "_")));
+        let mut args: Vec<String> = args;
+        if args[0] == "run" {
+            args.push("--summary".into());
+            args.push(out_json.display().to_string());
+        }
+        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = evdevs(&refs);
+        let err = stderr(&o);
+        assert!(!o.status.success(), "{what}: expected failure, got success");
+        assert!(!err.contains("panicked"), "{what}: panicked: {err}");
+        for n in needles {
+            assert!(err.contains(n), "{what}: stderr lacks {n:?}: {err}");
+        }
+        assert!(!out_json.exists(), "{what}: an output file was written");
+    }
+}
