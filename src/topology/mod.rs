@@ -220,12 +220,16 @@ pub fn build(
         blocks: Vec::new(),
         chain: vec![path.to_path_buf()],
         fuel_density: None,
+        unconnected: None,
     };
     let root = b.coupled(&file, path, &name)?;
     let sim = Simulation::new(root).map_err(|e| TopologyError::Build {
         path: path.to_path_buf(),
         source: Box::new(e),
     })?;
+    if let Some(e) = b.unconnected.take() {
+        return Err(e);
+    }
     let mut blocks = Vec::with_capacity(b.blocks.len());
     for (cpath, kind, vtable) in b.blocks {
         let id = sim
@@ -261,6 +265,7 @@ struct Builder<'a> {
     blocks: Vec<(String, &'static str, BlockVtable)>,
     chain: Vec<PathBuf>,
     fuel_density: Option<f64>,
+    unconnected: Option<TopologyError>,
 }
 
 fn invalid(path: &Path, component: &str, message: impl std::fmt::Display) -> TopologyError {
@@ -438,7 +443,9 @@ impl Builder<'_> {
         for (name, spec) in &file.components {
             for &port in spec.required_inputs() {
                 if !fed.contains_key(&(name.as_str(), port)) {
-                    return Err(TopologyError::Unconnected {
+                    // Reported after the kernel's own checks, which explain a miswired coupling
+                    // (a wrong direction, say) better than "not connected".
+                    self.unconnected.get_or_insert(TopologyError::Unconnected {
                         path: path.to_path_buf(),
                         component: format!("{model_path}.{name}"),
                         port: port.to_string(),
