@@ -7,6 +7,8 @@
 
 use super::atomic::{Atomic, Message};
 use std::borrow::Cow;
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 
 use super::coupled::{Component, Coupled, RawCoupling, RawEnd, NAMED, OWN};
 use super::error::{did_you_mean, BuildError, Direction};
@@ -109,11 +111,35 @@ struct ChildPorts {
     which: Which,
 }
 
+/// Child names of one coupled model → child index. FNV-1a: names are short, and SipHash would
+/// cost more than the rest of the lookup.
+type NameIndex<'a> = HashMap<&'a str, u32, BuildHasherDefault<NameHasher>>;
+
+#[derive(Default)]
+struct NameHasher(u64);
+
+impl Hasher for NameHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        let mut h = if self.0 == 0 {
+            0xcbf2_9ce4_8422_2325
+        } else {
+            self.0
+        };
+        for &b in bytes {
+            h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+        }
+        self.0 = h;
+    }
+}
+
 /// What coupling resolution needs to know about the coupled model being visited.
 struct Scope<'a> {
     cidx: u32,
     names: &'a [String],
-    sorted: &'a [u32],
+    index: &'a NameIndex<'a>,
     children: &'a [ChildPorts],
     strings: &'a [Cow<'static, str>],
 }
@@ -237,7 +263,7 @@ impl<M: Message> Flattener<M> {
             out_base,
         });
 
-        // Children sorted by name: duplicates are neighbours, and names resolve by binary search.
+        // Children by name, for duplicates and for couplings that name them.
         let (names, comps): (Vec<String>, Vec<Component<M>>) = children.into_iter().unzip();
         for n in &names {
             check_name(n).map_err(|name| BuildError::InvalidName {
@@ -245,13 +271,13 @@ impl<M: Message> Flattener<M> {
                 name,
             })?;
         }
-        let mut sorted: Vec<u32> = (0..names.len() as u32).collect();
-        sorted.sort_unstable_by(|&a, &b| names[a as usize].cmp(&names[b as usize]));
-        for w in sorted.windows(2) {
-            if names[w[0] as usize] == names[w[1] as usize] {
+        let mut index: NameIndex<'_> =
+            HashMap::with_capacity_and_hasher(names.len(), Default::default());
+        for (i, n) in names.iter().enumerate() {
+            if index.insert(n.as_str(), i as u32).is_some() {
                 return Err(BuildError::DuplicateChild {
                     model: self.tree.coupled_path(cidx),
-                    name: names[w[0] as usize].clone(),
+                    name: n.clone(),
                 });
             }
         }
@@ -297,7 +323,7 @@ impl<M: Message> Flattener<M> {
         let scope = Scope {
             cidx,
             names: &names,
-            sorted: &sorted,
+            index: &index,
             children: &child_ports,
             strings: &strings,
         };
@@ -339,8 +365,7 @@ impl<M: Message> Flattener<M> {
         is_src: bool,
         text: &dyn Fn() -> String,
     ) -> Result<(u32, &'a PortDecl, u32), BuildError> {
-        let (cidx, names, sorted, children) =
-            (scope.cidx, scope.names, scope.sorted, scope.children);
+        let (cidx, names, children) = (scope.cidx, scope.names, scope.children);
         let p: &str = &scope.strings[ep.port as usize];
         let me = &self.coupled[cidx as usize];
         let here = || self.tree.coupled_path(cidx);
@@ -405,9 +430,9 @@ impl<M: Message> Flattener<M> {
                     }
                     c => {
                         let n: &str = &scope.strings[(c & !NAMED) as usize];
-                        match sorted.binary_search_by(|&k| names[k as usize].as_str().cmp(n)) {
-                            Ok(pos) => sorted[pos],
-                            Err(_) => {
+                        match scope.index.get(n) {
+                            Some(&i) => i,
+                            None => {
                                 return Err(BuildError::UnknownChild {
                                     model: here(),
                                     coupling: text(),
