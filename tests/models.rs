@@ -65,3 +65,142 @@ fn example_event_script_builds_with_the_series_hybrid() {
         "the distance-event block is added"
     );
 }
+
+// ---------------------------------------------------------------------------------------------
+// Energy-ledger closure over whole runs.
+
+/// Largest accepted `energy_balance_rel_error` of a run (measured: ≤ 4e-10 on the plain
+/// cycles, ≤ 1e-7 with the override scripts below).
+const BALANCE_REL_TOL: f64 = 1e-6;
+
+fn bundled_topologies() -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(models_dir())
+        .expect("models/ is readable")
+        .map(|e| e.expect("directory entry").path())
+        .filter(|p| p.extension().is_some_and(|x| x == "ron"))
+        .collect();
+    files.sort();
+    files
+}
+
+/// Runs `file` over `cycle` to its end with `events`; returns the balance error and the
+/// ledger's regeneration shortfall \[J\].
+fn balance(file: &Path, cycle: &str, events: Option<EventScript>) -> (f64, f64) {
+    let opts = LoadOptions {
+        cycle: Some(DriveCycle::bundled(cycle).expect("bundled cycle")),
+        events: events.clone(),
+    };
+    let mut model =
+        topology::load(file, &opts).unwrap_or_else(|e| panic!("{} loads: {e}", file.display()));
+    let r = evdevs::run::run(
+        &mut model,
+        events.as_ref(),
+        &evdevs::run::RunOptions::default(),
+    )
+    .unwrap_or_else(|e| panic!("{} runs {cycle}: {e}", file.display()));
+    (r.summary.energy_balance_rel_error, r.ledger.regen_shortfall)
+}
+
+fn script(text: &str) -> EventScript {
+    let path = std::env::temp_dir().join(format!(
+        "evdevs-models-test-{}-{:x}.ron",
+        std::process::id(),
+        text.len() * 31 + text.bytes().map(usize::from).sum::<usize>()
+    ));
+    std::fs::write(&path, text).expect("temp script written");
+    let s = EventScript::load(&path).expect("script parses");
+    let _ = std::fs::remove_file(&path);
+    s
+}
+
+#[test]
+fn every_bundled_topology_closes_its_ledger_over_udds_and_hwfet() {
+    let mut failures = Vec::new();
+    for f in bundled_topologies() {
+        for cycle in ["udds", "hwfet"] {
+            let (err, _) = balance(&f, cycle, None);
+            if err.is_nan() || err > BALANCE_REL_TOL {
+                failures.push(format!("{} {cycle}: {err:e}", f.display()));
+            }
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "ledger does not close:\n{}",
+        failures.join("\n")
+    );
+}
+
+#[test]
+fn series_hybrid_with_the_example_events_closes_its_ledger() {
+    let dir = models_dir();
+    let s = EventScript::load(&dir.join("events/example.ron")).expect("example.ron parses");
+    let (err, _) = balance(&dir.join("series_hybrid.ron"), "udds", Some(s));
+    assert!(err <= BALANCE_REL_TOL, "{err:e}");
+}
+
+#[test]
+fn bev_bolt_closes_its_ledger_under_brake_and_pedal_overrides() {
+    let bolt = models_dir().join("bev_bolt.ron");
+    // Brake at 60 % held into standstill (regeneration at the traction limit and below
+    // v_min: the Wheels' state events make the Controller cut it), then released.
+    let brake = script(
+        r#"Events([(at: Time(200.0), target: "driver.brake", value: Value(0.6)),
+                   (at: Time(205.0), target: "driver.brake", value: Release)])"#,
+    );
+    // Pedal at 40 % for 15 s, released far above the trace (a hard braking to a stop).
+    let pedal = script(
+        r#"Events([(at: Time(120.0), target: "driver.pedal", value: Value(0.4)),
+                   (at: Time(135.0), target: "driver.pedal", value: Release)])"#,
+    );
+    // Full pedal from standstill (constant-power launch through v_min and the traction limit).
+    let launch = script(
+        r#"Events([(at: Time(0.0), target: "driver.pedal", value: Value(1.0)),
+                   (at: Time(10.0), target: "driver.pedal", value: Release)])"#,
+    );
+    for (what, s) in [("brake", brake), ("pedal", pedal), ("launch", launch)] {
+        let (err, short) = balance(&bolt, "udds", Some(s));
+        assert!(err <= BALANCE_REL_TOL, "{what}: balance {err:e}");
+        // The shortfall is booked (so the balance closes) but must stay at event-location
+        // level: the Controller re-plans at the Wheels' events.
+        assert!(short.abs() <= 1e-3, "{what}: regen shortfall {short} J");
+    }
+}
+
+#[test]
+fn controller_context_is_found_in_nested_sub_topologies() {
+    let model = topology::load(&models_dir().join("parallel_hybrid.ron"), &udds()).unwrap();
+    let b = model
+        .blocks
+        .iter()
+        .find(|b| b.kind == "Controller")
+        .unwrap();
+    let ctl = model
+        .sim
+        .model::<evdevs::powertrain::Controller>(b.id)
+        .expect("the controller block");
+    let ctx = ctl.context();
+    // The motor and inverter live in `edrive`.
+    assert_eq!(ctx.motor.as_ref().map(|m| m.max_power_w), Some(30_000.0));
+    assert_eq!(ctx.inverter_eff, Some(0.97));
+    assert!(ctx.engine.is_some());
+    assert_eq!(ctx.driveline_eff, 0.95);
+}
+
+#[test]
+fn a_context_source_with_invalid_parameters_is_reported_against_itself() {
+    let path = models_dir().join("bev_bolt.ron");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let bad = text.replacen("max_power_w: 149139.974", "max_power_w: -1.0", 1);
+    assert_ne!(bad, text);
+    let file = topology::parse_str(&bad, &path).unwrap();
+    let err = topology::build(file, &path, &udds())
+        .err()
+        .expect("invalid motor");
+    match &err {
+        topology::TopologyError::Invalid { component, .. } => {
+            assert_eq!(component, "bev_bolt.motor", "{err}")
+        }
+        other => panic!("expected Invalid, got {other}"),
+    }
+}

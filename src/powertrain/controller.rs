@@ -39,7 +39,11 @@
 //! A traction demand that cannot be met is simply not requested (the vehicle gets less; the
 //! missing wheel power is reported as `shortfall_w`); a braking demand not covered by regen goes
 //! to `brake_w`. Regeneration (any negative motor power) only happens at speeds strictly above
-//! `regen_min_speed_mps`.
+//! `regen_min_speed_mps` and the Wheels' `v_min_mps` ([`ControllerContext::wheels_v_min_mps`]),
+//! and is capped at [`REGEN_TRACTION_MARGIN`] × the tyre force limit × the speed
+//! ([`ControllerContext::traction_limit_n`]): beyond either the Wheels cannot give up the power
+//! (the ledger's `regen_shortfall`). The Wheels emit a state event at `v_min`, at the stop and
+//! when a regenerating power reaches the traction limit, so the block re-plans at once.
 //!
 //! # Strategies
 //!
@@ -304,7 +308,20 @@ pub struct ControllerContext {
     pub generator_eff: Option<f64>,
     /// The engine.
     pub engine: Option<Engine>,
+    /// Tyre force limit at the driven wheels \[N\] (from Wheels; ∞ = none, the default).
+    /// Regeneration is capped at [`REGEN_TRACTION_MARGIN`] × this force × the speed: a
+    /// regenerating shaft power beyond the tyre force cannot be given up by the vehicle.
+    pub traction_limit_n: f64,
+    /// The Wheels' `v_min_mps` \[m/s\] (default 0): below it `F = P/v_min` cannot give up
+    /// a regeneration power, so regeneration needs `v > max(regen_min_speed_mps, this)`.
+    pub wheels_v_min_mps: f64,
 }
+
+/// Fraction of the traction force limit regeneration may use, at the speed the controller was
+/// last told. A held power at falling speed needs a growing force: the Wheels emit a state
+/// event when it reaches the limit and the controller re-plans there, so each re-plan covers a
+/// speed drop by this factor (about 30 re-plans from 10 m/s to 0.5 m/s at 0.9).
+pub const REGEN_TRACTION_MARGIN: f64 = 0.9;
 
 impl Default for ControllerContext {
     fn default() -> Self {
@@ -314,6 +331,8 @@ impl Default for ControllerContext {
             inverter_eff: None,
             generator_eff: None,
             engine: None,
+            traction_limit_n: f64::INFINITY,
+            wheels_v_min_mps: 0.0,
         }
     }
 }
@@ -322,6 +341,15 @@ impl ControllerContext {
     /// Checks the efficiencies and machines, naming the field.
     pub fn validate(&self) -> Result<(), ControllerError> {
         efficiency("driveline_eff", self.driveline_eff)?;
+        let f = self.traction_limit_n;
+        if f.is_nan() || f <= 0.0 {
+            return Err(ControllerError::Invalid {
+                field: "traction_limit_n",
+                value: f,
+                requirement: "must be > 0 (∞: none)",
+            });
+        }
+        non_negative("wheels_v_min_mps", self.wheels_v_min_mps)?;
         if let Some(e) = self.inverter_eff {
             efficiency("inverter_eff", e)?;
         }
@@ -628,8 +656,16 @@ impl Controller {
     }
 
     /// The motor path for wheel demand `d`: motoring with DC budget `dc_motoring_w`,
-    /// regenerating with DC charge budget `dc_charging_w` (both already ≥ 0).
-    fn electric(&self, d: f64, regen_ok: bool, dc_motoring_w: f64, dc_charging_w: f64) -> Electric {
+    /// regenerating with DC charge budget `dc_charging_w` (both already ≥ 0) and at most
+    /// `regen_shaft_cap_w` ≥ 0 of regenerating shaft power (0: no regeneration; the tyre
+    /// force and minimum-speed rules, [`Controller::split`]).
+    fn electric(
+        &self,
+        d: f64,
+        regen_shaft_cap_w: f64,
+        dc_motoring_w: f64,
+        dc_charging_w: f64,
+    ) -> Electric {
         let eta_d = self.ctx.driveline_eff;
         if d >= 0.0 {
             let s = d / eta_d;
@@ -642,14 +678,17 @@ impl Controller {
             }
         } else {
             let b = -d;
-            if !regen_ok {
+            if regen_shaft_cap_w.is_nan() || regen_shaft_cap_w <= 0.0 {
                 return Electric {
                     motor_w: 0.0,
                     brake_w: b,
                     shortfall_w: 0.0,
                 };
             }
-            let cap = self.ctx.generating_cap_w(dc_charging_w);
+            let cap = self
+                .ctx
+                .generating_cap_w(dc_charging_w)
+                .min(regen_shaft_cap_w);
             let want = b * eta_d;
             if want <= cap {
                 Electric {
@@ -675,7 +714,14 @@ impl Controller {
         let d = finite_or_zero(inputs.demand_w);
         let v = finite_or_zero(inputs.speed_mps);
         let soc = inputs.soc;
-        let regen_ok = v > self.params.regen_min_speed_mps;
+        // Regeneration only above both minimum speeds, and within the tyre force at `v`
+        // (P_shaft = η_d·P_wheel, |P_wheel| ≤ margin·F_limit·v).
+        let regen_ok = v > self.params.regen_min_speed_mps.max(ctx.wheels_v_min_mps);
+        let regen_cap = if regen_ok {
+            eta_d * REGEN_TRACTION_MARGIN * ctx.traction_limit_n * v
+        } else {
+            0.0
+        };
         let aux = finite_or_zero(inputs.aux_w);
         let max_dis = nonneg_or_zero(inputs.max_discharge_w);
         let max_chg = nonneg_or_zero(inputs.max_charge_w);
@@ -700,7 +746,7 @@ impl Controller {
             charging: prev.charging,
         };
         let bev = |charging: bool, mode: Mode| {
-            let e = self.electric(d, regen_ok, nonneg_or_zero(max_dis - aux), max_chg + aux);
+            let e = self.electric(d, regen_cap, nonneg_or_zero(max_dis - aux), max_chg + aux);
             Requests {
                 motor_w: e.motor_w,
                 brake_w: e.brake_w,
@@ -725,9 +771,14 @@ impl Controller {
             let p_engine = p_engine.clamp(0.0, ctx.engine_max_w());
             let gen_wanted = eta_g * p_engine;
             let e = if d >= 0.0 {
-                self.electric(d, regen_ok, nonneg_or_zero(max_dis - aux + gen_wanted), 0.0)
+                self.electric(
+                    d,
+                    regen_cap,
+                    nonneg_or_zero(max_dis - aux + gen_wanted),
+                    0.0,
+                )
             } else {
-                self.electric(d, regen_ok, 0.0, max_chg + aux)
+                self.electric(d, regen_cap, 0.0, max_chg + aux)
             };
             let dc = ctx.dc_for_shaft_w(e.motor_w);
             let gen = gen_wanted.min(nonneg_or_zero(max_chg + aux + dc));
@@ -844,7 +895,7 @@ impl Controller {
                     Mode::Engine
                 };
                 if d < 0.0 {
-                    let e = self.electric(d, regen_ok, 0.0, max_chg + aux);
+                    let e = self.electric(d, regen_cap, 0.0, max_chg + aux);
                     return Requests {
                         motor_w: e.motor_w,
                         brake_w: e.brake_w,
@@ -1018,6 +1069,7 @@ mod tests {
                 fuel_lhv_j_per_kg: 43e6,
                 fuel_density_kg_per_l: 0.745,
             }),
+            ..ControllerContext::default()
         }
     }
 

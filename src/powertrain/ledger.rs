@@ -5,7 +5,7 @@
 //! height). The run's balance is
 //!
 //! ```text
-//!   fuel + battery_chemical_out + unserved
+//!   fuel + battery_chemical_out + unserved + regen_shortfall
 //!     = engine_loss + generator_loss + inverter_loss + motor_loss + battery_loss
 //!     + driveline_loss + aero + rolling + grade + brakes + aux + slip + Δkinetic
 //! ```
@@ -27,6 +27,13 @@ pub struct Ledger {
     /// as a source so the balance closes; non-zero means loads ran past the battery's limits
     /// (an empty battery with the aux load still on, say) and is reported in the summary.
     pub unserved: f64,
+    /// Regenerative shaft energy the wheels could not give up \[J\]: a regeneration power held
+    /// where no tyre force can sustain it (below the Wheels' `v_min`, beyond the traction limit,
+    /// at standstill). It is energy the model *created* (the motor and battery book it, the
+    /// vehicle never lost it), so it is counted as a source and reported by name; the Wheels emit
+    /// a state event and the Controller re-plans at the onset, which keeps it at 0 or at the
+    /// event-location level (see `powertrain::wheels`). Non-zero beyond rounding is a defect.
+    pub regen_shortfall: f64,
     /// Engine losses: fuel power minus shaft power \[J\].
     pub engine_loss: f64,
     /// Generator losses \[J\].
@@ -61,7 +68,7 @@ pub struct Ledger {
 impl Ledger {
     /// Sources: fuel and battery chemical energy \[J\].
     pub fn sources(&self) -> f64 {
-        self.fuel + self.battery_chemical_out + self.unserved
+        self.fuel + self.battery_chemical_out + self.unserved + self.regen_shortfall
     }
     /// Sinks and store changes \[J\].
     pub fn sinks(&self) -> f64 {

@@ -28,10 +28,14 @@
 //!   `F·v = P`, but `v < v_min`), at the traction limit, or at standstill. No bounded force can
 //!   make that conservative, so the Wheels do not pretend: the excess is integrated as the
 //!   *regeneration shortfall* ([`Wheels::regen_shortfall_j`], probe `regen_shortfall_j`), it is
-//!   **not** booked as negative slip (slip is never negative), and the run's energy balance
-//!   shows it. The Wheels emit a state event when `v` falls through `v_min` precisely so that
-//!   the Controller can cut regeneration there (its `regen_min_speed_mps` ≥ `v_min`); a
-//!   compliant controller keeps the shortfall at 0.
+//!   **not** booked as negative slip (slip is never negative); it is booked by name as the
+//!   ledger's `regen_shortfall`, a *source* (energy the model created), so the balance closes
+//!   and the summary shows it. The Wheels emit a state event when `v` falls through `v_min`,
+//!   when the vehicle stops, and when a regenerating shaft power reaches the traction limit,
+//!   precisely so that the Controller re-plans at that instant: it regenerates only above
+//!   `max(regen_min_speed_mps, v_min)` and within a margin below the traction limit at the
+//!   speed it was told (see `powertrain::controller`). A compliant controller keeps the
+//!   shortfall at 0 (or at the event-location level, ~1e-9 s of the excess power).
 //! * Aero, rolling, grade and brake powers are each force × `v`.
 //!
 //! Hence, exactly per derivative evaluation,
@@ -53,9 +57,10 @@
 //! rising is the kink of the force law at launch), `v` (falling: stop), `x − alarm_m` (rising; the alarm
 //! fires once and is then cleared; an alarm at or behind the current position never fires).
 //! `speed_mps` and `position_m` are emitted at every sample `k·sample_period_s` and at every
-//! such state event (the stop reports exactly 0). A fourth, silent, crossing locates entering
+//! such state event (the stop reports exactly 0). A fourth crossing locates entering
 //! and leaving the traction limit, a kink in the force law, so that no RK4 step straddles it
-//! (as `v_min` and `v = 0` are step boundaries too).
+//! (as `v_min` and `v = 0` are step boundaries too); it is silent while the shaft power is
+//! ≥ 0 and emitted while regenerating (the Controller must cut back to the tyre force).
 //!
 //! # Accuracy
 //!
@@ -524,8 +529,11 @@ impl ContinuousSystem<N, G> for WheelsSystem {
         out: &mut Outbox<'_, Msg>,
     ) {
         if let OutputReason::StateEvent(f) = reason {
-            if !(f[G_VMIN] || f[G_STOP] || f[G_ALARM]) {
-                return; // the silent traction-limit event
+            if !(f[G_VMIN] || f[G_STOP] || f[G_ALARM]) && self.shaft_w() >= 0.0 {
+                // The traction-limit event is silent while motoring; while regenerating it is
+                // emitted so that the Controller re-plans before the regeneration outgrows
+                // the tyre force (the shortfall, module docs).
+                return;
             }
         }
         let stop = matches!(reason, OutputReason::StateEvent(f) if f[G_STOP]);
@@ -628,6 +636,7 @@ impl Wheels {
         l.brakes += x[E_BRAKE];
         l.slip += x[E_SLIP];
         l.driveline_loss += x[E_DRIVELINE];
+        l.regen_shortfall += x[E_SHORTFALL];
         l.kinetic_change += 0.5 * sys.m_eff * (x[V] * x[V] - sys.v0 * sys.v0);
     }
 }

@@ -276,7 +276,58 @@ fn invalid(path: &Path, component: &str, message: impl std::fmt::Display) -> Top
     }
 }
 
+/// A component of a topology tree, for the parameters other blocks read.
+struct Found {
+    /// Model path (`parallel_hybrid.edrive.motor`).
+    cpath: String,
+    /// The file it is written in (for errors).
+    file: PathBuf,
+    spec: ComponentSpec,
+}
+
 impl Builder<'_> {
+    /// Every component of `file`'s tree, in the documented search order: `file`'s own
+    /// components in order, then each sub-topology's tree (the same rule, recursively) in
+    /// component order. Sub-topology files that cannot be read or parsed, or that would loop,
+    /// are skipped here: building them reports the error.
+    fn tree(&self, file: &TopologyFile, path: &Path, model_path: &str, out: &mut Vec<Found>) {
+        for (name, spec) in &file.components {
+            if !matches!(spec, ComponentSpec::Sub(_)) {
+                out.push(Found {
+                    cpath: format!("{model_path}.{name}"),
+                    file: path.to_path_buf(),
+                    spec: spec.clone(),
+                });
+            }
+        }
+        for (name, spec) in &file.components {
+            let ComponentSpec::Sub(sub) = spec else {
+                continue;
+            };
+            let cpath = format!("{model_path}.{name}");
+            match sub {
+                SubSpec::Inline(f) => self.tree(f, path, &cpath, out),
+                SubSpec::File(rel) => {
+                    let p = path.parent().unwrap_or(Path::new(".")).join(rel);
+                    if self.chain.contains(&p) || self.chain.len() > 64 {
+                        continue;
+                    }
+                    if let Ok(f) = parse_file(&p) {
+                        let mut b = Builder {
+                            opts: self.opts,
+                            blocks: Vec::new(),
+                            chain: self.chain.clone(),
+                            fuel_density: None,
+                            unconnected: None,
+                        };
+                        b.chain.push(p.clone());
+                        b.tree(&f, &p, &cpath, out);
+                    }
+                }
+            }
+        }
+    }
+
     fn coupled(
         &mut self,
         file: &TopologyFile,
@@ -294,21 +345,28 @@ impl Builder<'_> {
         for p in &file.outputs {
             c.add_output_port(PortDecl::owned(p.name.clone(), p.kind.clone()));
         }
-        // Parameters other blocks read (feed-forward, controller context): the first of each type.
-        let find = |t: &str| {
-            file.components
-                .iter()
-                .find(|(_, s)| s.type_name() == t)
-                .map(|(_, s)| s)
+        // Parameters other blocks read (Driver feed-forward, Controller context): the first
+        // of each type in this topology's tree, in the order of [`Builder::tree`] (this file's
+        // components first, then its sub-topologies depth-first in component order).
+        let tree = if file
+            .components
+            .iter()
+            .any(|(_, s)| matches!(s, ComponentSpec::Driver(_) | ComponentSpec::Controller(_)))
+        {
+            let mut t = Vec::new();
+            self.tree(file, path, model_path, &mut t);
+            t
+        } else {
+            Vec::new()
         };
-        let wheels = match find("Wheels") {
-            Some(ComponentSpec::Wheels(w)) => Some(w),
+        let wheels = tree.iter().find_map(|f| match &f.spec {
+            ComponentSpec::Wheels(w) => Some(w),
             _ => None,
-        };
-        let tank = match find("FuelTank") {
-            Some(ComponentSpec::FuelTank(t)) => Some(t),
+        });
+        let tank = tree.iter().find_map(|f| match &f.spec {
+            ComponentSpec::FuelTank(t) => Some(t),
             _ => None,
-        };
+        });
         for (name, spec) in &file.components {
             let cpath = format!("{model_path}.{name}");
             let e = |m: &dyn std::fmt::Display| invalid(path, &cpath, m);
@@ -338,11 +396,29 @@ impl Builder<'_> {
                 ),
                 ComponentSpec::Controller(p) => {
                     let mut ctl = Controller::new(p.clone()).map_err(|x| e(&x))?;
+                    // The context's sources are validated first, so that their own invalid
+                    // parameters are reported against them, not against the Controller.
+                    for f in &tree {
+                        let own = |m: &dyn std::fmt::Display| invalid(&f.file, &f.cpath, m);
+                        match &f.spec {
+                            ComponentSpec::Motor(m) => m.validate().map_err(|x| own(&x))?,
+                            ComponentSpec::Inverter(i) => i.validate().map_err(|x| own(&x))?,
+                            ComponentSpec::Generator(g) => g.validate().map_err(|x| own(&x))?,
+                            ComponentSpec::Engine(en) => en.validate().map_err(|x| own(&x))?,
+                            ComponentSpec::Wheels(w) => w.validate().map_err(|x| own(&x))?,
+                            ComponentSpec::FuelTank(t) => t.validate().map_err(|x| own(&x))?,
+                            _ => {}
+                        }
+                    }
                     let mut ctx = ControllerContext {
                         driveline_eff: wheels.map_or(1.0, |w| w.driveline_eff),
+                        traction_limit_n: wheels
+                            .and_then(|w| w.road_load.traction_force_limit_n())
+                            .unwrap_or(f64::INFINITY),
+                        wheels_v_min_mps: wheels.map_or(0.0, |w| w.v_min_mps),
                         ..ControllerContext::default()
                     };
-                    for (_, s) in &file.components {
+                    for s in tree.iter().map(|f| &f.spec) {
                         match s {
                             ComponentSpec::Motor(m) if ctx.motor.is_none() => {
                                 ctx.motor = Some(m.machine())
