@@ -3,6 +3,7 @@
 //! A Parallel-DEVS discrete-event simulation framework for electric and hybrid vehicle
 //! powertrains. See [`devs`] for the kernel.
 
+pub mod bench;
 pub mod cycle;
 pub mod devs;
 pub mod devstone;
@@ -11,3 +12,4 @@ pub mod powertrain;
 pub mod report;
 pub mod run;
 pub mod topology;
+pub mod validate;

@@ -33,6 +33,32 @@ enum Command {
         #[arg(long)]
         cycle: Option<String>,
     },
+    /// Run the bundled FASTSim vehicles and regenerate docs/VALIDATION.md (exit 1 if a check fails).
+    Validate {
+        /// Directory with bev_bolt.ron, hev_prius.ron and conv_fusion.ron.
+        #[arg(long, default_value = "models")]
+        models: PathBuf,
+        /// Directory with fastsim_reference.json and fastsim_bolt_udds_series.csv.
+        #[arg(long, default_value = "tests/data")]
+        data: PathBuf,
+        /// Where VALIDATION.md and img/ are written.
+        #[arg(long, default_value = "docs")]
+        out: PathBuf,
+    },
+    /// Time whole runs of a topology on a cycle (build + simulate, 1 s series), N times in one process.
+    Bench {
+        /// Topology file (RON).
+        topology: PathBuf,
+        /// Drive cycle: bundled name or CSV path.
+        #[arg(long, default_value = "udds")]
+        cycle: String,
+        /// Number of runs.
+        #[arg(long, default_value_t = 20)]
+        runs: usize,
+        /// Time-series period recorded in each run [s].
+        #[arg(long, default_value_t = 1.0)]
+        sample: f64,
+    },
     /// Print the flattened model as a Graphviz DOT graph (edges labelled with ports).
     Graph {
         /// Topology file (RON).
@@ -196,6 +222,51 @@ fn run_cmd(a: RunArgs, trace_tmp: Option<tempfile::NamedTempFile>) -> Result<()>
     Ok(())
 }
 
+fn validate_cmd(models: &Path, data: &Path, out: &Path) -> Result<()> {
+    use evdevs::validate;
+    let cycles = [
+        DriveCycle::bundled("udds")?,
+        DriveCycle::bundled("hwfet")?,
+        validate::aggressive_cycle(),
+    ];
+    let r = validate::validate(
+        models,
+        &data.join("fastsim_reference.json"),
+        &data.join("fastsim_bolt_udds_series.csv"),
+        &cycles,
+    )?;
+    validate::write_docs(&r, out)?;
+    for (run, check, pass) in r.verdicts() {
+        let reference = check
+            .reference
+            .map_or("-".to_string(), |x| format!("{x:.6}"));
+        println!(
+            "model={} cycle={} quantity={} ours={:.6} fastsim={reference} unit={} result={}",
+            run.model,
+            run.cycle,
+            check.quantity.replace(' ', "_"),
+            check.ours,
+            check.unit,
+            if pass { "pass" } else { "FAIL" }
+        );
+    }
+    println!("wrote {}", out.join("VALIDATION.md").display());
+    if !r.all_pass() {
+        bail!(
+            "validation: some checks failed (see {})",
+            out.join("VALIDATION.md").display()
+        );
+    }
+    Ok(())
+}
+
+fn bench_cmd(topology: &Path, cycle: &str, runs: usize, sample: f64) -> Result<()> {
+    let cycle = resolve_cycle(cycle, topology)?;
+    let r = evdevs::bench::bench(topology, &cycle, runs, sample)?;
+    println!("topology={} cycle={} {r}", topology.display(), cycle.name());
+    Ok(())
+}
+
 fn check_cmd(path: &Path, cycle: Option<&str>) -> Result<()> {
     let cycle = match cycle {
         Some(c) => resolve_cycle(c, path)?,
@@ -302,6 +373,13 @@ fn main() -> ExitCode {
     let res = match cli.command {
         Command::Run(a) => run_cmd(a, trace_tmp),
         Command::Check { topology, cycle } => check_cmd(&topology, cycle.as_deref()),
+        Command::Validate { models, data, out } => validate_cmd(&models, &data, &out),
+        Command::Bench {
+            topology,
+            cycle,
+            runs,
+            sample,
+        } => bench_cmd(&topology, &cycle, runs, sample),
         Command::Graph { topology, out } => graph_cmd(&topology, out.as_deref()),
         Command::Devstone {
             kind,

@@ -1,0 +1,1175 @@
+//! Validation against NREL FASTSim 3.1.0 (`tests/data/fastsim_reference.json`) and the
+//! per-second FASTSim Bolt UDDS series (`tests/data/fastsim_bolt_udds_series.csv`).
+//!
+//! [`validate`] runs `bev_bolt.ron`, `hev_prius.ron` and `conv_fusion.ron` from a models
+//! directory on each given drive cycle and compares, where FASTSim has a run for that vehicle
+//! and cycle (by cycle name: `udds`, `hwfet`):
+//!
+//! * BEV: battery DC energy per achieved km (FASTSim `battery_dc_Wh_per_km`: terminal energy,
+//!   discharge minus charge, aux included; ours: the summary's `battery_wh_per_km`, which is
+//!   `chemical out − battery loss − RC storage` = terminal energy, the aux load being drawn on
+//!   the terminal), the final SOC, the distance, and on UDDS the RMS of the SOC trace against
+//!   FASTSim's per-second series (ours sampled at 1 s, linearly interpolated at FASTSim's times);
+//! * HEV: fuel L/100 km (fuel *energy* converted at 33.7 kWh per US gallon on both sides) after
+//!   FASTSim's SOC balancing (see [`SOC_BALANCE_TOL`]), and the charge-sustaining criterion;
+//! * conventional: fuel L/100 km and distance.
+//!
+//! A cycle without a FASTSim run (the synthetic [`aggressive_cycle`], say) is still run and
+//! reported — trace miss, distance shortfall, traction-limited (slip) energy — without a
+//! pass/fail verdict. No parameter depends on the cycle.
+//!
+//! [`ValidationReport::to_markdown`] renders `docs/VALIDATION.md`; [`write_docs`] writes it with
+//! the SOC plot `img/bolt_soc_udds.svg`.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use plotters::prelude::*;
+use serde::Deserialize;
+
+use crate::cycle::{CycleError, DriveCycle};
+use crate::report::{write_string_atomic, ReportError, Series, Summary};
+use crate::run::{run, RunFailure, RunOptions};
+use crate::topology::{self, ComponentSpec, LoadOptions, TopologyError};
+
+/// FASTSim's charge-sustaining criterion: |net battery chemical energy| < 0.5 % of fuel energy.
+pub const SOC_BALANCE_TOL: f64 = 0.005;
+/// Most cycle repetitions of the SOC balancing (FASTSim iterates a handful of times).
+pub const SOC_BALANCE_MAX_ITER: usize = 20;
+/// BEV battery DC Wh/km: relative tolerance.
+pub const BEV_WH_PER_KM_REL_TOL: f64 = 0.02;
+/// BEV final SOC: absolute tolerance.
+pub const BEV_SOC_FINAL_ABS_TOL: f64 = 0.002;
+/// BEV SOC trace RMS against FASTSim's per-second series: upper bound.
+pub const BEV_SOC_RMS_MAX: f64 = 0.001;
+/// HEV fuel L/100 km: relative tolerance.
+pub const HEV_FUEL_REL_TOL: f64 = 0.10;
+/// Conventional fuel L/100 km: relative tolerance.
+pub const CONV_FUEL_REL_TOL: f64 = 0.05;
+/// Achieved distance: relative tolerance (the trace is followed to a few cm/s).
+pub const DISTANCE_REL_TOL: f64 = 0.005;
+
+/// The three validated models, by file stem, with their FASTSim vehicle names.
+pub const VEHICLES: [(&str, &str, Powertrain); 3] = [
+    ("bev_bolt", "bev_2020_chevrolet_bolt", Powertrain::Bev),
+    ("hev_prius", "hev_2016_toyota_prius_two", Powertrain::Hev),
+    ("conv_fusion", "conv_2012_ford_fusion", Powertrain::Conv),
+];
+
+/// Which comparisons apply.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Powertrain {
+    /// Battery-electric.
+    Bev,
+    /// Hybrid (SOC-balanced).
+    Hev,
+    /// Conventional.
+    Conv,
+}
+
+/// Why validation could not run (a failed comparison is not an error: it is in the report).
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ValidateError {
+    /// A file could not be read.
+    #[error("cannot read {}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The FASTSim reference JSON is malformed.
+    #[error("cannot parse {}: {source}", path.display())]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: serde_json::Error,
+    },
+    /// The FASTSim series CSV is malformed.
+    #[error("{}: {message}", path.display())]
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// A model could not be loaded.
+    #[error(transparent)]
+    Topology(#[from] TopologyError),
+    /// A run failed.
+    #[error("{model} on {cycle}: {source}")]
+    Run {
+        /// The model.
+        model: String,
+        /// The cycle.
+        cycle: String,
+        /// Why.
+        source: RunFailure,
+    },
+    /// A drive cycle could not be built.
+    #[error(transparent)]
+    Cycle(#[from] CycleError),
+    /// An output could not be written.
+    #[error(transparent)]
+    Report(#[from] ReportError),
+}
+
+#[derive(Deserialize)]
+struct ReferenceFile {
+    meta: ReferenceMeta,
+    runs: Vec<ReferenceRun>,
+}
+
+#[derive(Deserialize)]
+struct ReferenceMeta {
+    source: String,
+    #[serde(default)]
+    conventions: std::collections::BTreeMap<String, String>,
+}
+
+/// One FASTSim run (the fields used here).
+#[derive(Clone, Debug, Deserialize)]
+pub struct ReferenceRun {
+    /// FASTSim vehicle name.
+    pub vehicle: String,
+    /// Cycle name.
+    pub cycle: String,
+    /// Achieved distance \[km\].
+    pub distance_km: f64,
+    /// Initial SOC (HEV: the balanced start).
+    #[serde(default)]
+    pub soc_initial: Option<f64>,
+    /// Final SOC.
+    #[serde(default)]
+    pub soc_final: Option<f64>,
+    /// Battery terminal energy per achieved km \[Wh/km\].
+    #[serde(default, rename = "battery_dc_Wh_per_km")]
+    pub battery_dc_wh_per_km: Option<f64>,
+    /// Net battery chemical energy \[kWh\].
+    #[serde(default, rename = "battery_chemical_energy_out_kWh")]
+    pub battery_chemical_kwh: Option<f64>,
+    /// Fuel energy \[kWh\].
+    #[serde(default, rename = "fuel_energy_kWh")]
+    pub fuel_energy_kwh: Option<f64>,
+    /// Fuel at 33.7 kWh/gal \[L/100 km\].
+    #[serde(default, rename = "fuel_L_per_100km_at_33p7kWh_per_gal")]
+    pub fuel_l_per_100km: Option<f64>,
+}
+
+/// How a comparison is judged.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Tolerance {
+    /// |ours − ref| ≤ tol·|ref|.
+    Rel(f64),
+    /// |ours − ref| ≤ tol.
+    Abs(f64),
+    /// ours ≤ tol (no reference value: an RMS, a ratio).
+    Max(f64),
+    /// Reported only.
+    Info,
+}
+
+/// One row of a vehicle × cycle table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Check {
+    /// What is compared.
+    pub quantity: String,
+    /// Unit (may be empty).
+    pub unit: String,
+    /// Our value.
+    pub ours: f64,
+    /// FASTSim's value, if any.
+    pub reference: Option<f64>,
+    /// The tolerance.
+    pub tolerance: Tolerance,
+}
+
+impl Check {
+    fn new(quantity: &str, unit: &str, ours: f64, reference: Option<f64>, tol: Tolerance) -> Self {
+        Check {
+            quantity: quantity.to_string(),
+            unit: unit.to_string(),
+            ours,
+            reference,
+            tolerance: tol,
+        }
+    }
+    /// ours − reference.
+    pub fn difference(&self) -> Option<f64> {
+        self.reference.map(|r| self.ours - r)
+    }
+    /// (ours − reference)/|reference|.
+    pub fn rel_difference(&self) -> Option<f64> {
+        self.reference
+            .filter(|r| *r != 0.0)
+            .map(|r| (self.ours - r) / r.abs())
+    }
+    /// The verdict; `None` for [`Tolerance::Info`] or a missing reference.
+    pub fn pass(&self) -> Option<bool> {
+        let ok = |b: bool| Some(b && self.ours.is_finite());
+        match (self.tolerance, self.reference) {
+            (Tolerance::Info, _) => None,
+            (Tolerance::Max(m), _) => ok(self.ours <= m),
+            (Tolerance::Rel(t), Some(r)) => ok((self.ours - r).abs() <= t * r.abs()),
+            (Tolerance::Abs(t), Some(r)) => ok((self.ours - r).abs() <= t),
+            (_, None) => None,
+        }
+    }
+}
+
+/// One iteration of the HEV SOC balancing.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SocIteration {
+    /// SOC at the start of this repetition.
+    pub soc_initial: f64,
+    /// SOC at its end.
+    pub soc_final: f64,
+    /// Net battery chemical energy / fuel energy.
+    pub battery_to_fuel: f64,
+    /// Fuel L/100 km of this repetition.
+    pub fuel_l_per_100km: f64,
+}
+
+/// A model on a cycle.
+#[derive(Clone)]
+pub struct VehicleRun {
+    /// Model file stem (`bev_bolt`).
+    pub model: String,
+    /// FASTSim vehicle name.
+    pub vehicle: String,
+    /// Which comparisons apply.
+    pub powertrain: Powertrain,
+    /// Cycle name.
+    pub cycle: String,
+    /// Cycle distance (the target trace) \[km\].
+    pub cycle_distance_km: f64,
+    /// The (final, for the HEV: balanced) run's summary.
+    pub summary: Summary,
+    /// Energy the tyres could not pass on (traction limit, launch) \[kWh\].
+    pub slip_kwh: f64,
+    /// Time with the speed more than 0.5 m/s below the target \[s\].
+    pub time_behind_s: f64,
+    /// Largest traction (motor + engine) shaft power in the run \[kW\].
+    pub max_shaft_kw: f64,
+    /// HEV SOC balancing, one entry per repetition (empty otherwise).
+    pub soc_iterations: Vec<SocIteration>,
+    /// Whether the SOC balancing met [`SOC_BALANCE_TOL`].
+    pub soc_balanced: Option<bool>,
+    /// Whether FASTSim has this vehicle on this cycle.
+    pub has_reference: bool,
+    /// The comparisons.
+    pub checks: Vec<Check>,
+}
+
+/// Our Bolt SOC trace against FASTSim's at FASTSim's times.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SocTrace {
+    /// Times \[s\].
+    pub time_s: Vec<f64>,
+    /// Ours, interpolated.
+    pub ours: Vec<f64>,
+    /// FASTSim's.
+    pub fastsim: Vec<f64>,
+    /// RMS of the difference.
+    pub rms: f64,
+    /// Largest |difference|.
+    pub max_abs: f64,
+}
+
+/// Everything [`validate`] found.
+#[derive(Clone)]
+pub struct ValidationReport {
+    /// FASTSim's `meta.source`.
+    pub reference_source: String,
+    /// FASTSim's `meta.conventions`.
+    pub conventions: Vec<(String, String)>,
+    /// One entry per model × cycle, in cycle order then model order.
+    pub runs: Vec<VehicleRun>,
+    /// The Bolt's UDDS SOC trace comparison (when UDDS was among the cycles).
+    pub bolt_soc_udds: Option<SocTrace>,
+}
+
+impl ValidationReport {
+    /// Every check that has a verdict, with its run.
+    pub fn verdicts(&self) -> impl Iterator<Item = (&VehicleRun, &Check, bool)> {
+        self.runs
+            .iter()
+            .flat_map(|r| r.checks.iter().map(move |c| (r, c)))
+            .filter_map(|(r, c)| c.pass().map(|p| (r, c, p)))
+    }
+    /// True when every check with a verdict passes.
+    pub fn all_pass(&self) -> bool {
+        self.verdicts().all(|(_, _, p)| p)
+    }
+    /// The run of `model` on `cycle`.
+    pub fn run(&self, model: &str, cycle: &str) -> Option<&VehicleRun> {
+        self.runs
+            .iter()
+            .find(|r| r.model == model && r.cycle.eq_ignore_ascii_case(cycle))
+    }
+}
+
+impl VehicleRun {
+    /// The check named `quantity`.
+    pub fn check(&self, quantity: &str) -> Option<&Check> {
+        self.checks.iter().find(|c| c.quantity == quantity)
+    }
+}
+
+/// Check names.
+pub const Q_WH_PER_KM: &str = "battery DC energy";
+/// See [`Q_WH_PER_KM`].
+pub const Q_SOC_FINAL: &str = "final SOC";
+/// See [`Q_WH_PER_KM`].
+pub const Q_SOC_INITIAL: &str = "initial SOC (balanced)";
+/// See [`Q_WH_PER_KM`].
+pub const Q_SOC_RMS: &str = "SOC trace RMS vs per-second series";
+/// See [`Q_WH_PER_KM`].
+pub const Q_DISTANCE: &str = "distance";
+/// See [`Q_WH_PER_KM`].
+pub const Q_FUEL: &str = "fuel";
+/// See [`Q_WH_PER_KM`].
+pub const Q_CHARGE_SUSTAINING: &str = "abs(net battery chemical energy) / fuel energy";
+/// See [`Q_WH_PER_KM`].
+pub const Q_TRACE_MISS: &str = "max trace miss";
+
+/// A synthetic US06-like aggressive cycle (no US06 is bundled): launches at 4 m/s² and
+/// 3.5 m/s² to 20–35 m/s, cruising up to 35 m/s, braking at 3–3.5 m/s², 10 s idles; 1 s points,
+/// about 8 km in 600 s. It is meant to make the power and traction limits bite.
+pub fn aggressive_cycle() -> DriveCycle {
+    // (acceleration, top speed, cruise seconds, deceleration, idle seconds after)
+    let legs: [(f64, f64, f64, f64, f64); 7] = [
+        (4.0, 20.0, 15.0, 3.0, 10.0),
+        (3.5, 35.0, 60.0, 3.5, 10.0),
+        (4.0, 15.0, 5.0, 3.0, 5.0),
+        (3.0, 30.0, 40.0, 3.0, 10.0),
+        (3.5, 35.0, 90.0, 3.5, 10.0),
+        (4.0, 25.0, 20.0, 3.0, 10.0),
+        (3.5, 33.0, 60.0, 3.5, 0.0),
+    ];
+    let mut pts = vec![(0.0, 0.0)];
+    let mut t = 0.0;
+    let mut push = |t: &mut f64, v: f64| {
+        *t += 1.0;
+        pts.push((*t, v));
+    };
+    for _ in 0..10 {
+        push(&mut t, 0.0);
+    }
+    for (a, top, cruise, d, idle) in legs {
+        let mut v = 0.0;
+        while v < top {
+            v = (v + a).min(top);
+            push(&mut t, v);
+        }
+        for _ in 0..cruise as usize {
+            push(&mut t, top);
+        }
+        while v > 0.0 {
+            v = (v - d).max(0.0);
+            push(&mut t, v);
+        }
+        for _ in 0..idle as usize {
+            push(&mut t, 0.0);
+        }
+    }
+    // Pad to 600 s standing still.
+    while t < 600.0 {
+        push(&mut t, 0.0);
+    }
+    DriveCycle::from_points("aggressive_synthetic", &pts)
+        .expect("the synthetic cycle is well formed")
+}
+
+fn read(path: &Path) -> Result<String, ValidateError> {
+    std::fs::read_to_string(path).map_err(|source| ValidateError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// FASTSim's per-second series: `(time_s, soc)` columns.
+fn read_soc_series(path: &Path) -> Result<(Vec<f64>, Vec<f64>), ValidateError> {
+    let text = read(path)?;
+    let csv_err = |message: String| ValidateError::Csv {
+        path: path.to_path_buf(),
+        message,
+    };
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or_else(|| csv_err("empty file".into()))?
+        .split(',')
+        .map(str::trim)
+        .collect();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .ok_or_else(|| csv_err(format!("no column {name:?}")))
+    };
+    let (it, is) = (col("time_s")?, col("soc")?);
+    let (mut t, mut s) = (Vec::new(), Vec::new());
+    for (k, line) in lines.enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let f: Vec<&str> = line.split(',').collect();
+        let num = |i: usize| -> Result<f64, ValidateError> {
+            f.get(i)
+                .and_then(|x| x.trim().parse::<f64>().ok())
+                .ok_or_else(|| csv_err(format!("line {}: bad number in column {}", k + 2, i + 1)))
+        };
+        t.push(num(it)?);
+        s.push(num(is)?);
+    }
+    Ok((t, s))
+}
+
+/// Linear interpolation of `(xs, ys)` at `x` (clamped at the ends; `xs` ascending).
+fn interp(xs: &[f64], ys: &[f64], x: f64) -> f64 {
+    let n = xs.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    if x <= xs[0] {
+        return ys[0];
+    }
+    if x >= xs[n - 1] {
+        return ys[n - 1];
+    }
+    let i = xs.partition_point(|&v| v <= x);
+    let (x0, x1, y0, y1) = (xs[i - 1], xs[i], ys[i - 1], ys[i]);
+    if x1 == x0 {
+        y1
+    } else {
+        y0 + (y1 - y0) * (x - x0) / (x1 - x0)
+    }
+}
+
+fn soc_trace(series: &Series, ref_t: &[f64], ref_soc: &[f64]) -> SocTrace {
+    let t = series.time();
+    let soc = series.column("soc").unwrap_or_default();
+    let ours: Vec<f64> = ref_t.iter().map(|&x| interp(&t, &soc, x)).collect();
+    let n = ours.len().max(1) as f64;
+    let sq: f64 = ours.iter().zip(ref_soc).map(|(a, b)| (a - b).powi(2)).sum();
+    let max_abs = ours
+        .iter()
+        .zip(ref_soc)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    SocTrace {
+        time_s: ref_t.to_vec(),
+        ours,
+        fastsim: ref_soc.to_vec(),
+        rms: (sq / n).sqrt(),
+        max_abs,
+    }
+}
+
+/// Sets every top-level Battery's `initial_soc`.
+fn set_initial_soc(file: &mut topology::TopologyFile, soc: f64) {
+    for (_, spec) in &mut file.components {
+        if let ComponentSpec::Battery(p) = spec {
+            p.initial_soc = soc;
+        }
+    }
+}
+
+fn run_once(
+    file: &topology::TopologyFile,
+    path: &Path,
+    cycle: &DriveCycle,
+    model: &str,
+) -> Result<crate::run::RunResult, ValidateError> {
+    let mut m = topology::build(
+        file.clone(),
+        path,
+        &LoadOptions {
+            cycle: Some(cycle.clone()),
+            events: None,
+        },
+    )?;
+    run(&mut m, None, &RunOptions::default()).map_err(|source| ValidateError::Run {
+        model: model.to_string(),
+        cycle: cycle.name().to_string(),
+        source,
+    })
+}
+
+/// Net battery chemical energy over fuel energy (0 without fuel).
+fn battery_to_fuel(s: &Summary) -> f64 {
+    if s.ledger.fuel > 0.0 {
+        s.ledger.battery_chemical_out / s.ledger.fuel
+    } else {
+        0.0
+    }
+}
+
+/// Runs the three FASTSim vehicles of `models_dir` on every cycle and compares them with the
+/// FASTSim reference (see the [module docs](self)).
+pub fn validate(
+    models_dir: &Path,
+    reference_json: &Path,
+    bolt_series_csv: &Path,
+    cycles: &[DriveCycle],
+) -> Result<ValidationReport, ValidateError> {
+    let reference: ReferenceFile =
+        serde_json::from_str(&read(reference_json)?).map_err(|source| ValidateError::Json {
+            path: reference_json.to_path_buf(),
+            source,
+        })?;
+    let (ref_t, ref_soc) = read_soc_series(bolt_series_csv)?;
+    let mut runs = Vec::new();
+    let mut bolt_soc_udds = None;
+    for cycle in cycles {
+        for (model, vehicle, pt) in VEHICLES {
+            let path = models_dir.join(format!("{model}.ron"));
+            let mut file = topology::parse_file(&path)?;
+            let fs = reference
+                .runs
+                .iter()
+                .find(|r| r.vehicle == vehicle && r.cycle.eq_ignore_ascii_case(cycle.name()));
+            let mut iterations = Vec::new();
+            let mut balanced = None;
+            let mut res = run_once(&file, &path, cycle, model)?;
+            if pt == Powertrain::Hev {
+                // FASTSim: start at mid SOC (the file's initial_soc), repeat the cycle from the
+                // previous final SOC until the battery is charge-sustaining.
+                loop {
+                    let s = &res.summary;
+                    let r = battery_to_fuel(s);
+                    iterations.push(SocIteration {
+                        soc_initial: s.soc_initial.unwrap_or(f64::NAN),
+                        soc_final: s.soc_final.unwrap_or(f64::NAN),
+                        battery_to_fuel: r,
+                        fuel_l_per_100km: s.fuel_l_per_100km,
+                    });
+                    if r.abs() < SOC_BALANCE_TOL {
+                        balanced = Some(true);
+                        break;
+                    }
+                    if iterations.len() >= SOC_BALANCE_MAX_ITER {
+                        balanced = Some(false);
+                        break;
+                    }
+                    let Some(next) = s.soc_final else {
+                        balanced = Some(false);
+                        break;
+                    };
+                    set_initial_soc(&mut file, next);
+                    res = run_once(&file, &path, cycle, model)?;
+                }
+            }
+            let s = &res.summary;
+            let mut checks = Vec::new();
+            let refv = |f: fn(&ReferenceRun) -> Option<f64>| fs.and_then(f);
+            match pt {
+                Powertrain::Bev => {
+                    checks.push(Check::new(
+                        Q_WH_PER_KM,
+                        "Wh/km",
+                        s.battery_wh_per_km,
+                        refv(|r| r.battery_dc_wh_per_km),
+                        Tolerance::Rel(BEV_WH_PER_KM_REL_TOL),
+                    ));
+                    checks.push(Check::new(
+                        Q_SOC_FINAL,
+                        "",
+                        s.soc_final.unwrap_or(f64::NAN),
+                        refv(|r| r.soc_final),
+                        Tolerance::Abs(BEV_SOC_FINAL_ABS_TOL),
+                    ));
+                    if cycle.name().eq_ignore_ascii_case("udds") && fs.is_some() {
+                        let tr = soc_trace(&res.series, &ref_t, &ref_soc);
+                        checks.push(Check::new(
+                            Q_SOC_RMS,
+                            "",
+                            tr.rms,
+                            None,
+                            Tolerance::Max(BEV_SOC_RMS_MAX),
+                        ));
+                        bolt_soc_udds = Some(tr);
+                    }
+                }
+                Powertrain::Hev => {
+                    checks.push(Check::new(
+                        Q_FUEL,
+                        "L/100 km",
+                        s.fuel_l_per_100km,
+                        refv(|r| r.fuel_l_per_100km),
+                        Tolerance::Rel(HEV_FUEL_REL_TOL),
+                    ));
+                    checks.push(Check::new(
+                        Q_CHARGE_SUSTAINING,
+                        "",
+                        battery_to_fuel(s).abs(),
+                        None,
+                        Tolerance::Max(SOC_BALANCE_TOL),
+                    ));
+                    checks.push(Check::new(
+                        Q_SOC_INITIAL,
+                        "",
+                        s.soc_initial.unwrap_or(f64::NAN),
+                        refv(|r| r.soc_initial),
+                        Tolerance::Info,
+                    ));
+                    checks.push(Check::new(
+                        Q_SOC_FINAL,
+                        "",
+                        s.soc_final.unwrap_or(f64::NAN),
+                        refv(|r| r.soc_final),
+                        Tolerance::Info,
+                    ));
+                }
+                Powertrain::Conv => {
+                    checks.push(Check::new(
+                        Q_FUEL,
+                        "L/100 km",
+                        s.fuel_l_per_100km,
+                        refv(|r| r.fuel_l_per_100km),
+                        Tolerance::Rel(CONV_FUEL_REL_TOL),
+                    ));
+                }
+            }
+            checks.push(Check::new(
+                Q_DISTANCE,
+                "km",
+                s.distance_km,
+                refv(|r| Some(r.distance_km)),
+                Tolerance::Rel(DISTANCE_REL_TOL),
+            ));
+            checks.push(Check::new(
+                Q_TRACE_MISS,
+                "m/s",
+                s.max_trace_miss_mps,
+                None,
+                Tolerance::Info,
+            ));
+            if fs.is_none() {
+                // No reference: report, do not judge.
+                for c in &mut checks {
+                    if c.reference.is_none() {
+                        c.tolerance = Tolerance::Info;
+                    }
+                }
+            }
+            let speed = res.series.column("speed_mps").unwrap_or_default();
+            let target = res.series.column("target_mps").unwrap_or_default();
+            let time_behind_s = speed
+                .iter()
+                .zip(&target)
+                .filter(|(v, t)| **t - **v > 0.5)
+                .count() as f64
+                * RunOptions::default().sample_s;
+            let motor = res.series.column("motor_power_w").unwrap_or_default();
+            let engine = res.series.column("engine_power_w").unwrap_or_default();
+            let max_shaft_kw = motor
+                .iter()
+                .zip(&engine)
+                .map(|(m, e)| m + e)
+                .fold(0.0, f64::max)
+                / 1000.0;
+            runs.push(VehicleRun {
+                model: model.to_string(),
+                vehicle: vehicle.to_string(),
+                powertrain: pt,
+                cycle: cycle.name().to_string(),
+                cycle_distance_km: cycle.distance_m() / 1000.0,
+                slip_kwh: res.ledger.slip / 3.6e6,
+                time_behind_s,
+                max_shaft_kw,
+                summary: res.summary,
+                soc_iterations: iterations,
+                soc_balanced: balanced,
+                has_reference: fs.is_some(),
+                checks,
+            });
+        }
+    }
+    Ok(ValidationReport {
+        reference_source: reference.meta.source,
+        conventions: reference.meta.conventions.into_iter().collect(),
+        runs,
+        bolt_soc_udds,
+    })
+}
+
+/// Relative path of the SOC plot inside the docs directory.
+pub const BOLT_SOC_SVG: &str = "img/bolt_soc_udds.svg";
+
+fn fmt_num(x: f64) -> String {
+    if !x.is_finite() {
+        return "—".into();
+    }
+    let a = x.abs();
+    if a == 0.0 {
+        "0".into()
+    } else if a >= 100.0 {
+        format!("{x:.2}")
+    } else if a >= 1.0 {
+        format!("{x:.3}")
+    } else if a >= 0.01 {
+        format!("{x:.4}")
+    } else {
+        format!("{x:.2e}")
+    }
+}
+
+fn fmt_tol(c: &Check) -> String {
+    match c.tolerance {
+        Tolerance::Rel(t) => format!("±{}%", short(t * 100.0)),
+        Tolerance::Abs(t) => format!("±{}", short(t)),
+        Tolerance::Max(m) => format!("≤ {}", short(m)),
+        Tolerance::Info => "—".into(),
+    }
+}
+
+/// A tolerance as written by hand: `2`, `0.002`, `0.5`.
+fn short(x: f64) -> String {
+    let s = format!("{x:.6}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
+}
+
+fn fmt_diff(c: &Check) -> String {
+    match (c.difference(), c.rel_difference(), c.tolerance) {
+        (Some(d), Some(r), Tolerance::Rel(_) | Tolerance::Info) if !c.unit.is_empty() => {
+            format!("{} ({:+.2}%)", fmt_signed(d), r * 100.0)
+        }
+        (Some(d), _, _) => fmt_signed(d),
+        _ => "—".into(),
+    }
+}
+
+fn fmt_signed(x: f64) -> String {
+    let s = fmt_num(x);
+    if x > 0.0 {
+        format!("+{s}")
+    } else {
+        s
+    }
+}
+
+impl ValidationReport {
+    /// The report as Markdown (`docs/VALIDATION.md`), linking the SOC plot at [`BOLT_SOC_SVG`].
+    pub fn to_markdown(&self) -> String {
+        let mut md = String::new();
+        let w = &mut md;
+        let _ = writeln!(w, "# Validation against FASTSim\n");
+        let _ = writeln!(
+            w,
+            "<!-- Generated by `evdevs validate` (evdevs::validate::write_docs); do not edit. -->\n"
+        );
+        let _ = writeln!(
+            w,
+            "Reference: {}, stored in `tests/data/fastsim_reference.json` (whole-cycle figures) \
+             and `tests/data/fastsim_bolt_udds_series.csv` (the Bolt on UDDS, per second). The \
+             models are `models/bev_bolt.ron`, `models/hev_prius.ron` and `models/conv_fusion.ron`, \
+             whose parameters come from FASTSim's vehicle files (`tests/data/vehicles/`); no \
+             parameter depends on the cycle. `tests/validation.rs` asserts the pass/fail rows.\n",
+            self.reference_source
+        );
+        let verdicts: Vec<bool> = self.verdicts().map(|(_, _, p)| p).collect();
+        let passed = verdicts.iter().filter(|p| **p).count();
+        let _ = writeln!(w, "**{passed} of {} checks pass.**\n", verdicts.len());
+
+        let _ = writeln!(w, "## Summary\n");
+        let _ = writeln!(
+            w,
+            "| model | cycle | headline | ours | FASTSim | difference | tolerance | result |"
+        );
+        let _ = writeln!(w, "|---|---|---|---:|---:|---:|---:|---|");
+        for r in &self.runs {
+            let head = match r.powertrain {
+                Powertrain::Bev => r.check(Q_WH_PER_KM),
+                _ => r.check(Q_FUEL),
+            };
+            if let Some(c) = head {
+                let _ = writeln!(
+                    w,
+                    "| {} | {} | {} [{}] | {} | {} | {} | {} | {} |",
+                    r.model,
+                    r.cycle,
+                    c.quantity,
+                    c.unit,
+                    fmt_num(c.ours),
+                    c.reference.map_or("—".into(), fmt_num),
+                    fmt_diff(c),
+                    fmt_tol(c),
+                    verdict(c.pass())
+                );
+            }
+        }
+        let _ = writeln!(w);
+
+        let _ = writeln!(w, "## Conventions\n");
+        let _ = writeln!(
+            w,
+            "- **BEV battery energy.** FASTSim's `battery_dc_Wh_per_km` is the battery *terminal* \
+             energy, discharge minus charge, aux load included, per *achieved* km. Ours is the \
+             summary's `battery_wh_per_km`: chemical energy out − battery losses − RC-branch \
+             storage = terminal energy; the aux load is drawn on the battery terminal, so it is \
+             included; the distance is the Wheels' achieved distance. Both start at SOC 1.0."
+        );
+        let _ = writeln!(
+            w,
+            "- **Fuel.** Both sides simulate fuel as energy and convert it to litres at 33.7 kWh \
+             per US gallon (3.785411784 L): ours through the FuelTank's default energy density, \
+             so the LHV only sets the fuel mass."
+        );
+        let _ = writeln!(
+            w,
+            "- **SOC trace.** Our series is sampled every 1 s and linearly interpolated at \
+             FASTSim's times; the RMS is over all {} FASTSim samples.",
+            self.bolt_soc_udds.as_ref().map_or(0, |t| t.time_s.len())
+        );
+        let _ = writeln!(
+            w,
+            "- **Trace miss.** `max trace miss` is the largest |target − achieved speed| \
+             sampled by the Driver; FASTSim runs with `trace_miss_opts = AllowChecked` and reports no deficit on UDDS \
+             and HWFET for these vehicles."
+        );
+        let _ = writeln!(w, "\nFASTSim's own statement of its conventions:\n");
+        for (k, v) in &self.conventions {
+            let _ = writeln!(w, "- `{k}`: {v}");
+        }
+        let _ = writeln!(w);
+
+        let _ = writeln!(w, "## HEV SOC balance\n");
+        let _ = writeln!(
+            w,
+            "FASTSim starts an HEV at mid SOC, (soc_min + soc_max)/2 = 0.6 for the Prius, and \
+             repeats the cycle from the previous final SOC until the net battery energy is under \
+             0.5 % of the fuel energy; the fuel figure is that of the last repetition. `validate` \
+             does the same: it runs `hev_prius.ron` from its file's `initial_soc` (0.6), and while \
+             |net battery chemical energy| ≥ {} × fuel energy it rebuilds the model with the \
+             Battery's `initial_soc` set to the last final SOC (an edit of the parsed \
+             `TopologyFile`, not of the file) and runs again, at most {} times. The reported \
+             HEV figures are those of the last repetition; a run that does not converge is \
+             reported as failing the charge-sustaining row.\n\n\
+             The balanced SOC need not equal FASTSim's: `hev_prius.ron` uses the `ParallelSplit` \
+             rule (fixed SOC window 0.5–0.7 with a charge mode, engine on above a power \
+             threshold, at ≥ its most efficient power, minimum on-time 5 s), not RGWDB's \
+             speed-dependent SOC buffers, so its charge-sustaining SOC settles elsewhere; the \
+             SOC rows are reported, not judged.\n",
+            SOC_BALANCE_TOL, SOC_BALANCE_MAX_ITER
+        );
+        for r in self.runs.iter().filter(|r| !r.soc_iterations.is_empty()) {
+            let _ = writeln!(
+                w,
+                "{} on {} ({}):\n",
+                r.model,
+                r.cycle,
+                match r.soc_balanced {
+                    Some(true) => "balanced",
+                    _ => "NOT balanced",
+                }
+            );
+            let _ = writeln!(
+                w,
+                "| repetition | initial SOC | final SOC | net battery / fuel energy | fuel [L/100 km] |"
+            );
+            let _ = writeln!(w, "|---:|---:|---:|---:|---:|");
+            for (k, it) in r.soc_iterations.iter().enumerate() {
+                let _ = writeln!(
+                    w,
+                    "| {} | {:.4} | {:.4} | {:+.4} | {:.3} |",
+                    k + 1,
+                    it.soc_initial,
+                    it.soc_final,
+                    it.battery_to_fuel,
+                    it.fuel_l_per_100km
+                );
+            }
+            let (lo, hi) = r
+                .soc_iterations
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), it| {
+                    (a.min(it.fuel_l_per_100km), b.max(it.fuel_l_per_100km))
+                });
+            if r.soc_iterations.len() > 1 {
+                let _ = writeln!(
+                    w,
+                    "\nAcross the repetitions the fuel figure ranged {lo:.3}–{hi:.3} L/100 km: \
+                     the SOC swings from one repetition to the next, so the reported figure \
+                     depends on where FASTSim's criterion stops the balancing."
+                );
+            }
+            let _ = writeln!(w);
+        }
+
+        let _ = writeln!(w, "## Bolt SOC on UDDS\n");
+        if let Some(t) = &self.bolt_soc_udds {
+            let _ = writeln!(
+                w,
+                "RMS difference {:.2e}, largest |difference| {:.2e} over {} samples.\n",
+                t.rms,
+                t.max_abs,
+                t.time_s.len()
+            );
+            let _ = writeln!(
+                w,
+                "![Bolt SOC on UDDS, evdevs vs FASTSim]({BOLT_SOC_SVG})\n"
+            );
+        } else {
+            let _ = writeln!(w, "UDDS was not among the validated cycles.\n");
+        }
+
+        let _ = writeln!(w, "## Detail per vehicle and cycle\n");
+        for r in &self.runs {
+            let _ = writeln!(
+                w,
+                "### {} on {}{}\n",
+                r.model,
+                r.cycle,
+                if r.has_reference {
+                    format!(" (FASTSim `{}`)", r.vehicle)
+                } else {
+                    " (no FASTSim reference)".into()
+                }
+            );
+            let _ = writeln!(
+                w,
+                "| quantity | ours | FASTSim | difference | tolerance | result |"
+            );
+            let _ = writeln!(w, "|---|---:|---:|---:|---:|---|");
+            for c in &r.checks {
+                let unit = if c.unit.is_empty() {
+                    String::new()
+                } else {
+                    format!(" [{}]", c.unit)
+                };
+                let _ = writeln!(
+                    w,
+                    "| {}{} | {} | {} | {} | {} | {} |",
+                    c.quantity,
+                    unit,
+                    fmt_num(c.ours),
+                    c.reference.map_or("—".into(), fmt_num),
+                    fmt_diff(c),
+                    fmt_tol(c),
+                    verdict(c.pass())
+                );
+            }
+            let s = &r.summary;
+            let _ = writeln!(
+                w,
+                "\nCycle distance {:.3} km, achieved {:.3} km; {:.0} s more than 0.5 m/s behind \
+                 the target; peak traction shaft power {:.1} kW; traction-limited (slip) energy \
+                 {:.4} kWh; energy balance error {:.1e}.\n",
+                r.cycle_distance_km,
+                s.distance_km,
+                r.time_behind_s,
+                r.max_shaft_kw,
+                r.slip_kwh,
+                s.energy_balance_rel_error
+            );
+        }
+        let aggressive: Vec<&VehicleRun> = self.runs.iter().filter(|r| !r.has_reference).collect();
+        if !aggressive.is_empty() {
+            let _ = writeln!(w, "## Cycles without a FASTSim reference\n");
+            let _ = writeln!(
+                w,
+                "These runs use the same models, unchanged. The synthetic `aggressive_synthetic` \
+                 cycle (launches at 3.5–4 m/s² up to 35 m/s; `evdevs::validate::aggressive_cycle`) \
+                 asks for more than the powertrains can give: the motor/engine power limits and the \
+                 tyres' traction limit bite, the driver falls behind, and the miss is reported as \
+                 is.\n"
+            );
+            let _ = writeln!(
+                w,
+                "| model | cycle | max trace miss [m/s] | time > 0.5 m/s behind [s] | distance achieved / cycle [km] | peak shaft [kW] | slip [kWh] | Wh/km | L/100 km |"
+            );
+            let _ = writeln!(w, "|---|---|---:|---:|---:|---:|---:|---:|---:|");
+            for r in aggressive {
+                let s = &r.summary;
+                let _ = writeln!(
+                    w,
+                    "| {} | {} | {:.2} | {:.0} | {:.3} / {:.3} | {:.1} | {:.4} | {:.1} | {:.2} |",
+                    r.model,
+                    r.cycle,
+                    s.max_trace_miss_mps,
+                    r.time_behind_s,
+                    s.distance_km,
+                    r.cycle_distance_km,
+                    r.max_shaft_kw,
+                    r.slip_kwh,
+                    s.battery_wh_per_km,
+                    s.fuel_l_per_100km
+                );
+            }
+            let _ = writeln!(w);
+        }
+        md
+    }
+
+    /// The SOC comparison plot as an SVG document (`None` without a UDDS Bolt run).
+    pub fn bolt_soc_svg(&self) -> Result<Option<String>, ReportError> {
+        let Some(t) = &self.bolt_soc_udds else {
+            return Ok(None);
+        };
+        soc_svg(t)
+            .map(Some)
+            .map_err(|msg| ReportError::Plot { path: None, msg })
+    }
+}
+
+fn verdict(p: Option<bool>) -> &'static str {
+    match p {
+        Some(true) => "pass",
+        Some(false) => "**FAIL**",
+        None => "info",
+    }
+}
+
+fn soc_svg(t: &SocTrace) -> Result<String, String> {
+    let e = |e: &dyn std::fmt::Display| e.to_string();
+    let mut buf = String::new();
+    {
+        let root = SVGBackend::with_string(&mut buf, (1000, 640)).into_drawing_area();
+        root.fill(&WHITE).map_err(|x| e(&x))?;
+        let body = root
+            .titled(
+                "Chevrolet Bolt on UDDS: SOC, evdevs vs FASTSim 3.1.0",
+                ("sans-serif", 24).into_font(),
+            )
+            .map_err(|x| e(&x))?;
+        let (top, bottom) = body.split_vertically(400);
+        let t1 = t.time_s.last().copied().unwrap_or(1.0).max(1.0);
+        let (lo, hi) = t
+            .ours
+            .iter()
+            .chain(&t.fastsim)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &y| {
+                (a.min(y), b.max(y))
+            });
+        let pad = ((hi - lo) * 0.05).max(1e-4);
+        let mut chart = ChartBuilder::on(&top)
+            .caption("State of charge", ("sans-serif", 18).into_font())
+            .margin(8)
+            .margin_right(24)
+            .x_label_area_size(36)
+            .y_label_area_size(80)
+            .build_cartesian_2d(0.0..t1, (lo - pad)..(hi + pad))
+            .map_err(|x| e(&x))?;
+        chart
+            .configure_mesh()
+            .x_desc("time [s]")
+            .y_desc("SOC [-]")
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(|x| e(&x))?;
+        let fs_style = RGBColor(150, 150, 150).stroke_width(5);
+        let our_style = RGBColor(31, 119, 180).stroke_width(2);
+        chart
+            .draw_series(LineSeries::new(
+                t.time_s.iter().copied().zip(t.fastsim.iter().copied()),
+                fs_style,
+            ))
+            .map_err(|x| e(&x))?
+            .label("FASTSim 3.1.0")
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], fs_style));
+        chart
+            .draw_series(LineSeries::new(
+                t.time_s.iter().copied().zip(t.ours.iter().copied()),
+                our_style,
+            ))
+            .map_err(|x| e(&x))?
+            .label("evdevs")
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], our_style));
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14).into_font())
+            .draw()
+            .map_err(|x| e(&x))?;
+        let diff: Vec<(f64, f64)> = t
+            .time_s
+            .iter()
+            .zip(t.ours.iter().zip(&t.fastsim))
+            .map(|(&x, (a, b))| (x, (a - b) * 1e4))
+            .collect();
+        let m = diff.iter().map(|p| p.1.abs()).fold(0.0, f64::max).max(0.1) * 1.1;
+        let mut chart = ChartBuilder::on(&bottom)
+            .caption(
+                format!("Difference evdevs − FASTSim (RMS {:.2e})", t.rms),
+                ("sans-serif", 18).into_font(),
+            )
+            .margin(8)
+            .margin_right(24)
+            .x_label_area_size(36)
+            .y_label_area_size(80)
+            .build_cartesian_2d(0.0..t1, -m..m)
+            .map_err(|x| e(&x))?;
+        chart
+            .configure_mesh()
+            .x_desc("time [s]")
+            .y_desc("ΔSOC [1e-4]")
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(|x| e(&x))?;
+        chart
+            .draw_series(LineSeries::new(diff, RGBColor(214, 39, 40).stroke_width(2)))
+            .map_err(|x| e(&x))?;
+        root.present().map_err(|x| e(&x))?;
+    }
+    Ok(buf)
+}
+
+/// Writes `VALIDATION.md` and [`BOLT_SOC_SVG`] into `docs_dir` (creating `img/`), atomically.
+pub fn write_docs(report: &ValidationReport, docs_dir: &Path) -> Result<(), ValidateError> {
+    if let Some(svg) = report.bolt_soc_svg()? {
+        let img = docs_dir.join(BOLT_SOC_SVG);
+        if let Some(dir) = img.parent() {
+            std::fs::create_dir_all(dir).map_err(|source| ValidateError::Io {
+                path: dir.to_path_buf(),
+                source,
+            })?;
+        }
+        write_string_atomic(&img, &svg)?;
+    }
+    write_string_atomic(docs_dir.join("VALIDATION.md"), &report.to_markdown())?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn interp_clamps_and_interpolates() {
+        let xs = [0.0, 1.0, 2.0];
+        let ys = [0.0, 10.0, 30.0];
+        assert_eq!(interp(&xs, &ys, -1.0), 0.0);
+        assert_eq!(interp(&xs, &ys, 1.5), 20.0);
+        assert_eq!(interp(&xs, &ys, 5.0), 30.0);
+    }
+
+    #[test]
+    fn check_verdicts() {
+        let c = Check::new("x", "", 1.01, Some(1.0), Tolerance::Rel(0.02));
+        assert_eq!(c.pass(), Some(true));
+        let c = Check::new("x", "", 1.03, Some(1.0), Tolerance::Rel(0.02));
+        assert_eq!(c.pass(), Some(false));
+        let c = Check::new("x", "", 0.5, None, Tolerance::Max(1.0));
+        assert_eq!(c.pass(), Some(true));
+        let c = Check::new("x", "", f64::NAN, Some(1.0), Tolerance::Abs(1.0));
+        assert_eq!(c.pass(), Some(false));
+        let c = Check::new("x", "", 1.0, Some(1.0), Tolerance::Info);
+        assert_eq!(c.pass(), None);
+    }
+
+    #[test]
+    fn aggressive_cycle_is_aggressive() {
+        let c = aggressive_cycle();
+        assert!(c.duration_s() >= 600.0);
+        let v = c.speed_mps();
+        assert!(v.iter().cloned().fold(0.0, f64::max) >= 35.0);
+        let max_accel = v.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
+        assert!(max_accel >= 3.9);
+    }
+}
