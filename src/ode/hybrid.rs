@@ -254,14 +254,27 @@ fn fixed_step<S: OdeSystem<N>, const N: usize>(
     let mut k1 = SVector::zeros();
     sys.derivative(t, x, &mut k1);
     if euler {
-        return x + k1 * h;
+        return SVector::from_fn(|i, _| x[i] + k1[i] * h);
     }
     let (mut k2, mut k3, mut k4) = (SVector::zeros(), SVector::zeros(), SVector::zeros());
     let half = 0.5 * h;
-    sys.derivative(t + half, &(x + k1 * half), &mut k2);
-    sys.derivative(t + half, &(x + k2 * half), &mut k3);
-    sys.derivative(t + h, &(x + k3 * h), &mut k4);
-    x + (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0)
+    // Element by element, with the same operations in the same order as nalgebra's vector
+    // expressions (bit-identical results). The vector form returned a wrong position component
+    // for the Wheels' 10-state system in release builds only (rustc 1.95; the coast-down,
+    // road and driver tests pinned it); this form is correct in both profiles.
+    sys.derivative(
+        t + half,
+        &SVector::from_fn(|i, _| x[i] + k1[i] * half),
+        &mut k2,
+    );
+    sys.derivative(
+        t + half,
+        &SVector::from_fn(|i, _| x[i] + k2[i] * half),
+        &mut k3,
+    );
+    sys.derivative(t + h, &SVector::from_fn(|i, _| x[i] + k3[i] * h), &mut k4);
+    let sixth = h / 6.0;
+    SVector::from_fn(|i, _| x[i] + (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * sixth)
 }
 
 /// A final fixed step may exceed `h_max` by this fraction to land on the stop time instead of
@@ -555,7 +568,11 @@ where
     /// Applies `bag` at `t_last` (the state is already there).
     fn input(&mut self, bag: Bag<'_, S::Msg>) {
         self.sys.on_input(self.t_last_s, &mut self.x, bag);
-        self.integrator.reset();
+        // The held input changed the derivative (so the FSAL stage is stale), but the RK45 step
+        // proposal is kept: re-estimating it after every input cost an extra derivative
+        // evaluation per look-ahead (and ~30 % more evaluations on bev_bolt/UDDS); the step
+        // controller rejects a kept step that is too long for the new input.
+        self.integrator.forget_derivative();
         self.stats.inputs += 1;
         if self.config.output_on_input {
             self.pending.active = true;

@@ -275,6 +275,12 @@ impl<const N: usize> Integrator<N> {
         self.fsal_valid = false;
     }
 
+    /// Forgets the cached first-stage derivative (FSAL) but keeps the RK45 step-size proposal:
+    /// use after an input changes the derivative without a discontinuity of the time scale.
+    pub fn forget_derivative(&mut self) {
+        self.fsal_valid = false;
+    }
+
     /// One step of size `h` from `(t, x)`, overwriting `x` with the state at `t + h`.
     ///
     /// Euler and RK4 take their ordinary fixed step; RK45 takes one Dormand–Prince step of
