@@ -7,8 +7,10 @@
 //! `P_elec = P_shaft·η_regen` (η_regen = `regen_efficiency`, default the map at zero load).
 //! Books `motor_loss = ∫(P_elec − P_shaft) dt` (≥ 0).
 //!
-//! The machine's torque limit is speed dependent and the block has no speed input; the
-//! Controller applies it (see [`ElectricMachine::max_mech_power_at_w`]). Timing as the
+//! With a `torque_limit` and the vehicle speed on the optional `speed_mps` input, the shaft
+//! power is also clamped to `F_max·max(v, min_speed_mps)` (F_max = T_max·G/r), in both
+//! directions: the force the Wheels then apply (`P/max(v, v_min)`) never exceeds what the
+//! machine's torque allows. Until a speed arrives only `±max_power_w` applies. Timing as the
 //! [`Inverter`](super::inverter): book the held powers over `e`, recompute, emit the outputs
 //! that changed at the same instant.
 
@@ -18,9 +20,9 @@ use crate::devs::{Atomic, Bag, Duration, InPort, OutPort, Outbox, PortDecl, Time
 
 use super::block::Block;
 use super::ledger::Ledger;
-use super::machine::{ElectricMachine, MachineError};
+use super::machine::{ElectricMachine, MachineError, TorqueLimit};
 use super::map::EfficiencyMap;
-use super::signal::{port, Msg, POWER_W};
+use super::signal::{port, Msg, POWER_W, SPEED_MPS};
 
 /// Motor parameters. RON:
 /// `(max_power_w: 150000.0, efficiency: Map(x: [0.0, 0.4, 1.0], eff: [0.85, 0.94, 0.92]))`.
@@ -34,6 +36,17 @@ pub struct MotorParams {
     /// Regeneration efficiency [-] in (0, 1] (default: the map at zero load, FASTSim 3.1).
     #[serde(default)]
     pub regen_efficiency: Option<f64>,
+    /// Peak torque through a fixed gear (default none: power limit only).
+    #[serde(default)]
+    pub torque_limit: Option<TorqueLimit>,
+    /// Speed \[m/s\] below which the torque limit is evaluated at this speed, > 0 (default 0.1,
+    /// the Wheels' `v_min_mps`).
+    #[serde(default = "default_min_speed")]
+    pub min_speed_mps: f64,
+}
+
+fn default_min_speed() -> f64 {
+    0.1
 }
 
 impl MotorParams {
@@ -43,29 +56,42 @@ impl MotorParams {
             max_power_w: self.max_power_w,
             efficiency: self.efficiency.clone(),
             regen_efficiency: self.regen_efficiency,
-            torque_limit: None,
+            torque_limit: self.torque_limit.clone(),
         }
     }
     /// Checks `max_power_w > 0` and `regen_efficiency ∈ (0, 1]`, naming the field (the map is
     /// checked when deserialised).
     pub fn validate(&self) -> Result<(), MachineError> {
+        let v = self.min_speed_mps;
+        if !(v.is_finite() && v > 0.0) {
+            return Err(MachineError::Invalid {
+                field: "min_speed_mps",
+                value: v,
+                requirement: "a finite number > 0",
+            });
+        }
         self.machine().validate()
     }
 }
 
 /// Input `request_w`.
 pub const REQUEST_W: InPort = InPort(0);
+/// Input `speed_mps` (optional; used by the torque limit).
+pub const SPEED_MPS_IN: InPort = InPort(1);
 /// Output `shaft_w`.
 pub const SHAFT_W: OutPort = OutPort(0);
 /// Output `elec_w`.
 pub const ELEC_W: OutPort = OutPort(1);
-static INPUTS: [PortDecl; 1] = [port("request_w", POWER_W)];
+static INPUTS: [PortDecl; 2] = [port("request_w", POWER_W), port("speed_mps", SPEED_MPS)];
 static OUTPUTS: [PortDecl; 2] = [port("shaft_w", POWER_W), port("elec_w", POWER_W)];
 
 /// The Motor block; see the module docs.
 #[derive(Clone, Debug)]
 pub struct Motor {
     machine: ElectricMachine,
+    min_speed_mps: f64,
+    /// Last vehicle speed received \[m/s\] (none yet: no torque clamp).
+    speed_mps: Option<f64>,
     request_w: f64,
     /// Current outputs `[shaft, elec]` \[W\].
     out_w: [f64; 2],
@@ -82,6 +108,8 @@ impl Motor {
         params.validate()?;
         Ok(Motor {
             machine: params.machine(),
+            min_speed_mps: params.min_speed_mps,
+            speed_mps: None,
             request_w: 0.0,
             out_w: [0.0; 2],
             emitted_w: [0.0; 2],
@@ -139,11 +167,17 @@ impl Atomic for Motor {
             *acc += p * dt;
         }
         self.t_last = self.t_last + e;
+        if let Some(v) = bag.on(SPEED_MPS_IN).filter_map(Msg::value).last() {
+            self.speed_mps = Some(v.max(self.min_speed_mps));
+        }
         if let Some(v) = bag.on(REQUEST_W).filter_map(Msg::value).last() {
             self.request_w = v;
-            let shaft = self.machine.clamp_mech_power(v, None).power_w;
-            self.out_w = [shaft, self.machine.electrical_power_for_mech(shaft)];
         }
+        let shaft = self
+            .machine
+            .clamp_mech_power(self.request_w, self.speed_mps)
+            .power_w;
+        self.out_w = [shaft, self.machine.electrical_power_for_mech(shaft)];
     }
     fn lambda(&self, out: &mut Outbox<'_, Msg>) {
         for (i, port) in [SHAFT_W, ELEC_W].into_iter().enumerate() {
@@ -220,6 +254,35 @@ mod tests {
         // 100 W loss for 4 s after the last transition.
         assert!(rel(r.ledger::<Motor>(5.0).motor_loss, 400.0) < LEDGER_TOL);
         assert_eq!(r.probe::<Motor>(5.0, "shaft_w"), -1000.0);
+    }
+
+    #[test]
+    fn torque_limit_clamps_by_speed_in_both_directions() {
+        let mut p = params();
+        // F_max = 200 N·m · 8 / 0.3 m = 5333.3 N.
+        p.torque_limit = Some(TorqueLimit {
+            max_torque_nm: 200.0,
+            wheel_radius_m: 0.3,
+            gear_ratio: 8.0,
+        });
+        let f_max = 200.0 * 8.0 / 0.3;
+        let mut r = Rig::new(Motor::new(p).unwrap());
+        r.value(0.0, "request_w", 40_000.0) // no speed yet: power limit only
+            .value(1.0, "speed_mps", 5.0) // 26.7 kW torque limit
+            .value(2.0, "request_w", -40_000.0)
+            .value(3.0, "speed_mps", 0.0) // evaluated at min_speed_mps = 0.1
+            .value(4.0, "speed_mps", 20.0) // 106.7 kW: the 50 kW power limit binds
+            .run_until(5.0);
+        let shaft = on(&r.outputs(), "shaft_w");
+        assert_eq!(shaft[0], (0.0, 40e3));
+        assert!(rel(shaft[1].1, f_max * 5.0) < 1e-12 && shaft[1].0 == 1.0);
+        assert!(rel(shaft[2].1, -f_max * 5.0) < 1e-12);
+        assert!(rel(shaft[3].1, -f_max * 0.1) < 1e-12);
+        assert_eq!(shaft[4], (4.0, -40e3));
+        assert!(!r.block::<Motor>().limited());
+        let l = r.ledger::<Motor>(5.0);
+        let (es, ee) = r.block::<Motor>().energies_j(t(5.0));
+        assert!(rel(ee - es, l.motor_loss) < LEDGER_TOL);
     }
 
     #[test]
