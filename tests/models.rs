@@ -168,6 +168,28 @@ fn bev_bolt_closes_its_ledger_under_brake_and_pedal_overrides() {
 }
 
 #[test]
+fn every_bundled_topology_closes_its_ledger_under_overrides() {
+    // Full pedal (held high power through v_min and the grip limit), released far above the
+    // trace, then a hard brake into the following stop.
+    let overrides = r#"Events([(at: Time(120.0), target: "driver.pedal", value: Value(1.0)),
+                               (at: Time(135.0), target: "driver.pedal", value: Release),
+                               (at: Time(200.0), target: "driver.brake", value: Value(0.6)),
+                               (at: Time(205.0), target: "driver.brake", value: Release)])"#;
+    let mut failures = Vec::new();
+    for f in bundled_topologies() {
+        let (err, _) = balance(&f, "udds", Some(script(overrides)));
+        if err.is_nan() || err > BALANCE_REL_TOL {
+            failures.push(format!("{}: {err:e}", f.display()));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "ledger does not close:\n{}",
+        failures.join("\n")
+    );
+}
+
+#[test]
 fn controller_context_is_found_in_nested_sub_topologies() {
     let model = topology::load(&models_dir().join("parallel_hybrid.ron"), &udds()).unwrap();
     let b = model
