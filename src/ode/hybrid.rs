@@ -453,6 +453,29 @@ where
     pub fn predicted_state(&self) -> &SVector<f64, N> {
         &self.next.x
     }
+    /// The state at `t` (at or after [`last_time`](Self::last_time)), integrated on a copy
+    /// with the model's method and maximum step, inputs held; the model is unchanged. This is
+    /// what recorders and ledgers read between transitions. A state event on the way is not
+    /// handled here: before it, the kernel has already fired it as an internal transition.
+    pub fn state_at(&self, t: Time) -> Result<SVector<f64, N>, OdeError> {
+        let mut x = self.x;
+        if t <= self.t_last {
+            return Ok(x);
+        }
+        let local = Local::<S, G> {
+            sys: &self.sys,
+            t0: self.t_last_s,
+        };
+        let mut integ = Integrator::<N>::new(self.config.method);
+        integ.advance(
+            &local,
+            0.0,
+            &mut x,
+            t.since(self.t_last).as_secs(),
+            self.config.h_max_s,
+        )?;
+        Ok(x)
+    }
     /// The configuration.
     pub fn config(&self) -> &HybridConfig {
         &self.config

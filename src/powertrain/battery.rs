@@ -41,8 +41,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::devs::{Atomic, Bag, Duration, InPort, OutPort, Outbox, PortDecl, Time};
 use crate::ode::{
-    ContinuousSystem, Direction, Hybrid, HybridConfig, HybridError, Integrator, Method,
-    OutputReason,
+    ContinuousSystem, Direction, Hybrid, HybridConfig, HybridError, Method, OutputReason,
 };
 
 use super::battery_model::{BatteryError, BatteryParams, BatteryState};
@@ -522,20 +521,9 @@ impl Battery {
     /// The state at `t` ≥ the last transition: a copy integrated from the last transition with
     /// the model's method and step (the same steps the model itself will take).
     pub fn state_at(&self, t: Time) -> SVector<f64, N> {
-        let mut x = *self.hy.state();
-        let tl = self.hy.last_time();
-        if t <= tl {
-            return x;
-        }
-        let tau = t.since(tl).as_secs();
-        let sys = self.hy.system();
-        let f = |tt: f64, x: &SVector<f64, N>, dx: &mut SVector<f64, N>| sys.derivative(tt, x, dx);
-        let cfg = self.hy.config();
-        let mut integ = Integrator::<N>::new(cfg.method);
-        if let Err(e) = integ.advance(&f, 0.0, &mut x, tau, cfg.h_max_s) {
-            panic!("battery: extrapolation to t = {t} failed: {e}");
-        }
-        x
+        // Valid by construction (h_max > 0, finite times); on the impossible failure the state
+        // of the last transition is the best answer.
+        self.hy.state_at(t).unwrap_or(*self.hy.state())
     }
 
     /// Terminal energy requested but not delivered up to `t` \[J\] (0 while the requests stay

@@ -79,8 +79,8 @@ use super::road_load::{grade_angle, RoadLoad, RoadLoadError};
 use super::signal::{port, Msg, GRADE, POSITION_M, POWER_W, SPEED_MPS};
 use crate::devs::{Atomic, Bag, Duration, InPort, OutPort, Outbox, PortDecl, Time};
 use crate::ode::{
-    ContinuousSystem, Direction, Hybrid, HybridConfig, HybridError, HybridStats, Integrator,
-    Method, OutputReason,
+    ContinuousSystem, Direction, Hybrid, HybridConfig, HybridError, HybridStats, Method,
+    OutputReason,
 };
 
 /// Number of ODE states.
@@ -586,28 +586,9 @@ impl Wheels {
     /// The state at `t` (≥ the last transition, not past the next internal event): a copy of
     /// the state integrated from the last transition with the block's own method and step.
     fn state_at(&self, t: Time) -> SVector<f64, N> {
-        let h = &self.inner;
-        let mut x = *h.state();
-        let t0 = h.last_time();
-        if t > t0 {
-            let sys = h.system();
-            let t0s = t0.as_secs();
-            let f = |tau: f64, x: &SVector<f64, N>, dx: &mut SVector<f64, N>| {
-                sys.derivative(t0s + tau, x, dx)
-            };
-            let cfg = h.config();
-            let mut integ = Integrator::new(cfg.method);
-            // Arguments are valid by construction (h_max > 0, finite times); on the impossible
-            // failure the state of the last transition is the best answer.
-            let mut y = x;
-            if integ
-                .advance(&f, 0.0, &mut y, t.since(t0).as_secs(), cfg.h_max_s)
-                .is_ok()
-            {
-                x = y;
-            }
-        }
-        x
+        // Valid by construction (h_max > 0, finite times); on the impossible failure the state
+        // of the last transition is the best answer.
+        self.inner.state_at(t).unwrap_or(*self.inner.state())
     }
 
     /// Speed [m/s] at `t`.
