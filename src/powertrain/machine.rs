@@ -27,46 +27,10 @@ use serde::{Deserialize, Serialize};
 
 use super::map::EfficiencyMap;
 
-/// An invalid machine parameter; `field` is the RON field path (`torque_limit.gear_ratio`).
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum MachineError {
-    /// A parameter violates its requirement.
-    #[error("{field} = {value}: {requirement}")]
-    Invalid {
-        /// The parameter's field path.
-        field: &'static str,
-        /// Its value.
-        value: f64,
-        /// What it must satisfy.
-        requirement: &'static str,
-    },
-}
+/// An invalid machine parameter (field path as in `torque_limit.gear_ratio`).
+pub type MachineError = super::param::ParamError;
 
-fn require(
-    field: &'static str,
-    value: f64,
-    ok: bool,
-    requirement: &'static str,
-) -> Result<(), MachineError> {
-    if ok && value.is_finite() {
-        Ok(())
-    } else {
-        Err(MachineError::Invalid {
-            field,
-            value,
-            requirement,
-        })
-    }
-}
-
-fn positive(field: &'static str, v: f64) -> Result<(), MachineError> {
-    require(field, v, v > 0.0, "must be finite and > 0")
-}
-
-fn efficiency(field: &'static str, v: f64) -> Result<(), MachineError> {
-    require(field, v, v > 0.0 && v <= 1.0, "must be in (0, 1]")
-}
+use super::param::{efficiency, positive, require};
 
 /// A power after clamping to a limit.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -33,46 +33,10 @@ pub const STANDARD_GRAVITY_MPS2: f64 = 9.80665;
 /// 1.1728, the density at 180 m and 22 °C).
 pub const DEFAULT_AIR_DENSITY_KG_M3: f64 = 1.2;
 
-/// An invalid road-load parameter. `field` is the RON field path (`traction.wheelbase_m`).
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum RoadLoadError {
-    /// A parameter violates its requirement.
-    #[error("{field} = {value}: {requirement}")]
-    Invalid {
-        /// The parameter's field path.
-        field: &'static str,
-        /// Its value.
-        value: f64,
-        /// What it must satisfy.
-        requirement: &'static str,
-    },
-}
+/// An invalid road-load parameter (field path as in `traction.wheelbase_m`).
+pub type RoadLoadError = super::param::ParamError;
 
-fn require(
-    field: &'static str,
-    value: f64,
-    ok: bool,
-    requirement: &'static str,
-) -> Result<(), RoadLoadError> {
-    if ok && value.is_finite() {
-        Ok(())
-    } else {
-        Err(RoadLoadError::Invalid {
-            field,
-            value,
-            requirement,
-        })
-    }
-}
-
-fn positive(field: &'static str, v: f64) -> Result<(), RoadLoadError> {
-    require(field, v, v > 0.0, "must be finite and > 0")
-}
-
-fn non_negative(field: &'static str, v: f64) -> Result<(), RoadLoadError> {
-    require(field, v, v >= 0.0, "must be finite and ≥ 0")
-}
+use super::param::{non_negative, positive, require};
 
 /// Which axle is driven; sets the sign `s` of the weight transfer in the traction limit.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

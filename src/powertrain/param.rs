@@ -1,0 +1,51 @@
+//! Parameter validation shared by the blocks: one error shape naming the field, and the
+//! range checks every parameter set uses.
+
+/// An invalid parameter; `field` is its RON field path (`torque_limit.gear_ratio`).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ParamError {
+    /// A parameter violates its requirement.
+    #[error("{field} = {value}: {requirement}")]
+    Invalid {
+        /// The parameter's field path.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must satisfy.
+        requirement: &'static str,
+    },
+}
+
+/// `Ok` when `value` is finite and `ok` holds, else [`ParamError::Invalid`].
+pub(crate) fn require(
+    field: &'static str,
+    value: f64,
+    ok: bool,
+    requirement: &'static str,
+) -> Result<(), ParamError> {
+    if ok && value.is_finite() {
+        Ok(())
+    } else {
+        Err(ParamError::Invalid {
+            field,
+            value,
+            requirement,
+        })
+    }
+}
+
+/// Finite and > 0.
+pub(crate) fn positive(field: &'static str, v: f64) -> Result<(), ParamError> {
+    require(field, v, v > 0.0, "must be finite and > 0")
+}
+
+/// Finite and ≥ 0.
+pub(crate) fn non_negative(field: &'static str, v: f64) -> Result<(), ParamError> {
+    require(field, v, v >= 0.0, "must be finite and ≥ 0")
+}
+
+/// An efficiency in (0, 1].
+pub(crate) fn efficiency(field: &'static str, v: f64) -> Result<(), ParamError> {
+    require(field, v, v > 0.0 && v <= 1.0, "must be in (0, 1]")
+}
