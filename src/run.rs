@@ -47,6 +47,9 @@ pub enum RunFailure {
     /// The simulation failed.
     #[error(transparent)]
     Sim(#[from] RunError),
+    /// Recording the series failed (a block changed its probe columns during the run).
+    #[error("recording the time series: {0}")]
+    Record(#[from] crate::report::ReportError),
 }
 
 /// The result of a run.
@@ -161,7 +164,7 @@ pub fn run(
             soc_initial = Some(row[4]);
         }
         // Litres from the tank's mass: converted at the end with the tank's energy figures.
-        series.push_row(&row).map_err(|_| RunFailure::NoEnd)?;
+        series.push_row(&row)?;
         if let Some(b) = &bar {
             b.set_position((t.as_secs() * 10.0) as u64);
         }

@@ -17,7 +17,7 @@
 //! their distance (the Wheels emit position every sample period, 0.1 s by default), so their
 //! resolution is one sample.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::Deserialize;
 
@@ -119,13 +119,10 @@ impl EventScript {
     }
 
     /// Add to `file` the root input ports (and, for distance events, the script block and its
-    /// couplings) this script needs. Returns the root port names added.
-    pub(crate) fn attach(
-        &self,
-        file: &mut TopologyFile,
-        path: &Path,
-    ) -> Result<Vec<String>, TopologyError> {
-        let mut added = Vec::new();
+    /// couplings) this script needs.
+    pub(crate) fn attach(&self, file: &mut TopologyFile, path: &Path) -> Result<(), TopologyError> {
+        // Root ports already added (one per timed-event target).
+        let mut added: Vec<String> = Vec::new();
         for ev in &self.0 {
             let (comp, _) = ev.target.split_once('.').unwrap_or_default();
             if !file.components.iter().any(|(n, _)| n == comp) {
@@ -189,7 +186,7 @@ impl EventScript {
                 .collect();
             file.pending_script = Some(DistanceScript::new(events, targets.len()));
         }
-        Ok(added)
+        Ok(())
     }
 }
 
@@ -258,7 +255,3 @@ impl Atomic for DistanceScript {
 impl Block for DistanceScript {
     fn ledger(&self, _t: Time, _ledger: &mut Ledger) {}
 }
-
-/// Unused: keeps `PathBuf` imported for doc links.
-#[allow(dead_code)]
-fn _path(_: PathBuf) {}

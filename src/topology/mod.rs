@@ -211,9 +211,8 @@ pub fn build(
     opts: &LoadOptions,
 ) -> Result<Model, TopologyError> {
     let name = file.name.clone();
-    let mut events_ports = Vec::new();
     if let Some(script) = &opts.events {
-        events_ports = script.attach(&mut file, path)?;
+        script.attach(&mut file, path)?;
     }
     let mut b = Builder {
         opts,
@@ -247,7 +246,6 @@ pub fn build(
             vtable,
         });
     }
-    let _ = events_ports;
     Ok(Model {
         sim,
         blocks,
