@@ -20,6 +20,7 @@ use serde::{Deserialize, Serialize};
 use crate::devs::{Atomic, Bag, Duration, InPort, OutPort, Outbox, PortDecl, Time};
 
 use super::block::Block;
+use super::held::HeldFlows;
 use super::ledger::Ledger;
 use super::machine::{self, MachineError};
 use super::map::EfficiencyMap;
@@ -99,13 +100,10 @@ pub struct EngineBlock {
     on: bool,
     request_w: f64,
     aux_in_w: f64,
-    /// `[shaft, fuel, aux served]` \[W\].
-    flow_w: [f64; 3],
+    /// `[shaft, fuel, aux served]` powers held and energies booked.
+    flows: HeldFlows<3>,
     /// Last `[shaft, fuel]` emitted \[W\] (receivers start from 0).
     emitted_w: [f64; 2],
-    t_last: Time,
-    /// `[shaft, fuel, aux]` energies booked up to `t_last` \[J\].
-    energy_j: [f64; 3],
 }
 
 impl EngineBlock {
@@ -117,24 +115,22 @@ impl EngineBlock {
             on: params.on_at_start,
             request_w: 0.0,
             aux_in_w: params.aux_w,
-            flow_w: [0.0; 3],
+            flows: HeldFlows::default(),
             emitted_w: [0.0; 2],
-            t_last: Time::ZERO,
-            energy_j: [0.0; 3],
         };
         e.update();
         Ok(e)
     }
 
     fn update(&mut self) {
-        self.flow_w = if self.on {
+        self.flows.set(if self.on {
             let p_max = self.engine.max_power_w;
             let aux = self.aux_in_w.clamp(0.0, p_max);
             let shaft = self.request_w.clamp(0.0, p_max - aux);
             [shaft, self.engine.fuel_power_for_shaft(shaft + aux), aux]
         } else {
             [0.0; 3]
-        };
+        });
     }
 
     /// Whether the engine runs.
@@ -143,20 +139,19 @@ impl EngineBlock {
     }
     /// Shaft power delivered \[W\].
     pub fn shaft_w(&self) -> f64 {
-        self.flow_w[0]
+        self.flows.power_w()[0]
     }
     /// Fuel power \[W\].
     pub fn fuel_w(&self) -> f64 {
-        self.flow_w[1]
+        self.flows.power_w()[1]
     }
     /// Aux power served \[W\].
     pub fn aux_served_w(&self) -> f64 {
-        self.flow_w[2]
+        self.flows.power_w()[2]
     }
     /// `[shaft, fuel, aux]` energies up to `t` \[J\].
     pub fn energies_j(&self, t: Time) -> [f64; 3] {
-        let dt = t.since(self.t_last).as_secs();
-        std::array::from_fn(|i| self.energy_j[i] + self.flow_w[i] * dt)
+        self.flows.energy_at(t)
     }
 }
 
@@ -169,21 +164,18 @@ impl Atomic for EngineBlock {
         &OUTPUTS
     }
     fn ta(&self) -> Duration {
-        if self.flow_w[..2] != self.emitted_w {
+        if self.flows.power_w()[..2] != self.emitted_w {
             Duration::ZERO
         } else {
             Duration::INFINITY
         }
     }
     fn delta_int(&mut self) {
-        self.emitted_w = [self.flow_w[0], self.flow_w[1]];
+        let [shaft, fuel, _] = self.flows.power_w();
+        self.emitted_w = [shaft, fuel];
     }
     fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) {
-        let dt = e.as_secs();
-        for (acc, p) in self.energy_j.iter_mut().zip(self.flow_w) {
-            *acc += p * dt;
-        }
-        self.t_last = self.t_last + e;
+        self.flows.elapse(e);
         if let Some(v) = bag.on(REQUEST_W).filter_map(Msg::value).last() {
             self.request_w = v;
         }
@@ -204,8 +196,8 @@ impl Atomic for EngineBlock {
     }
     fn lambda(&self, out: &mut Outbox<'_, Msg>) {
         for (i, port) in [SHAFT_W, FUEL_W].into_iter().enumerate() {
-            if self.flow_w[i] != self.emitted_w[i] {
-                out.send(port, Msg::Value(self.flow_w[i]));
+            if self.flows.power_w()[i] != self.emitted_w[i] {
+                out.send(port, Msg::Value(self.flows.power_w()[i]));
             }
         }
     }
@@ -220,9 +212,9 @@ impl Block for EngineBlock {
     fn probe(&self, _t: Time, out: &mut Vec<(&'static str, f64)>) {
         out.push(("on", if self.on { 1.0 } else { 0.0 }));
         out.push(("request_w", self.request_w));
-        out.push(("shaft_w", self.flow_w[0]));
-        out.push(("fuel_w", self.flow_w[1]));
-        out.push(("aux_w", self.flow_w[2]));
+        out.push(("shaft_w", self.flows.power_w()[0]));
+        out.push(("fuel_w", self.flows.power_w()[1]));
+        out.push(("aux_w", self.flows.power_w()[2]));
     }
 }
 

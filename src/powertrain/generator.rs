@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 use crate::devs::{Atomic, Bag, Duration, InPort, OutPort, Outbox, PortDecl, Time};
 
 use super::block::Block;
+use super::held::HeldFlows;
 use super::ledger::Ledger;
 use super::machine::{Converter, MachineError};
 use super::signal::{port, Msg, POWER_W};
@@ -47,12 +48,10 @@ static OUTPUTS: [PortDecl; 1] = [port("elec_w", POWER_W)];
 #[derive(Clone, Debug)]
 pub struct Generator {
     conv: Converter,
-    shaft_w: f64,
-    elec_w: f64,
+    /// `[shaft, electrical]` powers held and energies booked.
+    flows: HeldFlows<2>,
+    /// Last electrical power emitted [W] (receivers start from 0).
     emitted_elec_w: f64,
-    t_last: Time,
-    shaft_j: f64,
-    elec_j: f64,
 }
 
 impl Generator {
@@ -61,29 +60,22 @@ impl Generator {
         params.validate()?;
         Ok(Generator {
             conv: params.converter(),
-            shaft_w: 0.0,
-            elec_w: 0.0,
+            flows: HeldFlows::default(),
             emitted_elec_w: 0.0,
-            t_last: Time::ZERO,
-            shaft_j: 0.0,
-            elec_j: 0.0,
         })
     }
     /// Held shaft power \[W\].
     pub fn shaft_w(&self) -> f64 {
-        self.shaft_w
+        self.flows.power_w()[0]
     }
     /// Electrical output \[W\].
     pub fn elec_w(&self) -> f64 {
-        self.elec_w
+        self.flows.power_w()[1]
     }
     /// `(shaft energy, electrical energy)` up to `t` \[J\].
     pub fn energies_j(&self, t: Time) -> (f64, f64) {
-        let dt = t.since(self.t_last).as_secs();
-        (
-            self.shaft_j + self.shaft_w * dt,
-            self.elec_j + self.elec_w * dt,
-        )
+        let [shaft, elec] = self.flows.energy_at(t);
+        (shaft, elec)
     }
 }
 
@@ -96,27 +88,23 @@ impl Atomic for Generator {
         &OUTPUTS
     }
     fn ta(&self) -> Duration {
-        if self.elec_w != self.emitted_elec_w {
+        if self.elec_w() != self.emitted_elec_w {
             Duration::ZERO
         } else {
             Duration::INFINITY
         }
     }
     fn delta_int(&mut self) {
-        self.emitted_elec_w = self.elec_w;
+        self.emitted_elec_w = self.elec_w();
     }
     fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) {
-        let dt = e.as_secs();
-        self.shaft_j += self.shaft_w * dt;
-        self.elec_j += self.elec_w * dt;
-        self.t_last = self.t_last + e;
+        self.flows.elapse(e);
         if let Some(v) = bag.on(SHAFT_W).filter_map(Msg::value).last() {
-            self.shaft_w = v;
-            self.elec_w = self.conv.output_for_input(v);
+            self.flows.set([v, self.conv.output_for_input(v)]);
         }
     }
     fn lambda(&self, out: &mut Outbox<'_, Msg>) {
-        out.send(ELEC_W, Msg::Value(self.elec_w));
+        out.send(ELEC_W, Msg::Value(self.elec_w()));
     }
 }
 
@@ -126,8 +114,8 @@ impl Block for Generator {
         ledger.generator_loss += shaft - elec;
     }
     fn probe(&self, _t: Time, out: &mut Vec<(&'static str, f64)>) {
-        out.push(("shaft_w", self.shaft_w));
-        out.push(("elec_w", self.elec_w));
+        out.push(("shaft_w", self.shaft_w()));
+        out.push(("elec_w", self.elec_w()));
     }
 }
 

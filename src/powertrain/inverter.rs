@@ -14,6 +14,7 @@ use serde::{Deserialize, Serialize};
 use crate::devs::{Atomic, Bag, Duration, InPort, OutPort, Outbox, PortDecl, Time};
 
 use super::block::Block;
+use super::held::HeldFlows;
 use super::ledger::Ledger;
 use super::machine::{Converter, MachineError};
 use super::signal::{port, Msg, POWER_W};
@@ -51,17 +52,10 @@ static OUTPUTS: [PortDecl; 1] = [port("dc_w", POWER_W)];
 #[derive(Clone, Debug)]
 pub struct Inverter {
     conv: Converter,
-    /// Held AC power [W].
-    ac_w: f64,
-    /// DC power for that AC power [W].
-    dc_w: f64,
+    /// `[AC, DC]` powers held and energies booked.
+    flows: HeldFlows<2>,
     /// Last DC power emitted [W] (receivers start from 0).
     emitted_dc_w: f64,
-    /// Time of the last transition.
-    t_last: Time,
-    /// Energies booked up to `t_last` [J].
-    ac_j: f64,
-    dc_j: f64,
 }
 
 impl Inverter {
@@ -70,27 +64,23 @@ impl Inverter {
         params.validate()?;
         Ok(Inverter {
             conv: params.converter(),
-            ac_w: 0.0,
-            dc_w: 0.0,
+            flows: HeldFlows::default(),
             emitted_dc_w: 0.0,
-            t_last: Time::ZERO,
-            ac_j: 0.0,
-            dc_j: 0.0,
         })
     }
 
     /// Held AC power [W].
     pub fn ac_w(&self) -> f64 {
-        self.ac_w
+        self.flows.power_w()[0]
     }
     /// Current DC power [W].
     pub fn dc_w(&self) -> f64 {
-        self.dc_w
+        self.flows.power_w()[1]
     }
     /// `(AC energy, DC energy)` passed up to `t` [J].
     pub fn energies_j(&self, t: Time) -> (f64, f64) {
-        let dt = t.since(self.t_last).as_secs();
-        (self.ac_j + self.ac_w * dt, self.dc_j + self.dc_w * dt)
+        let [ac, dc] = self.flows.energy_at(t);
+        (ac, dc)
     }
 }
 
@@ -103,27 +93,23 @@ impl Atomic for Inverter {
         &OUTPUTS
     }
     fn ta(&self) -> Duration {
-        if self.dc_w != self.emitted_dc_w {
+        if self.dc_w() != self.emitted_dc_w {
             Duration::ZERO
         } else {
             Duration::INFINITY
         }
     }
     fn delta_int(&mut self) {
-        self.emitted_dc_w = self.dc_w;
+        self.emitted_dc_w = self.dc_w();
     }
     fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) {
-        let dt = e.as_secs();
-        self.ac_j += self.ac_w * dt;
-        self.dc_j += self.dc_w * dt;
-        self.t_last = self.t_last + e;
+        self.flows.elapse(e);
         if let Some(v) = bag.on(AC_W).filter_map(Msg::value).last() {
-            self.ac_w = v;
-            self.dc_w = self.conv.input_for_output(v);
+            self.flows.set([v, self.conv.input_for_output(v)]);
         }
     }
     fn lambda(&self, out: &mut Outbox<'_, Msg>) {
-        out.send(DC_W, Msg::Value(self.dc_w));
+        out.send(DC_W, Msg::Value(self.dc_w()));
     }
 }
 
@@ -133,8 +119,8 @@ impl Block for Inverter {
         ledger.inverter_loss += dc - ac;
     }
     fn probe(&self, _t: Time, out: &mut Vec<(&'static str, f64)>) {
-        out.push(("ac_w", self.ac_w));
-        out.push(("dc_w", self.dc_w));
+        out.push(("ac_w", self.ac_w()));
+        out.push(("dc_w", self.dc_w()));
     }
 }
 

@@ -21,6 +21,7 @@ pub mod driver;
 pub mod engine;
 pub mod fuel_tank;
 pub mod generator;
+pub mod held;
 pub mod inverter;
 pub mod ledger;
 pub mod machine;

@@ -19,6 +19,7 @@ use serde::{Deserialize, Serialize};
 use crate::devs::{Atomic, Bag, Duration, InPort, OutPort, Outbox, PortDecl, Time};
 
 use super::block::Block;
+use super::held::HeldFlows;
 use super::ledger::Ledger;
 use super::machine::{ElectricMachine, MachineError, TorqueLimit};
 use super::map::EfficiencyMap;
@@ -93,13 +94,10 @@ pub struct Motor {
     /// Last vehicle speed received \[m/s\] (none yet: no torque clamp).
     speed_mps: Option<f64>,
     request_w: f64,
-    /// Current outputs `[shaft, elec]` \[W\].
-    out_w: [f64; 2],
+    /// `[shaft, elec]` powers held (the current outputs) and energies booked.
+    flows: HeldFlows<2>,
     /// Last outputs emitted \[W\] (receivers start from 0).
     emitted_w: [f64; 2],
-    t_last: Time,
-    /// `[shaft, elec]` energies booked up to `t_last` \[J\].
-    energy_j: [f64; 2],
 }
 
 impl Motor {
@@ -111,10 +109,8 @@ impl Motor {
             min_speed_mps: params.min_speed_mps,
             speed_mps: None,
             request_w: 0.0,
-            out_w: [0.0; 2],
+            flows: HeldFlows::default(),
             emitted_w: [0.0; 2],
-            t_last: Time::ZERO,
-            energy_j: [0.0; 2],
         })
     }
     /// The machine model.
@@ -123,23 +119,20 @@ impl Motor {
     }
     /// Delivered shaft power \[W\].
     pub fn shaft_w(&self) -> f64 {
-        self.out_w[0]
+        self.flows.power_w()[0]
     }
     /// Electrical power \[W\].
     pub fn elec_w(&self) -> f64 {
-        self.out_w[1]
+        self.flows.power_w()[1]
     }
     /// Whether the held request exceeds `±P_max`.
     pub fn limited(&self) -> bool {
-        self.request_w != self.out_w[0]
+        self.request_w != self.flows.power_w()[0]
     }
     /// `(shaft energy, electrical energy)` up to `t` \[J\].
     pub fn energies_j(&self, t: Time) -> (f64, f64) {
-        let dt = t.since(self.t_last).as_secs();
-        (
-            self.energy_j[0] + self.out_w[0] * dt,
-            self.energy_j[1] + self.out_w[1] * dt,
-        )
+        let [shaft, elec] = self.flows.energy_at(t);
+        (shaft, elec)
     }
 }
 
@@ -152,21 +145,17 @@ impl Atomic for Motor {
         &OUTPUTS
     }
     fn ta(&self) -> Duration {
-        if self.out_w != self.emitted_w {
+        if self.flows.power_w() != self.emitted_w {
             Duration::ZERO
         } else {
             Duration::INFINITY
         }
     }
     fn delta_int(&mut self) {
-        self.emitted_w = self.out_w;
+        self.emitted_w = self.flows.power_w();
     }
     fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) {
-        let dt = e.as_secs();
-        for (acc, p) in self.energy_j.iter_mut().zip(self.out_w) {
-            *acc += p * dt;
-        }
-        self.t_last = self.t_last + e;
+        self.flows.elapse(e);
         if let Some(v) = bag.on(SPEED_MPS_IN).filter_map(Msg::value).last() {
             self.speed_mps = Some(v.max(self.min_speed_mps));
         }
@@ -177,12 +166,13 @@ impl Atomic for Motor {
             .machine
             .clamp_mech_power(self.request_w, self.speed_mps)
             .power_w;
-        self.out_w = [shaft, self.machine.electrical_power_for_mech(shaft)];
+        self.flows
+            .set([shaft, self.machine.electrical_power_for_mech(shaft)]);
     }
     fn lambda(&self, out: &mut Outbox<'_, Msg>) {
         for (i, port) in [SHAFT_W, ELEC_W].into_iter().enumerate() {
-            if self.out_w[i] != self.emitted_w[i] {
-                out.send(port, Msg::Value(self.out_w[i]));
+            if self.flows.power_w()[i] != self.emitted_w[i] {
+                out.send(port, Msg::Value(self.flows.power_w()[i]));
             }
         }
     }
@@ -195,8 +185,8 @@ impl Block for Motor {
     }
     fn probe(&self, _t: Time, out: &mut Vec<(&'static str, f64)>) {
         out.push(("request_w", self.request_w));
-        out.push(("shaft_w", self.out_w[0]));
-        out.push(("elec_w", self.out_w[1]));
+        out.push(("shaft_w", self.flows.power_w()[0]));
+        out.push(("elec_w", self.flows.power_w()[1]));
     }
 }
 
