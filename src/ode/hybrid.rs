@@ -47,6 +47,38 @@ use super::{
 use super::{DEFAULT_EVENT_TOLERANCE_S, DEFAULT_MAX_EVENT_ITERATIONS};
 use crate::devs::{Atomic, Bag, Duration, Message, Outbox, PortDecl, Time};
 
+/// Implements [`Atomic`] for a newtype around a [`Hybrid`] model by forwarding every call to
+/// its field: `forward_atomic!(Battery, hy, Msg);`.
+#[macro_export]
+macro_rules! forward_atomic {
+    ($ty:ty, $field:ident, $msg:ty) => {
+        impl $crate::devs::Atomic for $ty {
+            type Msg = $msg;
+            fn input_ports(&self) -> &[$crate::devs::PortDecl] {
+                self.$field.input_ports()
+            }
+            fn output_ports(&self) -> &[$crate::devs::PortDecl] {
+                self.$field.output_ports()
+            }
+            fn ta(&self) -> $crate::devs::Duration {
+                self.$field.ta()
+            }
+            fn delta_int(&mut self) {
+                self.$field.delta_int()
+            }
+            fn delta_ext(&mut self, e: $crate::devs::Duration, bag: $crate::devs::Bag<'_, $msg>) {
+                self.$field.delta_ext(e, bag)
+            }
+            fn delta_con(&mut self, bag: $crate::devs::Bag<'_, $msg>) {
+                self.$field.delta_con(bag)
+            }
+            fn lambda(&self, out: &mut $crate::devs::Outbox<'_, $msg>) {
+                self.$field.lambda(out)
+            }
+        }
+    };
+}
+
 /// Why [`ContinuousSystem::output`] is called.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum OutputReason<const G: usize> {

@@ -39,7 +39,7 @@
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 
-use crate::devs::{Atomic, Bag, Duration, InPort, OutPort, Outbox, PortDecl, Time};
+use crate::devs::{Bag, InPort, OutPort, Outbox, PortDecl, Time};
 use crate::ode::{
     ContinuousSystem, Direction, Hybrid, HybridConfig, HybridError, Method, OutputReason,
 };
@@ -540,30 +540,7 @@ impl Battery {
     }
 }
 
-impl Atomic for Battery {
-    type Msg = Msg;
-    fn input_ports(&self) -> &[PortDecl] {
-        self.hy.input_ports()
-    }
-    fn output_ports(&self) -> &[PortDecl] {
-        self.hy.output_ports()
-    }
-    fn ta(&self) -> Duration {
-        self.hy.ta()
-    }
-    fn delta_int(&mut self) {
-        self.hy.delta_int()
-    }
-    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) {
-        self.hy.delta_ext(e, bag)
-    }
-    fn delta_con(&mut self, bag: Bag<'_, Msg>) {
-        self.hy.delta_con(bag)
-    }
-    fn lambda(&self, out: &mut Outbox<'_, Msg>) {
-        self.hy.lambda(out)
-    }
-}
+crate::forward_atomic!(Battery, hy, Msg);
 
 impl Block for Battery {
     fn ledger(&self, t: Time, ledger: &mut Ledger) {

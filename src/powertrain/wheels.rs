@@ -77,7 +77,7 @@ use super::block::Block;
 use super::ledger::Ledger;
 use super::road_load::{grade_angle, RoadLoad, RoadLoadError};
 use super::signal::{port, Msg, GRADE, POSITION_M, POWER_W, SPEED_MPS};
-use crate::devs::{Atomic, Bag, Duration, InPort, OutPort, Outbox, PortDecl, Time};
+use crate::devs::{Bag, InPort, OutPort, Outbox, PortDecl, Time};
 use crate::ode::{
     ContinuousSystem, Direction, Hybrid, HybridConfig, HybridError, HybridStats, Method,
     OutputReason,
@@ -622,31 +622,7 @@ impl Wheels {
     }
 }
 
-impl Atomic for Wheels {
-    type Msg = Msg;
-
-    fn input_ports(&self) -> &[PortDecl] {
-        &INPUTS
-    }
-    fn output_ports(&self) -> &[PortDecl] {
-        &OUTPUTS
-    }
-    fn ta(&self) -> Duration {
-        self.inner.ta()
-    }
-    fn delta_int(&mut self) {
-        self.inner.delta_int()
-    }
-    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) {
-        self.inner.delta_ext(e, bag)
-    }
-    fn delta_con(&mut self, bag: Bag<'_, Msg>) {
-        self.inner.delta_con(bag)
-    }
-    fn lambda(&self, out: &mut Outbox<'_, Msg>) {
-        self.inner.lambda(out)
-    }
-}
+crate::forward_atomic!(Wheels, inner, Msg);
 
 impl Block for Wheels {
     fn ledger(&self, t: Time, ledger: &mut Ledger) {
