@@ -97,7 +97,8 @@ impl<'a, M> Outbox<'a, M> {
 /// - then [`ta`](Atomic::ta) to reschedule.
 ///
 /// `ta` is read right after every transition (and once when the simulation is built); it must
-/// depend on the state only.
+/// depend on the state only. A model that [`settles`](Atomic::settles) has its non-zero `ta`
+/// read again after [`settle`](Atomic::settle), at the end of the instant.
 pub trait Atomic: AsAny {
     /// The message type of the simulation this model lives in.
     type Msg: Message;
@@ -123,4 +124,19 @@ pub trait Atomic: AsAny {
     }
     /// Output function, called just before `δint`/`δcon`; cannot change the state.
     fn lambda(&self, out: &mut Outbox<'_, Self::Msg>);
+
+    /// Whether the model asks for [`settle`](Atomic::settle) calls. Read once, when the
+    /// simulation is built. Default false.
+    fn settles(&self) -> bool {
+        false
+    }
+    /// End of an instant: for a model whose [`settles`](Atomic::settles) is true, called once
+    /// at each instant at which it made a transition, after the last transition of anyone at
+    /// that instant (every zero-time reply has been delivered), and followed by a fresh
+    /// [`ta`](Atomic::ta). Until then a non-zero `ta` read after a transition is provisional
+    /// and not scheduled (a zero `ta` is honoured at once). This lets a model put off costly
+    /// work that an input at the same instant would discard: [`Hybrid`](crate::ode::Hybrid)
+    /// integrates its look-ahead here. `settle` must not change what `λ` would emit at the
+    /// instant just settled. Default: nothing.
+    fn settle(&mut self) {}
 }

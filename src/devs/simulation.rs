@@ -27,7 +27,7 @@ use super::flatten::{flatten, Dest, RouteTable, Tree};
 use super::observer::{ModelId, Observer, ObserverId, Receiver, Sender, Transition};
 use super::port::{InPort, OutPort, PortDecl};
 use super::scheduler::Scheduler;
-use super::time::Time;
+use super::time::{Duration, Time};
 
 /// Tracing target of the kernel.
 pub const TRACE_TARGET: &str = "evdevs::devs";
@@ -99,6 +99,12 @@ pub struct Simulation<M: Message> {
 
     imminent: Vec<u32>,
     touched: Vec<u32>,
+    /// Per model: does it [`settle`](Atomic::settle)?
+    settles: Vec<bool>,
+    /// Per model: has it transitioned at this instant and not settled yet?
+    unsettled: Vec<bool>,
+    /// The models with `unsettled` set, in the order of their first transition.
+    settle_list: Vec<u32>,
     outbuf: Vec<(OutPort, M)>,
 
     max_steps_per_instant: u64,
@@ -138,6 +144,9 @@ impl<M: Message> Simulation<M> {
             time: Time::ZERO,
             imminent: Vec::new(),
             touched: Vec::new(),
+            settles: Vec::new(),
+            unsettled: vec![false; n],
+            settle_list: Vec::new(),
             outbuf: Vec::new(),
             max_steps_per_instant: DEFAULT_MAX_STEPS_PER_INSTANT,
             instant_steps: 0,
@@ -151,6 +160,7 @@ impl<M: Message> Simulation<M> {
             trace_on: false,
             current: (0, ""),
         };
+        sim.settles = sim.models.iter().map(|m| m.settles()).collect();
         for i in 0..n {
             let t = Time::ZERO + sim.models[i].ta();
             sim.tn[i] = t;
@@ -711,16 +721,53 @@ impl<M: Message> Simulation<M> {
         touched.clear();
         self.touched = touched;
         self.imminent = imminent;
+
+        // End of the instant: settle the models that asked for it, then schedule them.
+        if !self.settle_list.is_empty() && self.next_time() != t {
+            let mut list = std::mem::take(&mut self.settle_list);
+            list.sort_unstable();
+            for &m in &list {
+                let mi = m as usize;
+                self.unsettled[mi] = false;
+                self.current = (m, "settle");
+                self.models[mi].settle();
+                self.current = (m, "ta");
+                let ta = self.models[mi].ta();
+                self.place(t, m, ta)?;
+                if self.trace_on {
+                    trace!(target: TRACE_TARGET, t = t.as_secs(), model = %self.tree.atomic_path(m), next = self.tn[mi].as_secs(), "settled");
+                }
+            }
+            list.clear();
+            self.settle_list = list;
+        }
         Ok(())
     }
 
     /// Set `tl = t`, `tn = t + ta` and update the queues. `in_heap_before` is true when the model
     /// was not imminent (it may still sit in the heap at its old time).
+    ///
+    /// A model that [`settles`](Atomic::settles) with a non-zero `ta` is only marked: it is
+    /// scheduled after [`settle`](Atomic::settle) at the end of the instant (its stale heap
+    /// entry, if any, lies after `t` and is overwritten then).
     #[inline]
     fn reschedule(&mut self, t: Time, m: u32, in_heap_before: bool) -> Result<(), RunError> {
         let mi = m as usize;
         self.current = (m, "ta");
         let ta = self.models[mi].ta();
+        if self.settles[mi] {
+            self.tl[mi] = t;
+            if !self.unsettled[mi] {
+                self.unsettled[mi] = true;
+                self.settle_list.push(m);
+            }
+            if ta != Duration::ZERO {
+                // Provisional: reported to observers, scheduled only once settled.
+                self.tn[mi] = t.checked_add(ta).unwrap_or(Time::INFINITY);
+                return Ok(());
+            }
+            return self.place(t, m, ta);
+        }
         let old = self.tn[mi];
         let Some(next) = t.checked_add(ta) else {
             return Err(RunError::TimeOverflow {
@@ -744,6 +791,33 @@ impl<M: Message> Simulation<M> {
             if was_in_heap {
                 self.heap.remove(m);
             }
+        } else {
+            self.heap.set(m, next);
+        }
+        Ok(())
+    }
+
+    /// Schedules a settling model at `t + ta` whatever its heap entry: `set` inserts or
+    /// updates, `remove` is a no-op when absent.
+    fn place(&mut self, t: Time, m: u32, ta: Duration) -> Result<(), RunError> {
+        let mi = m as usize;
+        let Some(next) = t.checked_add(ta) else {
+            return Err(RunError::TimeOverflow {
+                model: self.tree.atomic_path(m),
+                time: t,
+            });
+        };
+        self.tl[mi] = t;
+        self.tn[mi] = next;
+        if next == t {
+            self.heap.remove(m);
+            if self.now_time != t {
+                self.now_list.clear();
+                self.now_time = t;
+            }
+            self.now_list.push(m);
+        } else if next.is_infinite() {
+            self.heap.remove(m);
         } else {
             self.heap.set(m, next);
         }

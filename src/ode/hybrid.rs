@@ -75,6 +75,12 @@ macro_rules! forward_atomic {
             fn lambda(&self, out: &mut $crate::devs::Outbox<'_, $msg>) {
                 self.$field.lambda(out)
             }
+            fn settles(&self) -> bool {
+                self.$field.settles()
+            }
+            fn settle(&mut self) {
+                self.$field.settle()
+            }
         }
     };
 }
@@ -267,6 +273,9 @@ pub struct Hybrid<S, const N: usize, const G: usize> {
     /// The next sample instant not yet emitted (`INFINITY` without sampling).
     next_sample: Time,
     next: Next<N, G>,
+    /// `next` is out of date: a transition happened and the look-ahead waits for
+    /// [`Atomic::settle`] at the end of the instant.
+    stale: bool,
     pending: Pending<N, G>,
     stats: HybridStats,
 }
@@ -458,6 +467,7 @@ where
                 sample: false,
                 event: None,
             },
+            stale: false,
             pending: Pending {
                 active: false,
                 input: false,
@@ -481,7 +491,9 @@ where
     pub fn last_time(&self) -> Time {
         self.t_last
     }
-    /// The predicted state at the next internal event (`last_time() + ta()`).
+    /// The predicted state at the next internal event (`last_time() + ta()`). Between a
+    /// transition and the end of its instant ([`Atomic::settle`]) this is the prediction made
+    /// before the transition.
     pub fn predicted_state(&self) -> &SVector<f64, N> {
         &self.next.x
     }
@@ -517,9 +529,16 @@ where
         self.stats
     }
 
+    /// Time from `t_last` to the earlier of the next sample and the horizon: the time advance
+    /// when no state event comes first.
+    fn stop(&self) -> Duration {
+        self.next_sample.since(self.t_last).min(self.horizon)
+    }
+
     /// Integrates a copy of `x` from `t_last` to the earliest of the next sample, the horizon and
     /// the first state event, and caches the result in `self.next`.
     fn look_ahead(&mut self) -> Result<(), OdeError> {
+        self.stale = false;
         let to_sample = self.next_sample.since(self.t_last);
         let stop = to_sample.min(self.horizon);
         let sample = !self.next_sample.is_infinite() && stop == to_sample;
@@ -635,6 +654,18 @@ where
         }
     }
 
+    /// Marks the look-ahead out of date; it is integrated in [`Atomic::settle`], once the
+    /// instant's inputs are all in. A look-ahead with nothing to integrate (the next sample is
+    /// now, or the model is passive) is done at once.
+    fn defer_look_ahead(&mut self) {
+        let stop = self.stop();
+        if stop == Duration::ZERO || stop.is_infinite() {
+            self.redo_look_ahead();
+        } else {
+            self.stale = true;
+        }
+    }
+
     fn redo_look_ahead(&mut self) {
         if let Err(err) = self.look_ahead() {
             panic!(
@@ -658,10 +689,16 @@ where
         self.sys.output_ports()
     }
 
+    /// Zero while outputs are owed at this instant; otherwise the cached look-ahead's time
+    /// advance, or, before [`settle`](Atomic::settle), the provisional time to the next sample
+    /// or horizon (a state event may come earlier: the kernel reads `ta` again after
+    /// `settle`).
     #[inline]
     fn ta(&self) -> Duration {
         if self.pending.active {
             Duration::ZERO
+        } else if self.stale {
+            self.stop()
         } else {
             self.next.ta
         }
@@ -669,7 +706,7 @@ where
 
     fn delta_int(&mut self) {
         if self.internal() {
-            self.redo_look_ahead();
+            self.defer_look_ahead();
         }
     }
 
@@ -682,13 +719,23 @@ where
         }
         self.move_by(e);
         self.input(bag);
-        self.redo_look_ahead();
+        self.defer_look_ahead();
     }
 
     fn delta_con(&mut self, bag: Bag<'_, S::Msg>) {
         self.internal();
         self.input(bag);
-        self.redo_look_ahead();
+        self.defer_look_ahead();
+    }
+
+    fn settles(&self) -> bool {
+        true
+    }
+
+    fn settle(&mut self) {
+        if self.stale {
+            self.redo_look_ahead();
+        }
     }
 
     fn lambda(&self, out: &mut Outbox<'_, S::Msg>) {

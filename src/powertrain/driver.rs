@@ -15,9 +15,15 @@
 //! On every `speed_mps` message `v` at absolute time `t` (the block keeps the exact [`Time`] of
 //! its last transition and adds the elapsed `e`, starting at [`Time::ZERO`]):
 //!
-//! * `v_next = v_tgt(t + Δ)` with `Δ = lookahead_s` (default 0.1 s, the Wheels' sample
-//!   period) and `v_tgt` the cycle's speed, 0 after the cycle end;
-//! * feed-forward `a_ff = (v_next − v)/Δ`, PI on the error `e = v_tgt(t) − v` with `I` its
+//! * `v_next = v_tgt(t + h)` with `v_tgt` the cycle's speed, 0 after the cycle end, and `h`
+//!   the time to the next point of the grid `k·Δ` after `t`, `Δ = lookahead_s` (default 0.1 s,
+//!   the Wheels' sample period, so the grid is their sample instants). A speed message on the
+//!   grid plans `h = Δ` ahead; an off-grid one (a state event: a stop, a launch past `v_min`,
+//!   a road alarm) plans to the same grid point as the sample before it, so the demand still
+//!   aims at the speed the cycle asks for at the next re-plan instead of `Δ` past it (which
+//!   would, for example, pull away early from a stop reached between samples). An off-grid
+//!   message within 1 % of `Δ` before a grid point plans to the point after it;
+//! * feed-forward `a_ff = (v_next − v)/h`, PI on the error `e = v_tgt(t) − v` with `I` its
 //!   trapezoidal integral over the time between speed messages;
 //! * the commanded acceleration `a = a_ff + k_p·e + k_i·I` is clamped to the style's and the
 //!   parameters' caps (`max_accel_mps2`, `max_decel_mps2`; Eco at most 1.5 m/s² either way);
@@ -26,7 +32,7 @@
 //!   about to move);
 //! * `demand_w = F·max(v̄, v_min)`.
 //!
-//! Holding the power `F·v̄` for `Δ` changes the kinetic energy by exactly `m_eff·a·v̄·Δ =
+//! Holding the power `F·v̄` for `h` changes the kinetic energy by exactly `m_eff·a·v̄·h =
 //! ½·m_eff·(v_next² − v²)` when `a = a_ff`, so the feed-forward alone tracks a smooth trace
 //! closely; the PI terms only remove the drift left by the road-load approximation at `v̄` and
 //! by `v_min` at launch.
@@ -278,6 +284,8 @@ pub struct Driver {
     style: DriverStyle,
     /// Absolute time of the last transition.
     t_last: Time,
+    /// The lookahead Δ \[ps\], ≥ 1.
+    look_ticks: u64,
     /// Whether the cycle-end internal event has happened.
     end_done: bool,
     /// Held inputs.
@@ -305,8 +313,18 @@ impl Driver {
             value: cycle_end_s,
             requirement: "must be within the scheduler horizon",
         })?;
+        let look_ticks = Duration::from_secs(params.lookahead_s)
+            .ok()
+            .map(Duration::ticks)
+            .filter(|&t| t > 0)
+            .ok_or(DriverError::Invalid {
+                field: "lookahead_s",
+                value: params.lookahead_s,
+                requirement: "must be within the scheduler horizon and ≥ 1 ps",
+            })?;
         let vehicle = nominal_vehicle();
         Ok(Driver {
+            look_ticks,
             style: params.style,
             params,
             cycle,
@@ -414,9 +432,10 @@ impl Driver {
     /// The cycle-following demand \[W\] at `t` \[s\] with the held speed; `sample` updates the
     /// PI integral and the trace miss (a speed message), otherwise (release of an override)
     /// only the demand is computed.
-    fn cycle_demand(&mut self, t: f64, sample: bool) -> f64 {
+    fn cycle_demand(&mut self, now: Time, sample: bool) -> f64 {
+        let t = now.as_secs();
         let v = self.v;
-        let look = self.params.lookahead_s;
+        let look = self.horizon_s(now);
         let v_next = self.target_at(t + look);
         let v_now = self.target_at(t);
         let err = v_now - v;
@@ -459,6 +478,17 @@ impl Driver {
         };
         let f = self.m_eff * a + road;
         f * v_bar.max(self.params.v_min_mps)
+    }
+
+    /// Time from `now` to the next point of the lookahead grid `k·Δ` \[s\] (module docs): `Δ`
+    /// on the grid, less off it, and `Δ` more when that would be under 1 % of `Δ`.
+    fn horizon_s(&self, now: Time) -> f64 {
+        let (l, t) = (self.look_ticks, now.ticks());
+        let mut h = l - t % l;
+        if h < l / 100 {
+            h += l;
+        }
+        Duration::from_ticks(h).as_secs()
     }
 
     fn set_demand(&mut self, d: f64) {
@@ -510,7 +540,6 @@ impl Atomic for Driver {
     fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) {
         let now = self.t_last + e;
         self.t_last = now;
-        let t = now.as_secs();
         let mut released = false;
         for (p, m) in bag.iter() {
             match (p, m) {
@@ -547,10 +576,10 @@ impl Atomic for Driver {
             let d = self.override_demand(o);
             self.set_demand(d);
         } else if speed.is_some() {
-            let d = self.cycle_demand(t, true);
+            let d = self.cycle_demand(now, true);
             self.set_demand(d);
         } else if released {
-            let d = self.cycle_demand(t, false);
+            let d = self.cycle_demand(now, false);
             self.set_demand(d);
         }
     }

@@ -12,5 +12,6 @@ mod hierarchy;
 mod injection;
 mod properties;
 mod run_control;
+mod settle;
 mod simultaneity;
 mod zero_time;
