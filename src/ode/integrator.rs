@@ -520,7 +520,10 @@ impl<const N: usize> Integrator<N> {
         let d2 = rms::<N>(|i| (self.k2[i] - self.k1[i]) / scale(i)) / h0;
         let dmax = d1.max(d2);
         let h1 = if dmax <= 1e-15 {
-            (h0 * 1e-3).max(1e-6 * h_cap)
+            // Neither the state nor its derivative changes measurably (a system at rest):
+            // try the whole step; the error control rejects it if that was wrong. (Hairer's
+            // `max(1e-6, h0·1e-3)` here costs a ladder of tiny steps at every rest.)
+            h_cap
         } else {
             (0.01 / dmax).powf(0.2)
         };

@@ -47,6 +47,7 @@ use crate::ode::{
 use super::battery_model::{BatteryError, BatteryParams, BatteryState};
 use super::block::Block;
 use super::ledger::Ledger;
+use super::memo::Memo;
 use super::signal::{port, Msg, CURRENT_A, POWER_W, SOC, VOLTAGE_V};
 
 /// Number of states.
@@ -260,6 +261,9 @@ pub struct BatterySystem {
     at_max: bool,
     /// The last input asked for more than the battery can deliver or accept.
     limited: bool,
+    /// Bucket chemical power for the last (terminal request \[W\], temperature \[°C\]): the
+    /// efficiency table is looked up once per held input, not in every derivative evaluation.
+    chem: Memo<2>,
 }
 
 fn bstate(x: &SVector<f64, N>) -> BatteryState {
@@ -293,7 +297,9 @@ impl BatterySystem {
         let p_req = self.bounded_request_w(at_min, at_max);
         if self.bucket {
             let ocv = self.p.ocv.eval(bs.soc);
-            let chem = self.p.bucket_chemical_power_w(p_req, bs.temp_c);
+            let chem = self.chem.get([p_req, bs.temp_c], || {
+                self.p.bucket_chemical_power_w(p_req, bs.temp_c)
+            });
             let current_a = p_req / ocv;
             let mut rates = self.p.derivative(&bs, current_a);
             rates.soc = -chem / self.e_max_j;
@@ -491,6 +497,7 @@ impl Battery {
             at_min: params.initial_soc <= b.soc_min,
             at_max: params.initial_soc >= b.soc_max,
             limited: false,
+            chem: Memo::new(),
             p: b,
         };
         let config = HybridConfig {

@@ -56,6 +56,7 @@ use crate::devs::{Atomic, Bag, Duration, InPort, OutPort, Outbox, PortDecl, Time
 use super::block::Block;
 use super::ledger::Ledger;
 use super::machine::{ElectricMachine, Engine};
+use super::memo::Memo;
 use super::signal::{port, Msg, FLAG, POWER_W, SOC, SPEED_MPS};
 
 /// An invalid controller parameter; `field` is the RON field path (`strategy.soc_low`).
@@ -547,6 +548,10 @@ pub struct Controller {
     pending: Vec<(OutPort, Msg)>,
     now: Time,
     wake_at: Option<Time>,
+    /// [`ControllerContext::motoring_cap_w`] and `generating_cap_w` for the last DC budget:
+    /// the motor-map inversion runs once per battery-limit change, not per recompute.
+    motoring_cap: Memo<1>,
+    generating_cap: Memo<1>,
 }
 
 static INPUTS: [PortDecl; 7] = [
@@ -622,6 +627,8 @@ impl Controller {
             pending: Vec::with_capacity(4),
             now: Time::ZERO,
             wake_at: None,
+            motoring_cap: Memo::new(),
+            generating_cap: Memo::new(),
         };
         c.recompute();
         Ok(c)
@@ -631,6 +638,8 @@ impl Controller {
     pub fn set_context(&mut self, ctx: ControllerContext) -> Result<(), ControllerError> {
         ctx.validate()?;
         self.ctx = ctx;
+        self.motoring_cap = Memo::new();
+        self.generating_cap = Memo::new();
         self.recompute();
         Ok(())
     }
@@ -659,6 +668,18 @@ impl Controller {
     /// regenerating with DC charge budget `dc_charging_w` (both already ≥ 0) and at most
     /// `regen_shaft_cap_w` ≥ 0 of regenerating shaft power (0: no regeneration; the tyre
     /// force and minimum-speed rules, [`Controller::split`]).
+    /// [`ControllerContext::motoring_cap_w`], memoised.
+    fn motoring_cap_w(&self, dc_w: f64) -> f64 {
+        self.motoring_cap
+            .get([dc_w], || self.ctx.motoring_cap_w(dc_w))
+    }
+
+    /// [`ControllerContext::generating_cap_w`], memoised.
+    fn generating_cap_w(&self, dc_w: f64) -> f64 {
+        self.generating_cap
+            .get([dc_w], || self.ctx.generating_cap_w(dc_w))
+    }
+
     fn electric(
         &self,
         d: f64,
@@ -669,7 +690,7 @@ impl Controller {
         let eta_d = self.ctx.driveline_eff;
         if d >= 0.0 {
             let s = d / eta_d;
-            let cap = self.ctx.motoring_cap_w(dc_motoring_w);
+            let cap = self.motoring_cap_w(dc_motoring_w);
             let m = s.min(cap);
             Electric {
                 motor_w: m,
@@ -685,10 +706,7 @@ impl Controller {
                     shortfall_w: 0.0,
                 };
             }
-            let cap = self
-                .ctx
-                .generating_cap_w(dc_charging_w)
-                .min(regen_shaft_cap_w);
+            let cap = self.generating_cap_w(dc_charging_w).min(regen_shaft_cap_w);
             let want = b * eta_d;
             if want <= cap {
                 Electric {
@@ -866,7 +884,7 @@ impl Controller {
             } => {
                 let charging = hysteresis(*soc_low, *soc_high);
                 let s = nonneg_or_zero(d) / eta_d;
-                let assist_cap = ctx.motoring_cap_w(nonneg_or_zero(max_dis - aux));
+                let assist_cap = self.motoring_cap_w(nonneg_or_zero(max_dis - aux));
                 let want_on = d > *engine_on_power_w
                     || s > assist_cap
                     || charging
@@ -908,7 +926,7 @@ impl Controller {
                     };
                 }
                 let gen_cap = if regen_ok {
-                    ctx.generating_cap_w(max_chg + aux)
+                    self.generating_cap_w(max_chg + aux)
                 } else {
                     0.0
                 };

@@ -26,6 +26,7 @@ pub mod inverter;
 pub mod ledger;
 pub mod machine;
 pub mod map;
+pub mod memo;
 pub mod motor;
 pub mod param;
 pub mod road;

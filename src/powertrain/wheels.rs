@@ -12,9 +12,10 @@
 //!
 //! # State and energy flows
 //!
-//! The ODE state is `x = [v, x, E_aero, E_roll, E_grade, E_brake, E_slip, E_driveline,
-//! E_shaft, E_shortfall]`: the ledger flows are integrated by the same RK4 steps as the speed,
-//! so they agree with it to the integrator's accuracy. Per unit time:
+//! The ODE state is `x = [s, x, E_aero, E_roll, E_grade, E_brake, E_slip, E_driveline,
+//! E_shaft, E_shortfall]`, with `s` the speed `v` or the kinetic energy `K = ½·m_eff·v²`
+//! (below, "Kinetic-energy form"): the ledger flows are integrated by the same steps as the
+//! motion, so they agree with it to the integrator's accuracy. Per unit time:
 //!
 //! * `P_shaft = motor_w + engine_w` (held inputs, W).
 //! * `P_wheel = η·P_shaft` when `P_shaft ≥ 0`, `P_shaft/η` when regenerating: the driveline
@@ -40,8 +41,27 @@
 //!
 //! Hence, exactly per derivative evaluation,
 //! `P_shaft + P_shortfall = P_driveline + P_slip + P_aero + P_roll + P_grade + P_brake + m_eff·v·dv/dt`
-//! and the Wheels' ledger closes against `∫P_shaft` to RK4 accuracy (the kinetic change is
-//! booked as `½·m_eff·(v² − v0²)` from the speed state).
+//! and the Wheels' ledger closes against `∫P_shaft` to the integrator's accuracy (the kinetic
+//! change is booked as `½·m_eff·(v² − v0²)`), and exactly (to rounding) in the kinetic-energy
+//! form.
+//!
+//! # Kinetic-energy form
+//!
+//! While the tyres pass the wheel power on (`v ≥ v_min`, below the traction limit: the
+//! *power-driven* regime, nearly all of a drive cycle) the motion state is `K = ½·m_eff·v²`:
+//!
+//! `dK/dt = P_wheel − P_aero − P_roll − P_grade − brake_w`, `v = √(2K/m_eff)`.
+//!
+//! This is the same physics as `m_eff·dv/dt = P/v − …` but without its `1/v` stiffness (a
+//! held power gives a nearly linear `K(t)`), and `dK/dt` is *literally* the sum of the booked
+//! flows, so every Runge–Kutta step (a linear combination of stage derivatives) changes `K` by
+//! exactly the booked energies: the balance no longer depends on the step size or tolerance.
+//! The regime is held between its boundaries — `v_min` and the traction limit, both located
+//! state events — so no step sees the other regime's force law in its stages. Below `v_min`
+//! or at the traction limit (a constant force: linear `v(t)`) the state is the speed `v`, and
+//! `K` would stall at 0 from rest. The form switches at those events, at inputs and at stops;
+//! the converted value is kept on its side of `v_min` so that rounding cannot fire the crossing
+//! again. Outputs, probes and the ledger read `v` and `K` whatever the form.
 //!
 //! # Stopping and moving off
 //!
@@ -64,11 +84,11 @@
 //!
 //! # Accuracy
 //!
-//! With constant power the force is `P/v`: below a few m/s the derivatives of `v` grow like
-//! `(P/m)^k / v^(2k−1)` and fixed-step RK4 loses accuracy (a constant brake or regeneration
-//! power held into the stop is the worst case). The ledger then closes only to the
-//! integration error of that phase; drive-cycle demands (power ∝ speed) keep it at rounding
-//! level. Use `method: Rk45(..)` or a smaller `h_max_s` for such inputs.
+//! The kinetic-energy form removes the `1/v` stiffness of a held power above `v_min`; what is
+//! left to the integrator is the speed-form phases (launch below `v_min`, the traction limit)
+//! and, for the speed trace itself, the step size. The ledger closes exactly in the
+//! power-driven regime and to the integration error of the speed-form phases (short, with
+//! nearly linear `v(t)`). Use `method: Rk45(..)` or a smaller `h_max_s` for accurate traces.
 
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
@@ -88,7 +108,8 @@ const N: usize = 10;
 /// Number of zero-crossing functions.
 const G: usize = 4;
 
-/// Index of the speed [m/s] in the state.
+/// Index of the motion state: the speed [m/s] at low speed, the kinetic energy
+/// `½·m_eff·v²` \[J\] above `v_min` (module docs, "Kinetic-energy form").
 const V: usize = 0;
 /// Position \[m\].
 const X: usize = 1;
@@ -314,6 +335,10 @@ pub struct WheelsSystem {
     sin_theta: f64,
     alarm_m: f64,
     stopped: bool,
+    /// Kinetic-energy form: `x[V]` is `½·m_eff·v²` (else the speed).
+    kinetic: bool,
+    /// `½·m_eff·v_min²` \[J\].
+    k_min: f64,
 }
 
 impl WheelsSystem {
@@ -337,7 +362,71 @@ impl WheelsSystem {
             sin_theta: 0.0,
             alarm_m: f64::INFINITY,
             stopped: false,
+            kinetic: false,
+            k_min: 0.5 * rl.effective_mass_kg() * p.v_min_mps * p.v_min_mps,
         }
+    }
+
+    /// Speed [m/s] in state `x`.
+    #[inline]
+    fn speed(&self, x: &SVector<f64, N>) -> f64 {
+        if self.kinetic {
+            (2.0 * x[V].max(0.0) / self.m_eff).sqrt()
+        } else {
+            x[V]
+        }
+    }
+
+    /// Kinetic energy `½·m_eff·v²` \[J\] in state `x`.
+    fn kinetic_j(&self, x: &SVector<f64, N>) -> f64 {
+        if self.kinetic {
+            x[V]
+        } else {
+            0.5 * self.m_eff * x[V] * x[V]
+        }
+    }
+
+    /// Whether the tyres pass the wheel power on exactly (`F_trac·v = P_wheel`: at or above
+    /// `v_min`, below the traction limit), the regime of the kinetic-energy form.
+    fn power_driven(&self, v: f64) -> bool {
+        v >= self.v_min && self.wheel_w().abs() / v.max(self.v_min) < self.traction_limit_n
+    }
+
+    /// Picks the form of the motion state for the current regime (module docs): kinetic
+    /// energy while power-driven, the speed otherwise; `falling_vmin` forces the speed form
+    /// (a located fall through `v_min`, whose state may round back onto the upper side).
+    fn choose_form(&mut self, x: &mut SVector<f64, N>, falling_vmin: bool) {
+        let v = self.speed(x);
+        let kinetic = !self.stopped && !falling_vmin && self.power_driven(v);
+        self.set_form(x, kinetic);
+    }
+
+    /// Switches the motion state to the kinetic-energy form (`kinetic`) or to the speed,
+    /// converting `x[V]`. The converted value stays on its side of `v_min` (rounding could
+    /// otherwise put it back across and fire the crossing again).
+    fn set_form(&mut self, x: &mut SVector<f64, N>, kinetic: bool) {
+        if kinetic == self.kinetic {
+            return;
+        }
+        let v = self.speed(x).max(0.0);
+        let above = if self.kinetic {
+            x[V] > self.k_min
+        } else {
+            v >= self.v_min
+        };
+        self.kinetic = kinetic;
+        x[V] = if kinetic {
+            let k = 0.5 * self.m_eff * v * v;
+            if above {
+                k.max(self.k_min)
+            } else {
+                k.min(self.k_min)
+            }
+        } else if above {
+            v.max(self.v_min)
+        } else {
+            v.min(self.v_min)
+        };
     }
 
     fn shaft_w(&self) -> f64 {
@@ -389,16 +478,34 @@ impl WheelsSystem {
                 ..Flows::default()
             };
         }
-        let v = x[V];
+        let v = self.speed(x);
+        let f_aero = self.drag * v * v.abs();
+        let f_roll = self.rolling_n();
+        let f_grade = self.grade_n();
+        if self.kinetic {
+            // The power-driven regime, held until its boundaries (v_min, the traction limit:
+            // both located state events) end it, so that stage states of a step near a
+            // boundary do not see the other regime's force law (a kink inside the step):
+            // the tyres pass P_wheel on and the brake absorbs brake_w. dK/dt is the same sum
+            // of flows the ledger integrates, so ΔK equals the booked energies.
+            let (aero, roll, grade) = (f_aero * v, f_roll * v, f_grade * v);
+            return Flows {
+                dv: p_wheel - aero - roll - grade - self.brake_w,
+                aero,
+                roll,
+                grade,
+                brake: self.brake_w,
+                driveline,
+                shaft,
+                ..Flows::default()
+            };
+        }
         let vd = v.max(self.v_min);
         let f_trac = self.traction_force(p_wheel, v);
         // Exactly 0 when F·v = P_wheel holds mathematically (no rounding noise in slip and
         // shortfall).
         let exact = v >= self.v_min && f_trac.abs() < self.traction_limit_n;
         let residual = if exact { 0.0 } else { p_wheel - f_trac * v };
-        let f_aero = self.drag * v * v.abs();
-        let f_roll = self.rolling_n();
-        let f_grade = self.grade_n();
         let f_brake = self.brake_w / vd;
         Flows {
             dv: (f_trac - f_aero - f_roll - f_grade - f_brake) / self.m_eff,
@@ -414,12 +521,14 @@ impl WheelsSystem {
     }
 
     /// Settles the mode after an input or a stop: a vehicle at `v ≤ 0` is stopped (speed exactly
-    /// 0) unless the net force at rest is positive.
+    /// 0) unless the net force at rest is positive. Then picks the form of the motion state ([`choose_form`](Self::choose_form)).
     fn settle(&mut self, x: &mut SVector<f64, N>) {
-        if self.stopped || x[V] <= 0.0 {
+        if self.stopped || self.speed(x) <= 0.0 {
+            self.kinetic = false;
             x[V] = 0.0;
             self.stopped = self.net_force_at_rest() <= 0.0;
         }
+        self.choose_form(x, false);
     }
 
     /// Whether the vehicle is stopped.
@@ -461,7 +570,7 @@ impl ContinuousSystem<N, G> for WheelsSystem {
     fn derivative(&self, _t: f64, x: &SVector<f64, N>, dx: &mut SVector<f64, N>) {
         let f = self.flows(x);
         dx[V] = f.dv;
-        dx[X] = if self.stopped { 0.0 } else { x[V] };
+        dx[X] = if self.stopped { 0.0 } else { self.speed(x) };
         dx[E_AERO] = f.aero;
         dx[E_ROLL] = f.roll;
         dx[E_GRADE] = f.grade;
@@ -473,10 +582,16 @@ impl ContinuousSystem<N, G> for WheelsSystem {
     }
 
     fn zero_crossings(&self, _t: f64, x: &SVector<f64, N>, g: &mut SVector<f64, G>) {
-        g[G_VMIN] = x[V] - self.v_min;
-        g[G_STOP] = x[V];
+        let v = self.speed(x);
+        // Same sign as v − v_min in either form (and monotone with the conversion).
+        g[G_VMIN] = if self.kinetic {
+            x[V] - self.k_min
+        } else {
+            v - self.v_min
+        };
+        g[G_STOP] = v;
         g[G_ALARM] = x[X] - self.alarm_m;
-        g[G_TRACTION] = self.wheel_w().abs() / x[V].max(self.v_min) - self.traction_limit_n;
+        g[G_TRACTION] = self.wheel_w().abs() / v.max(self.v_min) - self.traction_limit_n;
     }
 
     fn directions(&self) -> [Direction; G] {
@@ -516,8 +631,13 @@ impl ContinuousSystem<N, G> for WheelsSystem {
             self.alarm_m = f64::INFINITY;
         }
         if fired[G_STOP] {
+            self.kinetic = false;
             x[V] = 0.0;
             self.settle(x);
+        } else if fired[G_VMIN] || fired[G_TRACTION] {
+            // A regime boundary; the located state is past the surface.
+            let falling = fired[G_VMIN] && self.kinetic;
+            self.choose_form(x, falling);
         }
     }
 
@@ -537,7 +657,7 @@ impl ContinuousSystem<N, G> for WheelsSystem {
             }
         }
         let stop = matches!(reason, OutputReason::StateEvent(f) if f[G_STOP]);
-        let v = if stop { 0.0 } else { x[V].max(0.0) };
+        let v = if stop { 0.0 } else { self.speed(x).max(0.0) };
         out.send(SPEED_OUT, Msg::Value(v));
         out.send(POSITION_OUT, Msg::Value(x[X]));
     }
@@ -593,7 +713,7 @@ impl Wheels {
 
     /// Speed [m/s] at `t`.
     pub fn speed_mps(&self, t: Time) -> f64 {
-        self.state_at(t)[V].max(0.0)
+        self.inner.system().speed(&self.state_at(t)).max(0.0)
     }
     /// Position \[m\] at `t`.
     pub fn position_m(&self, t: Time) -> f64 {
@@ -618,7 +738,7 @@ impl Wheels {
         l.slip += x[E_SLIP];
         l.driveline_loss += x[E_DRIVELINE];
         l.regen_shortfall += x[E_SHORTFALL];
-        l.kinetic_change += 0.5 * sys.m_eff * (x[V] * x[V] - sys.v0 * sys.v0);
+        l.kinetic_change += sys.kinetic_j(x) - 0.5 * sys.m_eff * sys.v0 * sys.v0;
     }
 }
 
@@ -633,7 +753,7 @@ impl Block for Wheels {
     fn probe(&self, t: Time, out: &mut Vec<(&'static str, f64)>) {
         let x = self.state_at(t);
         let sys = self.inner.system();
-        out.push(("speed_mps", x[V].max(0.0)));
+        out.push(("speed_mps", sys.speed(&x).max(0.0)));
         out.push(("position_m", x[X]));
         out.push(("grade", sys.grade));
         out.push(("shaft_w", sys.shaft_w()));
@@ -931,6 +1051,48 @@ mod tests {
         assert_relative_eq!(shaft, 8.0 * 0.0 + 200.0 + 60_000.0, max_relative = 1e-12);
         let err = (shaft - wheel_sinks(&l3)).abs() / shaft.max(ke0);
         assert!(err <= LAUNCH_LEDGER_REL_TOL, "{err:e}");
+    }
+
+    /// In the power-driven regime `dK/dt` is the sum of the booked flows: every RK45 step
+    /// changes `K` by exactly the booked energies, so the ledger closes to rounding even at a
+    /// loose tolerance (which only costs trace accuracy).
+    #[test]
+    fn kinetic_form_closes_the_ledger_whatever_the_tolerance() {
+        let run = |rtol: f64| {
+            let p = WheelsParams {
+                method: Method::Rk45 { rtol, atol: rtol },
+                h_max_s: 1.0,
+                sample_period_s: 1.0,
+                driveline_eff: 0.95,
+                ..params(10.0)
+            };
+            let mut sim = rig(&p);
+            inject(&mut sim, 0.0, "motor_w", 30_000.0);
+            inject(&mut sim, 10.0, "motor_w", -10_000.0);
+            inject(&mut sim, 10.0, "brake_w", 5_000.0);
+            inject(&mut sim, 12.0, "grade", 0.05);
+            sim.run_until(at(15.0)).unwrap();
+            let l = ledger(&sim, 15.0);
+            let w = wheels(&sim);
+            let shaft = w.shaft_energy_j(at(15.0));
+            (shaft, l, w.speed_mps(at(15.0)), w.stats().steps.accepted)
+        };
+        let (shaft, l, v_loose, steps_loose) = run(1e-3);
+        assert_relative_eq!(
+            shaft,
+            30_000.0 * 10.0 - 10_000.0 * 5.0,
+            max_relative = 1e-12
+        );
+        let err = (shaft - wheel_sinks(&l)).abs() / shaft.abs();
+        assert!(err <= GRADE_REL_TOL, "closure {err:e} at rtol 1e-3");
+        assert_eq!((l.slip, l.regen_shortfall), (0.0, 0.0));
+        assert!(l.brakes > 0.0 && l.grade > 0.0);
+        let (_, _, v_tight, steps_tight) = run(1e-10);
+        assert!(
+            steps_loose < steps_tight,
+            "{steps_loose} vs {steps_tight} steps"
+        );
+        assert_relative_eq!(v_loose, v_tight, max_relative = 1e-4);
     }
 
     #[test]
