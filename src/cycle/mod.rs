@@ -46,7 +46,7 @@ mod error;
 
 pub use error::CycleError;
 
-use crate::powertrain::map::interp_clamped;
+use crate::powertrain::map::{interp_clamped, interp_clamped_hinted};
 use std::path::{Path, PathBuf};
 
 /// Largest accepted |grade| [-] (rise/run; 1.0 = 45°).
@@ -389,6 +389,13 @@ impl DriveCycle {
     /// Target speed [m/s] at time `t` \[s\]: linear between points, clamped outside.
     pub fn speed_at(&self, t: f64) -> f64 {
         interp_clamped(&self.time_s, &self.speed_mps, t)
+    }
+
+    /// [`speed_at`](Self::speed_at) with a segment cursor `hint` (start at 0, keep it between
+    /// calls): O(1) when successive times move forward by about a segment or less. The same
+    /// value, bit for bit, whatever the hint.
+    pub fn speed_at_hinted(&self, t: f64, hint: &mut usize) -> f64 {
+        interp_clamped_hinted(&self.time_s, &self.speed_mps, t, hint)
     }
 
     /// Grade [-] at time `t` \[s\]: linear between points, clamped outside.

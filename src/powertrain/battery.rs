@@ -301,8 +301,12 @@ impl BatterySystem {
                 self.p.bucket_chemical_power_w(p_req, bs.temp_c)
             });
             let current_a = p_req / ocv;
-            let mut rates = self.p.derivative(&bs, current_a);
-            rates.soc = -chem / self.e_max_j;
+            let (v1_v, temp_c) = self.p.rc_and_thermal_rates(&bs, current_a);
+            let rates = BatteryState {
+                soc: -chem / self.e_max_j,
+                v1_v,
+                temp_c,
+            };
             OperatingPoint {
                 power_w: p_req,
                 current_a,

@@ -562,6 +562,13 @@ impl BatteryParams {
         let p_term = self.terminal_voltage(x, current_a) * current_a;
         let f = Self::one_way_factor(self.efficiency(p_term, x.temp_c), current_a);
         let soc = -current_a * f / (SECONDS_PER_HOUR * self.charge_capacity_ah());
+        let (v1_v, temp_c) = self.rc_and_thermal_rates(x, current_a);
+        BatteryState { soc, v1_v, temp_c }
+    }
+
+    /// `(dV₁/dt [V/s], dT/dt [K/s])` of [`derivative`](Self::derivative): the RC and thermal
+    /// parts, which need no efficiency lookup (0 without an RC branch / thermal model).
+    pub fn rc_and_thermal_rates(&self, x: &BatteryState, current_a: f64) -> (f64, f64) {
         let v1_v = self
             .rc
             .as_ref()
@@ -571,7 +578,7 @@ impl BatteryParams {
             (heat - (x.temp_c - th.ambient_c) / th.thermal_resistance_k_per_w)
                 / th.heat_capacity_j_per_k
         });
-        BatteryState { soc, v1_v, temp_c }
+        (v1_v, temp_c)
     }
 
     // ----- power limits -----

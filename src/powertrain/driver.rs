@@ -66,6 +66,8 @@
 //! The trace miss is `max |v_tgt(t) − v|` over the speed messages at `t ≤` the cycle end while
 //! not overridden ([`Driver::max_trace_miss_mps`], probe `trace_miss_mps`).
 
+use std::cell::Cell;
+
 use serde::{Deserialize, Serialize};
 
 use super::block::Block;
@@ -286,6 +288,9 @@ pub struct Driver {
     t_last: Time,
     /// The lookahead Δ \[ps\], ≥ 1.
     look_ticks: u64,
+    /// Segment cursor into the cycle for [`DriveCycle::speed_at_hinted`] (a lookup cache:
+    /// it never changes a result).
+    cursor: Cell<usize>,
     /// Whether the cycle-end internal event has happened.
     end_done: bool,
     /// Held inputs.
@@ -325,6 +330,7 @@ impl Driver {
         let vehicle = nominal_vehicle();
         Ok(Driver {
             look_ticks,
+            cursor: Cell::new(0),
             style: params.style,
             params,
             cycle,
@@ -395,7 +401,10 @@ impl Driver {
         if t > self.cycle_end_s {
             0.0
         } else {
-            self.cycle.speed_at(t)
+            let mut hint = self.cursor.get();
+            let v = self.cycle.speed_at_hinted(t, &mut hint);
+            self.cursor.set(hint);
+            v
         }
     }
 

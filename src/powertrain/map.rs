@@ -138,6 +138,36 @@ fn bracket(g: &[f64], x: f64) -> (usize, f64) {
     }
 }
 
+/// [`bracket`] starting from the segment `*hint` (then the next one) before searching, and
+/// leaving the segment found in `*hint`: O(1) for queries that move forward slowly, such as a
+/// drive cycle read at increasing times. Same result as `bracket`, bit for bit.
+fn bracket_hinted(g: &[f64], x: f64, hint: &mut usize) -> (usize, f64) {
+    let n = g.len();
+    if x <= g[0] || x >= g[n - 1] {
+        return bracket(g, x);
+    }
+    let h = *hint;
+    let i = if h + 1 < n && g[h] <= x && x < g[h + 1] {
+        h + 1
+    } else if h + 2 < n && g[h + 1] <= x && x < g[h + 2] {
+        h + 2
+    } else {
+        g.partition_point(|&gi| gi <= x)
+    };
+    *hint = i - 1;
+    (i - 1, (x - g[i - 1]) / (g[i] - g[i - 1]))
+}
+
+/// [`interp_clamped`] with a segment cursor ([`bracket_hinted`]); same result, bit for bit.
+pub(crate) fn interp_clamped_hinted(xs: &[f64], ys: &[f64], x: f64, hint: &mut usize) -> f64 {
+    debug_assert!(xs.len() >= 2 && xs.len() == ys.len());
+    if x.is_nan() {
+        return f64::NAN;
+    }
+    let (i, w) = bracket_hinted(xs, x, hint);
+    (1.0 - w) * ys[i] + w * ys[i + 1]
+}
+
 /// Linear interpolation of `(xs, ys)` at `x`, clamped at both ends; NaN for a NaN `x`.
 /// `xs` must be a valid grid and `ys.len() == xs.len()` (not checked in release builds).
 pub(crate) fn interp_clamped(xs: &[f64], ys: &[f64], x: f64) -> f64 {
@@ -603,5 +633,28 @@ mod tests {
             max_relative = EXACT
         );
         assert_eq!(motor.eval(-0.3), m["eff_at_zero_power"].as_f64().unwrap());
+    }
+
+    #[test]
+    fn hinted_interpolation_is_bit_identical_whatever_the_hint() {
+        let xs = [0.0, 1.0, 2.5, 3.0, 7.0, 7.5];
+        let ys = [0.0, 3.0, -1.0, 2.0, 2.5, 9.0];
+        for hint0 in 0..xs.len() {
+            let mut hint = hint0;
+            for k in 0..200 {
+                // Forward, backward and outside the grid.
+                let x = if k < 120 {
+                    -0.5 + 0.07 * k as f64
+                } else {
+                    9.0 - 0.11 * (k - 120) as f64
+                };
+                let a = interp_clamped(&xs, &ys, x);
+                let b = interp_clamped_hinted(&xs, &ys, x, &mut hint);
+                assert_eq!(a.to_bits(), b.to_bits(), "x = {x}, hint {hint0}");
+                assert!(hint < xs.len());
+            }
+        }
+        let mut hint = 3;
+        assert!(interp_clamped_hinted(&xs, &ys, f64::NAN, &mut hint).is_nan());
     }
 }
