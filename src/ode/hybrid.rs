@@ -130,6 +130,13 @@ pub trait ContinuousSystem<const N: usize, const G: usize>: 'static {
     /// reset `x` (a kick, say).
     fn on_input(&mut self, _t: f64, _x: &mut SVector<f64, N>, _bag: Bag<'_, Self::Msg>) {}
 
+    /// With [`HybridConfig::output_on_input`]: whether the input just applied calls for an
+    /// [`OutputReason::Input`] output (default true). Returning false when that output would
+    /// be empty saves the zero-time internal transition that carries it.
+    fn output_after_input(&self) -> bool {
+        true
+    }
+
     /// Handles the state event located at `t` \[s\] (`x` is the located state, just past the
     /// surface): reverse a velocity, switch a mode, … `fired[i]` tells which functions crossed.
     fn on_state_event(&mut self, _t: f64, _x: &mut SVector<f64, N>, _fired: &[bool; G]) {}
@@ -157,7 +164,8 @@ pub struct HybridConfig {
     /// Width of the final bracket around a located state event \[s\] (default
     /// [`DEFAULT_EVENT_TOLERANCE_S`] = 1e-9 s).
     pub event_tolerance_s: f64,
-    /// Emit an [`OutputReason::Input`] output at the instant of every input (default false).
+    /// Emit an [`OutputReason::Input`] output at the instant of every input (default false) for
+    /// which [`ContinuousSystem::output_after_input`] holds.
     pub output_on_input: bool,
     /// The look-ahead stops after at most `horizon_steps · h_max_s` (default 100), bounding the
     /// work discarded when an input arrives; reaching the horizon is a silent internal transition.
@@ -648,7 +656,7 @@ where
         // controller rejects a kept step that is too long for the new input.
         self.integrator.forget_derivative();
         self.stats.inputs += 1;
-        if self.config.output_on_input {
+        if self.config.output_on_input && self.sys.output_after_input() {
             self.pending.active = true;
             self.pending.input = true;
         }

@@ -449,6 +449,12 @@ impl ContinuousSystem<N, G> for BatterySystem {
             p > self.max_discharge_w(x, self.at_min) || -p > self.max_charge_w(x, self.at_max);
     }
 
+    /// Only a limited request is answered at once (with the limits, module docs); otherwise
+    /// the input output would be empty.
+    fn output_after_input(&self) -> bool {
+        self.limited
+    }
+
     fn on_state_event(&mut self, _t: f64, _x: &mut SVector<f64, N>, fired: &[bool; G]) {
         self.at_min |= fired[0];
         self.at_max |= fired[1];
@@ -809,6 +815,11 @@ mod tests {
         let unserved = r.block::<Battery>().unserved_j(t(5.0));
         assert!(rel(unserved, 11_000.0 * 1.75) < 1e-9);
         ledger_closes(&r, 5.0);
+        // One zero-time answer (at 0.5 s, limited); the ordinary input at 2.25 s costs none:
+        // internal transitions = samples at 0..=5 s (1 s period) + 1.
+        let samples = r.block::<Battery>().hybrid().stats().samples;
+        assert_eq!(samples, 6);
+        assert_eq!(r.sim.stats().internal_transitions, samples + 1);
     }
 
     #[test]
