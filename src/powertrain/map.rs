@@ -138,7 +138,7 @@ fn bracket(g: &[f64], x: f64) -> (usize, f64) {
     }
 }
 
-/// [`bracket`] starting from the segment `*hint` (then the next one) before searching, and
+/// [`bracket`] trying the segment `*hint`, the next and the previous one before searching, and
 /// leaving the segment found in `*hint`: O(1) for queries that move forward slowly, such as a
 /// drive cycle read at increasing times. Same result as `bracket`, bit for bit.
 fn bracket_hinted(g: &[f64], x: f64, hint: &mut usize) -> (usize, f64) {
@@ -151,6 +151,8 @@ fn bracket_hinted(g: &[f64], x: f64, hint: &mut usize) -> (usize, f64) {
         h + 1
     } else if h + 2 < n && g[h + 1] <= x && x < g[h + 2] {
         h + 2
+    } else if h >= 1 && h < n && g[h - 1] <= x && x < g[h] {
+        h
     } else {
         g.partition_point(|&gi| gi <= x)
     };
