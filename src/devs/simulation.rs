@@ -733,7 +733,7 @@ impl<M: Message> Simulation<M> {
                 self.models[mi].settle();
                 self.current = (m, "ta");
                 let ta = self.models[mi].ta();
-                self.place(t, m, ta)?;
+                self.place(t, m, ta, true)?;
                 if self.trace_on {
                     trace!(target: TRACE_TARGET, t = t.as_secs(), model = %self.tree.atomic_path(m), next = self.tn[mi].as_secs(), "settled");
                 }
@@ -766,40 +766,17 @@ impl<M: Message> Simulation<M> {
                 self.tn[mi] = t.checked_add(ta).unwrap_or(Time::INFINITY);
                 return Ok(());
             }
-            return self.place(t, m, ta);
+            return self.place(t, m, ta, true);
         }
-        let old = self.tn[mi];
-        let Some(next) = t.checked_add(ta) else {
-            return Err(RunError::TimeOverflow {
-                model: self.tree.atomic_path(m),
-                time: t,
-            });
-        };
-        self.tl[mi] = t;
-        self.tn[mi] = next;
-        let was_in_heap = in_heap_before && !old.is_infinite();
-        if next == t {
-            if was_in_heap {
-                self.heap.remove(m);
-            }
-            if self.now_time != t {
-                self.now_list.clear();
-                self.now_time = t;
-            }
-            self.now_list.push(m);
-        } else if next.is_infinite() {
-            if was_in_heap {
-                self.heap.remove(m);
-            }
-        } else {
-            self.heap.set(m, next);
-        }
-        Ok(())
+        let in_heap = in_heap_before && !self.tn[mi].is_infinite();
+        self.place(t, m, ta, in_heap)
     }
 
-    /// Schedules a settling model at `t + ta` whatever its heap entry: `set` inserts or
-    /// updates, `remove` is a no-op when absent.
-    fn place(&mut self, t: Time, m: u32, ta: Duration) -> Result<(), RunError> {
+    /// Sets `tl = t`, `tn = t + ta` and puts the model in the now list (`ta = 0`), the heap
+    /// (finite) or neither (∞). `in_heap`: it may have a heap entry to remove (`remove` is a
+    /// no-op when absent; `set` inserts or updates).
+    #[inline]
+    fn place(&mut self, t: Time, m: u32, ta: Duration, in_heap: bool) -> Result<(), RunError> {
         let mi = m as usize;
         let Some(next) = t.checked_add(ta) else {
             return Err(RunError::TimeOverflow {
@@ -810,14 +787,18 @@ impl<M: Message> Simulation<M> {
         self.tl[mi] = t;
         self.tn[mi] = next;
         if next == t {
-            self.heap.remove(m);
+            if in_heap {
+                self.heap.remove(m);
+            }
             if self.now_time != t {
                 self.now_list.clear();
                 self.now_time = t;
             }
             self.now_list.push(m);
         } else if next.is_infinite() {
-            self.heap.remove(m);
+            if in_heap {
+                self.heap.remove(m);
+            }
         } else {
             self.heap.set(m, next);
         }
