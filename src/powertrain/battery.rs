@@ -48,6 +48,7 @@ use super::battery_model::{BatteryError, BatteryParams, BatteryState};
 use super::block::Block;
 use super::ledger::Ledger;
 use super::memo::Memo;
+use super::param::{require, ParamError};
 use super::signal::{port, Msg, CURRENT_A, POWER_W, SOC, VOLTAGE_V};
 
 /// Number of states.
@@ -112,15 +113,8 @@ pub enum BatteryBlockError {
     #[error("battery.{0}")]
     Battery(#[from] BatteryError),
     /// A block-level parameter violates its requirement.
-    #[error("{field} = {value}: {requirement}")]
-    Invalid {
-        /// The field.
-        field: &'static str,
-        /// Its value.
-        value: f64,
-        /// What it must satisfy.
-        requirement: &'static str,
-    },
+    #[error(transparent)]
+    Invalid(#[from] ParamError),
     /// The hybrid model could not be built (e.g. invalid RK45 tolerances in `method`).
     #[error("method: {0}")]
     Hybrid(#[from] HybridError),
@@ -131,9 +125,10 @@ impl BatteryBlockError {
     pub fn field(&self) -> String {
         match self {
             BatteryBlockError::Battery(
-                BatteryError::Invalid { field, .. } | BatteryError::Table { field, .. },
+                BatteryError::Invalid(ParamError::Invalid { field, .. })
+                | BatteryError::Table { field, .. },
             ) => format!("battery.{field}"),
-            BatteryBlockError::Invalid { field, .. } => field.to_string(),
+            BatteryBlockError::Invalid(ParamError::Invalid { field, .. }) => field.to_string(),
             BatteryBlockError::Hybrid(_) => "method".into(),
         }
     }
@@ -144,36 +139,25 @@ impl BatteryBlockParams {
     pub fn validate(&self) -> Result<(), BatteryBlockError> {
         self.battery.validate()?;
         let b = &self.battery;
-        let check = |field, value: f64, ok: bool, requirement| {
-            if ok && value.is_finite() {
-                Ok(())
-            } else {
-                Err(BatteryBlockError::Invalid {
-                    field,
-                    value,
-                    requirement,
-                })
-            }
-        };
-        check(
+        require(
             "initial_soc",
             self.initial_soc,
             self.initial_soc >= b.soc_min && self.initial_soc <= b.soc_max,
             "must be in [battery.soc_min, battery.soc_max]",
         )?;
-        check(
+        require(
             "aux_w",
             self.aux_w,
             self.aux_w >= 0.0,
             "must be finite and ≥ 0",
         )?;
-        check(
+        require(
             "sample_period_s",
             self.sample_period_s,
             self.sample_period_s >= 1e-12,
             "must be finite and ≥ 1 ps",
         )?;
-        check(
+        require(
             "h_max_s",
             self.h_max_s,
             self.h_max_s >= 1e-12,
@@ -181,13 +165,13 @@ impl BatteryBlockParams {
         )?;
         if let Method::Rk45 { rtol, atol } = self.method {
             let ok = rtol >= 0.0 && atol >= 0.0 && (rtol > 0.0 || atol > 0.0);
-            check(
+            require(
                 "method.rtol",
                 rtol,
                 ok && atol.is_finite(),
                 "tolerances must be finite, ≥ 0 and not both 0",
             )?;
-            check(
+            require(
                 "method.atol",
                 atol,
                 ok,

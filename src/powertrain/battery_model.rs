@@ -35,6 +35,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::map::{MapError, Table1D, Table2D};
+use super::param::{non_negative, positive, require, ParamError};
 
 /// Seconds per hour [s/h]: converts A·h to coulombs and W·h to joules.
 pub const SECONDS_PER_HOUR: f64 = 3600.0;
@@ -48,15 +49,8 @@ pub const DEFAULT_TEMPERATURE_C: f64 = 22.0;
 #[non_exhaustive]
 pub enum BatteryError {
     /// A scalar parameter violates its requirement.
-    #[error("{field} = {value}: {requirement}")]
-    Invalid {
-        /// The parameter's field path.
-        field: &'static str,
-        /// Its value.
-        value: f64,
-        /// What it must satisfy.
-        requirement: &'static str,
-    },
+    #[error(transparent)]
+    Invalid(#[from] ParamError),
     /// A table parameter is invalid.
     #[error("{field}: {source}")]
     Table {
@@ -65,31 +59,6 @@ pub enum BatteryError {
         /// What is wrong with the table.
         source: MapError,
     },
-}
-
-fn require(
-    field: &'static str,
-    value: f64,
-    ok: bool,
-    requirement: &'static str,
-) -> Result<(), BatteryError> {
-    if ok && value.is_finite() {
-        Ok(())
-    } else {
-        Err(BatteryError::Invalid {
-            field,
-            value,
-            requirement,
-        })
-    }
-}
-
-fn positive(field: &'static str, v: f64) -> Result<(), BatteryError> {
-    require(field, v, v > 0.0, "must be finite and > 0")
-}
-
-fn non_negative(field: &'static str, v: f64) -> Result<(), BatteryError> {
-    require(field, v, v >= 0.0, "must be finite and ≥ 0")
 }
 
 /// The battery's capacity.
@@ -989,7 +958,8 @@ mod tests {
             b.validate().unwrap_err()
         };
         let field = |e: BatteryError| match e {
-            BatteryError::Invalid { field, .. } | BatteryError::Table { field, .. } => field,
+            BatteryError::Invalid(ParamError::Invalid { field, .. })
+            | BatteryError::Table { field, .. } => field,
         };
         assert_eq!(field(bad(|b| b.r0_ohm = -1.0)), "r0_ohm");
         assert_eq!(field(bad(|b| b.soc_max = 0.05)), "soc_max");

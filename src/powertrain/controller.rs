@@ -60,54 +60,9 @@ use super::memo::Memo;
 use super::signal::{port, Msg, FLAG, POWER_W, SOC, SPEED_MPS};
 
 /// An invalid controller parameter; `field` is the RON field path (`strategy.soc_low`).
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum ControllerError {
-    /// A parameter violates its requirement.
-    #[error("{field} = {value}: {requirement}")]
-    Invalid {
-        /// The parameter's field path.
-        field: &'static str,
-        /// Its value.
-        value: f64,
-        /// What it must satisfy.
-        requirement: &'static str,
-    },
-}
+pub type ControllerError = super::param::ParamError;
 
-fn require(
-    field: &'static str,
-    value: f64,
-    ok: bool,
-    requirement: &'static str,
-) -> Result<(), ControllerError> {
-    if ok && !value.is_nan() {
-        Ok(())
-    } else {
-        Err(ControllerError::Invalid {
-            field,
-            value,
-            requirement,
-        })
-    }
-}
-
-fn non_negative(field: &'static str, v: f64) -> Result<(), ControllerError> {
-    require(
-        field,
-        v,
-        v.is_finite() && v >= 0.0,
-        "must be finite and ≥ 0",
-    )
-}
-
-fn fraction(field: &'static str, v: f64) -> Result<(), ControllerError> {
-    require(field, v, (0.0..=1.0).contains(&v), "must be in [0, 1]")
-}
-
-fn efficiency(field: &'static str, v: f64) -> Result<(), ControllerError> {
-    require(field, v, v > 0.0 && v <= 1.0, "must be in (0, 1]")
-}
+use super::param::{efficiency, fraction, non_negative, require};
 
 fn default_regen_min_speed() -> f64 {
     0.5

@@ -104,38 +104,10 @@ pub const ECO_ACCEL_CAP_MPS2: f64 = 1.5;
 /// Mass of the nominal vehicle used until [`Driver::set_vehicle`] \[kg\].
 pub const NOMINAL_MASS_KG: f64 = 1500.0;
 
-/// An invalid Driver parameter.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum DriverError {
-    /// A parameter violates its requirement; `field` is the RON field path.
-    #[error("{field} = {value}: {requirement}")]
-    Invalid {
-        /// The parameter's field path.
-        field: &'static str,
-        /// Its value.
-        value: f64,
-        /// What it must satisfy.
-        requirement: &'static str,
-    },
-}
+/// An invalid Driver parameter (the field is its RON path).
+pub type DriverError = super::param::ParamError;
 
-fn require(
-    field: &'static str,
-    value: f64,
-    ok: bool,
-    requirement: &'static str,
-) -> Result<(), DriverError> {
-    if ok && value.is_finite() {
-        Ok(())
-    } else {
-        Err(DriverError::Invalid {
-            field,
-            value,
-            requirement,
-        })
-    }
-}
+use super::param::require;
 
 fn default_kp() -> f64 {
     1.0

@@ -45,6 +45,11 @@ pub(crate) fn non_negative(field: &'static str, v: f64) -> Result<(), ParamError
     require(field, v, v >= 0.0, "must be finite and ≥ 0")
 }
 
+/// A fraction in [0, 1].
+pub(crate) fn fraction(field: &'static str, v: f64) -> Result<(), ParamError> {
+    require(field, v, (0.0..=1.0).contains(&v), "must be in [0, 1]")
+}
+
 /// An efficiency in (0, 1].
 pub(crate) fn efficiency(field: &'static str, v: f64) -> Result<(), ParamError> {
     require(field, v, v > 0.0 && v <= 1.0, "must be in (0, 1]")

@@ -95,6 +95,7 @@ use serde::{Deserialize, Serialize};
 
 use super::block::Block;
 use super::ledger::Ledger;
+use super::param::{self, ParamError};
 use super::road_load::{grade_angle, RoadLoad, RoadLoadError};
 use super::signal::{port, Msg, GRADE, POSITION_M, POWER_W, SPEED_MPS};
 use crate::devs::{Bag, InPort, OutPort, Outbox, PortDecl, Time};
@@ -169,15 +170,8 @@ static OUTPUTS: [PortDecl; 2] = [port("speed_mps", SPEED_MPS), port("position_m"
 #[non_exhaustive]
 pub enum WheelsError {
     /// A parameter violates its requirement; `field` is the RON field path.
-    #[error("{field} = {value}: {requirement}")]
-    Invalid {
-        /// The parameter's field path.
-        field: &'static str,
-        /// Its value.
-        value: f64,
-        /// What it must satisfy.
-        requirement: &'static str,
-    },
+    #[error(transparent)]
+    Invalid(ParamError),
     /// An invalid `road_load` parameter.
     #[error("road_load.{0}")]
     RoadLoad(#[from] RoadLoadError),
@@ -186,21 +180,14 @@ pub enum WheelsError {
     Hybrid(#[from] HybridError),
 }
 
+/// [`param::require`] for the Wheels' own fields.
 fn require(
     field: &'static str,
     value: f64,
     ok: bool,
     requirement: &'static str,
 ) -> Result<(), WheelsError> {
-    if ok && value.is_finite() {
-        Ok(())
-    } else {
-        Err(WheelsError::Invalid {
-            field,
-            value,
-            requirement,
-        })
-    }
+    param::require(field, value, ok, requirement).map_err(WheelsError::Invalid)
 }
 
 fn default_one() -> f64 {
