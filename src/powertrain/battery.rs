@@ -236,6 +236,8 @@ pub struct BatterySystem {
     p: BatteryParams,
     bucket: bool,
     e_max_j: f64,
+    /// Charge capacity \[Ah\] (`BatteryParams::charge_capacity_ah`, computed once).
+    q_ah: f64,
     load_w: f64,
     source_w: f64,
     aux_w: f64,
@@ -302,7 +304,7 @@ impl BatterySystem {
             }
         } else {
             let current_a = self.p.terminal_current(&bs, p_req).current_a();
-            let pb = self.p.power_balance(&bs, current_a);
+            let (pb, rates) = self.p.balance_and_rates(&bs, current_a, self.q_ah);
             OperatingPoint {
                 power_w: pb.terminal_w,
                 current_a,
@@ -310,7 +312,7 @@ impl BatterySystem {
                 chemical_w: pb.chemical_w,
                 loss_w: pb.efficiency_loss_w + pb.r0_loss_w + pb.rc_loss_w,
                 rc_storage_w: pb.rc_storage_rate_w,
-                rates: self.p.derivative(&bs, current_a),
+                rates,
             }
         }
     }
@@ -485,6 +487,7 @@ impl Battery {
         let sys = BatterySystem {
             bucket: b.r0_ohm == 0.0 && b.rc.is_none(),
             e_max_j: b.energy_capacity_j(),
+            q_ah: b.charge_capacity_ah(),
             load_w: 0.0,
             source_w: 0.0,
             aux_w: params.aux_w,

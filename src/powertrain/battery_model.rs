@@ -528,11 +528,24 @@ impl BatteryParams {
     /// * `dV₁/dt = −V₁/(R₁C₁) + I/C₁` (0 without an RC branch);
     /// * `C_th·dT/dt = I²R₀ + V₁²/R₁ − (T − T_amb)/R_th` (0 without a thermal model).
     pub fn derivative(&self, x: &BatteryState, current_a: f64) -> BatteryState {
-        let p_term = self.terminal_voltage(x, current_a) * current_a;
-        let f = Self::one_way_factor(self.efficiency(p_term, x.temp_c), current_a);
-        let soc = -current_a * f / (SECONDS_PER_HOUR * self.charge_capacity_ah());
+        self.balance_and_rates(x, current_a, self.charge_capacity_ah())
+            .1
+    }
+
+    /// [`power_balance`](Self::power_balance) and [`derivative`](Self::derivative) at once,
+    /// with the charge capacity `q_ah` \[Ah\] given (for an energy capacity it integrates the
+    /// OCV table: compute it once, not per derivative evaluation). One OCV and one efficiency
+    /// lookup for both; the same values, bit for bit.
+    pub fn balance_and_rates(
+        &self,
+        x: &BatteryState,
+        current_a: f64,
+        q_ah: f64,
+    ) -> (PowerBalance, BatteryState) {
+        let (pb, f) = self.balance_and_factor(x, current_a);
+        let soc = -current_a * f / (SECONDS_PER_HOUR * q_ah);
         let (v1_v, temp_c) = self.rc_and_thermal_rates(x, current_a);
-        BatteryState { soc, v1_v, temp_c }
+        (pb, BatteryState { soc, v1_v, temp_c })
     }
 
     /// `(dV₁/dt [V/s], dT/dt [K/s])` of [`derivative`](Self::derivative): the RC and thermal
@@ -601,8 +614,14 @@ impl BatteryParams {
     /// The instantaneous power balance at state `x` and current `current_a` \[A\]; its terms
     /// sum exactly (to rounding), so an energy ledger can integrate them.
     pub fn power_balance(&self, x: &BatteryState, current_a: f64) -> PowerBalance {
+        self.balance_and_factor(x, current_a).0
+    }
+
+    /// The power balance and the one-way factor `f` it used.
+    fn balance_and_factor(&self, x: &BatteryState, current_a: f64) -> (PowerBalance, f64) {
         let ocv = self.ocv.eval(x.soc);
-        let terminal_w = self.terminal_voltage(x, current_a) * current_a;
+        // = terminal_voltage(x, I)·I, with the OCV looked up once.
+        let terminal_w = (ocv - x.v1_v - current_a * self.r0_ohm) * current_a;
         let f = Self::one_way_factor(self.efficiency(terminal_w, x.temp_c), current_a);
         let rc_loss_w = self.rc_loss_w(x.v1_v);
         let rc_storage_rate_w = if self.rc.is_some() {
@@ -610,14 +629,15 @@ impl BatteryParams {
         } else {
             0.0
         };
-        PowerBalance {
+        let pb = PowerBalance {
             chemical_w: ocv * current_a * f,
             terminal_w,
             efficiency_loss_w: ocv * current_a * (f - 1.0),
             r0_loss_w: self.r0_loss_w(current_a),
             rc_loss_w,
             rc_storage_rate_w,
-        }
+        };
+        (pb, f)
     }
 }
 
