@@ -203,7 +203,7 @@ pub enum RunError {
     ModelPanicked {
         /// Path of the model.
         model: String,
-        /// `lambda`, `delta_int`, `delta_ext`, `delta_con` or `ta`.
+        /// `lambda`, `delta_int`, `delta_ext`, `delta_con`, `ta` or `settle`.
         phase: &'static str,
         /// Time of the step.
         time: Time,

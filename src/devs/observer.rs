@@ -63,8 +63,13 @@ pub trait Observer<M>: AsAny {
     fn on_step(&mut self, _t: Time, _imminent: &[u32]) {}
     /// A message was delivered (called before the receiving transition runs).
     fn on_message(&mut self, _t: Time, _from: Sender, _to: Receiver, _msg: &M) {}
-    /// `model` ran `kind` at `t`; its next internal event is at `next`.
+    /// `model` ran `kind` at `t`; its next internal event is at `next` (for a model that
+    /// [`settles`](crate::devs::Atomic::settles), provisional until
+    /// [`on_settle`](Self::on_settle)).
     fn on_transition(&mut self, _t: Time, _model: ModelId, _kind: Transition, _next: Time) {}
+    /// A settling `model` settled at the end of instant `t`; its next internal event is at
+    /// `next`.
+    fn on_settle(&mut self, _t: Time, _model: ModelId, _next: Time) {}
 }
 
 /// Handle of a registered observer.

@@ -722,12 +722,17 @@ impl<M: Message> Simulation<M> {
         self.touched = touched;
         self.imminent = imminent;
 
-        // End of the instant: settle the models that asked for it, then schedule them.
+        // End of the instant: settle the models that asked for it, in index order, and schedule
+        // them. A model that lands back at this instant (settled `ta` = 0) continues the instant:
+        // the rest stay unsettled until it is over again, so that each settles after the last
+        // transition of anyone at the instant.
         if !self.settle_list.is_empty() && self.next_time() != t {
-            let mut list = std::mem::take(&mut self.settle_list);
-            list.sort_unstable();
-            for &m in &list {
+            self.settle_list.sort_unstable();
+            let mut done = 0;
+            while done < self.settle_list.len() {
+                let m = self.settle_list[done];
                 let mi = m as usize;
+                done += 1;
                 self.unsettled[mi] = false;
                 self.current = (m, "settle");
                 self.models[mi].settle();
@@ -737,9 +742,14 @@ impl<M: Message> Simulation<M> {
                 if self.trace_on {
                     trace!(target: TRACE_TARGET, t = t.as_secs(), model = %self.tree.atomic_path(m), next = self.tn[mi].as_secs(), "settled");
                 }
+                for o in &mut self.observers {
+                    o.on_settle(t, ModelId(m), self.tn[mi]);
+                }
+                if self.tn[mi] == t {
+                    break;
+                }
             }
-            list.clear();
-            self.settle_list = list;
+            self.settle_list.drain(..done);
         }
         Ok(())
     }

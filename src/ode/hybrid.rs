@@ -209,7 +209,7 @@ pub enum HybridError {
 /// Counters of a [`Hybrid`] model.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct HybridStats {
-    /// Look-ahead integrations (one after every transition that changes the state or input).
+    /// Look-ahead integrations (at most one per instant at which the model made a transition).
     pub look_aheads: u64,
     /// State events handled.
     pub state_events: u64,
@@ -736,8 +736,9 @@ where
         self.defer_look_ahead();
     }
 
+    /// A passive model (no sampling, no zero crossings) has nothing to integrate ahead.
     fn settles(&self) -> bool {
-        true
+        !self.horizon.is_infinite()
     }
 
     fn settle(&mut self) {

@@ -1,6 +1,9 @@
 //! `Atomic::settle`: the end-of-instant hook (docs/ARCHITECTURE.md, "Settling models").
 
-use evdevs::devs::{Atomic, Bag, Coupled, Duration, OutPort, Outbox, PortDecl, Simulation, Time};
+use evdevs::devs::{
+    Atomic, Bag, Coupled, Duration, ModelId, Observer, OutPort, Outbox, PortDecl, Simulation, Time,
+    Transition,
+};
 
 use crate::support::{dur, model_at, secs, Scripted, Server};
 
@@ -140,4 +143,75 @@ fn a_zero_settled_ta_fires_at_the_same_instant_and_settles_again() {
     let lazy = model_at::<Lazy, _>(&sim, "top.lazy");
     assert_eq!(lazy.settles.len(), 3, "one more settle, at t = 2 only");
     assert_eq!(lazy.settles[2], (secs(2.0), 2));
+}
+
+/// `gen` fires at 1 s into `a` and `b`; `a` (lower index) settles to an immediate internal
+/// event whose output goes to `b`.
+fn chained() -> Simulation<u32> {
+    let mut top = Coupled::new("top");
+    top.add_atomic(
+        "gen",
+        Scripted::new().output("out").fire(dur(1.0), vec![(0, 7)]),
+    );
+    top.add_atomic("a", Lazy::new(vec![Duration::ZERO], Duration::INFINITY));
+    top.add_atomic("b", Lazy::new(vec![], Duration::INFINITY));
+    top.connect("gen.out", "a.in")
+        .connect("gen.out", "b.in")
+        .connect("a.out", "b.in");
+    Simulation::new(top).unwrap()
+}
+
+#[test]
+fn a_model_restarting_the_instant_defers_the_others_settle() {
+    let mut sim = chained();
+    sim.run_until(secs(2.0)).unwrap();
+    let a = model_at::<Lazy, _>(&sim, "top.a");
+    assert_eq!(a.settles, vec![(secs(1.0), 1), (secs(1.0), 0)]);
+    // `b` settles once, after `a`'s reply: both its messages seen.
+    let b = model_at::<Lazy, _>(&sim, "top.b");
+    assert_eq!(b.settles, vec![(secs(1.0), 2)]);
+}
+
+/// Records `on_settle` and the `next` of `on_transition`.
+#[derive(Default)]
+struct Settles {
+    settled: Vec<(Time, ModelId, Time)>,
+    transitions: Vec<(Time, ModelId, Time)>,
+}
+
+impl Observer<u32> for Settles {
+    fn on_transition(&mut self, t: Time, m: ModelId, _k: Transition, next: Time) {
+        self.transitions.push((t, m, next));
+    }
+    fn on_settle(&mut self, t: Time, m: ModelId, next: Time) {
+        self.settled.push((t, m, next));
+    }
+}
+
+#[test]
+fn observers_hear_the_settled_next_event_time() {
+    let mut sim = rig(Lazy::new(vec![], dur(0.25)));
+    let id = sim.add_observer(Settles::default());
+    sim.run_until(secs(1.6)).unwrap();
+    let lazy = crate::support::id_of(&sim, "top.lazy");
+    let obs = sim.observer::<Settles>(id).unwrap();
+    let settled: Vec<(Time, Time)> = obs
+        .settled
+        .iter()
+        .filter(|s| s.1 == lazy)
+        .map(|s| (s.0, s.2))
+        .collect();
+    assert_eq!(
+        settled,
+        vec![
+            (secs(1.0), secs(1.25)),
+            (secs(1.25), secs(1.5)),
+            (secs(1.5), secs(1.75))
+        ]
+    );
+    // The transition hook saw the provisional 1000 s; the settled time is what fired.
+    assert!(obs
+        .transitions
+        .iter()
+        .any(|&(t, m, next)| m == lazy && t == secs(1.0) && next == secs(1001.0)));
 }
