@@ -107,7 +107,7 @@ pub fn bench(
         let t0 = Instant::now();
         let mut model = topology::build(parsed, topology, &load)?;
         let t1 = Instant::now();
-        let result = run::run(&mut model, None, &opts)?;
+        let result = run::run(&mut model, &opts)?;
         let t2 = Instant::now();
         std::hint::black_box(&result);
         events = result.summary.events;

@@ -160,34 +160,20 @@ fn run_cmd(a: RunArgs, trace_tmp: Option<tempfile::NamedTempFile>) -> Result<()>
     {
         report::check_writable(p)?;
     }
-    if !(a.sample.is_finite() && a.sample > 0.0) {
-        bail!(
-            "--sample must be a positive number of seconds, got {}",
-            a.sample
-        );
-    }
-    if let Some(u) = a.until {
-        if !(u.is_finite() && u >= 0.0) {
-            bail!("--until must be a non-negative number of seconds, got {u}");
-        }
-    }
     let cycle = a
         .cycle
         .as_deref()
         .map(|c| resolve_cycle(c, &a.topology))
         .transpose()?;
     let events = a.events.as_deref().map(EventScript::load).transpose()?;
-    let opts = LoadOptions {
-        cycle,
-        events: events.clone(),
-    };
+    let opts = LoadOptions { cycle, events };
     let mut model = topology::load(&a.topology, &opts)?;
     let run_opts = RunOptions {
         until_s: a.until,
         sample_s: a.sample,
         progress: true,
     };
-    let res = runner::run(&mut model, events.as_ref(), &run_opts)
+    let res = runner::run(&mut model, &run_opts)
         .with_context(|| format!("running {}", a.topology.display()))?;
     if let Some(p) = &a.out {
         res.series.write_csv_file(p)?;

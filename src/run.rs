@@ -6,7 +6,7 @@ use std::time::Instant;
 use crate::devs::{RunError, Time, TimeError};
 use crate::powertrain::Ledger;
 use crate::report::{Series, Summary, SummaryInputs};
-use crate::topology::{EventScript, Model};
+use crate::topology::Model;
 
 /// How to run a model.
 #[derive(Clone, Debug)]
@@ -37,13 +37,16 @@ pub enum RunFailure {
     #[error("nothing says when to stop: give a drive cycle (--cycle) or --until SECONDS")]
     NoEnd,
     /// A bad time (negative, NaN, beyond the horizon).
-    #[error("{what}: {source}")]
+    #[error("{what}: {error}")]
     Time {
         /// Which option.
         what: &'static str,
         /// Why.
-        source: TimeError,
+        error: TimeError,
     },
+    /// The sample period is not a positive number of seconds of at least 1 ps.
+    #[error("--sample: {0} s is not a positive number of seconds (at least 1e-12)")]
+    Sample(f64),
     /// The simulation failed.
     #[error(transparent)]
     Sim(#[from] RunError),
@@ -79,34 +82,25 @@ fn probe_value(probes: &[(&'static str, f64)], name: &str) -> Option<f64> {
     probes.iter().find(|(n, _)| *n == name).map(|(_, v)| *v)
 }
 
-/// Run `model` to the end of its cycle (or `opts.until_s`), with `events` injected.
-pub fn run(
-    model: &mut Model,
-    events: Option<&EventScript>,
-    opts: &RunOptions,
-) -> Result<RunResult, RunFailure> {
+/// Run `model` to the end of its cycle (or `opts.until_s`), with the timed events of the
+/// script it was built with ([`Model::events`]) injected.
+pub fn run(model: &mut Model, opts: &RunOptions) -> Result<RunResult, RunFailure> {
     let wall = Instant::now();
     let end_s = match (opts.until_s, &model.cycle) {
         (Some(u), _) => u,
         (None, Some(c)) => c.duration_s(),
         (None, None) => return Err(RunFailure::NoEnd),
     };
-    let t_end = Time::from_secs(end_s).map_err(|source| RunFailure::Time {
+    let t_end = Time::from_secs(end_s).map_err(|error| RunFailure::Time {
         what: "--until",
-        source,
+        error,
     })?;
-    if !(opts.sample_s.is_finite() && opts.sample_s > 0.0) {
-        return Err(RunFailure::Time {
-            what: "--sample",
-            source: TimeError::Negative(opts.sample_s),
-        });
-    }
-    let dt =
-        crate::devs::Duration::from_secs(opts.sample_s).map_err(|source| RunFailure::Time {
-            what: "--sample",
-            source,
-        })?;
-    if let Some(script) = events {
+    // A period that rounds to 0 ps would never advance the clock.
+    let dt = crate::devs::Duration::from_secs(opts.sample_s)
+        .ok()
+        .filter(|d| d.ticks() > 0)
+        .ok_or(RunFailure::Sample(opts.sample_s))?;
+    if let Some(script) = &model.events {
         for (t, port, msg) in script.timed() {
             model.sim.inject_named(t, &port, msg)?;
         }
@@ -176,6 +170,7 @@ pub fn run(
     if let Some(b) = bar {
         b.finish_and_clear();
     }
+    model.sim.log_counters();
 
     let mut ledger = Ledger::default();
     let mut distance_m = 0.0;

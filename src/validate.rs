@@ -492,7 +492,7 @@ fn run_once(
             events: None,
         },
     )?;
-    run(&mut m, None, &RunOptions::default()).map_err(|source| ValidateError::Run {
+    run(&mut m, &RunOptions::default()).map_err(|source| ValidateError::Run {
         model: model.to_string(),
         cycle: cycle.name().to_string(),
         source,

@@ -158,7 +158,18 @@ fn malformed_inputs_fail_cleanly_with_a_precise_message() {
     let negative_mass = bolt.replacen("mass_kg: 1626.129", "mass_kg: -1626.129", 1);
     let nan_mass = bolt.replacen("mass_kg: 1626.129", "mass_kg: NaN", 1);
     let unknown_field = bolt.replacen("mass_kg: 1626.129", "mass_kg: 1626.129, colour: 3.0", 1);
+    let bolt_path = repo("models/bev_bolt.ron").display().to_string();
     let cases: Vec<(&str, Vec<String>, &[&str])> = vec![
+        (
+            // Rounds to 0 ps: used to loop forever.
+            "sample period below 1 ps",
+            [
+                "run", &bolt_path, "--cycle", "udds", "--until", "1", "--sample", "1e-13",
+            ]
+            .map(String::from)
+            .to_vec(),
+            &["--sample", "0.0000000000001", "positive"],
+        ),
         (
             "missing topology",
             vec!["run".into(), d.join("nope.ron").display().to_string()],

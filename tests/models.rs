@@ -88,16 +88,12 @@ fn bundled_topologies() -> Vec<PathBuf> {
 fn balance(file: &Path, cycle: &str, events: Option<EventScript>) -> (f64, f64) {
     let opts = LoadOptions {
         cycle: Some(DriveCycle::bundled(cycle).expect("bundled cycle")),
-        events: events.clone(),
+        events,
     };
     let mut model =
         topology::load(file, &opts).unwrap_or_else(|e| panic!("{} loads: {e}", file.display()));
-    let r = evdevs::run::run(
-        &mut model,
-        events.as_ref(),
-        &evdevs::run::RunOptions::default(),
-    )
-    .unwrap_or_else(|e| panic!("{} runs {cycle}: {e}", file.display()));
+    let r = evdevs::run::run(&mut model, &evdevs::run::RunOptions::default())
+        .unwrap_or_else(|e| panic!("{} runs {cycle}: {e}", file.display()));
     (r.summary.energy_balance_rel_error, r.ledger.regen_shortfall)
 }
 
@@ -225,4 +221,32 @@ fn a_context_source_with_invalid_parameters_is_reported_against_itself() {
         }
         other => panic!("expected Invalid, got {other}"),
     }
+}
+
+#[test]
+fn an_event_script_given_to_load_alone_drives_the_run() {
+    // The script is given once, when loading: its timed pedal events must act in the run.
+    let bolt = models_dir().join("bev_bolt.ron");
+    let pedal = script(
+        r#"Events([(at: Time(10.0), target: "driver.pedal", value: Value(1.0)),
+                   (at: Time(30.0), target: "driver.pedal", value: Release)])"#,
+    );
+    let distance = |events: Option<EventScript>| {
+        let opts = LoadOptions {
+            cycle: Some(DriveCycle::bundled("udds").expect("bundled cycle")),
+            events,
+        };
+        let mut model = topology::load(&bolt, &opts).expect("loads");
+        let o = evdevs::run::RunOptions {
+            until_s: Some(30.0),
+            ..Default::default()
+        };
+        evdevs::run::run(&mut model, &o)
+            .expect("runs")
+            .summary
+            .distance_km
+    };
+    let (with, without) = (distance(Some(pedal)), distance(None));
+    // 20 s of full pedal covers far more than the cycle's first 30 s.
+    assert!(with > 2.0 * without, "{with} km vs {without} km");
 }

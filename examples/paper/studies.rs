@@ -525,7 +525,6 @@ pub fn fig2_run(file: &str, patch: &dyn Fn(String) -> String, until_s: f64) -> (
     let mut model = load_model(file, patch);
     let r = run(
         &mut model,
-        None,
         &RunOptions {
             until_s: Some(until_s),
             sample_s: 0.5,

@@ -393,14 +393,16 @@ impl<M: Message> Simulation<M> {
         if !t_end.is_infinite() && t_end > self.time {
             self.time = t_end;
         }
-        self.debug_counters();
         Ok(())
     }
-    /// Run until nothing is scheduled.
+    /// Run until nothing is scheduled, then [`log_counters`](Self::log_counters).
     pub fn run(&mut self) -> Result<(), RunError> {
-        self.run_until(Time::INFINITY)
+        self.run_until(Time::INFINITY)?;
+        self.log_counters();
+        Ok(())
     }
-    /// Run steps while `pred` holds (checked before each step) and something is scheduled.
+    /// Run steps while `pred` holds (checked before each step) and something is scheduled,
+    /// then [`log_counters`](Self::log_counters).
     pub fn run_while(&mut self, mut pred: impl FnMut(&Self) -> bool) -> Result<(), RunError> {
         if self.poisoned {
             return Err(RunError::Poisoned);
@@ -410,11 +412,14 @@ impl<M: Message> Simulation<M> {
                 break;
             }
         }
-        self.debug_counters();
+        self.log_counters();
         Ok(())
     }
 
-    fn debug_counters(&self) {
+    /// Emits the run's counters ([`Stats`]) as one DEBUG event under [`TRACE_TARGET`]. `run` and
+    /// `run_while` do it when they return; a caller stepping with `run_until` (a recorder
+    /// advancing sample by sample) calls it once at the end.
+    pub fn log_counters(&self) {
         let s = &self.stats;
         debug!(target: TRACE_TARGET, t = %self.time, steps = s.steps, internal = s.internal_transitions,
             external = s.external_transitions, confluent = s.confluent_transitions,

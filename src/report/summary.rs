@@ -47,9 +47,9 @@ pub struct SummaryInputs {
     pub soc_final: Option<f64>,
     /// Largest |target − actual| speed over the run \[m/s\].
     pub max_trace_miss_mps: f64,
-    /// DEVS events processed (transitions).
+    /// Messages delivered by the DEVS kernel.
     pub events: u64,
-    /// ODE steps taken, over all blocks.
+    /// Kernel steps (event instants, each zero-time step counted).
     pub steps: u64,
     /// Wall-clock time of the simulation \[s\].
     pub wall_s: f64,
@@ -97,9 +97,9 @@ pub struct Summary {
     pub energy_sinks_kwh: f64,
     /// Every ledger entry \[kWh\], keyed by the [`Ledger`] field name.
     pub energy_kwh: BTreeMap<String, f64>,
-    /// DEVS events processed.
+    /// Messages delivered by the DEVS kernel.
     pub events: u64,
-    /// ODE steps taken.
+    /// Kernel steps (event instants, each zero-time step counted).
     pub steps: u64,
     /// Wall-clock time of the simulation \[s\].
     pub wall_s: f64,
@@ -283,8 +283,8 @@ impl Summary {
             format!("{:.3e}", self.energy_balance_rel_error),
             "-",
         );
-        row(&mut out, "events", self.events.to_string(), "-");
-        row(&mut out, "ODE steps", self.steps.to_string(), "-");
+        row(&mut out, "messages", self.events.to_string(), "-");
+        row(&mut out, "kernel steps", self.steps.to_string(), "-");
         row(&mut out, "wall time", f(self.wall_s, 3), "s");
         out
     }

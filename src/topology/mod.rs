@@ -169,6 +169,9 @@ pub struct Model {
     pub name: String,
     /// The drive cycle given to the Driver, if any.
     pub cycle: Option<DriveCycle>,
+    /// The event script the model was built for ([`LoadOptions::events`]): its timed events are
+    /// injected by [`run::run`](crate::run::run), its distance events live in the model.
+    pub events: Option<EventScript>,
     /// Fuel volumetric energy density used for litres \[J/L\].
     pub fuel_energy_density_j_per_l: f64,
 }
@@ -252,6 +255,7 @@ pub fn build(
         path: path.to_path_buf(),
         name,
         cycle: opts.cycle.clone(),
+        events: opts.events.clone(),
         fuel_energy_density_j_per_l: b
             .fuel_density
             .unwrap_or(crate::powertrain::fuel_tank::DEFAULT_FUEL_ENERGY_DENSITY_J_PER_L),
