@@ -4,38 +4,18 @@
 //! generator); ← `elec_w` (power_w, electrical power fed to the bus): `P_elec = η·P_shaft` for
 //! `P_shaft ≥ 0` (and `P_shaft/η` for a negative shaft power, motoring the engine:
 //! [`Converter::output_for_input`]). Books `generator_loss = ∫(P_shaft − P_elec) dt` (≥ 0).
-//! Timing as the [`Inverter`](super::inverter).
-
-use serde::{Deserialize, Serialize};
+//! Timing as the [`Inverter`](super::inverter) (both are a [`Conversion`]).
 
 use crate::devs::{Atomic, Bag, Duration, InPort, OutPort, Outbox, PortDecl, Time};
 
 use super::block::Block;
-use super::held::HeldFlows;
+use super::held::Conversion;
 use super::ledger::Ledger;
 use super::machine::{Converter, MachineError};
 use super::signal::{port, Msg, POWER_W};
 
-/// Generator parameters. RON: `(efficiency: 0.93)`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct GeneratorParams {
-    /// Efficiency η [-] in (0, 1].
-    pub efficiency: f64,
-}
-
-impl GeneratorParams {
-    /// Checks `efficiency ∈ (0, 1]` (error names the field `efficiency`).
-    pub fn validate(&self) -> Result<(), MachineError> {
-        self.converter().validate()
-    }
-    /// The equivalent [`Converter`].
-    pub fn converter(&self) -> Converter {
-        Converter {
-            efficiency: self.efficiency,
-        }
-    }
-}
+/// Generator parameters, a [`Converter`]. RON: `(efficiency: 0.93)`.
+pub type GeneratorParams = Converter;
 
 /// Input `shaft_w`.
 pub const SHAFT_W: InPort = InPort(0);
@@ -48,10 +28,8 @@ static OUTPUTS: [PortDecl; 1] = [port("elec_w", POWER_W)];
 #[derive(Clone, Debug)]
 pub struct Generator {
     conv: Converter,
-    /// `[shaft, electrical]` powers held and energies booked.
-    flows: HeldFlows<2>,
-    /// Last electrical power emitted [W] (receivers start from 0).
-    emitted_elec_w: f64,
+    /// Input: shaft power; output: electrical power.
+    core: Conversion,
 }
 
 impl Generator {
@@ -59,23 +37,21 @@ impl Generator {
     pub fn new(params: GeneratorParams) -> Result<Generator, MachineError> {
         params.validate()?;
         Ok(Generator {
-            conv: params.converter(),
-            flows: HeldFlows::default(),
-            emitted_elec_w: 0.0,
+            conv: params,
+            core: Conversion::default(),
         })
     }
     /// Held shaft power \[W\].
     pub fn shaft_w(&self) -> f64 {
-        self.flows.power_w()[0]
+        self.core.input_w()
     }
     /// Electrical output \[W\].
     pub fn elec_w(&self) -> f64 {
-        self.flows.power_w()[1]
+        self.core.output_w()
     }
     /// `(shaft energy, electrical energy)` up to `t` \[J\].
     pub fn energies_j(&self, t: Time) -> (f64, f64) {
-        let [shaft, elec] = self.flows.energy_at(t);
-        (shaft, elec)
+        self.core.energies_j(t)
     }
 }
 
@@ -88,20 +64,15 @@ impl Atomic for Generator {
         &OUTPUTS
     }
     fn ta(&self) -> Duration {
-        if self.elec_w() != self.emitted_elec_w {
-            Duration::ZERO
-        } else {
-            Duration::INFINITY
-        }
+        self.core.ta()
     }
     fn delta_int(&mut self) {
-        self.emitted_elec_w = self.elec_w();
+        self.core.emitted();
     }
     fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) {
-        self.flows.elapse(e);
-        if let Some(v) = bag.on(SHAFT_W).filter_map(Msg::value).last() {
-            self.flows.set([v, self.conv.output_for_input(v)]);
-        }
+        let v = bag.on(SHAFT_W).filter_map(Msg::value).last();
+        let conv = &self.conv;
+        self.core.input(e, v, |p| conv.output_for_input(p));
     }
     fn lambda(&self, out: &mut Outbox<'_, Msg>) {
         out.send(ELEC_W, Msg::Value(self.elec_w()));

@@ -9,37 +9,17 @@
 //! computes the new output; if it differs from the last one emitted, `σ = 0` and `λ` emits it at
 //! the same instant, after which the block is passive again.
 
-use serde::{Deserialize, Serialize};
-
 use crate::devs::{Atomic, Bag, Duration, InPort, OutPort, Outbox, PortDecl, Time};
 
 use super::block::Block;
-use super::held::HeldFlows;
+use super::held::Conversion;
 use super::ledger::Ledger;
 use super::machine::{Converter, MachineError};
 use super::signal::{port, Msg, POWER_W};
 
-/// Inverter parameters. RON: `(efficiency: 0.95)`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct InverterParams {
-    /// One-way efficiency η [-] in (0, 1], applied in both directions.
-    pub efficiency: f64,
-}
-
-impl InverterParams {
-    /// Checks `efficiency ∈ (0, 1]` (error names the field `efficiency`).
-    pub fn validate(&self) -> Result<(), MachineError> {
-        self.converter().validate()
-    }
-
-    /// The equivalent [`Converter`].
-    pub fn converter(&self) -> Converter {
-        Converter {
-            efficiency: self.efficiency,
-        }
-    }
-}
+/// Inverter parameters, a [`Converter`] (one-way efficiency η [-] in (0, 1], applied in both
+/// directions). RON: `(efficiency: 0.95)`.
+pub type InverterParams = Converter;
 
 /// Input `ac_w`.
 pub const AC_W: InPort = InPort(0);
@@ -52,10 +32,8 @@ static OUTPUTS: [PortDecl; 1] = [port("dc_w", POWER_W)];
 #[derive(Clone, Debug)]
 pub struct Inverter {
     conv: Converter,
-    /// `[AC, DC]` powers held and energies booked.
-    flows: HeldFlows<2>,
-    /// Last DC power emitted [W] (receivers start from 0).
-    emitted_dc_w: f64,
+    /// Input: AC power; output: DC power.
+    core: Conversion,
 }
 
 impl Inverter {
@@ -63,24 +41,22 @@ impl Inverter {
     pub fn new(params: InverterParams) -> Result<Inverter, MachineError> {
         params.validate()?;
         Ok(Inverter {
-            conv: params.converter(),
-            flows: HeldFlows::default(),
-            emitted_dc_w: 0.0,
+            conv: params,
+            core: Conversion::default(),
         })
     }
 
     /// Held AC power [W].
     pub fn ac_w(&self) -> f64 {
-        self.flows.power_w()[0]
+        self.core.input_w()
     }
     /// Current DC power [W].
     pub fn dc_w(&self) -> f64 {
-        self.flows.power_w()[1]
+        self.core.output_w()
     }
     /// `(AC energy, DC energy)` passed up to `t` [J].
     pub fn energies_j(&self, t: Time) -> (f64, f64) {
-        let [ac, dc] = self.flows.energy_at(t);
-        (ac, dc)
+        self.core.energies_j(t)
     }
 }
 
@@ -93,20 +69,15 @@ impl Atomic for Inverter {
         &OUTPUTS
     }
     fn ta(&self) -> Duration {
-        if self.dc_w() != self.emitted_dc_w {
-            Duration::ZERO
-        } else {
-            Duration::INFINITY
-        }
+        self.core.ta()
     }
     fn delta_int(&mut self) {
-        self.emitted_dc_w = self.dc_w();
+        self.core.emitted();
     }
     fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) {
-        self.flows.elapse(e);
-        if let Some(v) = bag.on(AC_W).filter_map(Msg::value).last() {
-            self.flows.set([v, self.conv.input_for_output(v)]);
-        }
+        let v = bag.on(AC_W).filter_map(Msg::value).last();
+        let conv = &self.conv;
+        self.core.input(e, v, |p| conv.input_for_output(p));
     }
     fn lambda(&self, out: &mut Outbox<'_, Msg>) {
         out.send(DC_W, Msg::Value(self.dc_w()));
