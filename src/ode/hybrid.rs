@@ -41,6 +41,7 @@
 use nalgebra::SVector;
 use thiserror::Error;
 
+use super::integrator::clip_step;
 use super::{
     Crossing, Direction, EventLocator, Integrator, Method, OdeError, OdeSystem, StepStats,
 };
@@ -256,10 +257,21 @@ struct Next<const N: usize, const G: usize> {
 /// Outputs owed at the current instant by a zero-time internal transition (after an input).
 #[derive(Debug, Clone, Copy)]
 struct Pending<const N: usize, const G: usize> {
-    active: bool,
+    /// An `Input` output is owed.
     input: bool,
     /// A state event found while integrating over an input's elapsed time: `(t \[s\], x, fired)`.
     event: Option<(f64, SVector<f64, N>, [bool; G])>,
+}
+
+impl<const N: usize, const G: usize> Pending<N, G> {
+    const NONE: Self = Pending {
+        input: false,
+        event: None,
+    };
+    /// Some output is owed at this instant.
+    fn active(&self) -> bool {
+        self.input || self.event.is_some()
+    }
 }
 
 /// A [`ContinuousSystem`] as a DEVS atomic model; see the module docs for the semantics.
@@ -326,10 +338,6 @@ fn fixed_step<S: OdeSystem<N>, const N: usize>(
     SVector::from_fn(|i, _| x[i] + (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * sixth)
 }
 
-/// A final fixed step may exceed `h_max` by this fraction to land on the stop time instead of
-/// leaving a sliver step (as in [`Integrator::attempt_step`]).
-const SNAP_FRACTION: f64 = 1e-9;
-
 /// Integrates `x` from local time `tau` \[s\] towards `tau_end` with steps `≤ h_max`, stopping at
 /// the earliest state event; returns the time reached and the event, and adds to `stats`.
 ///
@@ -376,16 +384,15 @@ where
     // otherwise be unswitched into one copy of the loop per direction.
     let rising = locator.directions.map(|d| d != Direction::Falling);
     let falling = locator.directions.map(|d| d != Direction::Rising);
-    let snap = h_max * (1.0 + SNAP_FRACTION);
     let (mut tau_prev, mut x_prev) = (tau, *x);
     let mut steps = 0;
     let mut crossed = false;
     while tau < tau_end && !crossed {
         (tau_prev, x_prev) = (tau, *x);
-        let rest = tau_end - tau;
-        let h = if rest <= snap { rest } else { h_max };
+        // The integrator's landing rule: the last step lands exactly on tau_end.
+        let (h, tau_new, _) = clip_step(tau, h_max, tau_end);
         *x = fixed_step(euler, &local, tau, x, h);
-        tau = if h == rest { tau_end } else { tau + h };
+        tau = tau_new;
         steps += 1;
         if G > 0 {
             sys.zero_crossings(t0 + tau, x, &mut g1);
@@ -476,11 +483,7 @@ where
                 event: None,
             },
             stale: false,
-            pending: Pending {
-                active: false,
-                input: false,
-                event: None,
-            },
+            pending: Pending::NONE,
             stats: HybridStats::default(),
         };
         model.look_ahead()?;
@@ -601,7 +604,6 @@ where
             )?;
             tau = t;
             if let Some(c) = event {
-                self.pending.active = true;
                 match &mut self.pending.event {
                     Some((_, _, fired)) => fired.iter_mut().zip(c.fired).for_each(|(f, c)| *f |= c),
                     None => self.pending.event = Some((t0 + c.t, self.x, c.fired)),
@@ -617,12 +619,8 @@ where
     /// Adopts the cached look-ahead (the internal event). Returns false for a zero-time
     /// transition that only emitted pending outputs (the look-ahead stays valid).
     fn internal(&mut self) -> bool {
-        if self.pending.active {
-            self.pending = Pending {
-                active: false,
-                input: false,
-                event: None,
-            };
+        if self.pending.active() {
+            self.pending = Pending::NONE;
             return false;
         }
         let next = self.next;
@@ -650,14 +648,13 @@ where
     /// Applies `bag` at `t_last` (the state is already there).
     fn input(&mut self, bag: Bag<'_, S::Msg>) {
         self.sys.on_input(self.t_last_s, &mut self.x, bag);
-        // The held input changed the derivative (so the FSAL stage is stale), but the RK45 step
-        // proposal is kept: re-estimating it after every input cost an extra derivative
-        // evaluation per look-ahead (and ~30 % more evaluations on bev_bolt/UDDS); the step
-        // controller rejects a kept step that is too long for the new input.
-        self.integrator.forget_derivative();
+        // The integrator is not reset: every integration call starts with a fresh first
+        // stage (the FSAL derivative never outlives a call), but the RK45 step proposal is
+        // kept. Re-estimating it after every input cost an extra derivative evaluation per
+        // look-ahead (~30 % more evaluations on bev_bolt/UDDS); the step controller rejects a
+        // kept step that is too long for the new input.
         self.stats.inputs += 1;
         if self.config.output_on_input && self.sys.output_after_input() {
-            self.pending.active = true;
             self.pending.input = true;
         }
     }
@@ -703,7 +700,7 @@ where
     /// `settle`).
     #[inline]
     fn ta(&self) -> Duration {
-        if self.pending.active {
+        if self.pending.active() {
             Duration::ZERO
         } else if self.stale {
             self.stop()
@@ -749,7 +746,7 @@ where
 
     fn lambda(&self, out: &mut Outbox<'_, S::Msg>) {
         let t0 = self.t_last_s;
-        if self.pending.active {
+        if self.pending.active() {
             if let Some((t, x, fired)) = &self.pending.event {
                 self.sys
                     .output(*t, x, OutputReason::StateEvent(*fired), out);

@@ -275,12 +275,6 @@ impl<const N: usize> Integrator<N> {
         self.fsal_valid = false;
     }
 
-    /// Forgets the cached first-stage derivative (FSAL) but keeps the RK45 step-size proposal:
-    /// use after an input changes the derivative without a discontinuity of the time scale.
-    pub fn forget_derivative(&mut self) {
-        self.fsal_valid = false;
-    }
-
     /// One step of size `h` from `(t, x)`, overwriting `x` with the state at `t + h`.
     ///
     /// Euler and RK4 take their ordinary fixed step; RK45 takes one Dormand–Prince step of
@@ -645,7 +639,7 @@ fn check_arguments(t0: f64, t1: f64, h_max: f64) -> Result<(), OdeError> {
 
 /// Step `(h, t_new, landing)` of nominal size `h` from `t`, landing exactly on `t_stop` when it
 /// is within `h` (plus the snap allowance).
-fn clip_step(t: f64, h: f64, t_stop: f64) -> (f64, f64, bool) {
+pub(super) fn clip_step(t: f64, h: f64, t_stop: f64) -> (f64, f64, bool) {
     if t_stop - t <= h * (1.0 + SNAP_FRACTION) {
         (t_stop - t, t_stop, true)
     } else {
