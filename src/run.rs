@@ -82,6 +82,34 @@ fn probe_value(probes: &[(&'static str, f64)], name: &str) -> Option<f64> {
     probes.iter().find(|(n, _)| *n == name).map(|(_, v)| *v)
 }
 
+/// A block's probe that feeds a standard column: `row[column] = value` (or `+=` for flows
+/// summed over several blocks).
+struct Feed {
+    probe: usize,
+    column: usize,
+    add: bool,
+}
+
+/// The standard columns a block of `kind` feeds, resolved once against its probe names.
+fn standard_feeds(kind: &str, probes: &[(&'static str, f64)]) -> Vec<Feed> {
+    let spec: &[(&str, usize, bool)] = match kind {
+        "Driver" => &[("target_mps", 1, false)],
+        "Wheels" => &[("speed_mps", 2, false), ("position_m", 3, false)],
+        "Battery" => &[("soc", 4, false), ("power_w", 5, false)],
+        "Motor" => &[("shaft_w", 6, true)],
+        "Engine" => &[("shaft_w", 7, true)],
+        // kg while running; turned into litres after the run.
+        "FuelTank" => &[("fuel_used_kg", 8, true)],
+        _ => &[],
+    };
+    spec.iter()
+        .filter_map(|&(name, column, add)| {
+            let probe = probes.iter().position(|(n, _)| *n == name)?;
+            Some(Feed { probe, column, add })
+        })
+        .collect()
+}
+
 /// Run `model` to the end of its cycle (or `opts.until_s`), with the timed events of the
 /// script it was built with ([`Model::events`]) injected.
 pub fn run(model: &mut Model, opts: &RunOptions) -> Result<RunResult, RunFailure> {
@@ -109,10 +137,12 @@ pub fn run(model: &mut Model, opts: &RunOptions) -> Result<RunResult, RunFailure
     // Columns: the standard ones, then every block's probes as `component.column`.
     let mut scratch: Vec<(&'static str, f64)> = Vec::new();
     let mut columns: Vec<String> = STANDARD_COLUMNS.iter().map(|s| s.to_string()).collect();
+    let mut feeds = Vec::with_capacity(model.blocks.len());
     for b in &model.blocks {
         scratch.clear();
         (b.vtable.probe)(model.sim.model_dyn(b.id).as_any(), Time::ZERO, &mut scratch);
         columns.extend(scratch.iter().map(|(n, _)| format!("{}.{n}", b.name)));
+        feeds.push(standard_feeds(b.kind, &scratch));
     }
     let mut series = Series::new(columns);
     let bar = progress_bar(opts.progress, end_s);
@@ -131,33 +161,22 @@ pub fn run(model: &mut Model, opts: &RunOptions) -> Result<RunResult, RunFailure
         row.clear();
         row.resize(STANDARD_COLUMNS.len(), 0.0);
         row[0] = t.as_secs();
-        for b in &model.blocks {
+        for (b, feeds) in model.blocks.iter().zip(&feeds) {
             scratch.clear();
             (b.vtable.probe)(model.sim.model_dyn(b.id).as_any(), t, &mut scratch);
-            match b.kind {
-                "Driver" => row[1] = probe_value(&scratch, "target_mps").unwrap_or(0.0),
-                "Wheels" => {
-                    row[2] = probe_value(&scratch, "speed_mps").unwrap_or(0.0);
-                    row[3] = probe_value(&scratch, "position_m").unwrap_or(0.0);
+            for f in feeds {
+                let v = scratch.get(f.probe).map_or(0.0, |p| p.1);
+                if f.add {
+                    row[f.column] += v;
+                } else {
+                    row[f.column] = v;
                 }
-                "Battery" => {
-                    row[4] = probe_value(&scratch, "soc").unwrap_or(0.0);
-                    row[5] = probe_value(&scratch, "power_w").unwrap_or(0.0);
-                }
-                "Motor" => row[6] += probe_value(&scratch, "shaft_w").unwrap_or(0.0),
-                "Engine" => row[7] += probe_value(&scratch, "shaft_w").unwrap_or(0.0),
-                "FuelTank" => {
-                    let kg = probe_value(&scratch, "fuel_used_kg").unwrap_or(0.0);
-                    row[8] += kg;
-                }
-                _ => {}
             }
             row.extend(scratch.iter().map(|(_, v)| *v));
         }
         if k == 0 && model.blocks.iter().any(|b| b.kind == "Battery") {
             soc_initial = Some(row[4]);
         }
-        // Litres from the tank's mass: converted at the end with the tank's energy figures.
         series.push_row(&row)?;
         if let Some(b) = &bar {
             b.set_position((t.as_secs() * 10.0) as u64);
