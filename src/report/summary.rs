@@ -1,4 +1,5 @@
-//! The run summary: the JSON object of DESIGN §6 and its human-readable table.
+//! The run summary: a JSON object (the keys external checks rely on, and more) and its
+//! human-readable table.
 //!
 //! [`Summary::new`] takes the raw quantities of a run ([`SummaryInputs`], SI units, with the
 //! energy [`Ledger`]) and derives the rest. Key names carry their unit; the §6 keys
