@@ -48,7 +48,7 @@ use super::battery_model::{BatteryError, BatteryParams, BatteryState};
 use super::block::Block;
 use super::ledger::Ledger;
 use super::memo::Memo;
-use super::param::{require, ParamError};
+use super::param::{self, require, ParamError};
 use super::signal::{port, Msg, CURRENT_A, POWER_W, SOC, VOLTAGE_V};
 
 /// Number of states.
@@ -163,21 +163,7 @@ impl BatteryBlockParams {
             self.h_max_s >= 1e-12,
             "must be finite and ≥ 1 ps",
         )?;
-        if let Method::Rk45 { rtol, atol } = self.method {
-            let ok = rtol >= 0.0 && atol >= 0.0 && (rtol > 0.0 || atol > 0.0);
-            require(
-                "method.rtol",
-                rtol,
-                ok && atol.is_finite(),
-                "tolerances must be finite, ≥ 0 and not both 0",
-            )?;
-            require(
-                "method.atol",
-                atol,
-                ok,
-                "tolerances must be finite, ≥ 0 and not both 0",
-            )?;
-        }
+        param::method(&self.method)?;
         Ok(())
     }
 }
@@ -878,6 +864,14 @@ mod tests {
                 atol: 0.0
             }),
             "method.rtol"
+        );
+        // The offending tolerance is named (an infinite atol used to be reported as rtol).
+        assert_eq!(
+            field(|q| q.method = Method::Rk45 {
+                rtol: 1e-6,
+                atol: f64::INFINITY
+            }),
+            "method.atol"
         );
         let e = Battery::new(BatteryBlockParams {
             initial_soc: 2.0,

@@ -1,6 +1,8 @@
 //! Parameter validation shared by the blocks: one error shape naming the field, and the
 //! range checks every parameter set uses.
 
+use crate::ode::Method;
+
 /// An invalid parameter; `field` is its RON field path (`torque_limit.gear_ratio`).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
@@ -53,4 +55,20 @@ pub(crate) fn fraction(field: &'static str, v: f64) -> Result<(), ParamError> {
 /// An efficiency in (0, 1].
 pub(crate) fn efficiency(field: &'static str, v: f64) -> Result<(), ParamError> {
     require(field, v, v > 0.0 && v <= 1.0, "must be in (0, 1]")
+}
+
+/// RK45 tolerances of a `method` field: each finite and ≥ 0, not both 0 (nothing to check for
+/// Euler and RK4). Errors name `method.rtol` / `method.atol`.
+pub(crate) fn method(m: &Method) -> Result<(), ParamError> {
+    if let Method::Rk45 { rtol, atol } = *m {
+        require("method.rtol", rtol, rtol >= 0.0, "must be finite and ≥ 0")?;
+        require("method.atol", atol, atol >= 0.0, "must be finite and ≥ 0")?;
+        require(
+            "method.atol",
+            atol,
+            rtol > 0.0 || atol > 0.0,
+            "rtol and atol both 0",
+        )?;
+    }
+    Ok(())
 }

@@ -273,16 +273,7 @@ impl WheelsParams {
             p >= 1e-12,
             "must be finite and ≥ 1 ps",
         )?;
-        if let Method::Rk45 { rtol, atol } = self.method {
-            require("method.rtol", rtol, rtol >= 0.0, "must be finite and ≥ 0")?;
-            require("method.atol", atol, atol >= 0.0, "must be finite and ≥ 0")?;
-            require(
-                "method.atol",
-                atol,
-                rtol > 0.0 || atol > 0.0,
-                "rtol and atol both 0",
-            )?;
-        }
+        param::method(&self.method).map_err(WheelsError::Invalid)?;
         Ok(())
     }
 }
