@@ -31,11 +31,11 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use evdevs::devs::{
-    Atomic, Bag, Coupled, Duration, Observer, OutPort, Outbox, PortDecl, Receiver, Sender,
-    Simulation, Time,
+    Atomic, Bag, Coupled, Duration, ModelError, Observer, OutPort, Outbox, PortDecl, Receiver,
+    Sender, Simulation, Time,
 };
 use evdevs::ode::{
-    ContinuousSystem, Direction, Hybrid, HybridConfig, Integrator, Method, OutputReason,
+    ContinuousSystem, CrossingDirection, Hybrid, HybridConfig, Integrator, Method, OutputReason,
 };
 use nalgebra::{SVector, Vector1};
 
@@ -143,8 +143,8 @@ impl<B: Bench<N>, const N: usize> ContinuousSystem<N, 1> for AsHybrid<B> {
     fn zero_crossings(&self, _t: f64, x: &SVector<f64, N>, g: &mut Vector1<f64>) {
         g[0] = B::g(x);
     }
-    fn directions(&self) -> [Direction; 1] {
-        [Direction::Falling]
+    fn directions(&self) -> [CrossingDirection; 1] {
+        [CrossingDirection::Falling]
     }
     fn output(&self, _t: f64, x: &SVector<f64, N>, _r: OutputReason<1>, out: &mut Outbox<'_, f64>) {
         out.send(OutPort(0), B::output(x));
@@ -164,8 +164,12 @@ impl Atomic for Ticker {
     fn ta(&self) -> Duration {
         Duration::from_millis(STEPS_PER_SAMPLE)
     }
-    fn delta_int(&mut self) {}
-    fn delta_ext(&mut self, _e: Duration, _bag: Bag<'_, f64>) {}
+    fn delta_int(&mut self) -> Result<(), ModelError> {
+        Ok(())
+    }
+    fn delta_ext(&mut self, _e: Duration, _bag: Bag<'_, f64>) -> Result<(), ModelError> {
+        Ok(())
+    }
     fn lambda(&self, out: &mut Outbox<'_, f64>) {
         out.send(OutPort(0), 1.0);
     }

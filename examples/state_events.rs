@@ -14,9 +14,9 @@
 use std::process::ExitCode;
 
 use evdevs::devs::{
-    Atomic, Bag, Coupled, Duration, InPort, OutPort, Outbox, PortDecl, Simulation, Time,
+    Atomic, Bag, Coupled, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Simulation, Time,
 };
-use evdevs::ode::{ContinuousSystem, Direction, Hybrid, HybridConfig, OutputReason};
+use evdevs::ode::{ContinuousSystem, CrossingDirection, Hybrid, HybridConfig, OutputReason};
 use nalgebra::{SVector, Vector1, Vector2};
 
 /// Gravitational acceleration [m/s²].
@@ -51,8 +51,8 @@ impl ContinuousSystem<2, 1> for Ball {
     fn zero_crossings(&self, _t: f64, x: &Vector2<f64>, g: &mut Vector1<f64>) {
         g[0] = x[0];
     }
-    fn directions(&self) -> [Direction; 1] {
-        [Direction::Falling]
+    fn directions(&self) -> [CrossingDirection; 1] {
+        [CrossingDirection::Falling]
     }
     /// Reflects the ball exactly. The located state is up to the tolerance past the contact:
     /// ε = h/v s (h ≤ 0, v < 0), so the contact velocity was v + gε; reverse it scaled by e and
@@ -97,12 +97,15 @@ impl Atomic for Counter {
     fn ta(&self) -> Duration {
         Duration::INFINITY
     }
-    fn delta_int(&mut self) {}
-    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) {
+    fn delta_int(&mut self) -> Result<(), ModelError> {
+        Ok(())
+    }
+    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) -> Result<(), ModelError> {
         self.clock = self.clock + e;
         for _ in bag.on(InPort(0)) {
             self.seen.push(self.clock);
         }
+        Ok(())
     }
     fn lambda(&self, _out: &mut Outbox<'_, Msg>) {}
 }

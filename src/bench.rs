@@ -12,7 +12,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use crate::cycle::DriveCycle;
-use crate::run::{self, RunFailure, RunOptions};
+use crate::run::{self, RunError, RunOptions};
 use crate::topology::{self, LoadOptions, TopologyError};
 
 /// Why a benchmark failed.
@@ -27,7 +27,7 @@ pub enum BenchError {
     Topology(#[from] TopologyError),
     /// A run failed.
     #[error(transparent)]
-    Run(#[from] RunFailure),
+    Run(#[from] RunError),
 }
 
 /// Result of [`bench`]: wall times per run \[ms\].

@@ -11,8 +11,8 @@ use std::str::FromStr;
 use std::time::Instant;
 
 use crate::devs::{
-    Atomic, Bag, BuildError, ChildId, Coupled, Duration, Endpoint, OutPort, Outbox, PortDecl,
-    RunError, Simulation, Time,
+    Atomic, Bag, BuildError, ChildId, Coupled, Duration, Endpoint, ModelError, OutPort, Outbox,
+    PortDecl, Simulation, SimulationError, Time,
 };
 
 /// The DEVStone variant.
@@ -81,7 +81,7 @@ pub enum DevstoneError {
     Build(Box<BuildError>),
     /// The run failed.
     #[error(transparent)]
-    Run(Box<RunError>),
+    Run(Box<SimulationError>),
 }
 
 impl From<BuildError> for DevstoneError {
@@ -90,8 +90,8 @@ impl From<BuildError> for DevstoneError {
     }
 }
 
-impl From<RunError> for DevstoneError {
-    fn from(e: RunError) -> Self {
+impl From<SimulationError> for DevstoneError {
+    fn from(e: SimulationError) -> Self {
         DevstoneError::Run(Box::new(e))
     }
 }
@@ -122,13 +122,15 @@ impl Atomic for DevstoneAtomic {
             Duration::INFINITY
         }
     }
-    fn delta_int(&mut self) {
+    fn delta_int(&mut self) -> Result<(), ModelError> {
         self.active = false;
+        Ok(())
     }
-    fn delta_ext(&mut self, _e: Duration, bag: Bag<'_, u64>) {
+    fn delta_ext(&mut self, _e: Duration, bag: Bag<'_, u64>) -> Result<(), ModelError> {
         // One input port: every message in the bag arrived on it.
         self.received += bag.len() as u64;
         self.active = true;
+        Ok(())
     }
     fn lambda(&self, out: &mut Outbox<'_, u64>) {
         out.send(OUT, self.received);

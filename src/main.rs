@@ -336,6 +336,22 @@ fn devstone_cmd(kind: devstone::Kind, width: usize, depth: usize, json: bool) ->
     Ok(())
 }
 
+/// The error and its causes, `outer: inner: …`, each cause once: library errors often quote
+/// their source in their own message already.
+fn error_chain(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in e.chain() {
+        let msg = cause.to_string();
+        if !text.contains(&msg) {
+            if !text.is_empty() {
+                text.push_str(": ");
+            }
+            text.push_str(&msg);
+        }
+    }
+    text
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     // The JSON trace goes to a temporary file next to its destination, renamed after the run.
@@ -377,7 +393,7 @@ fn main() -> ExitCode {
     match res {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", error_chain(&e));
             ExitCode::FAILURE
         }
     }

@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use crate::devs::{RunError, Time, TimeError};
+use crate::devs::{SimulationError, Time, TimeError};
 use crate::powertrain::Ledger;
 use crate::report::{Series, Summary, SummaryInputs};
 use crate::topology::Model;
@@ -32,7 +32,7 @@ impl Default for RunOptions {
 /// Why a run failed.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
-pub enum RunFailure {
+pub enum RunError {
     /// No stop time: no drive cycle and no `--until`.
     #[error("nothing says when to stop: give a drive cycle (--cycle) or --until SECONDS")]
     NoEnd,
@@ -49,7 +49,7 @@ pub enum RunFailure {
     Sample(f64),
     /// The simulation failed.
     #[error(transparent)]
-    Sim(#[from] RunError),
+    Sim(#[from] SimulationError),
     /// Recording the series failed (a block changed its probe columns during the run).
     #[error("recording the time series: {0}")]
     Record(#[from] crate::report::ReportError),
@@ -112,14 +112,14 @@ fn standard_feeds(kind: &str, probes: &[(&'static str, f64)]) -> Vec<Feed> {
 
 /// Run `model` to the end of its cycle (or `opts.until_s`), with the timed events of the
 /// script it was built with ([`Model::events`]) injected.
-pub fn run(model: &mut Model, opts: &RunOptions) -> Result<RunResult, RunFailure> {
+pub fn run(model: &mut Model, opts: &RunOptions) -> Result<RunResult, RunError> {
     let wall = Instant::now();
     let end_s = match (opts.until_s, &model.cycle) {
         (Some(u), _) => u,
         (None, Some(c)) => c.duration_s(),
-        (None, None) => return Err(RunFailure::NoEnd),
+        (None, None) => return Err(RunError::NoEnd),
     };
-    let t_end = Time::from_secs(end_s).map_err(|error| RunFailure::Time {
+    let t_end = Time::from_secs(end_s).map_err(|error| RunError::Time {
         what: "--until",
         error,
     })?;
@@ -127,7 +127,7 @@ pub fn run(model: &mut Model, opts: &RunOptions) -> Result<RunResult, RunFailure
     let dt = crate::devs::Duration::from_secs(opts.sample_s)
         .ok()
         .filter(|d| d.ticks() > 0)
-        .ok_or(RunFailure::Sample(opts.sample_s))?;
+        .ok_or(RunError::Sample(opts.sample_s))?;
     if let Some(script) = &model.events {
         for (t, port, msg) in script.timed() {
             model.sim.inject_named(t, &port, msg)?;

@@ -29,7 +29,7 @@ use serde::Deserialize;
 
 use crate::cycle::{CycleError, DriveCycle};
 use crate::report::{write_string_atomic, ReportError, Series, Summary};
-use crate::run::{run, RunFailure, RunOptions};
+use crate::run::{run, RunError, RunOptions};
 use crate::topology::{self, ComponentSpec, LoadOptions, TopologyError};
 
 /// FASTSim's charge-sustaining criterion: |net battery chemical energy| < 0.5 % of fuel energy.
@@ -106,7 +106,7 @@ pub enum ValidateError {
         /// The cycle.
         cycle: String,
         /// Why.
-        source: RunFailure,
+        source: RunError,
     },
     /// A drive cycle could not be built.
     #[error(transparent)]

@@ -312,3 +312,64 @@ fn malformed_inputs_fail_cleanly_with_a_precise_message() {
         assert!(!out_json.exists(), "{what}: an output file was written");
     }
 }
+
+/// Regression: `Rk45(rtol: 0.0, atol: 1e-300)` passed validation and panicked at run time in
+/// the hybrid layer; a model whose integration fails at run time panicked too. Now the first is
+/// rejected at load naming the component and the field, the second stops with the model path
+/// and the time; neither panics, and no message is printed twice.
+#[test]
+fn impossible_tolerances_are_refused_at_load_and_integration_failures_name_model_and_time() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let bolt = std::fs::read_to_string(repo("models/bev_bolt.ron")).unwrap();
+    let zero_rtol = bolt.replacen(
+        "Rk45(rtol: 1e-6, atol: 1e-6)",
+        "Rk45(rtol: 0.0, atol: 1e-300)",
+        1,
+    );
+    assert_ne!(zero_rtol, bolt);
+    let series = std::fs::read_to_string(repo("models/series_hybrid.ron")).unwrap();
+    // A thermal time constant of 0.1 ms under 0.1 s RK4 steps: the temperature blows up.
+    let stiff = series
+        .replacen("heat_capacity_j_per_k: 80000.0", "heat_capacity_j_per_k: 1.0", 1)
+        .replacen(
+            "thermal_resistance_k_per_w: 0.05",
+            "thermal_resistance_k_per_w: 0.0001",
+            1,
+        );
+    assert_ne!(stiff, series);
+    let cases: [(&str, String, &[&str]); 2] = [
+        (
+            "rtol 0",
+            file(d, "r.ron", &zero_rtol).display().to_string(),
+            &["r.ron", "bev_bolt.wheels", "method.rtol"],
+        ),
+        (
+            "stiff battery",
+            file(d, "s.ron", &stiff).display().to_string(),
+            &["series_hybrid.battery", "failed at t = ", "non-finite"],
+        ),
+    ];
+    for (what, path, needles) in cases {
+        let summary = d.join("summary.json");
+        let o = evdevs(&[
+            "run",
+            &path,
+            "--cycle",
+            "udds",
+            "--summary",
+            summary.to_str().unwrap(),
+        ]);
+        let err = stderr(&o);
+        assert!(!o.status.success(), "{what}: succeeded");
+        assert!(!err.contains("panicked"), "{what}: {err}");
+        for n in needles {
+            assert!(err.contains(n), "{what}: stderr lacks {n:?}: {err}");
+        }
+        assert!(!summary.exists(), "{what}: wrote a summary");
+        // Each cause once (the chain used to repeat messages quoted by their wrapper).
+        let first_line = err.lines().next().unwrap_or_default();
+        let cause = first_line.rsplit(": ").next().unwrap_or_default();
+        assert_eq!(first_line.matches(cause).count(), 1, "{what}: {first_line}");
+    }
+}

@@ -3,10 +3,12 @@
 
 use std::f64::consts::PI;
 
-use evdevs::devs::{Bag, Coupled, InPort, OutPort, Outbox, PortDecl, Simulation, Time};
+use evdevs::devs::{
+    Bag, Coupled, InPort, OutPort, Outbox, PortDecl, Simulation, SimulationError, Time,
+};
 use evdevs::ode::{
-    ContinuousSystem, Direction, Hybrid, HybridConfig, HybridError, Integrator, Method,
-    OutputReason,
+    ContinuousSystem, CrossingDirection, Hybrid, HybridConfig, HybridError, Integrator, Method,
+    OdeError, OutputReason,
 };
 use nalgebra::SVector;
 
@@ -210,8 +212,8 @@ impl ContinuousSystem<2, 1> for Ball {
     fn zero_crossings(&self, _t: f64, x: &SVector<f64, 2>, g: &mut SVector<f64, 1>) {
         g[0] = x[0];
     }
-    fn directions(&self) -> [Direction; 1] {
-        [Direction::Falling]
+    fn directions(&self) -> [CrossingDirection; 1] {
+        [CrossingDirection::Falling]
     }
     fn on_input(&mut self, _t: f64, x: &mut SVector<f64, 2>, bag: Bag<'_, Msg>) {
         if let Some(Msg::In(v)) = bag.last_on(InPort(0)) {
@@ -246,8 +248,8 @@ impl ContinuousSystem<1, 2> for Thresholds {
         g[0] = x[0] - self.a;
         g[1] = x[0] - self.b;
     }
-    fn directions(&self) -> [Direction; 2] {
-        [Direction::Rising; 2]
+    fn directions(&self) -> [CrossingDirection; 2] {
+        [CrossingDirection::Rising; 2]
     }
     fn output(&self, t: f64, x: &SVector<f64, 1>, r: OutputReason<2>, out: &mut Outbox<'_, Msg>) {
         emit(t, x, r, out);
@@ -572,4 +574,79 @@ fn invalid_configurations_are_rejected() {
         }),
         Some(HybridError::Horizon)
     );
+}
+
+/// ẋ = 1 until `t_bad` [s], then NaN: a system whose integration cannot go on.
+struct GoesNonFinite {
+    t_bad: f64,
+}
+
+impl ContinuousSystem<1, 0> for GoesNonFinite {
+    type Msg = Msg;
+    fn output_ports(&self) -> &[PortDecl] {
+        &OUT
+    }
+    fn derivative(&self, t: f64, _x: &SVector<f64, 1>, dx: &mut SVector<f64, 1>) {
+        dx[0] = if t > self.t_bad { f64::NAN } else { 1.0 };
+    }
+    fn output(&self, t: f64, x: &SVector<f64, 1>, r: OutputReason<0>, out: &mut Outbox<'_, Msg>) {
+        emit(t, x, r, out);
+    }
+}
+
+/// Regression: an integration failure inside a run used to panic
+/// ("hybrid model: integration failed after t = …"); it is a typed error naming the model path
+/// and the time, for every method (the fixed-step ones used to let NaN through to the outputs).
+#[test]
+fn integration_failure_is_a_model_error_naming_path_and_time() {
+    for method in [
+        Method::Euler,
+        Method::Rk4,
+        Method::Rk45 {
+            rtol: 1e-6,
+            atol: 1e-9,
+        },
+    ] {
+        let cfg = HybridConfig {
+            method,
+            ..config(0.01, Some(0.1))
+        };
+        let model = Hybrid::new(GoesNonFinite { t_bad: 0.55 }, SVector::from([0.0]), cfg)
+            .expect("the first look-ahead (to 0.1 s) is fine");
+        let mut top = Coupled::new("top");
+        top.add_output("out");
+        top.add_atomic("m", model);
+        top.connect("m.out", "out");
+        let mut sim = Simulation::new(top).unwrap();
+        sim.record_outputs(true);
+        let err = sim.run_until(Time::from_secs(2.0).unwrap()).unwrap_err();
+        let SimulationError::ModelFailed {
+            model,
+            time,
+            source,
+            ..
+        } = &err
+        else {
+            panic!("{method:?}: expected ModelFailed, got {err:?}");
+        };
+        assert_eq!(model, "top.m");
+        assert_eq!(*time, Time::from_secs(0.5).unwrap(), "{method:?}");
+        let hy = source.downcast_ref::<HybridError>().expect("a HybridError");
+        assert!(
+            // RK45 rejects the NaN steps and shrinks them until the step size underflows.
+            matches!(hy, HybridError::Integration {
+                error: OdeError::NonFinite { t } | OdeError::StepSizeUnderflow { t, .. }, ..
+            } if *t > 0.5 && *t <= 0.6),
+            "{method:?}: {hy:?}"
+        );
+        let msg = err.to_string();
+        assert!(msg.contains("top.m") && msg.contains("0.5s"), "{msg}");
+        // Nothing non-finite was emitted before the failure.
+        for o in sim.take_outputs() {
+            if let Msg::Sample(_, x) = o.value {
+                assert!(x.iter().all(|v| v.is_finite()), "{method:?}: {x:?}");
+            }
+        }
+        assert_eq!(sim.step(), Err(SimulationError::Poisoned));
+    }
 }

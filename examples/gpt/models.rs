@@ -6,8 +6,8 @@
 #![allow(dead_code)]
 
 use evdevs::devs::{
-    Atomic, Bag, BuildError, Coupled, Duration, InPort, OutPort, Outbox, PortDecl, RunError,
-    Simulation, Time, TimeError,
+    Atomic, Bag, BuildError, Coupled, Duration, InPort, ModelError, OutPort, Outbox, PortDecl,
+    Simulation, SimulationError, Time, TimeError,
 };
 
 /// Messages of the GPT model.
@@ -69,17 +69,19 @@ impl Atomic for Generator {
     fn ta(&self) -> Duration {
         self.sigma
     }
-    fn delta_int(&mut self) {
+    fn delta_int(&mut self) -> Result<(), ModelError> {
         self.next_id += 1;
         self.sigma = self.period;
+        Ok(())
     }
-    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, GptMsg>) {
+    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, GptMsg>) -> Result<(), ModelError> {
         if bag.on(GEN_STOP).any(|m| *m == GptMsg::Stop) {
             self.stopped = true;
             self.sigma = Duration::INFINITY;
         } else if !self.sigma.is_infinite() {
             self.sigma = Duration::from_ticks(self.sigma.ticks() - e.ticks());
         }
+        Ok(())
     }
     fn lambda(&self, out: &mut Outbox<'_, GptMsg>) {
         out.send(GEN_JOB, GptMsg::Job(self.next_id));
@@ -139,12 +141,13 @@ impl Atomic for Processor {
     fn ta(&self) -> Duration {
         self.sigma
     }
-    fn delta_int(&mut self) {
+    fn delta_int(&mut self) -> Result<(), ModelError> {
         self.job = None;
         self.completed += 1;
         self.sigma = Duration::INFINITY;
+        Ok(())
     }
-    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, GptMsg>) {
+    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, GptMsg>) -> Result<(), ModelError> {
         // Busy with an earlier job: its completion time does not move.
         if self.job.is_some() {
             self.sigma = Duration::from_ticks(self.sigma.ticks() - e.ticks());
@@ -158,6 +161,7 @@ impl Atomic for Processor {
                 self.dropped += 1;
             }
         }
+        Ok(())
     }
     fn lambda(&self, out: &mut Outbox<'_, GptMsg>) {
         if let Some(id) = self.job {
@@ -224,18 +228,19 @@ impl Atomic for Transducer {
     fn ta(&self) -> Duration {
         self.sigma
     }
-    fn delta_int(&mut self) {
+    fn delta_int(&mut self) -> Result<(), ModelError> {
         self.clock = self.clock + self.sigma;
         self.closed = true;
         self.sigma = Duration::INFINITY;
+        Ok(())
     }
-    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, GptMsg>) {
+    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, GptMsg>) -> Result<(), ModelError> {
         self.clock = self.clock + e;
         if !self.sigma.is_infinite() {
             self.sigma = Duration::from_ticks(self.sigma.ticks() - e.ticks());
         }
         if self.closed {
-            return;
+            return Ok(());
         }
         // Bag order puts the generator (lower index) before the processor, so a job that
         // arrives and completes at one instant is seen arriving first.
@@ -255,6 +260,7 @@ impl Atomic for Transducer {
                 }
             }
         }
+        Ok(())
     }
     fn lambda(&self, out: &mut Outbox<'_, GptMsg>) {
         out.send(TRANSD_STOP, GptMsg::Stop);
@@ -292,7 +298,7 @@ pub enum GptError {
     /// The model did not build.
     Build(Box<BuildError>),
     /// The run failed.
-    Run(Box<RunError>),
+    Run(Box<SimulationError>),
 }
 
 impl std::fmt::Display for GptError {

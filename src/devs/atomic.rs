@@ -86,6 +86,12 @@ impl<'a, M> Outbox<'a, M> {
     }
 }
 
+/// What a transition (or [`settle`](Atomic::settle)) fails with: any error, boxed, so that a
+/// model can `?` its own error types. The kernel stops the run with
+/// [`SimulationError::ModelFailed`](crate::devs::SimulationError::ModelFailed), naming the model
+/// path, the phase and the time.
+pub type ModelError = Box<dyn std::error::Error + Send + Sync + 'static>;
+
 /// A Parallel-DEVS atomic model (Chow & Zeigler).
 ///
 /// The kernel calls, at each instant the model takes part in:
@@ -112,15 +118,16 @@ pub trait Atomic: AsAny {
     /// Time advance: time until the next internal event from the last transition
     /// ([`Duration::INFINITY`] when passive).
     fn ta(&self) -> Duration;
-    /// Internal transition, at the end of `ta`.
-    fn delta_int(&mut self);
+    /// Internal transition, at the end of `ta`. An error stops the run
+    /// ([`ModelError`]).
+    fn delta_int(&mut self) -> Result<(), ModelError>;
     /// External transition: `bag` arrived `e` after the last transition (`e < ta`).
-    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Self::Msg>);
+    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Self::Msg>) -> Result<(), ModelError>;
     /// Confluent transition: `bag` arrived exactly when the internal event was due.
     /// Default: `δint` then `δext(0, bag)`.
-    fn delta_con(&mut self, bag: Bag<'_, Self::Msg>) {
-        self.delta_int();
-        self.delta_ext(Duration::ZERO, bag);
+    fn delta_con(&mut self, bag: Bag<'_, Self::Msg>) -> Result<(), ModelError> {
+        self.delta_int()?;
+        self.delta_ext(Duration::ZERO, bag)
     }
     /// Output function, called just before `δint`/`δcon`; cannot change the state.
     fn lambda(&self, out: &mut Outbox<'_, Self::Msg>);
@@ -138,5 +145,7 @@ pub trait Atomic: AsAny {
     /// work that an input at the same instant would discard: [`Hybrid`](crate::ode::Hybrid)
     /// integrates its look-ahead here. `settle` must not change what `λ` would emit at the
     /// instant just settled. Default: nothing.
-    fn settle(&mut self) {}
+    fn settle(&mut self) -> Result<(), ModelError> {
+        Ok(())
+    }
 }

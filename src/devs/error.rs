@@ -4,18 +4,18 @@ use super::time::Time;
 
 /// Port direction, for error messages.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Direction {
+pub enum PortDirection {
     /// An input port.
     Input,
     /// An output port.
     Output,
 }
 
-impl std::fmt::Display for Direction {
+impl std::fmt::Display for PortDirection {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(match self {
-            Direction::Input => "input",
-            Direction::Output => "output",
+            PortDirection::Input => "input",
+            PortDirection::Output => "output",
         })
     }
 }
@@ -57,7 +57,7 @@ pub enum BuildError {
         /// The repeated port name.
         port: String,
         /// Input or output.
-        direction: Direction,
+        direction: PortDirection,
     },
     /// A coupling names a child that does not exist.
     #[error(
@@ -89,7 +89,7 @@ pub enum BuildError {
         /// The unknown port.
         port: String,
         /// The direction the coupling needs.
-        direction: Direction,
+        direction: PortDirection,
         /// Nearest existing port name of that direction.
         suggestion: Option<String>,
     },
@@ -105,7 +105,7 @@ pub enum BuildError {
         /// The port.
         port: String,
         /// What the port is.
-        actual: Direction,
+        actual: PortDirection,
         /// What the coupling needs it to be, in words.
         needed: &'static str,
     },
@@ -148,7 +148,7 @@ pub enum BuildError {
 /// Why a running simulation stopped with an error.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
-pub enum RunError {
+pub enum SimulationError {
     /// More than the configured number of steps happened at one instant.
     #[error("zero-time loop at t = {time}: more than {limit} steps at the same instant; models still firing: {}", models.join(", "))]
     ZeroTimeLoop {
@@ -210,9 +210,68 @@ pub enum RunError {
         /// The panic payload, if it was a string.
         message: String,
     },
+    /// A model's transition returned an error ([`ModelError`](crate::devs::ModelError)): an
+    /// integration that could not proceed, say. The simulation cannot continue.
+    #[error("{model} failed at t = {time} (in {phase}): {source}")]
+    ModelFailed {
+        /// Path of the model.
+        model: String,
+        /// `delta_int`, `delta_ext`, `delta_con` or `settle`.
+        phase: &'static str,
+        /// Time of the step.
+        time: Time,
+        /// The model's error.
+        source: Fault,
+    },
     /// A previous error left the simulation in an inconsistent state.
     #[error("the simulation stopped after an earlier error and cannot continue")]
     Poisoned,
+}
+
+/// A model's error, shared so that [`SimulationError`] stays `Clone`. Two faults are equal when
+/// their messages are.
+#[derive(Clone)]
+pub struct Fault(std::sync::Arc<dyn std::error::Error + Send + Sync + 'static>);
+
+impl Fault {
+    /// The model's error.
+    pub fn get(&self) -> &(dyn std::error::Error + Send + Sync + 'static) {
+        &*self.0
+    }
+    /// The model's error as `T`, if it is one.
+    pub fn downcast_ref<T: std::error::Error + 'static>(&self) -> Option<&T> {
+        self.0.downcast_ref::<T>()
+    }
+}
+
+impl From<crate::devs::ModelError> for Fault {
+    fn from(e: crate::devs::ModelError) -> Self {
+        Fault(std::sync::Arc::from(e))
+    }
+}
+
+impl PartialEq for Fault {
+    fn eq(&self, other: &Self) -> bool {
+        std::sync::Arc::ptr_eq(&self.0, &other.0) || self.0.to_string() == other.0.to_string()
+    }
+}
+
+impl std::fmt::Debug for Fault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        std::fmt::Debug::fmt(&*self.0, f)
+    }
+}
+
+impl std::fmt::Display for Fault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        std::fmt::Display::fmt(&*self.0, f)
+    }
+}
+
+impl std::error::Error for Fault {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.0.source()
+    }
 }
 
 /// Nearest candidate by Jaro–Winkler similarity, if it is close enough to be a plausible typo.

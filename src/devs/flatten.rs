@@ -11,7 +11,7 @@ use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
 use super::coupled::{Component, Coupled, RawCoupling, RawEnd, NAMED, OWN};
-use super::error::{did_you_mean, BuildError, Direction};
+use super::error::{did_you_mean, BuildError, PortDirection};
 use super::port::{same_str, PortDecl};
 
 /// Receiver model index meaning "a root output port".
@@ -212,7 +212,7 @@ fn check_name(name: &str) -> Result<(), String> {
 fn check_ports(
     model: &dyn Fn() -> String,
     decls: &[PortDecl],
-    direction: Direction,
+    direction: PortDirection,
 ) -> Result<(), BuildError> {
     for (i, d) in decls.iter().enumerate() {
         check_name(&d.name).map_err(|name| BuildError::InvalidName {
@@ -248,8 +248,8 @@ impl<M: Message> Flattener<M> {
         self.tree.coupled_name.push(name);
         self.tree.coupled_parent.push(parent);
         let path = || self.tree.coupled_path(cidx);
-        check_ports(&path, &inputs, Direction::Input)?;
-        check_ports(&path, &outputs, Direction::Output)?;
+        check_ports(&path, &inputs, PortDirection::Input)?;
+        check_ports(&path, &outputs, PortDirection::Output)?;
         let in_base = self.nodes.len() as u32;
         self.nodes
             .extend((0..inputs.len() as u32).map(|_| Node::CoupledIn));
@@ -287,8 +287,8 @@ impl<M: Message> Flattener<M> {
             let ports = match comp {
                 Component::Atomic(model) => {
                     let child_path = || format!("{}.{}", self.tree.coupled_path(cidx), names[i]);
-                    check_ports(&child_path, model.input_ports(), Direction::Input)?;
-                    check_ports(&child_path, model.output_ports(), Direction::Output)?;
+                    check_ports(&child_path, model.input_ports(), PortDirection::Input)?;
+                    check_ports(&child_path, model.output_ports(), PortDirection::Output)?;
                     let idx = self.models.len() as u32;
                     let in_base = self.nodes.len() as u32;
                     // Input nodes carry their port index; the model is found through `atomic_in_base`.
@@ -369,7 +369,7 @@ impl<M: Message> Flattener<M> {
         let p: &str = &scope.strings[ep.port as usize];
         let me = &self.coupled[cidx as usize];
         let here = || self.tree.coupled_path(cidx);
-        let err_port = |owner: String, port: &str, direction: Direction, cands: &[PortDecl]| {
+        let err_port = |owner: String, port: &str, direction: PortDirection, cands: &[PortDecl]| {
             BuildError::UnknownPort {
                 model: here(),
                 coupling: text(),
@@ -379,7 +379,7 @@ impl<M: Message> Flattener<M> {
                 suggestion: did_you_mean(port, cands.iter().map(|d| d.name.as_ref())),
             }
         };
-        let wrong = |owner: String, port: &str, actual: Direction, needed: &'static str| {
+        let wrong = |owner: String, port: &str, actual: PortDirection, needed: &'static str| {
             BuildError::WrongDirection {
                 model: here(),
                 coupling: text(),
@@ -393,9 +393,9 @@ impl<M: Message> Flattener<M> {
             OWN => {
                 // A source on the model itself must be one of its inputs; a destination an output.
                 let (want, other, dir, base) = if is_src {
-                    (&me.inputs, &me.outputs, Direction::Input, me.in_base)
+                    (&me.inputs, &me.outputs, PortDirection::Input, me.in_base)
                 } else {
-                    (&me.outputs, &me.inputs, Direction::Output, me.out_base)
+                    (&me.outputs, &me.inputs, PortDirection::Output, me.out_base)
                 };
                 match find(want, p) {
                     Some(i) => Ok((base + i as u32, &want[i], u32::MAX)),
@@ -403,14 +403,14 @@ impl<M: Message> Flattener<M> {
                         wrong(
                             here(),
                             p,
-                            Direction::Output,
+                            PortDirection::Output,
                             "a source (only an own input can feed children)",
                         )
                     } else {
                         wrong(
                             here(),
                             p,
-                            Direction::Input,
+                            PortDirection::Input,
                             "a destination (only an own output can receive from children)",
                         )
                     }),
@@ -457,9 +457,9 @@ impl<M: Message> Flattener<M> {
                 };
                 // A child source must be one of its outputs; a child destination an input.
                 let (want, other, dir, base) = if is_src {
-                    (outs, ins, Direction::Output, ch.out_base)
+                    (outs, ins, PortDirection::Output, ch.out_base)
                 } else {
-                    (ins, outs, Direction::Input, ch.in_base)
+                    (ins, outs, PortDirection::Input, ch.in_base)
                 };
                 match find(want, p) {
                     Some(i) => Ok((base + i as u32, &want[i], ci)),
@@ -467,14 +467,14 @@ impl<M: Message> Flattener<M> {
                         wrong(
                             owner(),
                             p,
-                            Direction::Input,
+                            PortDirection::Input,
                             "a source (only a child's output can send)",
                         )
                     } else {
                         wrong(
                             owner(),
                             p,
-                            Direction::Output,
+                            PortDirection::Output,
                             "a destination (only a child's input can receive)",
                         )
                     }),

@@ -18,8 +18,11 @@
 //!     fn ta(&self) -> Duration {
 //!         if self.pending.is_some() { Duration::from_millis(1500) } else { Duration::INFINITY }
 //!     }
-//!     fn delta_int(&mut self) { self.pending = None; }
-//!     fn delta_ext(&mut self, _e: Duration, bag: Bag<'_, u32>) { self.pending = bag.last_on(IN).copied(); }
+//!     fn delta_int(&mut self) -> Result<(), ModelError> { self.pending = None; Ok(()) }
+//!     fn delta_ext(&mut self, _e: Duration, bag: Bag<'_, u32>) -> Result<(), ModelError> {
+//!         self.pending = bag.last_on(IN).copied();
+//!         Ok(())
+//!     }
 //!     fn lambda(&self, out: &mut Outbox<'_, u32>) { out.send(OUT, self.pending.unwrap_or(0)); }
 //! }
 //!
@@ -50,9 +53,9 @@ mod scheduler;
 mod simulation;
 mod time;
 
-pub use atomic::{AsAny, Atomic, Bag, Message, Outbox};
+pub use atomic::{AsAny, Atomic, Bag, Message, ModelError, Outbox};
 pub use coupled::{ChildId, ChildRef, Component, Coupled, Coupling, Endpoint};
-pub use error::{did_you_mean, BuildError, Direction, RunError};
+pub use error::{did_you_mean, BuildError, Fault, PortDirection, SimulationError};
 pub use observer::{ModelId, Observer, ObserverId, Receiver, Sender, Transition};
 pub use port::{InPort, OutPort, PortDecl, ANY_KIND};
 pub use scheduler::Scheduler;

@@ -20,9 +20,9 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use tracing::{debug, trace, Level};
 
-use super::atomic::{Atomic, Bag, Message, Outbox};
+use super::atomic::{Atomic, Bag, Message, ModelError, Outbox};
 use super::coupled::Coupled;
-use super::error::{did_you_mean, BuildError, RunError};
+use super::error::{did_you_mean, BuildError, SimulationError};
 use super::flatten::{flatten, Dest, RouteTable, Tree};
 use super::observer::{ModelId, Observer, ObserverId, Receiver, Sender, Transition};
 use super::port::{InPort, OutPort, PortDecl};
@@ -173,7 +173,7 @@ impl<M: Message> Simulation<M> {
 
     // ---- configuration and inspection -------------------------------------------------------
 
-    /// Bound on steps at one instant before [`RunError::ZeroTimeLoop`] (default
+    /// Bound on steps at one instant before [`SimulationError::ZeroTimeLoop`] (default
     /// [`DEFAULT_MAX_STEPS_PER_INSTANT`]).
     pub fn set_max_steps_per_instant(&mut self, limit: u64) {
         self.max_steps_per_instant = limit.max(1);
@@ -299,10 +299,10 @@ impl<M: Message> Simulation<M> {
         &self.root_outputs
     }
     /// The root input port called `name`.
-    pub fn input(&self, name: &str) -> Result<RootInput, RunError> {
+    pub fn input(&self, name: &str) -> Result<RootInput, SimulationError> {
         match self.root_inputs.iter().position(|d| d.name == name) {
             Some(i) => Ok(RootInput(i as u32)),
-            None => Err(RunError::UnknownInput {
+            None => Err(SimulationError::UnknownInput {
                 port: name.to_string(),
                 suggestion: did_you_mean(name, self.root_inputs.iter().map(|d| d.name.as_ref())),
             }),
@@ -348,21 +348,21 @@ impl<M: Message> Simulation<M> {
 
     /// Schedule `msg` to arrive on root input `port` at `t` (not before the current time).
     /// Messages injected for the same instant arrive in injection order, before model outputs.
-    pub fn inject(&mut self, t: Time, port: RootInput, msg: M) -> Result<(), RunError> {
+    pub fn inject(&mut self, t: Time, port: RootInput, msg: M) -> Result<(), SimulationError> {
         if self.poisoned {
-            return Err(RunError::Poisoned);
+            return Err(SimulationError::Poisoned);
         }
         if t.is_infinite() {
-            return Err(RunError::InjectAtInfinity);
+            return Err(SimulationError::InjectAtInfinity);
         }
         if t < self.time {
-            return Err(RunError::InjectInPast {
+            return Err(SimulationError::InjectInPast {
                 at: t,
                 now: self.time,
             });
         }
         if port.0 as usize >= self.root_inputs.len() {
-            return Err(RunError::UnknownInput {
+            return Err(SimulationError::UnknownInput {
                 port: format!("#{}", port.0),
                 suggestion: None,
             });
@@ -373,15 +373,15 @@ impl<M: Message> Simulation<M> {
         Ok(())
     }
     /// [`Simulation::inject`] by port name.
-    pub fn inject_named(&mut self, t: Time, port: &str, msg: M) -> Result<(), RunError> {
+    pub fn inject_named(&mut self, t: Time, port: &str, msg: M) -> Result<(), SimulationError> {
         let p = self.input(port)?;
         self.inject(t, p, msg)
     }
 
     /// Run every step up to and including `t_end`, then set the clock to `t_end`.
-    pub fn run_until(&mut self, t_end: Time) -> Result<(), RunError> {
+    pub fn run_until(&mut self, t_end: Time) -> Result<(), SimulationError> {
         if self.poisoned {
-            return Err(RunError::Poisoned);
+            return Err(SimulationError::Poisoned);
         }
         loop {
             let t = self.next_time();
@@ -396,16 +396,19 @@ impl<M: Message> Simulation<M> {
         Ok(())
     }
     /// Run until nothing is scheduled, then [`log_counters`](Self::log_counters).
-    pub fn run(&mut self) -> Result<(), RunError> {
+    pub fn run(&mut self) -> Result<(), SimulationError> {
         self.run_until(Time::INFINITY)?;
         self.log_counters();
         Ok(())
     }
     /// Run steps while `pred` holds (checked before each step) and something is scheduled,
     /// then [`log_counters`](Self::log_counters).
-    pub fn run_while(&mut self, mut pred: impl FnMut(&Self) -> bool) -> Result<(), RunError> {
+    pub fn run_while(
+        &mut self,
+        mut pred: impl FnMut(&Self) -> bool,
+    ) -> Result<(), SimulationError> {
         if self.poisoned {
-            return Err(RunError::Poisoned);
+            return Err(SimulationError::Poisoned);
         }
         while pred(self) {
             if self.step()?.is_none() {
@@ -427,9 +430,9 @@ impl<M: Message> Simulation<M> {
     }
 
     /// Execute one step. Returns its time, or `None` when nothing is scheduled.
-    pub fn step(&mut self) -> Result<Option<Time>, RunError> {
+    pub fn step(&mut self) -> Result<Option<Time>, SimulationError> {
         if self.poisoned {
-            return Err(RunError::Poisoned);
+            return Err(SimulationError::Poisoned);
         }
         let t = self.next_time();
         if t.is_infinite() {
@@ -439,7 +442,7 @@ impl<M: Message> Simulation<M> {
     }
 
     /// Run the step at `t` (the next event time), turning a model panic into an error.
-    fn step_guarded(&mut self, t: Time) -> Result<(), RunError> {
+    fn step_guarded(&mut self, t: Time) -> Result<(), SimulationError> {
         match catch_unwind(AssertUnwindSafe(|| self.step_at(t))) {
             Ok(Ok(())) => Ok(()),
             Ok(Err(e)) => {
@@ -454,7 +457,7 @@ impl<M: Message> Simulation<M> {
                     .or_else(|| payload.downcast_ref::<String>().cloned())
                     .unwrap_or_else(|| "non-string panic payload".into());
                 let (m, phase) = self.current;
-                Err(RunError::ModelPanicked {
+                Err(SimulationError::ModelPanicked {
                     model: if (m as usize) < self.models.len() {
                         self.tree.atomic_path(m)
                     } else {
@@ -577,7 +580,7 @@ impl<M: Message> Simulation<M> {
         }
     }
 
-    fn step_at(&mut self, t: Time) -> Result<(), RunError> {
+    fn step_at(&mut self, t: Time) -> Result<(), SimulationError> {
         // One check per step: is the kernel's TRACE output on? Observers alone need no span.
         self.trace_on = tracing::enabled!(target: TRACE_TARGET, Level::TRACE);
         let hooks = self.trace_on || !self.observers.is_empty();
@@ -615,7 +618,7 @@ impl<M: Message> Simulation<M> {
                     .map(|&m| self.tree.atomic_path(m))
                     .collect();
                 self.imminent = imminent;
-                return Err(RunError::ZeroTimeLoop {
+                return Err(SimulationError::ZeroTimeLoop {
                     time: t,
                     limit: self.max_steps_per_instant,
                     models,
@@ -677,7 +680,7 @@ impl<M: Message> Simulation<M> {
                 outbuf.clear();
                 self.outbuf = outbuf;
                 self.imminent = imminent;
-                return Err(RunError::BadOutputPort {
+                return Err(SimulationError::BadOutputPort {
                     model: self.tree.atomic_path(m),
                     port,
                     declared: n_out as usize,
@@ -691,13 +694,18 @@ impl<M: Message> Simulation<M> {
             let mi = m as usize;
             let kind = if self.bags[mi].is_empty() {
                 self.current = (m, "delta_int");
-                self.models[mi].delta_int();
+                if let Err(e) = self.models[mi].delta_int() {
+                    return Err(self.failed(m, t, e));
+                }
                 self.stats.internal_transitions += 1;
                 Transition::Internal
             } else {
                 self.current = (m, "delta_con");
-                self.models[mi].delta_con(Bag::new(&self.bags[mi]));
+                let res = self.models[mi].delta_con(Bag::new(&self.bags[mi]));
                 self.bags[mi].clear();
+                if let Err(e) = res {
+                    return Err(self.failed(m, t, e));
+                }
                 self.stats.internal_transitions += 1;
                 self.stats.external_transitions += 1;
                 self.stats.confluent_transitions += 1;
@@ -715,8 +723,13 @@ impl<M: Message> Simulation<M> {
             let mi = m as usize;
             self.current = (m, "delta_ext");
             let e = t - self.tl[mi];
-            self.models[mi].delta_ext(e, Bag::new(&self.bags[mi]));
+            let res = self.models[mi].delta_ext(e, Bag::new(&self.bags[mi]));
             self.bags[mi].clear();
+            if let Err(e) = res {
+                touched.clear();
+                self.touched = touched;
+                return Err(self.failed(m, t, e));
+            }
             self.stats.external_transitions += 1;
             self.reschedule(t, m, true)?;
             if hooks {
@@ -740,7 +753,9 @@ impl<M: Message> Simulation<M> {
                 done += 1;
                 self.unsettled[mi] = false;
                 self.current = (m, "settle");
-                self.models[mi].settle();
+                if let Err(e) = self.models[mi].settle() {
+                    return Err(self.failed(m, t, e));
+                }
                 self.current = (m, "ta");
                 let ta = self.models[mi].ta();
                 self.place(t, m, ta, true)?;
@@ -759,6 +774,17 @@ impl<M: Message> Simulation<M> {
         Ok(())
     }
 
+    /// The error for model `m` failing in the current phase at `t`.
+    #[cold]
+    fn failed(&self, m: u32, t: Time, e: ModelError) -> SimulationError {
+        SimulationError::ModelFailed {
+            model: self.tree.atomic_path(m),
+            phase: self.current.1,
+            time: t,
+            source: e.into(),
+        }
+    }
+
     /// Set `tl = t`, `tn = t + ta` and update the queues. `in_heap_before` is true when the model
     /// was not imminent (it may still sit in the heap at its old time).
     ///
@@ -766,7 +792,7 @@ impl<M: Message> Simulation<M> {
     /// scheduled after [`settle`](Atomic::settle) at the end of the instant (its stale heap
     /// entry, if any, lies after `t` and is overwritten then).
     #[inline]
-    fn reschedule(&mut self, t: Time, m: u32, in_heap_before: bool) -> Result<(), RunError> {
+    fn reschedule(&mut self, t: Time, m: u32, in_heap_before: bool) -> Result<(), SimulationError> {
         let mi = m as usize;
         self.current = (m, "ta");
         let ta = self.models[mi].ta();
@@ -791,10 +817,16 @@ impl<M: Message> Simulation<M> {
     /// (finite) or neither (∞). `in_heap`: it may have a heap entry to remove (`remove` is a
     /// no-op when absent; `set` inserts or updates).
     #[inline]
-    fn place(&mut self, t: Time, m: u32, ta: Duration, in_heap: bool) -> Result<(), RunError> {
+    fn place(
+        &mut self,
+        t: Time,
+        m: u32,
+        ta: Duration,
+        in_heap: bool,
+    ) -> Result<(), SimulationError> {
         let mi = m as usize;
         let Some(next) = t.checked_add(ta) else {
-            return Err(RunError::TimeOverflow {
+            return Err(SimulationError::TimeOverflow {
                 model: self.tree.atomic_path(m),
                 time: t,
             });

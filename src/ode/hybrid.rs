@@ -43,10 +43,10 @@ use thiserror::Error;
 
 use super::integrator::clip_step;
 use super::{
-    Crossing, Direction, EventLocator, Integrator, Method, OdeError, OdeSystem, StepStats,
+    Crossing, CrossingDirection, EventLocator, Integrator, Method, OdeError, OdeSystem, StepStats,
 };
 use super::{DEFAULT_EVENT_TOLERANCE_S, DEFAULT_MAX_EVENT_ITERATIONS};
-use crate::devs::{Atomic, Bag, Duration, Message, Outbox, PortDecl, Time};
+use crate::devs::{Atomic, Bag, Duration, Message, ModelError, Outbox, PortDecl, Time};
 
 /// Implements [`Atomic`] for a newtype around a [`Hybrid`] model by forwarding every call to
 /// its field: `forward_atomic!(Battery, hy, Msg);`.
@@ -64,13 +64,20 @@ macro_rules! forward_atomic {
             fn ta(&self) -> $crate::devs::Duration {
                 self.$field.ta()
             }
-            fn delta_int(&mut self) {
+            fn delta_int(&mut self) -> Result<(), $crate::devs::ModelError> {
                 self.$field.delta_int()
             }
-            fn delta_ext(&mut self, e: $crate::devs::Duration, bag: $crate::devs::Bag<'_, $msg>) {
+            fn delta_ext(
+                &mut self,
+                e: $crate::devs::Duration,
+                bag: $crate::devs::Bag<'_, $msg>,
+            ) -> Result<(), $crate::devs::ModelError> {
                 self.$field.delta_ext(e, bag)
             }
-            fn delta_con(&mut self, bag: $crate::devs::Bag<'_, $msg>) {
+            fn delta_con(
+                &mut self,
+                bag: $crate::devs::Bag<'_, $msg>,
+            ) -> Result<(), $crate::devs::ModelError> {
                 self.$field.delta_con(bag)
             }
             fn lambda(&self, out: &mut $crate::devs::Outbox<'_, $msg>) {
@@ -79,7 +86,7 @@ macro_rules! forward_atomic {
             fn settles(&self) -> bool {
                 self.$field.settles()
             }
-            fn settle(&mut self) {
+            fn settle(&mut self) -> Result<(), $crate::devs::ModelError> {
                 self.$field.settle()
             }
         }
@@ -121,10 +128,11 @@ pub trait ContinuousSystem<const N: usize, const G: usize>: 'static {
     /// A sign change caused by an input or a reset is not an event (handle it in the callback).
     fn zero_crossings(&self, _t: f64, _x: &SVector<f64, N>, _g: &mut SVector<f64, G>) {}
 
-    /// Direction of each zero-crossing function (default: [`Direction::Either`]). Read once, when
+    /// Direction of each zero-crossing function (default: [`CrossingDirection::Either`]). Read once,
+    /// when
     /// the [`Hybrid`] model is built.
-    fn directions(&self) -> [Direction; G] {
-        [Direction::Either; G]
+    fn directions(&self) -> [CrossingDirection; G] {
+        [CrossingDirection::Either; G]
     }
 
     /// Applies the inputs in `bag`, which arrived at `t` \[s\] when the state was `x`; may also
@@ -186,7 +194,7 @@ impl Default for HybridConfig {
     }
 }
 
-/// Why a [`Hybrid`] model could not be built.
+/// Why a [`Hybrid`] model could not be built, or could not go on integrating during a run.
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum HybridError {
@@ -205,6 +213,15 @@ pub enum HybridError {
     /// The first look-ahead failed (e.g. invalid RK45 tolerances).
     #[error("integration failed: {0}")]
     Ode(#[from] OdeError),
+    /// Integration failed during the run (a step-size underflow, a non-finite state): the
+    /// error a [`Hybrid`] transition returns to the kernel.
+    #[error("integration from t = {from} failed: {error}")]
+    Integration {
+        /// The last transition, where the failed integration started.
+        from: Time,
+        /// What went wrong (times in seconds since t = 0).
+        error: OdeError,
+    },
 }
 
 /// Counters of a [`Hybrid`] model.
@@ -380,10 +397,10 @@ where
     if G > 0 {
         sys.zero_crossings(t0 + tau, x, &mut g0);
     }
-    // Direction::crosses without branches on the (loop-invariant) directions, which would
+    // `CrossingDirection::crosses` without branches on the (loop-invariant) directions, which would
     // otherwise be unswitched into one copy of the loop per direction.
-    let rising = locator.directions.map(|d| d != Direction::Falling);
-    let falling = locator.directions.map(|d| d != Direction::Rising);
+    let rising = locator.directions.map(|d| d != CrossingDirection::Falling);
+    let falling = locator.directions.map(|d| d != CrossingDirection::Rising);
     let (mut tau_prev, mut x_prev) = (tau, *x);
     let mut steps = 0;
     let mut crossed = false;
@@ -412,15 +429,26 @@ where
         stats.evaluations += evals_per_step;
         fixed_step(euler, &local, tau_prev, &x_prev, tm - tau_prev)
     };
-    let c = locator
-        .locate(tau_prev, &g0, tau, &g1, |tm, out| {
-            sys.zero_crossings(t0 + tm, &restep(tm), out)
-        })
-        .expect("a detected crossing is located");
+    // `locate` finds a crossing wherever `crossed` saw one (the same sign test).
+    let Some(c) = locator.locate(tau_prev, &g0, tau, &g1, |tm, out| {
+        sys.zero_crossings(t0 + tm, &restep(tm), out)
+    }) else {
+        return Ok((tau, None));
+    };
     if c.t < tau {
         *x = restep(c.t);
     }
     Ok((c.t, Some(c)))
+}
+
+/// `Ok` when every component of `x` is finite: the fixed-step methods let NaN and ∞ through,
+/// and a non-finite state must stop the run rather than reach an output.
+fn finite<const N: usize>(x: &SVector<f64, N>, tau: f64) -> Result<(), OdeError> {
+    if x.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(OdeError::NonFinite { t: tau })
+    }
 }
 
 fn positive_ticks(secs: f64) -> Option<Duration> {
@@ -575,6 +603,7 @@ where
             self.config.h_max_s,
             &mut self.stats.steps,
         )?;
+        finite(&self.next.x, self.next.tau)?;
         if let Some(c) = event {
             let ta = Duration::from_secs(c.t).unwrap_or(stop).min(stop);
             self.next.ta = ta;
@@ -602,6 +631,7 @@ where
                 self.config.h_max_s,
                 &mut self.stats.steps,
             )?;
+            finite(&self.x, t)?;
             tau = t;
             if let Some(c) = event {
                 match &mut self.pending.event {
@@ -662,21 +692,26 @@ where
     /// Marks the look-ahead out of date; it is integrated in [`Atomic::settle`], once the
     /// instant's inputs are all in. A look-ahead with nothing to integrate (the next sample is
     /// now, or the model is passive) is done at once.
-    fn defer_look_ahead(&mut self) {
+    fn defer_look_ahead(&mut self) -> Result<(), HybridError> {
         let stop = self.stop();
         if stop == Duration::ZERO || stop.is_infinite() {
-            self.redo_look_ahead();
+            self.redo_look_ahead()
         } else {
             self.stale = true;
+            Ok(())
         }
     }
 
-    fn redo_look_ahead(&mut self) {
-        if let Err(err) = self.look_ahead() {
-            panic!(
-                "hybrid model: integration failed after t = {}: {err}",
-                self.t_last
-            );
+    fn redo_look_ahead(&mut self) -> Result<(), HybridError> {
+        self.look_ahead().map_err(|error| self.failure(error))
+    }
+
+    /// The run-time error for `error`, met integrating from the last transition.
+    #[cold]
+    fn failure(&self, error: OdeError) -> HybridError {
+        HybridError::Integration {
+            from: self.t_last,
+            error: error.shifted(self.t_last_s),
         }
     }
 }
@@ -709,28 +744,25 @@ where
         }
     }
 
-    fn delta_int(&mut self) {
+    fn delta_int(&mut self) -> Result<(), ModelError> {
         if self.internal() {
-            self.defer_look_ahead();
+            self.defer_look_ahead()?;
         }
+        Ok(())
     }
 
-    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, S::Msg>) {
-        if let Err(err) = self.integrate_over(e) {
-            panic!(
-                "hybrid model: integration failed after t = {}: {err}",
-                self.t_last
-            );
-        }
+    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, S::Msg>) -> Result<(), ModelError> {
+        self.integrate_over(e)
+            .map_err(|error| self.failure(error))?;
         self.move_by(e);
         self.input(bag);
-        self.defer_look_ahead();
+        Ok(self.defer_look_ahead()?)
     }
 
-    fn delta_con(&mut self, bag: Bag<'_, S::Msg>) {
+    fn delta_con(&mut self, bag: Bag<'_, S::Msg>) -> Result<(), ModelError> {
         self.internal();
         self.input(bag);
-        self.defer_look_ahead();
+        Ok(self.defer_look_ahead()?)
     }
 
     /// A passive model (no sampling, no zero crossings) has nothing to integrate ahead.
@@ -738,10 +770,11 @@ where
         !self.horizon.is_infinite()
     }
 
-    fn settle(&mut self) {
+    fn settle(&mut self) -> Result<(), ModelError> {
         if self.stale {
-            self.redo_look_ahead();
+            self.redo_look_ahead()?;
         }
+        Ok(())
     }
 
     fn lambda(&self, out: &mut Outbox<'_, S::Msg>) {

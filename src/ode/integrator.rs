@@ -128,6 +128,21 @@ pub enum OdeError {
     },
 }
 
+impl OdeError {
+    /// The same error with its times moved by `dt` (local → absolute time).
+    pub(crate) fn shifted(self, dt: f64) -> OdeError {
+        match self {
+            OdeError::InvalidInterval { t0, t1 } => OdeError::InvalidInterval {
+                t0: t0 + dt,
+                t1: t1 + dt,
+            },
+            OdeError::StepSizeUnderflow { t, h } => OdeError::StepSizeUnderflow { t: t + dt, h },
+            OdeError::NonFinite { t } => OdeError::NonFinite { t: t + dt },
+            e => e,
+        }
+    }
+}
+
 /// A final step may exceed the nominal step by this fraction to land exactly on the end time
 /// instead of leaving a sliver step.
 const SNAP_FRACTION: f64 = 1e-9;

@@ -17,6 +17,6 @@ pub use hybrid::{ContinuousSystem, Hybrid, HybridConfig, HybridError, HybridStat
 pub use integrator::{Integrator, Method, OdeError, StepControl, StepStats};
 pub use system::OdeSystem;
 pub use zero_crossing::{
-    Crossing, Direction, EventAdvance, EventLocator, DEFAULT_EVENT_TOLERANCE_S,
+    Crossing, CrossingDirection, EventAdvance, EventLocator, DEFAULT_EVENT_TOLERANCE_S,
     DEFAULT_MAX_EVENT_ITERATIONS,
 };

@@ -25,7 +25,7 @@ pub const DEFAULT_MAX_EVENT_ITERATIONS: usize = 100;
 
 /// Which sign changes of a zero-crossing function are events.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
-pub enum Direction {
+pub enum CrossingDirection {
     /// From negative to zero or positive.
     Rising,
     /// From positive to zero or negative.
@@ -35,16 +35,16 @@ pub enum Direction {
     Either,
 }
 
-impl Direction {
+impl CrossingDirection {
     /// Whether going from the value `before` to the value `after` is a crossing in this
     /// direction (see the module docs: `before == 0` or NaN values never cross).
     pub fn crosses(self, before: f64, after: f64) -> bool {
         let rising = before < 0.0 && after >= 0.0;
         let falling = before > 0.0 && after <= 0.0;
         match self {
-            Direction::Rising => rising,
-            Direction::Falling => falling,
-            Direction::Either => rising || falling,
+            CrossingDirection::Rising => rising,
+            CrossingDirection::Falling => falling,
+            CrossingDirection::Either => rising || falling,
         }
     }
 }
@@ -87,8 +87,8 @@ pub struct EventAdvance<const M: usize> {
 /// Illinois (modified regula falsi) method.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EventLocator<const M: usize> {
-    /// Direction that counts as an event, per function.
-    pub directions: [Direction; M],
+    /// CrossingDirection that counts as an event, per function.
+    pub directions: [CrossingDirection; M],
     /// Final bracket width, in the time unit (default [`DEFAULT_EVENT_TOLERANCE_S`]).
     pub tolerance: f64,
     /// Iteration cap (default [`DEFAULT_MAX_EVENT_ITERATIONS`]); when it is reached the
@@ -98,7 +98,7 @@ pub struct EventLocator<const M: usize> {
 
 impl<const M: usize> EventLocator<M> {
     /// A locator with the given directions and default tolerance and iteration cap.
-    pub fn new(directions: [Direction; M]) -> Self {
+    pub fn new(directions: [CrossingDirection; M]) -> Self {
         Self {
             directions,
             tolerance: DEFAULT_EVENT_TOLERANCE_S,
@@ -297,7 +297,7 @@ mod tests {
                 atol: 1e-10,
             },
         ] {
-            let locator = EventLocator::new([Direction::Falling]);
+            let locator = EventLocator::new([CrossingDirection::Falling]);
             let mut integ = Integrator::new(method);
             let mut x = Vector2::new(10.0, 0.0);
             let out = locator
@@ -321,7 +321,7 @@ mod tests {
             *g = Vector2::new(x[0] - 0.6, x[0] - 0.3)
         };
         for method in METHODS {
-            let locator = EventLocator::new([Direction::Rising; 2]);
+            let locator = EventLocator::new([CrossingDirection::Rising; 2]);
             let mut x = Vector1::new(0.0);
             let out = locator
                 .advance(
@@ -345,7 +345,7 @@ mod tests {
         let pair = |_t: f64, x: &Vector1<f64>, g: &mut Vector2<f64>| {
             *g = Vector2::new(x[0] - 0.5, 0.5 - x[0])
         };
-        let locator = EventLocator::new([Direction::Either; 2]);
+        let locator = EventLocator::new([CrossingDirection::Either; 2]);
         let mut x = Vector1::new(0.0);
         let out = locator
             .advance(
@@ -367,7 +367,7 @@ mod tests {
     fn crossing_in_wrong_direction_is_ignored() {
         let rising = |_t: f64, x: &Vector1<f64>, g: &mut Vector1<f64>| g[0] = x[0] - 0.5;
         let mut x = Vector1::new(0.0);
-        let falling_only = EventLocator::new([Direction::Falling]);
+        let falling_only = EventLocator::new([CrossingDirection::Falling]);
         let out = falling_only
             .advance(
                 &mut Integrator::new(Method::Rk4),
@@ -383,7 +383,7 @@ mod tests {
         assert_abs_diff_eq!(x[0], 1.0, epsilon = 1e-12);
 
         let mut x = Vector1::new(0.0);
-        let rising_only = EventLocator::new([Direction::Rising]);
+        let rising_only = EventLocator::new([CrossingDirection::Rising]);
         let out = rising_only
             .advance(
                 &mut Integrator::new(Method::Rk4),
@@ -400,7 +400,7 @@ mod tests {
 
     #[test]
     fn zero_at_step_start_does_not_refire() {
-        let locator = EventLocator::new([Direction::Either]);
+        let locator = EventLocator::new([CrossingDirection::Either]);
         assert_eq!(
             locator.locate(0.0, &Vector1::new(0.0), 1.0, &Vector1::new(-1.0), |_, _| {}),
             None
@@ -425,7 +425,7 @@ mod tests {
     #[test]
     fn handled_event_does_not_fire_again() {
         // Continue from the located event without resetting the state: no second event.
-        let locator = EventLocator::new([Direction::Falling]);
+        let locator = EventLocator::new([CrossingDirection::Falling]);
         let mut integ = Integrator::new(Method::Rk4);
         let mut x = Vector2::new(10.0, 0.0);
         let first = locator
@@ -440,7 +440,7 @@ mod tests {
     #[test]
     fn iteration_cap_returns_right_end_of_bracket() {
         let g = |t: f64| t.powi(5) - 0.2;
-        let locator = EventLocator::new([Direction::Rising]).with_max_iterations(3);
+        let locator = EventLocator::new([CrossingDirection::Rising]).with_max_iterations(3);
         let c = locator
             .locate(
                 0.0,
@@ -457,7 +457,7 @@ mod tests {
 
     #[test]
     fn nan_g_terminates() {
-        let locator = EventLocator::new([Direction::Either]);
+        let locator = EventLocator::new([CrossingDirection::Either]);
         let c = locator
             .locate(
                 0.0,
@@ -478,7 +478,7 @@ mod tests {
     #[test]
     fn event_location_is_bit_identical_when_repeated() {
         let run = |method| {
-            let locator = EventLocator::new([Direction::Falling]);
+            let locator = EventLocator::new([CrossingDirection::Falling]);
             let mut integ = Integrator::new(method);
             let mut x = Vector2::new(10.0, 0.0);
             let out = locator
@@ -493,10 +493,14 @@ mod tests {
 
     #[test]
     fn direction_serde_round_trip() {
-        for d in [Direction::Rising, Direction::Falling, Direction::Either] {
+        for d in [
+            CrossingDirection::Rising,
+            CrossingDirection::Falling,
+            CrossingDirection::Either,
+        ] {
             let json = serde_json::to_string(&d).unwrap();
-            assert_eq!(serde_json::from_str::<Direction>(&json).unwrap(), d);
+            assert_eq!(serde_json::from_str::<CrossingDirection>(&json).unwrap(), d);
         }
-        assert_eq!(Direction::default(), Direction::Either);
+        assert_eq!(CrossingDirection::default(), CrossingDirection::Either);
     }
 }

@@ -41,7 +41,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::devs::{Bag, InPort, OutPort, Outbox, PortDecl, Time};
 use crate::ode::{
-    ContinuousSystem, Direction, Hybrid, HybridConfig, HybridError, Method, OutputReason,
+    ContinuousSystem, CrossingDirection, Hybrid, HybridConfig, HybridError, Method, OutputReason,
 };
 
 use super::battery_model::{BatteryError, BatteryParams, BatteryState};
@@ -394,8 +394,12 @@ impl ContinuousSystem<N, G> for BatterySystem {
         };
     }
 
-    fn directions(&self) -> [Direction; G] {
-        [Direction::Falling, Direction::Rising, Direction::Either]
+    fn directions(&self) -> [CrossingDirection; G] {
+        [
+            CrossingDirection::Falling,
+            CrossingDirection::Rising,
+            CrossingDirection::Either,
+        ]
     }
 
     fn on_input(&mut self, _t: f64, x: &mut SVector<f64, N>, bag: Bag<'_, Msg>) {

@@ -51,7 +51,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::devs::{Atomic, Bag, Duration, InPort, OutPort, Outbox, PortDecl, Time};
+use crate::devs::{Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Time};
 
 use super::block::Block;
 use super::ledger::Ledger;
@@ -959,16 +959,17 @@ impl Atomic for Controller {
         }
     }
 
-    fn delta_int(&mut self) {
+    fn delta_int(&mut self) -> Result<(), ModelError> {
         if !self.pending.is_empty() {
             self.pending.clear();
         } else if let Some(w) = self.wake_at.take() {
             self.now = w;
             self.recompute();
         }
+        Ok(())
     }
 
-    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) {
+    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) -> Result<(), ModelError> {
         self.now = self.now + e;
         for (p, msg) in bag.iter() {
             let i = &mut self.inputs;
@@ -984,6 +985,7 @@ impl Atomic for Controller {
             }
         }
         self.recompute();
+        Ok(())
     }
 
     fn lambda(&self, out: &mut Outbox<'_, Msg>) {

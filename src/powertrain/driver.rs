@@ -75,7 +75,7 @@ use super::ledger::Ledger;
 use super::road_load::{grade_angle, RoadLoad, DEFAULT_AIR_DENSITY_KG_M3, STANDARD_GRAVITY_MPS2};
 use super::signal::{port, DriverStyle, Msg, FRACTION, GRADE, POWER_W, SPEED_MPS, STYLE};
 use crate::cycle::DriveCycle;
-use crate::devs::{Atomic, Bag, Duration, InPort, OutPort, Outbox, PortDecl, Time};
+use crate::devs::{Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Time};
 
 /// Input port: vehicle speed [m/s].
 pub const SPEED_IN: InPort = InPort(0);
@@ -503,7 +503,7 @@ impl Atomic for Driver {
         }
     }
 
-    fn delta_int(&mut self) {
+    fn delta_int(&mut self) -> Result<(), ModelError> {
         let now = self.t_last + self.ta();
         if self.pending {
             self.emitted = self.demand;
@@ -516,9 +516,10 @@ impl Atomic for Driver {
             }
         }
         self.t_last = now;
+        Ok(())
     }
 
-    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) {
+    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) -> Result<(), ModelError> {
         let now = self.t_last + e;
         self.t_last = now;
         let mut released = false;
@@ -563,6 +564,7 @@ impl Atomic for Driver {
             let d = self.cycle_demand(now, false);
             self.set_demand(d);
         }
+        Ok(())
     }
 
     fn lambda(&self, out: &mut Outbox<'_, Msg>) {

@@ -17,7 +17,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::devs::{Atomic, Bag, Duration, InPort, OutPort, Outbox, PortDecl, Time};
+use crate::devs::{Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Time};
 
 use super::block::Block;
 use super::held::HeldFlows;
@@ -170,11 +170,12 @@ impl Atomic for EngineBlock {
             Duration::INFINITY
         }
     }
-    fn delta_int(&mut self) {
+    fn delta_int(&mut self) -> Result<(), ModelError> {
         let [shaft, fuel, _] = self.flows.power_w();
         self.emitted_w = [shaft, fuel];
+        Ok(())
     }
-    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) {
+    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) -> Result<(), ModelError> {
         self.flows.elapse(e);
         if let Some(v) = bag.on(REQUEST_W).filter_map(Msg::value).last() {
             self.request_w = v;
@@ -193,6 +194,7 @@ impl Atomic for EngineBlock {
             self.on = on;
         }
         self.update();
+        Ok(())
     }
     fn lambda(&self, out: &mut Outbox<'_, Msg>) {
         for (i, port) in [SHAFT_W, FUEL_W].into_iter().enumerate() {

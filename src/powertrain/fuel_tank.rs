@@ -16,7 +16,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::devs::{Atomic, Bag, Duration, InPort, OutPort, Outbox, PortDecl, Time};
+use crate::devs::{Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Time};
 
 use super::block::Block;
 use super::ledger::Ledger;
@@ -176,7 +176,7 @@ impl Atomic for FuelTank {
             self.time_to_empty()
         }
     }
-    fn delta_int(&mut self) {
+    fn delta_int(&mut self) -> Result<(), ModelError> {
         if !self.pending {
             // The tank runs dry now.
             let d = self.time_to_empty();
@@ -188,14 +188,16 @@ impl Atomic for FuelTank {
         self.pending = false;
         self.emitted_used_j = self.used_j;
         self.empty_emitted = self.empty;
+        Ok(())
     }
-    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) {
+    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) -> Result<(), ModelError> {
         self.used_j += self.rate_w * e.as_secs();
         self.t_last = self.t_last + e;
         if let Some(v) = bag.on(FUEL_W).filter_map(Msg::value).last() {
             self.rate_w = v;
         }
         self.pending = self.used_j != self.emitted_used_j || self.empty != self.empty_emitted;
+        Ok(())
     }
     fn lambda(&self, out: &mut Outbox<'_, Msg>) {
         let (used_j, empty) = if self.pending {

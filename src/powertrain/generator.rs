@@ -6,7 +6,7 @@
 //! [`Converter::output_for_input`]). Books `generator_loss = ∫(P_shaft − P_elec) dt` (≥ 0).
 //! Timing as the [`Inverter`](super::inverter) (both are a [`Conversion`]).
 
-use crate::devs::{Atomic, Bag, Duration, InPort, OutPort, Outbox, PortDecl, Time};
+use crate::devs::{Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Time};
 
 use super::block::Block;
 use super::held::Conversion;
@@ -66,13 +66,15 @@ impl Atomic for Generator {
     fn ta(&self) -> Duration {
         self.core.ta()
     }
-    fn delta_int(&mut self) {
+    fn delta_int(&mut self) -> Result<(), ModelError> {
         self.core.emitted();
+        Ok(())
     }
-    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) {
+    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) -> Result<(), ModelError> {
         let v = bag.on(SHAFT_W).filter_map(Msg::value).last();
         let conv = &self.conv;
         self.core.input(e, v, |p| conv.output_for_input(p));
+        Ok(())
     }
     fn lambda(&self, out: &mut Outbox<'_, Msg>) {
         out.send(ELEC_W, Msg::Value(self.elec_w()));

@@ -9,7 +9,7 @@
 //! computes the new output; if it differs from the last one emitted, `σ = 0` and `λ` emits it at
 //! the same instant, after which the block is passive again.
 
-use crate::devs::{Atomic, Bag, Duration, InPort, OutPort, Outbox, PortDecl, Time};
+use crate::devs::{Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Time};
 
 use super::block::Block;
 use super::held::Conversion;
@@ -71,13 +71,15 @@ impl Atomic for Inverter {
     fn ta(&self) -> Duration {
         self.core.ta()
     }
-    fn delta_int(&mut self) {
+    fn delta_int(&mut self) -> Result<(), ModelError> {
         self.core.emitted();
+        Ok(())
     }
-    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) {
+    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) -> Result<(), ModelError> {
         let v = bag.on(AC_W).filter_map(Msg::value).last();
         let conv = &self.conv;
         self.core.input(e, v, |p| conv.input_for_output(p));
+        Ok(())
     }
     fn lambda(&self, out: &mut Outbox<'_, Msg>) {
         out.send(DC_W, Msg::Value(self.dc_w()));

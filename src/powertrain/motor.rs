@@ -16,7 +16,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::devs::{Atomic, Bag, Duration, InPort, OutPort, Outbox, PortDecl, Time};
+use crate::devs::{Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Time};
 
 use super::block::Block;
 use super::held::HeldFlows;
@@ -151,10 +151,11 @@ impl Atomic for Motor {
             Duration::INFINITY
         }
     }
-    fn delta_int(&mut self) {
+    fn delta_int(&mut self) -> Result<(), ModelError> {
         self.emitted_w = self.flows.power_w();
+        Ok(())
     }
-    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) {
+    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) -> Result<(), ModelError> {
         self.flows.elapse(e);
         if let Some(v) = bag.on(SPEED_MPS_IN).filter_map(Msg::value).last() {
             self.speed_mps = Some(v.max(self.min_speed_mps));
@@ -168,6 +169,7 @@ impl Atomic for Motor {
             .power_w;
         self.flows
             .set([shaft, self.machine.electrical_power_for_mech(shaft)]);
+        Ok(())
     }
     fn lambda(&self, out: &mut Outbox<'_, Msg>) {
         for (i, port) in [SHAFT_W, ELEC_W].into_iter().enumerate() {

@@ -57,18 +57,24 @@ pub(crate) fn efficiency(field: &'static str, v: f64) -> Result<(), ParamError> 
     require(field, v, v > 0.0 && v <= 1.0, "must be in (0, 1]")
 }
 
-/// RK45 tolerances of a `method` field: each finite and ≥ 0, not both 0 (nothing to check for
-/// Euler and RK4). Errors name `method.rtol` / `method.atol`.
+/// Smallest relative tolerance a block's RK45 accepts: 100 ε. Below it the error test asks for
+/// less than f64 can resolve and the step size underflows (SciPy's `solve_ivp` draws the line
+/// at the same place).
+pub const MIN_RTOL: f64 = 100.0 * f64::EPSILON;
+
+/// RK45 tolerances of a block's `method` field: `rtol` in [[`MIN_RTOL`], 1) (a block's states
+/// span many magnitudes, from metres to joules, so its step control must be relative),
+/// `atol` finite and ≥ 0 (nothing to check for Euler and RK4). Errors name `method.rtol` /
+/// `method.atol`.
 pub(crate) fn method(m: &Method) -> Result<(), ParamError> {
     if let Method::Rk45 { rtol, atol } = *m {
-        require("method.rtol", rtol, rtol >= 0.0, "must be finite and ≥ 0")?;
-        require("method.atol", atol, atol >= 0.0, "must be finite and ≥ 0")?;
         require(
-            "method.atol",
-            atol,
-            rtol > 0.0 || atol > 0.0,
-            "rtol and atol both 0",
+            "method.rtol",
+            rtol,
+            (MIN_RTOL..1.0).contains(&rtol),
+            "must be in [2.2e-14, 1): a relative tolerance f64 can resolve",
         )?;
+        require("method.atol", atol, atol >= 0.0, "must be finite and ≥ 0")?;
     }
     Ok(())
 }

@@ -24,7 +24,7 @@ use super::block::Block;
 use super::ledger::Ledger;
 use super::signal::{port, Msg, GRADE, POSITION_M};
 use crate::cycle::{DriveCycle, MAX_GRADE};
-use crate::devs::{Atomic, Bag, Duration, InPort, OutPort, Outbox, PortDecl, Time};
+use crate::devs::{Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Time};
 
 /// Input port: vehicle position \[m\].
 pub const POSITION_IN: InPort = InPort(0);
@@ -242,11 +242,11 @@ impl Atomic for Road {
         }
     }
 
-    fn delta_int(&mut self) {
+    fn delta_int(&mut self) -> Result<(), ModelError> {
         if self.pending() {
             self.pending_grade = None;
             self.pending_alarm = None;
-            return;
+            return Ok(());
         }
         // A time breakpoint: its grade was emitted by λ.
         if let Some(&t) = self.times.get(self.next) {
@@ -254,9 +254,10 @@ impl Atomic for Road {
             self.grade = self.points[self.next].1;
             self.next += 1;
         }
+        Ok(())
     }
 
-    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) {
+    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) -> Result<(), ModelError> {
         self.t_last = self.t_last + e;
         if let Mode::Distance = self.mode {
             if let Some(x) = bag.last_on(POSITION_IN).and_then(Msg::value) {
@@ -271,11 +272,12 @@ impl Atomic for Road {
                 self.pending_grade = Some(g);
             }
         }
+        Ok(())
     }
 
-    fn delta_con(&mut self, bag: Bag<'_, Msg>) {
-        self.delta_int();
-        self.delta_ext(Duration::ZERO, bag);
+    fn delta_con(&mut self, bag: Bag<'_, Msg>) -> Result<(), ModelError> {
+        self.delta_int()?;
+        self.delta_ext(Duration::ZERO, bag)
     }
 
     fn lambda(&self, out: &mut Outbox<'_, Msg>) {

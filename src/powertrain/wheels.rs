@@ -100,7 +100,7 @@ use super::road_load::{grade_angle, RoadLoad, RoadLoadError};
 use super::signal::{port, Msg, GRADE, POSITION_M, POWER_W, SPEED_MPS};
 use crate::devs::{Bag, InPort, OutPort, Outbox, PortDecl, Time};
 use crate::ode::{
-    ContinuousSystem, Direction, Hybrid, HybridConfig, HybridError, HybridStats, Method,
+    ContinuousSystem, CrossingDirection, Hybrid, HybridConfig, HybridError, HybridStats, Method,
     OutputReason,
 };
 
@@ -572,12 +572,12 @@ impl ContinuousSystem<N, G> for WheelsSystem {
         g[G_TRACTION] = self.wheel_w().abs() / v.max(self.v_min) - self.traction_limit_n;
     }
 
-    fn directions(&self) -> [Direction; G] {
+    fn directions(&self) -> [CrossingDirection; G] {
         [
-            Direction::Either,
-            Direction::Falling,
-            Direction::Rising,
-            Direction::Either,
+            CrossingDirection::Either,
+            CrossingDirection::Falling,
+            CrossingDirection::Rising,
+            CrossingDirection::Either,
         ]
     }
 

@@ -21,7 +21,7 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use crate::devs::{Atomic, Bag, Duration, InPort, OutPort, Outbox, PortDecl, Time};
+use crate::devs::{Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Time};
 use crate::powertrain::{signal, Block, Ledger, Msg};
 
 use super::{ComponentSpec, PortSpec, TopologyError, TopologyFile};
@@ -233,10 +233,11 @@ impl Atomic for DistanceScript {
             Duration::ZERO
         }
     }
-    fn delta_int(&mut self) {
+    fn delta_int(&mut self) -> Result<(), ModelError> {
         self.pending.clear();
+        Ok(())
     }
-    fn delta_ext(&mut self, _e: Duration, bag: Bag<'_, Msg>) {
+    fn delta_ext(&mut self, _e: Duration, bag: Bag<'_, Msg>) -> Result<(), ModelError> {
         if let Some(x) = bag.last_on(POSITION).and_then(Msg::value) {
             while self.next < self.events.len() && self.events[self.next].0 <= x {
                 let (_, k, m) = self.events[self.next].clone();
@@ -244,6 +245,7 @@ impl Atomic for DistanceScript {
                 self.next += 1;
             }
         }
+        Ok(())
     }
     fn lambda(&self, out: &mut Outbox<'_, Msg>) {
         for (k, m) in &self.pending {

@@ -1,6 +1,6 @@
 //! Every [`BuildError`] variant, with the model path and the port in its message.
 
-use evdevs::devs::{BuildError, Coupled, Direction, PortDecl, Simulation};
+use evdevs::devs::{BuildError, Coupled, PortDecl, PortDirection, Simulation};
 
 use crate::support::Scripted;
 
@@ -103,7 +103,7 @@ fn duplicate_port_on_an_atomic_and_on_a_coupled_model() {
         BuildError::DuplicatePort {
             model: "top.sub.c".into(),
             port: "o".into(),
-            direction: Direction::Output
+            direction: PortDirection::Output
         }
     );
     says(&err, &["top.sub.c", "output", "\"o\""]);
@@ -116,7 +116,7 @@ fn duplicate_port_on_an_atomic_and_on_a_coupled_model() {
         BuildError::DuplicatePort {
             model: "top.sub".into(),
             port: "sin".into(),
-            direction: Direction::Input
+            direction: PortDirection::Input
         }
     );
 }
@@ -159,7 +159,7 @@ fn unknown_port_with_suggestion_on_a_child_and_on_the_model_itself() {
             coupling: "a.outt -> b.in".into(),
             owner: "top.sub.a".into(),
             port: "outt".into(),
-            direction: Direction::Output,
+            direction: PortDirection::Output,
             suggestion: Some("out".into())
         }
     );
@@ -172,7 +172,7 @@ fn unknown_port_with_suggestion_on_a_child_and_on_the_model_itself() {
         s.connect("a.out", "soutt");
     }));
     assert!(
-        matches!(&err, BuildError::UnknownPort { owner, port, direction: Direction::Output, suggestion: Some(s), .. }
+        matches!(&err, BuildError::UnknownPort { owner, port, direction: PortDirection::Output, suggestion: Some(s), .. }
             if owner == "top.sub" && port == "soutt" && s == "sout"),
         "{err:?}"
     );
@@ -185,7 +185,7 @@ fn wrong_direction_on_child_ports() {
         s.connect("a.in", "b.in");
     }));
     assert!(
-        matches!(&err, BuildError::WrongDirection { model, owner, port, actual: Direction::Input, .. }
+        matches!(&err, BuildError::WrongDirection { model, owner, port, actual: PortDirection::Input, .. }
             if model == "top.sub" && owner == "top.sub.a" && port == "in"),
         "{err:?}"
     );
@@ -196,7 +196,7 @@ fn wrong_direction_on_child_ports() {
         s.connect("a.out", "b.out");
     }));
     assert!(
-        matches!(&err, BuildError::WrongDirection { owner, port, actual: Direction::Output, .. }
+        matches!(&err, BuildError::WrongDirection { owner, port, actual: PortDirection::Output, .. }
             if owner == "top.sub.b" && port == "out"),
         "{err:?}"
     );
@@ -210,7 +210,7 @@ fn wrong_direction_on_own_ports() {
         s.connect("sout", "a.in");
     }));
     assert!(
-        matches!(&err, BuildError::WrongDirection { model, owner, port, actual: Direction::Output, .. }
+        matches!(&err, BuildError::WrongDirection { model, owner, port, actual: PortDirection::Output, .. }
             if model == "top.sub" && owner == "top.sub" && port == "sout"),
         "{err:?}"
     );
@@ -221,7 +221,7 @@ fn wrong_direction_on_own_ports() {
         s.connect("a.out", "sin");
     }));
     assert!(
-        matches!(&err, BuildError::WrongDirection { owner, port, actual: Direction::Input, .. }
+        matches!(&err, BuildError::WrongDirection { owner, port, actual: PortDirection::Input, .. }
             if owner == "top.sub" && port == "sin"),
         "{err:?}"
     );

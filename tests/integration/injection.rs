@@ -1,7 +1,7 @@
 //! Injecting messages into root inputs and observing root outputs.
 
 use evdevs::devs::{
-    Coupled, InPort, RootInput, RootOutputEvent, RunError, Simulation, Time, Transition,
+    Coupled, InPort, RootInput, RootOutputEvent, Simulation, SimulationError, Time, Transition,
 };
 
 use crate::support::{dur, id_of, model_at, secs, Call, Recorder, Scripted, Server};
@@ -102,7 +102,7 @@ fn injection_at_the_current_time_is_allowed_and_into_the_past_is_an_error() {
     let err = sim.inject_named(secs(2.0), "input", 1).unwrap_err();
     assert_eq!(
         err,
-        RunError::InjectInPast {
+        SimulationError::InjectInPast {
             at: secs(2.0),
             now: secs(3.0)
         }
@@ -124,7 +124,7 @@ fn unknown_input_name_suggests_the_nearest_port() {
     let err = sim.inject_named(secs(1.0), "inptu", 1).unwrap_err();
     assert_eq!(
         err,
-        RunError::UnknownInput {
+        SimulationError::UnknownInput {
             port: "inptu".into(),
             suggestion: Some("input".into())
         }
@@ -137,7 +137,7 @@ fn unknown_input_name_suggests_the_nearest_port() {
     let err = sim.input("zzzzzzzz").unwrap_err();
     assert!(matches!(
         err,
-        RunError::UnknownInput {
+        SimulationError::UnknownInput {
             suggestion: None,
             ..
         }
@@ -145,7 +145,7 @@ fn unknown_input_name_suggests_the_nearest_port() {
     // A port handle out of range is an error too, not a panic.
     assert!(matches!(
         sim.inject(secs(1.0), RootInput(9), 1),
-        Err(RunError::UnknownInput { .. })
+        Err(SimulationError::UnknownInput { .. })
     ));
 }
 
@@ -183,6 +183,6 @@ fn injection_at_infinity_is_an_error_not_a_lost_message() {
     let err = sim
         .inject_named(evdevs::devs::Time::INFINITY, "input", 1)
         .unwrap_err();
-    assert_eq!(err, RunError::InjectAtInfinity);
+    assert_eq!(err, SimulationError::InjectAtInfinity);
     assert!(err.to_string().contains("never be delivered"));
 }

@@ -4,8 +4,8 @@
 use std::collections::{BTreeMap, BTreeSet, VecDeque};
 
 use evdevs::devs::{
-    Atomic, Bag, Coupled, Duration, InPort, ModelId, OutPort, Outbox, PortDecl, Receiver, Sender,
-    Simulation, Time,
+    Atomic, Bag, Coupled, Duration, InPort, ModelError, ModelId, OutPort, Outbox, PortDecl,
+    Receiver, Sender, Simulation, Time,
 };
 use proptest::prelude::*;
 
@@ -79,7 +79,7 @@ impl Atomic for Node {
     fn ta(&self) -> Duration {
         self.sigma
     }
-    fn delta_int(&mut self) {
+    fn delta_int(&mut self) -> Result<(), ModelError> {
         let ttl = self.queue.pop_front().expect("δint only when busy");
         self.sent.push((self.seq, ttl));
         self.seq += 1;
@@ -88,8 +88,9 @@ impl Atomic for Node {
         } else {
             self.delay
         };
+        Ok(())
     }
-    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) {
+    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) -> Result<(), ModelError> {
         let was_idle = self.queue.is_empty();
         for (p, m) in bag.iter() {
             self.received.push((p, m.clone()));
@@ -104,6 +105,7 @@ impl Atomic for Node {
         } else {
             self.sigma = Duration::from_ticks(self.sigma.ticks() - e.ticks());
         }
+        Ok(())
     }
     fn lambda(&self, out: &mut Outbox<'_, Msg>) {
         let ttl = *self.queue.front().expect("λ only when busy");

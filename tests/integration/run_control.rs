@@ -1,7 +1,8 @@
 //! `run_until`, `run_while`, `step`, and what happens when a model panics.
 
 use evdevs::devs::{
-    Atomic, Bag, Coupled, Duration, OutPort, Outbox, PortDecl, RunError, Simulation, Time,
+    Atomic, Bag, Coupled, Duration, ModelError, OutPort, Outbox, PortDecl, Simulation,
+    SimulationError, Time,
 };
 
 use crate::support::{dur, model_at, secs, Call, Scripted};
@@ -140,13 +141,16 @@ impl Atomic for Bomb {
             Duration::from_secs(1.0).unwrap()
         }
     }
-    fn delta_int(&mut self) {
+    fn delta_int(&mut self) -> Result<(), ModelError> {
         if self.phase == "delta_int" {
             panic!("boom in delta_int");
         }
         self.fired = true;
+        Ok(())
     }
-    fn delta_ext(&mut self, _e: Duration, _bag: Bag<'_, u32>) {}
+    fn delta_ext(&mut self, _e: Duration, _bag: Bag<'_, u32>) -> Result<(), ModelError> {
+        Ok(())
+    }
     fn lambda(&self, out: &mut Outbox<'_, u32>) {
         if self.phase == "lambda" {
             panic!("boom in {}", "lambda");
@@ -176,7 +180,7 @@ fn a_panicking_model_is_reported_by_path_and_phase_then_the_simulation_is_poison
         let mut sim = bomb(phase);
         let err = sim.run().unwrap_err();
         match &err {
-            RunError::ModelPanicked {
+            SimulationError::ModelPanicked {
                 model,
                 phase: p,
                 time,
@@ -193,7 +197,7 @@ fn a_panicking_model_is_reported_by_path_and_phase_then_the_simulation_is_poison
         // The step at 0.5 s completed normally; a panic in `ta` comes after δint was counted.
         let done = if phase == "ta" { 2 } else { 1 };
         assert_eq!(sim.stats().internal_transitions, done, "{phase}");
-        assert_eq!(sim.step(), Err(RunError::Poisoned));
+        assert_eq!(sim.step(), Err(SimulationError::Poisoned));
     }
 }
 
@@ -203,16 +207,19 @@ fn a_panicking_model_is_reported_by_path_and_phase_then_the_simulation_is_poison
 #[test]
 fn every_run_method_refuses_a_poisoned_simulation_even_with_nothing_scheduled() {
     let mut sim = bomb("delta_int");
-    assert!(matches!(sim.run(), Err(RunError::ModelPanicked { .. })));
+    assert!(matches!(
+        sim.run(),
+        Err(SimulationError::ModelPanicked { .. })
+    ));
     assert_eq!(
         sim.next_time(),
         Time::INFINITY,
         "the premise: nothing is scheduled"
     );
-    assert_eq!(sim.run(), Err(RunError::Poisoned));
-    assert_eq!(sim.run_until(secs(10.0)), Err(RunError::Poisoned));
+    assert_eq!(sim.run(), Err(SimulationError::Poisoned));
+    assert_eq!(sim.run_until(secs(10.0)), Err(SimulationError::Poisoned));
     assert_eq!(sim.time(), secs(1.0), "a poisoned clock does not move");
-    assert_eq!(sim.run_while(|_| true), Err(RunError::Poisoned));
+    assert_eq!(sim.run_while(|_| true), Err(SimulationError::Poisoned));
 }
 
 #[test]
@@ -227,14 +234,14 @@ fn sending_on_an_undeclared_output_port_is_an_error_naming_the_model() {
     let err = sim.run().unwrap_err();
     assert_eq!(
         err,
-        RunError::BadOutputPort {
+        SimulationError::BadOutputPort {
             model: "top.liar".into(),
             port: 1,
             declared: 1
         }
     );
     assert!(err.to_string().contains("top.liar"));
-    assert_eq!(sim.step(), Err(RunError::Poisoned));
+    assert_eq!(sim.step(), Err(SimulationError::Poisoned));
 }
 
 #[test]
@@ -251,9 +258,108 @@ fn a_time_advance_beyond_the_horizon_is_an_error_naming_the_model() {
     let mut sim = Simulation::new(top).unwrap();
     let err = sim.run().unwrap_err();
     assert!(
-        matches!(&err, RunError::TimeOverflow { model, time }
+        matches!(&err, SimulationError::TimeOverflow { model, time }
             if model == "top.late" && time.ticks() == u64::MAX - 11),
         "{err:?}"
     );
-    assert_eq!(sim.step(), Err(RunError::Poisoned));
+    assert_eq!(sim.step(), Err(SimulationError::Poisoned));
+}
+
+/// Fails (returns an error) in the transition named by `phase` at its first internal event
+/// (1 s), or in `delta_ext` when a message arrives.
+struct Failing {
+    phase: &'static str,
+    fired: bool,
+}
+
+#[derive(Debug)]
+struct Broken(&'static str);
+impl std::fmt::Display for Broken {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "broken in {}", self.0)
+    }
+}
+impl std::error::Error for Broken {}
+
+impl Atomic for Failing {
+    type Msg = u32;
+    fn input_ports(&self) -> &[PortDecl] {
+        &BOMB_IN
+    }
+    fn output_ports(&self) -> &[PortDecl] {
+        &BOMB_OUT
+    }
+    fn ta(&self) -> Duration {
+        if self.fired {
+            Duration::INFINITY
+        } else {
+            Duration::from_secs(1.0).unwrap()
+        }
+    }
+    fn delta_int(&mut self) -> Result<(), ModelError> {
+        self.fired = true;
+        if self.phase == "delta_int" {
+            return Err(Box::new(Broken("delta_int")));
+        }
+        Ok(())
+    }
+    fn delta_ext(&mut self, _e: Duration, _bag: Bag<'_, u32>) -> Result<(), ModelError> {
+        if self.phase == "delta_ext" {
+            return Err("broken in delta_ext".into());
+        }
+        Ok(())
+    }
+    fn lambda(&self, out: &mut Outbox<'_, u32>) {
+        out.send(OutPort(0), 0);
+    }
+}
+
+static BOMB_IN: [PortDecl; 1] = [PortDecl::any("in")];
+
+#[test]
+fn a_failing_transition_is_reported_by_path_phase_and_time_then_the_simulation_is_poisoned() {
+    for phase in ["delta_int", "delta_ext"] {
+        let mut inner = Coupled::new("inner");
+        // The sender fires at 0.5 s into the failing model's input.
+        inner.add_atomic(
+            "ok",
+            Scripted::<u32>::new()
+                .output("out")
+                .fire(dur(0.5), vec![(0, 7)]),
+        );
+        inner.add_atomic(
+            "m",
+            Failing {
+                phase,
+                fired: false,
+            },
+        );
+        inner.connect("ok.out", "m.in");
+        let mut top = Coupled::new("top");
+        top.add_coupled(inner);
+        let mut sim = Simulation::new(top).unwrap();
+        let err = sim.run().unwrap_err();
+        // δext at 0.5 s; the internal event comes ta = 1 s after it.
+        let expected_t = if phase == "delta_ext" { 0.5 } else { 1.5 };
+        match &err {
+            SimulationError::ModelFailed {
+                model,
+                phase: p,
+                time,
+                source,
+            } => {
+                assert_eq!(model, "top.inner.m");
+                assert_eq!(*p, phase);
+                assert_eq!(*time, secs(expected_t));
+                assert_eq!(source.to_string(), format!("broken in {phase}"));
+                if phase == "delta_int" {
+                    assert!(source.downcast_ref::<Broken>().is_some());
+                }
+            }
+            other => panic!("expected ModelFailed, got {other:?}"),
+        }
+        let msg = err.to_string();
+        assert!(msg.contains("top.inner.m") && msg.contains(phase), "{msg}");
+        assert_eq!(sim.step(), Err(SimulationError::Poisoned));
+    }
 }

@@ -1,8 +1,8 @@
 //! `Atomic::settle`: the end-of-instant hook (docs/ARCHITECTURE.md, "Settling models").
 
 use evdevs::devs::{
-    Atomic, Bag, Coupled, Duration, ModelId, Observer, OutPort, Outbox, PortDecl, Simulation, Time,
-    Transition,
+    Atomic, Bag, Coupled, Duration, ModelError, ModelId, Observer, OutPort, Outbox, PortDecl,
+    Simulation, Time, Transition,
 };
 
 use crate::support::{dur, model_at, secs, Scripted, Server};
@@ -53,14 +53,16 @@ impl Atomic for Lazy {
             self.sigma
         }
     }
-    fn delta_int(&mut self) {
+    fn delta_int(&mut self) -> Result<(), ModelError> {
         self.now = self.now + self.sigma;
         self.stale = true;
+        Ok(())
     }
-    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, u32>) {
+    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, u32>) -> Result<(), ModelError> {
         self.now = self.now + e;
         self.seen += bag.len() as u32;
         self.stale = true;
+        Ok(())
     }
     fn lambda(&self, out: &mut Outbox<'_, u32>) {
         out.send(OutPort(0), self.settles.len() as u32);
@@ -68,7 +70,7 @@ impl Atomic for Lazy {
     fn settles(&self) -> bool {
         true
     }
-    fn settle(&mut self) {
+    fn settle(&mut self) -> Result<(), ModelError> {
         assert!(self.stale, "settle only after a transition");
         self.settles.push((self.now, self.seen));
         self.seen = 0;
@@ -78,6 +80,7 @@ impl Atomic for Lazy {
         } else {
             self.plan.remove(0)
         };
+        Ok(())
     }
 }
 

@@ -3,8 +3,8 @@
 use std::collections::VecDeque;
 
 use evdevs::devs::{
-    Atomic, Bag, Duration, InPort, Message, ModelId, Observer, OutPort, Outbox, PortDecl, Receiver,
-    Sender, Simulation, Time, Transition,
+    Atomic, Bag, Duration, InPort, Message, ModelError, ModelId, Observer, OutPort, Outbox,
+    PortDecl, Receiver, Sender, Simulation, Time, Transition,
 };
 
 /// Seconds as an exact [`Time`] (panics on a bad literal, which is a bug in the test).
@@ -283,11 +283,12 @@ impl<M: Message> Atomic for Scripted<M> {
     fn ta(&self) -> Duration {
         self.sigma
     }
-    fn delta_int(&mut self) {
+    fn delta_int(&mut self) -> Result<(), ModelError> {
         self.log.push(Call::Int);
         self.advance();
+        Ok(())
     }
-    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, M>) {
+    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, M>) -> Result<(), ModelError> {
         self.log.push(Call::Ext {
             e,
             bag: bag.iter().map(|(p, m)| (p, m.clone())).collect(),
@@ -295,17 +296,19 @@ impl<M: Message> Atomic for Scripted<M> {
         if !self.sigma.is_infinite() {
             self.sigma = Duration::from_ticks(self.sigma.ticks() - e.ticks());
         }
+        Ok(())
     }
-    fn delta_con(&mut self, bag: Bag<'_, M>) {
+    fn delta_con(&mut self, bag: Bag<'_, M>) -> Result<(), ModelError> {
         if self.custom_con {
             self.log.push(Call::Con {
                 bag: bag.iter().map(|(p, m)| (p, m.clone())).collect(),
             });
             self.advance();
         } else {
-            self.delta_int();
-            self.delta_ext(Duration::ZERO, bag);
+            self.delta_int()?;
+            self.delta_ext(Duration::ZERO, bag)?;
         }
+        Ok(())
     }
     fn lambda(&self, out: &mut Outbox<'_, M>) {
         if let Some((_, sends)) = self.script.front() {
@@ -351,15 +354,16 @@ impl<M: Message> Atomic for Server<M> {
     fn ta(&self) -> Duration {
         self.sigma
     }
-    fn delta_int(&mut self) {
+    fn delta_int(&mut self) -> Result<(), ModelError> {
         self.queue.pop_front();
         self.sigma = if self.queue.is_empty() {
             Duration::INFINITY
         } else {
             self.service
         };
+        Ok(())
     }
-    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, M>) {
+    fn delta_ext(&mut self, e: Duration, bag: Bag<'_, M>) -> Result<(), ModelError> {
         let was_idle = self.queue.is_empty();
         self.queue.extend(bag.iter().map(|(_, m)| m.clone()));
         if was_idle {
@@ -369,6 +373,7 @@ impl<M: Message> Atomic for Server<M> {
         } else {
             self.sigma = Duration::from_ticks(self.sigma.ticks() - e.ticks());
         }
+        Ok(())
     }
     fn lambda(&self, out: &mut Outbox<'_, M>) {
         if let Some(m) = self.queue.front() {

@@ -1,7 +1,8 @@
 //! Zero-time loops are detected and reported with the models involved.
 
 use evdevs::devs::{
-    Atomic, Bag, Coupled, Duration, InPort, OutPort, Outbox, PortDecl, RunError, Simulation,
+    Atomic, Bag, Coupled, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Simulation,
+    SimulationError,
 };
 
 use crate::support::{dur, secs, Scripted};
@@ -31,18 +32,20 @@ impl Atomic for Bouncer {
             Duration::INFINITY
         }
     }
-    fn delta_int(&mut self) {
+    fn delta_int(&mut self) -> Result<(), ModelError> {
         self.active = false;
+        Ok(())
     }
-    fn delta_ext(&mut self, _e: Duration, bag: Bag<'_, u32>) {
+    fn delta_ext(&mut self, _e: Duration, bag: Bag<'_, u32>) -> Result<(), ModelError> {
         // With a finite budget the bouncer stops after that many bounces.
         if let Some(n) = self.remaining.as_mut() {
             if *n == 0 {
-                return;
+                return Ok(());
             }
             *n -= 1;
         }
         self.active = bag.on(InPort(0)).count() > 0;
+        Ok(())
     }
     fn lambda(&self, out: &mut Outbox<'_, u32>) {
         out.send(OutPort(0), 1);
@@ -79,7 +82,7 @@ fn endless_ping_pong_at_one_instant_is_a_zero_time_loop_naming_both_models() {
     sim.set_max_steps_per_instant(LIMIT);
     let err = sim.run().unwrap_err();
     match &err {
-        RunError::ZeroTimeLoop {
+        SimulationError::ZeroTimeLoop {
             time,
             limit,
             models,
@@ -97,7 +100,7 @@ fn endless_ping_pong_at_one_instant_is_a_zero_time_loop_naming_both_models() {
     );
     // Exactly LIMIT steps ran before the error.
     assert_eq!(sim.stats().steps, LIMIT);
-    assert_eq!(sim.step(), Err(RunError::Poisoned));
+    assert_eq!(sim.step(), Err(SimulationError::Poisoned));
 }
 
 #[test]
@@ -106,7 +109,7 @@ fn alternating_ping_pong_is_a_zero_time_loop() {
     let mut sim = Simulation::new(ring(false, None)).unwrap();
     sim.set_max_steps_per_instant(LIMIT);
     let err = sim.run().unwrap_err();
-    let RunError::ZeroTimeLoop { models, .. } = &err else {
+    let SimulationError::ZeroTimeLoop { models, .. } = &err else {
         panic!("expected ZeroTimeLoop, got {err:?}");
     };
     assert!(!models.is_empty());
@@ -121,7 +124,7 @@ fn alternating_ping_pong_names_both_models() {
     let mut sim = Simulation::new(ring(false, None)).unwrap();
     sim.set_max_steps_per_instant(LIMIT);
     let err = sim.run().unwrap_err();
-    let RunError::ZeroTimeLoop { models, .. } = &err else {
+    let SimulationError::ZeroTimeLoop { models, .. } = &err else {
         panic!("expected ZeroTimeLoop, got {err:?}");
     };
     assert_eq!(models, &["top.ping", "top.pong"]);
@@ -164,7 +167,7 @@ fn the_step_bound_counts_steps_per_instant_not_per_run() {
     sim.set_max_steps_per_instant(5);
     let err = sim.run().unwrap_err();
     assert!(
-        matches!(&err, RunError::ZeroTimeLoop { time, limit: 5, models }
+        matches!(&err, SimulationError::ZeroTimeLoop { time, limit: 5, models }
             if *time == secs(1.0) && models == &["top.burst"]),
         "{err:?}"
     );
