@@ -11,5 +11,6 @@ pub mod ode;
 pub mod powertrain;
 pub mod report;
 pub mod run;
+pub mod table;
 pub mod topology;
 pub mod validate;

@@ -331,7 +331,11 @@ fn impossible_tolerances_are_refused_at_load_and_integration_failures_name_model
     let series = std::fs::read_to_string(repo("models/series_hybrid.ron")).unwrap();
     // A thermal time constant of 0.1 ms under 0.1 s RK4 steps: the temperature blows up.
     let stiff = series
-        .replacen("heat_capacity_j_per_k: 80000.0", "heat_capacity_j_per_k: 1.0", 1)
+        .replacen(
+            "heat_capacity_j_per_k: 80000.0",
+            "heat_capacity_j_per_k: 1.0",
+            1,
+        )
         .replacen(
             "thermal_resistance_k_per_w: 0.05",
             "thermal_resistance_k_per_w: 0.0001",

@@ -46,7 +46,7 @@ mod error;
 
 pub use error::CycleError;
 
-use crate::powertrain::map::{interp_clamped, interp_clamped_hinted};
+use crate::table::{interp_clamped, interp_clamped_hinted};
 use std::path::{Path, PathBuf};
 
 /// Largest accepted |grade| [-] (rise/run; 1.0 = 45°).

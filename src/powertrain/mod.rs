@@ -1,57 +1,51 @@
-//! Powertrain building blocks.
+//! The powertrain: the blocks of a dynamic electric vehicle and what they share.
 //!
-//! * [`map`]: validated lookup tables — [`EfficiencyMap`] (constant or piecewise-linear over
-//!   load fraction), [`Table1D`] (e.g. OCV(SOC)) and the bilinear [`Table2D`] (e.g. battery
-//!   efficiency over C-rate × temperature).
-//! * [`battery_model`]: battery physics — energy bucket, internal resistance with optional
-//!   1-RC branch and lumped thermal model, power limits and loss accounting ([`BatteryParams`]).
-//! * [`machine`]: [`ElectricMachine`], [`Engine`] and fixed-efficiency [`Converter`]s
-//!   (FASTSim conventions, paper eqs. 1, 2, 8, 9).
-//! * [`road_load`]: longitudinal dynamics — aero, rolling and grade forces, `dv/dt`, the
-//!   traction limit and the closed-form coast-down, with the [`RoadLoad`] parameter set.
+//! Three layers, each depending only on the ones before it:
 //!
-//! The blocks (Driver, Road, Controller, FuelTank, Engine, Generator, Battery, Inverter, Motor,
-//! Wheels; DESIGN §4) build on these, one module per block.
+//! * [`physics`] — the equations, with units and no DEVS machinery: efficiency maps, machines,
+//!   battery models, road load.
+//! * the protocol every block speaks — [`signal`] (the [`Msg`] type and the port kinds),
+//!   [`ledger`] (the energy [`Ledger`]), [`block`] (the [`Block`] contract: ports, probes,
+//!   standard quantities, and how a block is built from RON) and [`param`] (parameter checks).
+//! * [`blocks`] — Driver, Road, Controller, FuelTank, Engine, Generator, Inverter, Battery, Motor
+//!   and Wheels (DESIGN §4), one module each.
 
-pub mod battery;
-pub mod battery_model;
 pub mod block;
-pub mod controller;
-pub mod driver;
-pub mod engine;
-pub mod fuel_tank;
-pub mod generator;
-pub mod held;
-pub mod inverter;
+pub mod blocks;
 pub mod ledger;
-pub mod machine;
-pub mod map;
-pub mod memo;
-pub mod motor;
 pub mod param;
-pub mod road;
-pub mod road_load;
+pub mod physics;
 pub mod signal;
-pub mod wheels;
 
-pub use battery::{Battery, BatteryBlockError, BatteryBlockParams};
-pub use battery_model::{
+// Module paths from before the physics/blocks split.
+pub use blocks::{battery, controller, driver, engine, fuel_tank, motor, road, wheels};
+pub use physics::battery as battery_model;
+pub use physics::{machine, map, road_load};
+
+pub use block::{Block, BlockVtable};
+pub use blocks::battery::{Battery, BatteryBlockError, BatteryBlockParams};
+pub use blocks::controller::{
+    Controller, ControllerContext, ControllerError, ControllerParams, Strategy,
+};
+pub use blocks::driver::{Driver, DriverError, DriverParams};
+pub use blocks::engine::{EngineBlock, EngineParams};
+pub use blocks::fuel_tank::{FuelTank, FuelTankParams};
+pub use blocks::generator::{Generator, GeneratorParams};
+pub use blocks::inverter::{Inverter, InverterParams};
+pub use blocks::motor::{Motor, MotorParams};
+pub use blocks::road::{GradeProfile, Road, RoadError, RoadParams};
+pub use blocks::wheels::{Wheels, WheelsError, WheelsParams};
+pub use ledger::Ledger;
+pub use param::ParamError;
+pub use physics::battery::{
     BatteryError, BatteryParams, BatteryState, Capacity, ChargeEfficiency, CurrentSolve, Ocv,
     PowerBalance, RcBranch, ThermalParams,
 };
-pub use block::{Block, BlockVtable};
-pub use controller::{Controller, ControllerContext, ControllerError, ControllerParams, Strategy};
-pub use driver::{Driver, DriverError, DriverParams};
-pub use engine::{EngineBlock, EngineParams};
-pub use fuel_tank::{FuelTank, FuelTankParams};
-pub use generator::{Generator, GeneratorParams};
-pub use inverter::{Inverter, InverterParams};
-pub use ledger::Ledger;
-pub use machine::{Clamped, Converter, ElectricMachine, Engine, MachineError, TorqueLimit};
-pub use map::{EfficiencyMap, MapError, Table1D, Table2D};
-pub use motor::{Motor, MotorParams};
-pub use param::ParamError;
-pub use road::{GradeProfile, Road, RoadError, RoadParams};
-pub use road_load::{CoastDown, DriveType, RoadLoad, RoadLoadError, RotatingMass, Traction};
+pub use physics::machine::{
+    Clamped, Converter, ElectricMachine, Engine, MachineError, TorqueLimit,
+};
+pub use physics::map::{EfficiencyMap, MapError, Table1D, Table2D};
+pub use physics::road_load::{
+    CoastDown, DriveType, RoadLoad, RoadLoadError, RotatingMass, Traction,
+};
 pub use signal::{DriverStyle, Msg};
-pub use wheels::{Wheels, WheelsError, WheelsParams};

@@ -1,21 +1,18 @@
-//! Lookup tables: efficiency maps over load fraction, 1-D tables and 2-D bilinear tables.
+//! Validated lookup tables, used by the drive cycles and the powertrain physics alike: the
+//! piecewise-linear [`Table1D`] (e.g. OCV(SOC)), the bilinear [`Table2D`] (e.g. battery
+//! efficiency over C-rate × temperature), and the clamped linear interpolation under both.
 //!
-//! All tables are validated when they are built (and when they are deserialised, through
+//! Tables are validated when they are built (and when they are deserialised, through
 //! `#[serde(try_from = ...)]`, so a RON loader reports the error at the table's position) and
 //! **clamp** outside their grid: a query below the first grid point returns the first value,
 //! above the last returns the last (FASTSim's `Extrapolate::Clamp`). A NaN query returns NaN.
 //!
 //! ```
-//! use evdevs::powertrain::map::{EfficiencyMap, Table1D};
-//!
-//! // RON forms: `Constant(0.95)` or `Map(x: [0.0, 0.5, 1.0], eff: [0.80, 0.95, 0.90])`.
-//! let motor: EfficiencyMap = ron::from_str("Map(x: [0.0, 0.5, 1.0], eff: [0.80, 0.95, 0.90])")?;
-//! assert_eq!(motor.eval(0.25), 0.875);
-//! assert_eq!(motor.eval(-1.0), 0.80); // clamped
-//! assert!(ron::from_str::<EfficiencyMap>("Constant(1.5)").is_err());
+//! use evdevs::table::Table1D;
 //!
 //! let ocv = Table1D::new(vec![0.0, 1.0], vec![3.0, 4.2])?; // OCV(SOC) \[V\]
 //! assert!((ocv.eval(0.5) - 3.6).abs() < 1e-12);
+//! assert_eq!(ocv.eval(2.0), 4.2); // clamped
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
@@ -24,7 +21,7 @@ use serde::{Deserialize, Serialize};
 /// Why a table could not be built. Locations read like `x[3]` or `values[2][1]`.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
-pub enum MapError {
+pub enum TableError {
     /// A grid has fewer than two points.
     #[error("{axis}: a table needs at least 2 points, found {len}")]
     TooFewPoints {
@@ -73,9 +70,9 @@ pub enum MapError {
     },
 }
 
-fn check_finite(axis: &str, v: &[f64]) -> Result<(), MapError> {
+pub(crate) fn check_finite(axis: &str, v: &[f64]) -> Result<(), TableError> {
     match v.iter().position(|x| !x.is_finite()) {
-        Some(i) => Err(MapError::NotFinite {
+        Some(i) => Err(TableError::NotFinite {
             at: format!("{axis}[{i}]"),
             value: v[i],
         }),
@@ -84,16 +81,16 @@ fn check_finite(axis: &str, v: &[f64]) -> Result<(), MapError> {
 }
 
 /// A grid must have ≥ 2 finite, strictly increasing points.
-fn check_grid(axis: &str, g: &[f64]) -> Result<(), MapError> {
+fn check_grid(axis: &str, g: &[f64]) -> Result<(), TableError> {
     if g.len() < 2 {
-        return Err(MapError::TooFewPoints {
+        return Err(TableError::TooFewPoints {
             axis: axis.into(),
             len: g.len(),
         });
     }
     check_finite(axis, g)?;
     match g.windows(2).position(|w| w[1] <= w[0]) {
-        Some(i) => Err(MapError::NotIncreasing {
+        Some(i) => Err(TableError::NotIncreasing {
             at: format!("{axis}[{}]", i + 1),
             value: g[i + 1],
             previous: g[i],
@@ -102,11 +99,16 @@ fn check_grid(axis: &str, g: &[f64]) -> Result<(), MapError> {
     }
 }
 
-fn check_len(axis: &str, len: usize, expected_axis: &str, expected: usize) -> Result<(), MapError> {
+fn check_len(
+    axis: &str,
+    len: usize,
+    expected_axis: &str,
+    expected: usize,
+) -> Result<(), TableError> {
     if len == expected {
         Ok(())
     } else {
-        Err(MapError::LengthMismatch {
+        Err(TableError::LengthMismatch {
             axis: axis.into(),
             len,
             expected_axis: expected_axis.into(),
@@ -115,11 +117,11 @@ fn check_len(axis: &str, len: usize, expected_axis: &str, expected: usize) -> Re
     }
 }
 
-fn check_efficiency(at: impl FnOnce() -> String, value: f64) -> Result<(), MapError> {
+pub(crate) fn check_efficiency(at: impl FnOnce() -> String, value: f64) -> Result<(), TableError> {
     if value > 0.0 && value <= 1.0 {
         Ok(())
     } else {
-        Err(MapError::EfficiencyOutOfRange { at: at(), value })
+        Err(TableError::EfficiencyOutOfRange { at: at(), value })
     }
 }
 
@@ -201,11 +203,16 @@ pub struct Table1D {
 
 impl Table1D {
     /// Builds and validates a table from its grid `x` and values `y` (any unit).
-    pub fn new(x: Vec<f64>, y: Vec<f64>) -> Result<Self, MapError> {
+    pub fn new(x: Vec<f64>, y: Vec<f64>) -> Result<Self, TableError> {
         Self::with_names(x, y, "x", "y")
     }
 
-    fn with_names(x: Vec<f64>, y: Vec<f64>, xn: &str, yn: &str) -> Result<Self, MapError> {
+    pub(crate) fn with_names(
+        x: Vec<f64>,
+        y: Vec<f64>,
+        xn: &str,
+        yn: &str,
+    ) -> Result<Self, TableError> {
         check_grid(xn, &x)?;
         check_len(yn, y.len(), xn, x.len())?;
         check_finite(yn, &y)?;
@@ -226,11 +233,16 @@ impl Table1D {
     pub fn y(&self) -> &[f64] {
         &self.y
     }
+
+    /// The grid and the values, consumed.
+    pub(crate) fn into_parts(self) -> (Vec<f64>, Vec<f64>) {
+        (self.x, self.y)
+    }
 }
 
 impl TryFrom<Table1DSpec> for Table1D {
-    type Error = MapError;
-    fn try_from(s: Table1DSpec) -> Result<Self, MapError> {
+    type Error = TableError;
+    fn try_from(s: Table1DSpec) -> Result<Self, TableError> {
         Table1D::new(s.x, s.y)
     }
 }
@@ -238,91 +250,6 @@ impl TryFrom<Table1DSpec> for Table1D {
 impl From<Table1D> for Table1DSpec {
     fn from(t: Table1D) -> Self {
         Table1DSpec { x: t.x, y: t.y }
-    }
-}
-
-/// Serde form of [`EfficiencyMap`]: `Constant(0.95)` or `Map(x: [...], eff: [...])`.
-#[derive(Serialize, Deserialize)]
-#[serde(rename = "EfficiencyMap", deny_unknown_fields)]
-enum EfficiencyMapSpec {
-    Constant(f64),
-    Map { x: Vec<f64>, eff: Vec<f64> },
-}
-
-/// An efficiency η ∈ (0, 1] that is either constant or a piecewise-linear function of the load
-/// fraction `x` (FASTSim convention: `x = P_out / P_max`, nominally in `[0, 1]`; the grid may
-/// extend beyond, and queries outside the grid clamp, so with a grid starting at 0 a negative
-/// (regenerating) fraction gets the efficiency at zero load, as in FASTSim 3.1).
-///
-/// RON: `Constant(0.95)` or `Map(x: [0.0, 0.5, 1.0], eff: [0.80, 0.95, 0.90])`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(try_from = "EfficiencyMapSpec", into = "EfficiencyMapSpec")]
-pub struct EfficiencyMap(Eff);
-
-#[derive(Clone, Debug, PartialEq)]
-enum Eff {
-    Constant(f64),
-    Map(Table1D),
-}
-
-impl EfficiencyMap {
-    /// A constant efficiency `eta` [-], which must be in (0, 1].
-    pub fn constant(eta: f64) -> Result<Self, MapError> {
-        check_efficiency(|| "Constant".into(), eta)?;
-        Ok(EfficiencyMap(Eff::Constant(eta)))
-    }
-
-    /// A map from load fraction `x` [-] (≥ 2 points, strictly increasing, finite) to
-    /// efficiency `eff` [-] (each in (0, 1]).
-    pub fn map(x: Vec<f64>, eff: Vec<f64>) -> Result<Self, MapError> {
-        let t = Table1D::with_names(x, eff, "x", "eff")?;
-        for (i, &e) in t.y.iter().enumerate() {
-            check_efficiency(|| format!("eff[{i}]"), e)?;
-        }
-        Ok(EfficiencyMap(Eff::Map(t)))
-    }
-
-    /// Efficiency [-] at load fraction `x` [-] (clamped to the grid; NaN for NaN).
-    pub fn eval(&self, x: f64) -> f64 {
-        match &self.0 {
-            Eff::Constant(e) => *e,
-            Eff::Map(t) => t.eval(x),
-        }
-    }
-
-    /// The value if the map is constant.
-    pub fn as_constant(&self) -> Option<f64> {
-        match self.0 {
-            Eff::Constant(e) => Some(e),
-            Eff::Map(_) => None,
-        }
-    }
-
-    /// The table (`x` = load fraction, `y` = efficiency) if the map is not constant.
-    pub fn as_table(&self) -> Option<&Table1D> {
-        match &self.0 {
-            Eff::Constant(_) => None,
-            Eff::Map(t) => Some(t),
-        }
-    }
-}
-
-impl TryFrom<EfficiencyMapSpec> for EfficiencyMap {
-    type Error = MapError;
-    fn try_from(s: EfficiencyMapSpec) -> Result<Self, MapError> {
-        match s {
-            EfficiencyMapSpec::Constant(e) => EfficiencyMap::constant(e),
-            EfficiencyMapSpec::Map { x, eff } => EfficiencyMap::map(x, eff),
-        }
-    }
-}
-
-impl From<EfficiencyMap> for EfficiencyMapSpec {
-    fn from(m: EfficiencyMap) -> Self {
-        match m.0 {
-            Eff::Constant(e) => EfficiencyMapSpec::Constant(e),
-            Eff::Map(t) => EfficiencyMapSpec::Map { x: t.x, eff: t.y },
-        }
     }
 }
 
@@ -350,7 +277,7 @@ pub struct Table2D {
 
 impl Table2D {
     /// Builds and validates a table; `values[i][j]` is the value at `(x[i], y[j])`.
-    pub fn new(x: Vec<f64>, y: Vec<f64>, values: Vec<Vec<f64>>) -> Result<Self, MapError> {
+    pub fn new(x: Vec<f64>, y: Vec<f64>, values: Vec<Vec<f64>>) -> Result<Self, TableError> {
         check_grid("x", &x)?;
         check_grid("y", &y)?;
         check_len("values", values.len(), "x", x.len())?;
@@ -375,7 +302,7 @@ impl Table2D {
     }
 
     /// Checks that every value is an efficiency in (0, 1] (for efficiency tables).
-    pub fn check_efficiency(&self) -> Result<(), MapError> {
+    pub fn check_efficiency(&self) -> Result<(), TableError> {
         for (i, row) in self.values.iter().enumerate() {
             for (j, &v) in row.iter().enumerate() {
                 check_efficiency(|| format!("values[{i}][{j}]"), v)?;
@@ -401,8 +328,8 @@ impl Table2D {
 }
 
 impl TryFrom<Table2DSpec> for Table2D {
-    type Error = MapError;
-    fn try_from(s: Table2DSpec) -> Result<Self, MapError> {
+    type Error = TableError;
+    fn try_from(s: Table2DSpec) -> Result<Self, TableError> {
         Table2D::new(s.x, s.y, s.values)
     }
 }
@@ -459,7 +386,7 @@ mod tests {
 
     #[test]
     fn table1d_validation() {
-        use MapError::*;
+        use TableError::*;
         let e = |x: Vec<f64>, y: Vec<f64>| Table1D::new(x, y).unwrap_err();
         assert!(matches!(
             e(vec![0.0], vec![1.0]),
@@ -495,66 +422,7 @@ mod tests {
     }
 
     #[test]
-    fn efficiency_map_eval_and_validation() {
-        let c = EfficiencyMap::constant(0.95).unwrap();
-        assert_eq!(c.eval(0.3), 0.95);
-        assert_eq!(c.as_constant(), Some(0.95));
-        assert!(c.as_table().is_none());
-        let m = EfficiencyMap::map(vec![0.0, 0.5, 1.0], vec![0.8, 0.95, 0.9]).unwrap();
-        assert_relative_eq!(m.eval(0.75), 0.925, max_relative = EXACT);
-        assert_eq!(m.eval(-0.2), 0.8);
-        assert_eq!(m.eval(2.0), 0.9);
-        assert!(m.as_constant().is_none());
-        for bad in [0.0, -0.1, 1.0001, f64::NAN, f64::INFINITY] {
-            assert!(matches!(
-                EfficiencyMap::constant(bad),
-                Err(MapError::EfficiencyOutOfRange { .. })
-            ));
-        }
-        assert!(EfficiencyMap::constant(1.0).is_ok());
-        let err = EfficiencyMap::map(vec![0.0, 1.0], vec![0.9, 0.0]).unwrap_err();
-        assert_eq!(
-            err,
-            MapError::EfficiencyOutOfRange {
-                at: "eff[1]".into(),
-                value: 0.0
-            }
-        );
-        assert!(matches!(
-            EfficiencyMap::map(vec![0.0], vec![0.9]),
-            Err(MapError::TooFewPoints { .. })
-        ));
-        assert!(matches!(
-            EfficiencyMap::map(vec![0.0, 1.0], vec![0.9]),
-            Err(MapError::LengthMismatch { ref axis, .. }) if axis == "eff"
-        ));
-        assert!(matches!(
-            EfficiencyMap::map(vec![1.0, 0.0], vec![0.9, 0.9]),
-            Err(MapError::NotIncreasing { .. })
-        ));
-    }
-
-    #[test]
-    fn ron_forms_are_validated_with_position() {
-        let m: EfficiencyMap = ron::from_str("Constant(0.95)").unwrap();
-        assert_eq!(m, EfficiencyMap::constant(0.95).unwrap());
-        let m: EfficiencyMap = ron::from_str("Map(x: [0.0, 1.0], eff: [0.9, 0.8])").unwrap();
-        assert_relative_eq!(m.eval(0.5), 0.85, max_relative = EXACT);
-        // Round trip.
-        let back: EfficiencyMap = ron::from_str(&ron::to_string(&m).unwrap()).unwrap();
-        assert_eq!(back, m);
-
-        let err = ron::from_str::<EfficiencyMap>("Map(\n  x: [0.0, 1.0],\n  eff: [0.9, 1.2],\n)")
-            .unwrap_err();
-        assert!(err.to_string().contains("eff[1] = 1.2"), "{err}");
-        assert!(
-            err.span.end.line >= 3,
-            "span should point into the map: {err}"
-        );
-        let err =
-            ron::from_str::<EfficiencyMap>("Map(x: [0.0, 1.0], eta: [0.9, 0.8])").unwrap_err();
-        assert!(err.to_string().contains("eta"), "{err}");
-
+    fn table_ron_forms_are_validated() {
         let t: Table1D = ron::from_str("(x: [0.0, 1.0], y: [3.0, 4.2])").unwrap();
         assert_eq!(t.y(), &[3.0, 4.2]);
         assert!(ron::from_str::<Table1D>("(x: [0.0, 0.0], y: [3.0, 4.2])").is_err());
@@ -587,24 +455,23 @@ mod tests {
             vec![0.0, 1.0],
             vec![vec![0.0, 1.0], vec![1.0]],
         );
-        assert!(matches!(err, Err(MapError::LengthMismatch { axis, .. }) if axis == "values[1]"));
+        assert!(matches!(err, Err(TableError::LengthMismatch { axis, .. }) if axis == "values[1]"));
         let err = Table2D::new(vec![0.0, 1.0], vec![0.0, 1.0], vec![vec![0.0, 1.0]]);
-        assert!(matches!(err, Err(MapError::LengthMismatch { axis, .. }) if axis == "values"));
+        assert!(matches!(err, Err(TableError::LengthMismatch { axis, .. }) if axis == "values"));
         let err = Table2D::new(vec![0.0, 1.0], vec![0.0], vec![vec![0.0], vec![1.0]]);
-        assert!(matches!(err, Err(MapError::TooFewPoints { axis, .. }) if axis == "y"));
+        assert!(matches!(err, Err(TableError::TooFewPoints { axis, .. }) if axis == "y"));
         let err = Table2D::new(
             vec![0.0, 1.0],
             vec![0.0, 1.0],
             vec![vec![0.0, 1.0], vec![1.0, f64::NAN]],
         );
-        assert!(matches!(err, Err(MapError::NotFinite { at, .. }) if at == "values[1][1]"));
+        assert!(matches!(err, Err(TableError::NotFinite { at, .. }) if at == "values[1][1]"));
     }
 
     /// The Bolt battery table (C-rate × °C) evaluated at 22 °C reproduces FASTSim's own
-    /// `eff_vs_crate_at_22C` slice, and the Bolt motor map gives FASTSim's peak and zero-load
-    /// (regen) efficiencies.
+    /// `eff_vs_crate_at_22C` slice.
     #[test]
-    fn bolt_tables_match_fastsim() {
+    fn bolt_battery_table_matches_fastsim() {
         let v = bolt();
         let em = &v["battery"]["eff_model"];
         let grid = em["grid"].as_array().unwrap();
@@ -623,18 +490,6 @@ mod tests {
         {
             assert_relative_eq!(t.eval(c, 22.0), e, max_relative = FASTSIM_SLICE_TOL);
         }
-
-        let m = &v["motor"];
-        let map = &m["eff_vs_mech_output_power_fraction"];
-        let motor =
-            EfficiencyMap::map(floats(&map["power_fraction"]), floats(&map["eff"])).unwrap();
-        let peak_at = m["at_power_fraction"].as_f64().unwrap();
-        assert_relative_eq!(
-            motor.eval(peak_at),
-            m["peak_eff"].as_f64().unwrap(),
-            max_relative = EXACT
-        );
-        assert_eq!(motor.eval(-0.3), m["eff_at_zero_power"].as_f64().unwrap());
     }
 
     #[test]

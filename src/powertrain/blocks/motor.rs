@@ -18,12 +18,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::devs::{Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Time};
 
-use super::block::Block;
 use super::held::HeldFlows;
-use super::ledger::Ledger;
-use super::machine::{ElectricMachine, MachineError, TorqueLimit};
-use super::map::EfficiencyMap;
-use super::signal::{port, Msg, POWER_W, SPEED_MPS};
+use crate::powertrain::block::Block;
+use crate::powertrain::ledger::Ledger;
+use crate::powertrain::physics::machine::{ElectricMachine, MachineError, TorqueLimit};
+use crate::powertrain::physics::map::EfficiencyMap;
+use crate::powertrain::signal::{port, Msg, POWER_W, SPEED_MPS};
 
 /// Motor parameters. RON:
 /// `(max_power_w: 150000.0, efficiency: Map(x: [0.0, 0.4, 1.0], eff: [0.85, 0.94, 0.92]))`.
@@ -194,8 +194,8 @@ impl Block for Motor {
 
 #[cfg(test)]
 mod tests {
-    use super::super::inverter::rig::{on, rel, t, Rig, LEDGER_TOL};
     use super::*;
+    use crate::powertrain::blocks::inverter::rig::{on, rel, t, Rig, LEDGER_TOL};
 
     fn params() -> MotorParams {
         ron::from_str(

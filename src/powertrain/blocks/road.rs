@@ -20,11 +20,11 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::block::Block;
-use super::ledger::Ledger;
-use super::signal::{port, Msg, GRADE, POSITION_M};
 use crate::cycle::{DriveCycle, MAX_GRADE};
 use crate::devs::{Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Time};
+use crate::powertrain::block::Block;
+use crate::powertrain::ledger::Ledger;
+use crate::powertrain::signal::{port, Msg, GRADE, POSITION_M};
 
 /// Input port: vehicle position \[m\].
 pub const POSITION_IN: InPort = InPort(0);

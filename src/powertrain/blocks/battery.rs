@@ -10,7 +10,7 @@
 //! **Model.** The held terminal power request is `P = load_w − source_w + aux_w`. With `R₀ = 0`
 //! and no RC branch the battery is the energy bucket (paper eqs. 4–5:
 //! `dSOC/dt = −P_chem/E_max`, `P_chem = P/η` discharging, `P·η` charging); otherwise the
-//! internal-resistance model of [`battery_model`](super::battery_model) (current from the
+//! internal-resistance model of [`battery_model`](crate::powertrain::physics::battery) (current from the
 //! quadratic, optional 1-RC branch); the lumped thermal model runs if configured.
 //!
 //! **State** `x = [SOC, V₁, T, E_chem, E_loss, E_rc, E_term, E_aux, E_req]` (see the index
@@ -44,12 +44,12 @@ use crate::ode::{
     ContinuousSystem, CrossingDirection, Hybrid, HybridConfig, HybridError, Method, OutputReason,
 };
 
-use super::battery_model::{BatteryError, BatteryParams, BatteryState};
-use super::block::Block;
-use super::ledger::Ledger;
 use super::memo::Memo;
-use super::param::{self, require, ParamError};
-use super::signal::{port, Msg, CURRENT_A, POWER_W, SOC, VOLTAGE_V};
+use crate::powertrain::block::Block;
+use crate::powertrain::ledger::Ledger;
+use crate::powertrain::param::{self, require, ParamError};
+use crate::powertrain::physics::battery::{BatteryError, BatteryParams, BatteryState};
+use crate::powertrain::signal::{port, Msg, CURRENT_A, POWER_W, SOC, VOLTAGE_V};
 
 /// Number of states.
 pub const N: usize = 9;
@@ -565,10 +565,10 @@ impl Block for Battery {
 
 #[cfg(test)]
 mod tests {
-    use super::super::battery_model::{Capacity, ChargeEfficiency, Ocv, RcBranch};
-    use super::super::inverter::rig::{on, rel, t, Rig, LEDGER_TOL};
-    use super::super::map::Table1D;
     use super::*;
+    use crate::powertrain::blocks::inverter::rig::{on, rel, t, Rig, LEDGER_TOL};
+    use crate::powertrain::physics::battery::{Capacity, ChargeEfficiency, Ocv, RcBranch};
+    use crate::powertrain::physics::map::Table1D;
 
     /// Located state events: the locator's bracket (1e-9 s) plus the picosecond rounding.
     const EVENT_TOL_S: f64 = 1e-6;

@@ -11,11 +11,11 @@
 
 use crate::devs::{Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Time};
 
-use super::block::Block;
 use super::held::Conversion;
-use super::ledger::Ledger;
-use super::machine::{Converter, MachineError};
-use super::signal::{port, Msg, POWER_W};
+use crate::powertrain::block::Block;
+use crate::powertrain::ledger::Ledger;
+use crate::powertrain::physics::machine::{Converter, MachineError};
+use crate::powertrain::signal::{port, Msg, POWER_W};
 
 /// Inverter parameters, a [`Converter`] (one-way efficiency η [-] in (0, 1], applied in both
 /// directions). RON: `(efficiency: 0.95)`.

@@ -19,12 +19,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::devs::{Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Time};
 
-use super::block::Block;
 use super::held::HeldFlows;
-use super::ledger::Ledger;
-use super::machine::{self, MachineError};
-use super::map::EfficiencyMap;
-use super::signal::{port, Msg, FLAG, POWER_W};
+use crate::powertrain::block::Block;
+use crate::powertrain::ledger::Ledger;
+use crate::powertrain::physics::machine::{self, MachineError};
+use crate::powertrain::physics::map::EfficiencyMap;
+use crate::powertrain::signal::{port, Msg, FLAG, POWER_W};
 
 /// Engine parameters. RON:
 /// `(max_power_w: 71000.0, efficiency: Map(x: [0.0, 0.14, 1.0], eff: [0.1, 0.38, 0.3]),
@@ -222,8 +222,8 @@ impl Block for EngineBlock {
 
 #[cfg(test)]
 mod tests {
-    use super::super::inverter::rig::{on, rel, t, Rig, LEDGER_TOL};
     use super::*;
+    use crate::powertrain::blocks::inverter::rig::{on, rel, t, Rig, LEDGER_TOL};
 
     fn params() -> EngineParams {
         ron::from_str(

@@ -18,10 +18,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::devs::{Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Time};
 
-use super::block::Block;
-use super::ledger::Ledger;
-use super::machine::MachineError;
-use super::signal::{port, Msg, FLAG, FUEL_KG, POWER_W};
+use crate::powertrain::block::Block;
+use crate::powertrain::ledger::Ledger;
+use crate::powertrain::physics::machine::MachineError;
+use crate::powertrain::signal::{port, Msg, FLAG, FUEL_KG, POWER_W};
 
 /// Fuel tank parameters. RON: `(fuel_lhv_j_per_kg: 43.2e6, initial_fuel_kg: Some(30.0))`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -231,8 +231,8 @@ impl Block for FuelTank {
 
 #[cfg(test)]
 mod tests {
-    use super::super::inverter::rig::{on, rel, t, Rig, LEDGER_TOL};
     use super::*;
+    use crate::powertrain::blocks::inverter::rig::{on, rel, t, Rig, LEDGER_TOL};
 
     /// The empty instant is rounded to the picosecond.
     const EVENT_TOL_S: f64 = 1e-12;

@@ -93,16 +93,16 @@
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 
-use super::block::Block;
-use super::ledger::Ledger;
-use super::param::{self, ParamError};
-use super::road_load::{grade_angle, RoadLoad, RoadLoadError};
-use super::signal::{port, Msg, GRADE, POSITION_M, POWER_W, SPEED_MPS};
 use crate::devs::{Bag, InPort, OutPort, Outbox, PortDecl, Time};
 use crate::ode::{
     ContinuousSystem, CrossingDirection, Hybrid, HybridConfig, HybridError, HybridStats, Method,
     OutputReason,
 };
+use crate::powertrain::block::Block;
+use crate::powertrain::ledger::Ledger;
+use crate::powertrain::param::{self, ParamError};
+use crate::powertrain::physics::road_load::{grade_angle, RoadLoad, RoadLoadError};
+use crate::powertrain::signal::{port, Msg, GRADE, POSITION_M, POWER_W, SPEED_MPS};
 
 /// Number of ODE states.
 const N: usize = 10;

@@ -28,9 +28,9 @@ use serde::{Deserialize, Serialize};
 use super::map::EfficiencyMap;
 
 /// An invalid machine parameter (field path as in `torque_limit.gear_ratio`).
-pub type MachineError = super::param::ParamError;
+pub type MachineError = crate::powertrain::param::ParamError;
 
-use super::param::{efficiency, positive, require};
+use crate::powertrain::param::{efficiency, positive, require};
 
 /// A power after clamping to a limit.
 #[derive(Clone, Copy, Debug, PartialEq)]

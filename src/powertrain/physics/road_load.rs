@@ -34,9 +34,9 @@ pub const STANDARD_GRAVITY_MPS2: f64 = 9.80665;
 pub const DEFAULT_AIR_DENSITY_KG_M3: f64 = 1.2;
 
 /// An invalid road-load parameter (field path as in `traction.wheelbase_m`).
-pub type RoadLoadError = super::param::ParamError;
+pub type RoadLoadError = crate::powertrain::param::ParamError;
 
-use super::param::{non_negative, positive, require};
+use crate::powertrain::param::{non_negative, positive, require};
 
 /// Which axle is driven; sets the sign `s` of the weight transfer in the traction limit.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

@@ -1,7 +1,7 @@
 //! The Controller block: splits the driver's wheel-power demand into motor, engine and friction
 //! brake requests, within the latest battery and machine limits (docs/POWERTRAIN.md).
 //!
-//! Ports (in index order; kinds from [`signal`](super::signal)):
+//! Ports (in index order; kinds from [`signal`](crate::powertrain::signal)):
 //!
 //! | dir | port | kind | meaning |
 //! |---|---|---|---|
@@ -53,16 +53,16 @@ use serde::{Deserialize, Serialize};
 
 use crate::devs::{Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Time};
 
-use super::block::Block;
-use super::ledger::Ledger;
-use super::machine::{ElectricMachine, Engine};
-use super::memo::Memo;
-use super::signal::{port, Msg, FLAG, POWER_W, SOC, SPEED_MPS};
+use crate::powertrain::block::Block;
+use crate::powertrain::blocks::memo::Memo;
+use crate::powertrain::ledger::Ledger;
+use crate::powertrain::physics::machine::{ElectricMachine, Engine};
+use crate::powertrain::signal::{port, Msg, FLAG, POWER_W, SOC, SPEED_MPS};
 
 /// An invalid controller parameter; `field` is the RON field path (`strategy.soc_low`).
-pub type ControllerError = super::param::ParamError;
+pub type ControllerError = crate::powertrain::param::ParamError;
 
-use super::param::{efficiency, fraction, non_negative, require};
+use crate::powertrain::param::{efficiency, fraction, non_negative, require};
 
 fn default_regen_min_speed() -> f64 {
     0.5

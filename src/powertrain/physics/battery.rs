@@ -35,7 +35,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::map::{MapError, Table1D, Table2D};
-use super::param::{non_negative, positive, require, ParamError};
+use crate::powertrain::param::{non_negative, positive, require, ParamError};
 
 /// Seconds per hour [s/h]: converts A·h to coulombs and W·h to joules.
 pub const SECONDS_PER_HOUR: f64 = 3600.0;

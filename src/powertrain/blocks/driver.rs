@@ -70,12 +70,16 @@ use std::cell::Cell;
 
 use serde::{Deserialize, Serialize};
 
-use super::block::Block;
-use super::ledger::Ledger;
-use super::road_load::{grade_angle, RoadLoad, DEFAULT_AIR_DENSITY_KG_M3, STANDARD_GRAVITY_MPS2};
-use super::signal::{port, DriverStyle, Msg, FRACTION, GRADE, POWER_W, SPEED_MPS, STYLE};
 use crate::cycle::DriveCycle;
 use crate::devs::{Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Time};
+use crate::powertrain::block::Block;
+use crate::powertrain::ledger::Ledger;
+use crate::powertrain::physics::road_load::{
+    grade_angle, RoadLoad, DEFAULT_AIR_DENSITY_KG_M3, STANDARD_GRAVITY_MPS2,
+};
+use crate::powertrain::signal::{
+    port, DriverStyle, Msg, FRACTION, GRADE, POWER_W, SPEED_MPS, STYLE,
+};
 
 /// Input port: vehicle speed [m/s].
 pub const SPEED_IN: InPort = InPort(0);
@@ -105,9 +109,9 @@ pub const ECO_ACCEL_CAP_MPS2: f64 = 1.5;
 pub const NOMINAL_MASS_KG: f64 = 1500.0;
 
 /// An invalid Driver parameter (the field is its RON path).
-pub type DriverError = super::param::ParamError;
+pub type DriverError = crate::powertrain::param::ParamError;
 
-use super::param::require;
+use crate::powertrain::param::require;
 
 fn default_kp() -> f64 {
     1.0

@@ -8,11 +8,11 @@
 
 use crate::devs::{Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Time};
 
-use super::block::Block;
 use super::held::Conversion;
-use super::ledger::Ledger;
-use super::machine::{Converter, MachineError};
-use super::signal::{port, Msg, POWER_W};
+use crate::powertrain::block::Block;
+use crate::powertrain::ledger::Ledger;
+use crate::powertrain::physics::machine::{Converter, MachineError};
+use crate::powertrain::signal::{port, Msg, POWER_W};
 
 /// Generator parameters, a [`Converter`]. RON: `(efficiency: 0.93)`.
 pub type GeneratorParams = Converter;
@@ -94,8 +94,8 @@ impl Block for Generator {
 
 #[cfg(test)]
 mod tests {
-    use super::super::inverter::rig::{on, rel, t, Rig, LEDGER_TOL};
     use super::*;
+    use crate::powertrain::blocks::inverter::rig::{on, rel, t, Rig, LEDGER_TOL};
 
     #[test]
     fn converts_and_books_loss() {
