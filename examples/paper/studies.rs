@@ -8,9 +8,9 @@ use std::path::{Path, PathBuf};
 use evdevs::cycle::DriveCycle;
 use evdevs::ode::{Integrator, Method};
 use evdevs::powertrain::battery_model::{
-    BatteryParams, BatteryState, Capacity, ChargeEfficiency, Ocv,
+    BatteryModel, BatteryState, Capacity, ChargeEfficiency, Ocv,
 };
-use evdevs::powertrain::{EfficiencyMap, Engine, Ledger, Table1D};
+use evdevs::powertrain::{CombustionEngine, EfficiencyMap, Ledger, Table1D};
 use evdevs::report::Series;
 use evdevs::run::{run, RunOptions};
 use evdevs::topology::{self, LoadOptions};
@@ -53,9 +53,9 @@ pub struct Table2Row {
 }
 
 /// The paper's constant-ratio engine: `P_ICE = η_ICE·P_fuel` (eq. 1) with η = 0.9, through
-/// the project's [`Engine`] (eq. 8 with a constant map).
-pub fn table2_engine() -> Engine {
-    Engine {
+/// the project's [`CombustionEngine`] (eq. 8 with a constant map).
+pub fn table2_engine() -> CombustionEngine {
+    CombustionEngine {
         max_power_w: 100_000.0,
         efficiency: ron::from_str::<EfficiencyMap>("Constant(0.9)").expect("constant map"),
         idle_fuel_w: 0.0,
@@ -65,8 +65,8 @@ pub fn table2_engine() -> Engine {
 }
 
 /// Energy bucket (eqs. 4–5) of capacity `e_max_j` \[J\], lossless (η = 1).
-pub fn bucket(e_max_j: f64) -> BatteryParams {
-    BatteryParams {
+pub fn bucket(e_max_j: f64) -> BatteryModel {
+    BatteryModel {
         capacity: Capacity::EnergyWh(e_max_j / 3600.0),
         ocv: Ocv::Constant(360.0),
         r0_ohm: 0.0,
@@ -427,8 +427,8 @@ pub fn fig3_sweeps() -> Vec<(&'static str, Vec<f64>, Vec<f64>)> {
 
 /// Figure 5's battery: 50 Ah, OCV 320…400 V (18 kWh), internal resistance `r0_ohm`, no RC,
 /// no thermal model, η = 1, starting at SOC 0.9, SOC bounds 0.1…1.
-pub fn fig5_battery(r0_ohm: f64) -> BatteryParams {
-    BatteryParams {
+pub fn fig5_battery(r0_ohm: f64) -> BatteryModel {
+    BatteryModel {
         capacity: Capacity::ChargeAh {
             charge_ah: 50.0,
             nominal_voltage_v: 360.0,
@@ -448,7 +448,7 @@ pub fn fig5_battery(r0_ohm: f64) -> BatteryParams {
 /// Stored (chemical) energy \[kWh\] against time \[s\] for a battery delivering `p_bat_w` to the
 /// motor while a generator (the "electromagnetic power" of the paper) feeds `p_em_w` back: the
 /// terminal power is `p_bat_w − p_em_w`, the current solves `R₀I² − OCV·I + P = 0`, and the SOC
-/// follows `BatteryParams::derivative` (RK4, 1 s). Stops at `soc_min`.
+/// follows `BatteryModel::derivative` (RK4, 1 s). Stops at `soc_min`.
 pub fn fig5_energy(p_bat_w: f64, p_em_w: f64, r0_ohm: f64, t_end_s: f64) -> Vec<(f64, f64)> {
     let b = fig5_battery(r0_ohm);
     let p = p_bat_w - p_em_w;

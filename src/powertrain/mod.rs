@@ -23,12 +23,12 @@ pub use physics::battery as battery_model;
 pub use physics::{machine, map, road_load};
 
 pub use block::{Block, BlockVtable};
-pub use blocks::battery::{Battery, BatteryBlockError, BatteryBlockParams};
+pub use blocks::battery::{Battery, BatteryError, BatteryParams};
 pub use blocks::controller::{
     Controller, ControllerContext, ControllerError, ControllerParams, Strategy,
 };
 pub use blocks::driver::{Driver, DriverError, DriverParams};
-pub use blocks::engine::{EngineBlock, EngineParams};
+pub use blocks::engine::{Engine, EngineParams};
 pub use blocks::fuel_tank::{FuelTank, FuelTankParams};
 pub use blocks::generator::{Generator, GeneratorParams};
 pub use blocks::inverter::{Inverter, InverterParams};
@@ -38,11 +38,11 @@ pub use blocks::wheels::{Wheels, WheelsError, WheelsParams};
 pub use ledger::Ledger;
 pub use param::ParamError;
 pub use physics::battery::{
-    BatteryError, BatteryParams, BatteryState, Capacity, ChargeEfficiency, CurrentSolve, Ocv,
+    BatteryModel, BatteryModelError, BatteryState, Capacity, ChargeEfficiency, CurrentSolve, Ocv,
     PowerBalance, RcBranch, ThermalParams,
 };
 pub use physics::machine::{
-    Clamped, Converter, ElectricMachine, Engine, MachineError, TorqueLimit,
+    Clamped, CombustionEngine, Converter, ElectricMachine, MachineError, TorqueLimit,
 };
 pub use physics::map::{EfficiencyMap, MapError, Table1D, Table2D};
 pub use physics::road_load::{

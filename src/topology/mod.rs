@@ -22,10 +22,9 @@ pub use events::{DistanceScript, EventScript, EventTrigger, ScriptedEvent};
 use crate::cycle::DriveCycle;
 use crate::devs::{Coupled, Endpoint, ModelId, PortDecl, Simulation};
 use crate::powertrain::{
-    Battery, BatteryBlockParams, BlockVtable, Controller, ControllerContext, ControllerParams,
-    Driver, DriverParams, EngineBlock, EngineParams, FuelTank, FuelTankParams, Generator,
-    GeneratorParams, Inverter, InverterParams, Motor, MotorParams, Msg, Road, RoadParams, Wheels,
-    WheelsParams,
+    Battery, BatteryParams, BlockVtable, Controller, ControllerContext, ControllerParams, Driver,
+    DriverParams, Engine, EngineParams, FuelTank, FuelTankParams, Generator, GeneratorParams,
+    Inverter, InverterParams, Motor, MotorParams, Msg, Road, RoadParams, Wheels, WheelsParams,
 };
 
 /// A topology file.
@@ -87,7 +86,7 @@ pub enum ComponentSpec {
     /// DC/AC converter.
     Inverter(InverterParams),
     /// Traction battery.
-    Battery(BatteryBlockParams),
+    Battery(BatteryParams),
     /// Electric machine.
     Motor(MotorParams),
     /// Vehicle longitudinal dynamics.
@@ -450,7 +449,7 @@ impl Builder<'_> {
                     add!(FuelTank::new(p.clone()).map_err(|x| e(&x))?, FuelTank)
                 }
                 ComponentSpec::Engine(p) => {
-                    add!(EngineBlock::new(p.clone()).map_err(|x| e(&x))?, EngineBlock)
+                    add!(Engine::new(p.clone()).map_err(|x| e(&x))?, Engine)
                 }
                 ComponentSpec::Generator(p) => {
                     add!(Generator::new(p.clone()).map_err(|x| e(&x))?, Generator)

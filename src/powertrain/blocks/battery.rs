@@ -4,7 +4,7 @@
 //! (power_w, DC fed by a generator), `aux_w` (power_w, auxiliary load on the battery terminal);
 //! ← `soc` (soc), `voltage_v` (voltage_v), `current_a` (current_a, positive discharging),
 //! `max_discharge_w`, `max_charge_w` (power_w, available terminal powers as positive
-//! magnitudes: the power limits of [`BatteryParams`], the resistance limit `V_oc²/(4R₀)` and
+//! magnitudes: the power limits of [`BatteryModel`], the resistance limit `V_oc²/(4R₀)` and
 //! 0 at the SOC bounds).
 //!
 //! **Model.** The held terminal power request is `P = load_w − source_w + aux_w`. With `R₀ = 0`
@@ -48,7 +48,7 @@ use super::memo::Memo;
 use crate::powertrain::block::Block;
 use crate::powertrain::ledger::Ledger;
 use crate::powertrain::param::{self, require, ParamError};
-use crate::powertrain::physics::battery::{BatteryError, BatteryParams, BatteryState};
+use crate::powertrain::physics::battery::{BatteryModel, BatteryModelError, BatteryState};
 use crate::powertrain::signal::{port, Msg, CURRENT_A, POWER_W, SOC, VOLTAGE_V};
 
 /// Number of states.
@@ -86,9 +86,9 @@ fn default_h_max_s() -> f64 {
 ///   initial_soc: 0.9, aux_w: 300.0)`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct BatteryBlockParams {
+pub struct BatteryParams {
     /// The battery physics.
-    pub battery: BatteryParams,
+    pub battery: BatteryModel,
     /// SOC at t = 0 [-], in [`soc_min`, `soc_max`].
     pub initial_soc: f64,
     /// Aux load on the terminal before any `aux_w` input arrives \[W\], ≥ 0 (default 0).
@@ -108,10 +108,10 @@ pub struct BatteryBlockParams {
 /// An invalid battery block parameter.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
-pub enum BatteryBlockError {
+pub enum BatteryError {
     /// A parameter of `battery` (the field path is inside `battery.`).
     #[error("battery.{0}")]
-    Battery(#[from] BatteryError),
+    Battery(#[from] BatteryModelError),
     /// A block-level parameter violates its requirement.
     #[error(transparent)]
     Invalid(#[from] ParamError),
@@ -120,23 +120,23 @@ pub enum BatteryBlockError {
     Hybrid(#[from] HybridError),
 }
 
-impl BatteryBlockError {
+impl BatteryError {
     /// The field path the error is about (`battery.soc_min`, `initial_soc`, `method`).
     pub fn field(&self) -> String {
         match self {
-            BatteryBlockError::Battery(
-                BatteryError::Invalid(ParamError::Invalid { field, .. })
-                | BatteryError::Table { field, .. },
+            BatteryError::Battery(
+                BatteryModelError::Invalid(ParamError::Invalid { field, .. })
+                | BatteryModelError::Table { field, .. },
             ) => format!("battery.{field}"),
-            BatteryBlockError::Invalid(ParamError::Invalid { field, .. }) => field.to_string(),
-            BatteryBlockError::Hybrid(_) => "method".into(),
+            BatteryError::Invalid(ParamError::Invalid { field, .. }) => field.to_string(),
+            BatteryError::Hybrid(_) => "method".into(),
         }
     }
 }
 
-impl BatteryBlockParams {
+impl BatteryParams {
     /// Checks every parameter, naming the field.
-    pub fn validate(&self) -> Result<(), BatteryBlockError> {
+    pub fn validate(&self) -> Result<(), BatteryError> {
         self.battery.validate()?;
         let b = &self.battery;
         require(
@@ -219,10 +219,10 @@ pub struct OperatingPoint {
 /// The battery's continuous system (wrapped by [`Battery`]).
 #[derive(Clone, Debug)]
 pub struct BatterySystem {
-    p: BatteryParams,
+    p: BatteryModel,
     bucket: bool,
     e_max_j: f64,
-    /// Charge capacity \[Ah\] (`BatteryParams::charge_capacity_ah`, computed once).
+    /// Charge capacity \[Ah\] (`BatteryModel::charge_capacity_ah`, computed once).
     q_ah: f64,
     load_w: f64,
     source_w: f64,
@@ -327,7 +327,7 @@ impl BatterySystem {
     }
 
     /// The battery parameters.
-    pub fn params(&self) -> &BatteryParams {
+    pub fn params(&self) -> &BatteryModel {
         &self.p
     }
 
@@ -466,7 +466,7 @@ pub struct Battery {
 
 impl Battery {
     /// A validated battery at `initial_soc`, relaxed RC branch, initial temperature.
-    pub fn new(params: BatteryBlockParams) -> Result<Battery, BatteryBlockError> {
+    pub fn new(params: BatteryParams) -> Result<Battery, BatteryError> {
         params.validate()?;
         let b = params.battery;
         let s0 = b.initial_state(params.initial_soc);
@@ -577,8 +577,8 @@ mod tests {
     /// RK4 with 0.1 s steps against closed forms with time constants ≥ 10 s.
     const RK4_TOL: f64 = 1e-7;
 
-    fn bucket(e_wh: f64, eta: f64, soc_min: f64) -> BatteryParams {
-        BatteryParams {
+    fn bucket(e_wh: f64, eta: f64, soc_min: f64) -> BatteryModel {
+        BatteryModel {
             capacity: Capacity::EnergyWh(e_wh),
             ocv: Ocv::Constant(350.0),
             r0_ohm: 0.0,
@@ -592,8 +592,8 @@ mod tests {
         }
     }
 
-    fn block(battery: BatteryParams, soc0: f64) -> BatteryBlockParams {
-        BatteryBlockParams {
+    fn block(battery: BatteryModel, soc0: f64) -> BatteryParams {
+        BatteryParams {
             battery,
             initial_soc: soc0,
             aux_w: 0.0,
@@ -658,7 +658,7 @@ mod tests {
     #[test]
     fn internal_resistance_matches_closed_forms() {
         // OCV 360 V, R₀ = 0.1 Ω, 35 kW: I = 100 A, V = 350 V.
-        let bp = BatteryParams {
+        let bp = BatteryModel {
             capacity: Capacity::ChargeAh {
                 charge_ah: 50.0,
                 nominal_voltage_v: 360.0,
@@ -692,7 +692,7 @@ mod tests {
     #[test]
     fn rc_branch_ledger_closes_and_stores_half_c_v_squared() {
         let (r1, c1) = (0.02, 1000.0); // τ = 20 s
-        let bp = BatteryParams {
+        let bp = BatteryModel {
             capacity: Capacity::ChargeAh {
                 charge_ah: 50.0,
                 nominal_voltage_v: 360.0,
@@ -802,7 +802,7 @@ mod tests {
     #[test]
     fn resistance_limit_crossing_is_an_event() {
         // OCV 100..200 V over SOC, R₀ = 1 Ω: V_oc²/4 = 5 kW at OCV = 141.42 V (SOC 0.4142).
-        let bp = BatteryParams {
+        let bp = BatteryModel {
             capacity: Capacity::ChargeAh {
                 charge_ah: 1.0,
                 nominal_voltage_v: 150.0,
@@ -838,7 +838,7 @@ mod tests {
 
     #[test]
     fn params_from_ron_and_errors_name_the_field() {
-        let p: BatteryBlockParams = ron::from_str(
+        let p: BatteryParams = ron::from_str(
             "(battery: (capacity: EnergyWh(66000.0), ocv: Constant(350.0), soc_min: 0.05),
               initial_soc: 0.9, aux_w: 300.0)",
         )
@@ -847,11 +847,11 @@ mod tests {
         assert_eq!(p.h_max_s, 0.1);
         assert_eq!(p.method, Method::Rk4);
         Battery::new(p.clone()).unwrap();
-        assert!(ron::from_str::<BatteryBlockParams>(
+        assert!(ron::from_str::<BatteryParams>(
             "(battery: (capacity: EnergyWh(1.0), ocv: Constant(1.0)), initial_soc: 0.5, dt: 1.0)"
         )
         .is_err());
-        let field = |f: fn(&mut BatteryBlockParams)| {
+        let field = |f: fn(&mut BatteryParams)| {
             let mut q = p.clone();
             f(&mut q);
             Battery::new(q).err().unwrap().field()
@@ -877,7 +877,7 @@ mod tests {
             }),
             "method.atol"
         );
-        let e = Battery::new(BatteryBlockParams {
+        let e = Battery::new(BatteryParams {
             initial_soc: 2.0,
             ..p
         })

@@ -64,8 +64,8 @@ impl EngineParams {
 
     /// The engine model (its fuel LHV and density are unused here: the FuelTank converts
     /// fuel energy to mass, so they are set to 1).
-    pub fn machine(&self) -> machine::Engine {
-        machine::Engine {
+    pub fn machine(&self) -> machine::CombustionEngine {
+        machine::CombustionEngine {
             max_power_w: self.max_power_w,
             efficiency: self.efficiency.clone(),
             idle_fuel_w: self.idle_fuel_w,
@@ -92,11 +92,11 @@ static INPUTS: [PortDecl; 3] = [
 ];
 static OUTPUTS: [PortDecl; 2] = [port("shaft_w", POWER_W), port("fuel_w", POWER_W)];
 
-/// The Engine block (named so as not to clash with the [`machine::Engine`] model); see the
+/// The Engine block (named so as not to clash with the [`machine::CombustionEngine`] model); see the
 /// module docs.
 #[derive(Clone, Debug)]
-pub struct EngineBlock {
-    engine: machine::Engine,
+pub struct Engine {
+    engine: machine::CombustionEngine,
     on: bool,
     request_w: f64,
     aux_in_w: f64,
@@ -106,11 +106,11 @@ pub struct EngineBlock {
     emitted_w: [f64; 2],
 }
 
-impl EngineBlock {
+impl Engine {
     /// A validated engine, on or off per `on_at_start`, with no request.
-    pub fn new(params: EngineParams) -> Result<EngineBlock, MachineError> {
+    pub fn new(params: EngineParams) -> Result<Engine, MachineError> {
         params.validate()?;
-        let mut e = EngineBlock {
+        let mut e = Engine {
             engine: params.machine(),
             on: params.on_at_start,
             request_w: 0.0,
@@ -155,7 +155,7 @@ impl EngineBlock {
     }
 }
 
-impl Atomic for EngineBlock {
+impl Atomic for Engine {
     type Msg = Msg;
     fn input_ports(&self) -> &[PortDecl] {
         &INPUTS
@@ -205,7 +205,7 @@ impl Atomic for EngineBlock {
     }
 }
 
-impl Block for EngineBlock {
+impl Block for Engine {
     fn ledger(&self, t: Time, ledger: &mut Ledger) {
         let [shaft, fuel, aux] = self.energies_j(t);
         ledger.engine_loss += fuel - shaft - aux;
@@ -235,7 +235,7 @@ mod tests {
 
     #[test]
     fn on_off_request_clamp_idle_and_ledger() {
-        let e = EngineBlock::new(params()).unwrap();
+        let e = Engine::new(params()).unwrap();
         let m = params().machine();
         let mut r = Rig::new(e);
         r.value(0.0, "request_w", 10_000.0) // off: nothing
@@ -256,8 +256,8 @@ mod tests {
         assert!(rel(fuel[1].1, 50e3 / 0.3) < 1e-12);
         assert_eq!(fuel[2], (4.0, 3000.0));
         assert_eq!(fuel[3], (7.0, 0.0));
-        let l = r.ledger::<EngineBlock>(10.0);
-        let [s, f, a] = r.block::<EngineBlock>().energies_j(t(10.0));
+        let l = r.ledger::<Engine>(10.0);
+        let [s, f, a] = r.block::<Engine>().energies_j(t(10.0));
         assert_eq!(a, 0.0);
         assert!(rel(f - s - a, l.engine_loss) < LEDGER_TOL);
         let fuel_j = 2.0 * m.fuel_power_for_shaft(10e3) + 50e3 / 0.3 + 3.0 * 3000.0;
@@ -271,7 +271,7 @@ mod tests {
         p.aux_w = 1000.0;
         p.on_at_start = true;
         let m = p.machine();
-        let mut r = Rig::new(EngineBlock::new(p).unwrap());
+        let mut r = Rig::new(Engine::new(p).unwrap());
         r.value(2.0, "request_w", 9_000.0)
             .value(4.0, "aux_w", 2000.0)
             .value(5.0, "request_w", 60_000.0) // 48 kW left after the aux
@@ -284,9 +284,9 @@ mod tests {
         assert!(on(&outs, "shaft_w").contains(&(5.0, 48e3)));
         // Load fraction (shaft + aux)/P_max = 0.2 at t = 2.
         assert!(rel(fuel[1].1, 10e3 / 0.35) < 1e-12);
-        let l = r.ledger::<EngineBlock>(6.0);
+        let l = r.ledger::<Engine>(6.0);
         assert!(rel(l.aux, 1000.0 * 4.0 + 2000.0 * 2.0) < LEDGER_TOL);
-        let [s, f, a] = r.block::<EngineBlock>().energies_j(t(6.0));
+        let [s, f, a] = r.block::<Engine>().energies_j(t(6.0));
         assert!(rel(f - s - a, l.engine_loss) < LEDGER_TOL);
         assert!(rel(f, l.engine_loss + s + l.aux) < LEDGER_TOL);
         assert!(l.engine_loss > 0.0);
@@ -297,7 +297,7 @@ mod tests {
         let bad = |f: fn(&mut EngineParams)| {
             let mut p = params();
             f(&mut p);
-            match EngineBlock::new(p).unwrap_err() {
+            match Engine::new(p).unwrap_err() {
                 MachineError::Invalid { field, .. } => field,
             }
         };

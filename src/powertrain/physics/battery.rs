@@ -1,7 +1,7 @@
 //! Battery physics: the energy bucket (paper eqs. 4–5), the internal-resistance model with an
 //! optional Thevenin 1-RC branch and an optional lumped thermal model (DESIGN §4).
 //!
-//! Pure, allocation-free functions over [`BatteryParams`] and the state [`BatteryState`]
+//! Pure, allocation-free functions over [`BatteryModel`] and the state [`BatteryState`]
 //! `x = [SOC, V₁, T]`; the Battery block calls them.
 //!
 //! **Sign convention.** Terminal power `P` \[W\] and current `I` \[A\] are positive when the
@@ -16,9 +16,9 @@
 //! explicit; a FASTSim-derived η (which lumps the ohmic losses) would count them twice there.
 //!
 //! ```
-//! use evdevs::powertrain::battery_model::{BatteryParams, CurrentSolve};
+//! use evdevs::powertrain::battery_model::{BatteryModel, CurrentSolve};
 //!
-//! let b: BatteryParams = ron::from_str(
+//! let b: BatteryModel = ron::from_str(
 //!     "(capacity: ChargeAh(charge_ah: 50.0, nominal_voltage_v: 360.0),
 //!       ocv: Constant(360.0), r0_ohm: 0.1)",
 //! )?;
@@ -47,7 +47,7 @@ pub const DEFAULT_TEMPERATURE_C: f64 = 22.0;
 /// An invalid battery parameter; `field` is the RON field path (`thermal.ambient_c`).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
-pub enum BatteryError {
+pub enum BatteryModelError {
     /// A scalar parameter violates its requirement.
     #[error(transparent)]
     Invalid(#[from] ParamError),
@@ -190,10 +190,10 @@ fn default_soc_max() -> f64 {
 }
 
 /// Battery parameters. Deserialise (`deny_unknown_fields`), then call
-/// [`BatteryParams::validate`].
+/// [`BatteryModel::validate`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct BatteryParams {
+pub struct BatteryModel {
     /// Capacity, as energy \[Wh\] or charge \[Ah\] with a nominal voltage.
     pub capacity: Capacity,
     /// Open-circuit voltage OCV(SOC) \[V\].
@@ -303,11 +303,11 @@ pub struct PowerBalance {
     pub rc_storage_rate_w: f64,
 }
 
-impl BatteryParams {
+impl BatteryModel {
     /// Checks every parameter, naming the field: capacity, OCV values and RC/thermal
     /// constants > 0; `R₀ ≥ 0`; efficiencies in (0, 1]; `0 ≤ soc_min < soc_max ≤ 1`; power
     /// limits > 0; all finite.
-    pub fn validate(&self) -> Result<(), BatteryError> {
+    pub fn validate(&self) -> Result<(), BatteryModelError> {
         match self.capacity {
             Capacity::EnergyWh(e) => positive("capacity", e)?,
             Capacity::ChargeAh {
@@ -347,10 +347,11 @@ impl BatteryParams {
                 require("efficiency", *e, *e > 0.0 && *e <= 1.0, "must be in (0, 1]")?
             }
             ChargeEfficiency::CRateTemperature(t) => {
-                t.check_efficiency().map_err(|source| BatteryError::Table {
-                    field: "efficiency",
-                    source,
-                })?
+                t.check_efficiency()
+                    .map_err(|source| BatteryModelError::Table {
+                        field: "efficiency",
+                        source,
+                    })?
             }
         }
         require(
@@ -653,8 +654,8 @@ mod tests {
     /// RK4 with 1 s steps against closed forms with time constants ≥ 100 s.
     const RK4_TOL: f64 = 1e-8;
 
-    fn cell() -> BatteryParams {
-        BatteryParams {
+    fn cell() -> BatteryModel {
+        BatteryModel {
             capacity: Capacity::ChargeAh {
                 charge_ah: 50.0,
                 nominal_voltage_v: 360.0,
@@ -671,7 +672,7 @@ mod tests {
         }
     }
 
-    fn rk4(b: &BatteryParams, x0: BatteryState, i: f64, dt: f64, n: usize) -> BatteryState {
+    fn rk4(b: &BatteryModel, x0: BatteryState, i: f64, dt: f64, n: usize) -> BatteryState {
         let add = |x: BatteryState, k: BatteryState, h: f64| {
             let (a, d) = (x.to_array(), k.to_array());
             BatteryState::from_array([a[0] + h * d[0], a[1] + h * d[1], a[2] + h * d[2]])
@@ -867,7 +868,7 @@ mod tests {
 
     #[test]
     fn energy_bucket_one_way_efficiency() {
-        let b = BatteryParams {
+        let b = BatteryModel {
             capacity: Capacity::EnergyWh(750.0),
             ocv: Ocv::Constant(200.0),
             r0_ohm: 0.0,
@@ -925,7 +926,7 @@ mod tests {
             .map(f)
             .collect();
         let table = Table2D::new(f(&g[0]), f(&g[1]), vals).unwrap();
-        let b = BatteryParams {
+        let b = BatteryModel {
             capacity: Capacity::EnergyWh(66_000.0),
             ocv: Ocv::Constant(350.0),
             r0_ohm: 0.0,
@@ -956,7 +957,7 @@ mod tests {
 
     #[test]
     fn validation_names_fields_and_ron_form() {
-        let b: BatteryParams = ron::from_str(
+        let b: BatteryModel = ron::from_str(
             "(capacity: EnergyWh(750.0), ocv: Table((x: [0.0, 1.0], y: [200.0, 240.0])),
               r0_ohm: 0.05, rc: Some((r1_ohm: 0.01, c1_f: 3000.0)),
               thermal: Some((heat_capacity_j_per_k: 2000.0, thermal_resistance_k_per_w: 0.1,
@@ -968,18 +969,18 @@ mod tests {
         b.validate().unwrap();
         assert_eq!(b.initial_state(0.5).temp_c, 30.0);
         assert_relative_eq!(b.ocv.mean_v(), 220.0, max_relative = EXACT);
-        assert!(ron::from_str::<BatteryParams>(
+        assert!(ron::from_str::<BatteryModel>(
             "(capacity: EnergyWh(1.0), ocv: Constant(3.0), r_ohm: 0.1)"
         )
         .is_err());
-        let bad = |edit: fn(&mut BatteryParams)| {
+        let bad = |edit: fn(&mut BatteryModel)| {
             let mut b = cell();
             edit(&mut b);
             b.validate().unwrap_err()
         };
-        let field = |e: BatteryError| match e {
-            BatteryError::Invalid(ParamError::Invalid { field, .. })
-            | BatteryError::Table { field, .. } => field,
+        let field = |e: BatteryModelError| match e {
+            BatteryModelError::Invalid(ParamError::Invalid { field, .. })
+            | BatteryModelError::Table { field, .. } => field,
         };
         assert_eq!(field(bad(|b| b.r0_ohm = -1.0)), "r0_ohm");
         assert_eq!(field(bad(|b| b.soc_max = 0.05)), "soc_max");

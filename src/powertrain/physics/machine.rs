@@ -2,7 +2,7 @@
 //!
 //! * [`ElectricMachine`] — paper eqs. 2 and 9: `P_mech = η_EM(P_mech/P_max)·P_elec` when
 //!   motoring, `P_elec = η_regen·P_mech` when regenerating (`P_mech < 0`).
-//! * [`Engine`] — paper eqs. 1 and 8: `P_shaft = η_ICE(P_shaft/P_max)·P_fuel`, `P_fuel ≥` idle.
+//! * [`CombustionEngine`] — paper eqs. 1 and 8: `P_shaft = η_ICE(P_shaft/P_max)·P_fuel`, `P_fuel ≥` idle.
 //! * [`Converter`] — inverter, generator, transmission: `P_out = η·P_in` in either direction.
 //!
 //! Powers are in \[W\], positive towards the wheels. Efficiency maps are over the **output**
@@ -199,7 +199,7 @@ fn default_zero() -> f64 {
 /// A combustion engine (fuel converter), FASTSim style.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct Engine {
+pub struct CombustionEngine {
     /// Rated shaft power `P_max` \[W\], > 0.
     pub max_power_w: f64,
     /// Efficiency over the shaft output power fraction `P/P_max` [-] (paper eq. 8).
@@ -213,7 +213,7 @@ pub struct Engine {
     pub fuel_density_kg_per_l: f64,
 }
 
-impl Engine {
+impl CombustionEngine {
     /// Checks the parameters, naming the field.
     pub fn validate(&self) -> Result<(), MachineError> {
         positive("max_power_w", self.max_power_w)?;
@@ -244,7 +244,7 @@ impl Engine {
     }
 
     /// Shaft power \[W\] a fuel power `p_fuel_w` \[W\] yields (inverse of
-    /// [`Engine::fuel_power_for_shaft`], exact per map segment; 0 at or below idle fuel).
+    /// [`CombustionEngine::fuel_power_for_shaft`], exact per map segment; 0 at or below idle fuel).
     pub fn shaft_power_for_fuel(&self, p_fuel_w: f64) -> f64 {
         if p_fuel_w <= self.idle_fuel_w {
             return 0.0;
@@ -355,10 +355,10 @@ mod tests {
         }
     }
 
-    fn prius_engine() -> Engine {
+    fn prius_engine() -> CombustionEngine {
         let e = &vehicle("hev_2016_toyota_prius_two")["engine"];
         let map = &e["eff_vs_output_power_fraction"];
-        Engine {
+        CombustionEngine {
             max_power_w: e["pwr_out_max_W"].as_f64().unwrap(),
             efficiency: EfficiencyMap::map(
                 floats(&map["power_fraction_of_pwr_out_max"]),

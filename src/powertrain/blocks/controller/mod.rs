@@ -56,7 +56,7 @@ use crate::devs::{Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, Po
 use crate::powertrain::block::Block;
 use crate::powertrain::blocks::memo::Memo;
 use crate::powertrain::ledger::Ledger;
-use crate::powertrain::physics::machine::{ElectricMachine, Engine};
+use crate::powertrain::physics::machine::{CombustionEngine, ElectricMachine};
 use crate::powertrain::signal::{port, Msg, FLAG, POWER_W, SOC, SPEED_MPS};
 
 /// An invalid controller parameter; `field` is the RON field path (`strategy.soc_low`).
@@ -263,7 +263,7 @@ pub struct ControllerContext {
     /// Generator efficiency [-] in (0, 1] (series hybrids).
     pub generator_eff: Option<f64>,
     /// The engine.
-    pub engine: Option<Engine>,
+    pub engine: Option<CombustionEngine>,
     /// Tyre force limit at the driven wheels \[N\] (from Wheels; ∞ = none, the default).
     /// Regeneration is capped at [`REGEN_TRACTION_MARGIN`] × this force × the speed: a
     /// regenerating shaft power beyond the tyre force cannot be given up by the vehicle.
@@ -323,7 +323,7 @@ impl ControllerContext {
             e.validate().map_err(|_| ControllerError::Invalid {
                 field: "engine",
                 value: e.max_power_w,
-                requirement: "must be a valid Engine",
+                requirement: "must be a valid CombustionEngine",
             })?;
         }
         Ok(())
@@ -1037,7 +1037,7 @@ mod tests {
             }),
             inverter_eff: Some(ETA_I),
             generator_eff: Some(ETA_G),
-            engine: Some(Engine {
+            engine: Some(CombustionEngine {
                 max_power_w: P_E,
                 efficiency: EfficiencyMap::constant(0.3).unwrap(),
                 idle_fuel_w: 500.0,
