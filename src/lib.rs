@@ -3,7 +3,6 @@
 //! A Parallel-DEVS discrete-event simulation framework for electric and hybrid vehicle
 //! powertrains. See [`devs`] for the kernel.
 
-pub mod bench;
 pub mod cycle;
 pub mod devs;
 pub mod devstone;
@@ -13,4 +12,3 @@ pub mod report;
 pub mod run;
 pub mod table;
 pub mod topology;
-pub mod validate;

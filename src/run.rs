@@ -1,11 +1,17 @@
 //! Running a loaded powertrain model: injecting scripted events, recording a time series at a
 //! fixed period, and closing the energy ledger into a [`Summary`].
+//!
+//! The run loop reads blocks through the [block contract](crate::powertrain::block) only: each
+//! block's [`probe`](crate::powertrain::Block::probe) gives its series columns and the standard
+//! [`Quantity`]s it knows, which fill the standard columns and the summary. It never looks at a
+//! block's type or at the names of its columns.
 
 use std::time::Instant;
 
-use crate::devs::{SimulationError, Time, TimeError};
+use crate::devs::{Duration, SimulationError, Time, TimeError};
+use crate::powertrain::block::{Probe, Quantities, Quantity};
 use crate::powertrain::Ledger;
-use crate::report::{Series, Summary, SummaryInputs};
+use crate::report::{PlotSpec, Series, Summary, SummaryInputs};
 use crate::topology::Model;
 
 /// How to run a model.
@@ -15,8 +21,6 @@ pub struct RunOptions {
     pub until_s: Option<f64>,
     /// Time-series period \[s\] (default 1 s).
     pub sample_s: f64,
-    /// Show a progress bar on stderr (only drawn when stderr is a terminal).
-    pub progress: bool,
 }
 
 impl Default for RunOptions {
@@ -24,7 +28,6 @@ impl Default for RunOptions {
         RunOptions {
             until_s: None,
             sample_s: 1.0,
-            progress: false,
         }
     }
 }
@@ -55,6 +58,15 @@ pub enum RunError {
     Record(#[from] crate::report::ReportError),
 }
 
+/// How far a run has got, for a progress display.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Progress {
+    /// Simulated time reached \[s\].
+    pub simulated_s: f64,
+    /// Stop time \[s\].
+    pub end_s: f64,
+}
+
 /// The result of a run.
 pub struct RunResult {
     /// The summary (DESIGN §6 keys and more).
@@ -63,56 +75,68 @@ pub struct RunResult {
     pub series: Series,
     /// The energy ledger.
     pub ledger: Ledger,
+    /// The standard quantities at the end of the run, and which the model reports.
+    pub quantities: Quantities,
 }
 
-/// Columns every series starts with (0 where the model has no such block).
-pub const STANDARD_COLUMNS: [&str; 9] = [
-    "time_s",
-    "target_mps",
-    "speed_mps",
-    "position_m",
-    "soc",
-    "battery_power_w",
-    "motor_power_w",
-    "engine_power_w",
-    "fuel_l",
+/// The standard columns every series starts with, after `time_s`, and the quantity each
+/// records (0 where no block reports it). `fuel_l` holds litres: the fuel used (kg) over the
+/// fuel density of the run.
+pub const STANDARD: [(&str, Quantity); 8] = [
+    ("target_mps", Quantity::TargetSpeed),
+    ("speed_mps", Quantity::Speed),
+    ("position_m", Quantity::Position),
+    ("soc", Quantity::Soc),
+    ("battery_power_w", Quantity::BatteryPower),
+    ("motor_power_w", Quantity::MotorPower),
+    ("engine_power_w", Quantity::EnginePower),
+    ("fuel_l", Quantity::FuelUsed),
 ];
 
-fn probe_value(probes: &[(&'static str, f64)], name: &str) -> Option<f64> {
-    probes.iter().find(|(n, _)| *n == name).map(|(_, v)| *v)
-}
+/// The names of the standard columns, `time_s` first.
+pub const STANDARD_COLUMNS: [&str; 9] = [
+    "time_s",
+    STANDARD[0].0,
+    STANDARD[1].0,
+    STANDARD[2].0,
+    STANDARD[3].0,
+    STANDARD[4].0,
+    STANDARD[5].0,
+    STANDARD[6].0,
+    STANDARD[7].0,
+];
 
-/// A block's probe that feeds a standard column: `row[column] = value` (or `+=` for flows
-/// summed over several blocks).
-struct Feed {
-    probe: usize,
-    column: usize,
-    add: bool,
-}
+/// Index of the fuel column in a series.
+const FUEL_COLUMN: usize = 8;
 
-/// The standard columns a block of `kind` feeds, resolved once against its probe names.
-fn standard_feeds(kind: &str, probes: &[(&'static str, f64)]) -> Vec<Feed> {
-    let spec: &[(&str, usize, bool)] = match kind {
-        "Driver" => &[("target_mps", 1, false)],
-        "Wheels" => &[("speed_mps", 2, false), ("position_m", 3, false)],
-        "Battery" => &[("soc", 4, false), ("power_w", 5, false)],
-        "Motor" => &[("shaft_w", 6, true)],
-        "Engine" => &[("shaft_w", 7, true)],
-        // kg while running; turned into litres after the run.
-        "FuelTank" => &[("fuel_used_kg", 8, true)],
-        _ => &[],
-    };
-    spec.iter()
-        .filter_map(|&(name, column, add)| {
-            let probe = probes.iter().position(|(n, _)| *n == name)?;
-            Some(Feed { probe, column, add })
-        })
-        .collect()
+/// Probes every block of `model` at `t`: their columns in `columns` (block after block), the
+/// quantities they report combined in `quantities`.
+fn probe_all(
+    model: &Model,
+    t: Time,
+    columns: &mut Vec<(&'static str, f64)>,
+    quantities: &mut Quantities,
+) {
+    columns.clear();
+    quantities.clear();
+    let mut probe = Probe::new(columns, quantities);
+    for b in &model.blocks {
+        (b.vtable.probe)(model.sim.model_dyn(b.id).as_any(), t, &mut probe);
+    }
 }
 
 /// Run `model` to the end of its cycle (or `opts.until_s`), with the timed events of the
 /// script it was built with ([`Model::events`]) injected.
 pub fn run(model: &mut Model, opts: &RunOptions) -> Result<RunResult, RunError> {
+    run_with_progress(model, opts, |_| {})
+}
+
+/// [`run`], calling `progress` after every sample.
+pub fn run_with_progress(
+    model: &mut Model,
+    opts: &RunOptions,
+    mut progress: impl FnMut(Progress),
+) -> Result<RunResult, RunError> {
     let wall = Instant::now();
     let end_s = match (opts.until_s, &model.cycle) {
         (Some(u), _) => u,
@@ -124,7 +148,7 @@ pub fn run(model: &mut Model, opts: &RunOptions) -> Result<RunResult, RunError> 
         error,
     })?;
     // A period that rounds to 0 ps would never advance the clock.
-    let dt = crate::devs::Duration::from_secs(opts.sample_s)
+    let dt = Duration::from_secs(opts.sample_s)
         .ok()
         .filter(|d| d.ticks() > 0)
         .ok_or(RunError::Sample(opts.sample_s))?;
@@ -135,82 +159,59 @@ pub fn run(model: &mut Model, opts: &RunOptions) -> Result<RunResult, RunError> 
     }
 
     // Columns: the standard ones, then every block's probes as `component.column`.
-    let mut scratch: Vec<(&'static str, f64)> = Vec::new();
+    let mut cols: Vec<(&'static str, f64)> = Vec::new();
+    let mut quantities = Quantities::default();
     let mut columns: Vec<String> = STANDARD_COLUMNS.iter().map(|s| s.to_string()).collect();
-    let mut feeds = Vec::with_capacity(model.blocks.len());
     for b in &model.blocks {
-        scratch.clear();
-        (b.vtable.probe)(model.sim.model_dyn(b.id).as_any(), Time::ZERO, &mut scratch);
-        columns.extend(scratch.iter().map(|(n, _)| format!("{}.{n}", b.name)));
-        feeds.push(standard_feeds(b.kind, &scratch));
+        cols.clear();
+        (b.vtable.probe)(
+            model.sim.model_dyn(b.id).as_any(),
+            Time::ZERO,
+            &mut Probe::new(&mut cols, &mut quantities),
+        );
+        columns.extend(cols.iter().map(|(n, _)| format!("{}.{n}", b.name)));
     }
     let mut series = Series::new(columns);
-    let bar = progress_bar(opts.progress, end_s);
 
     let mut soc_initial = None;
     let mut row = Vec::new();
     let mut k: u64 = 0;
     loop {
-        let t = match Time::ZERO.checked_add(crate::devs::Duration::from_ticks(
-            dt.ticks().saturating_mul(k),
-        )) {
+        let t = match Time::ZERO.checked_add(Duration::from_ticks(dt.ticks().saturating_mul(k))) {
             Some(t) if t < t_end => t,
             _ => t_end,
         };
         model.sim.run_until(t)?;
+        probe_all(model, t, &mut cols, &mut quantities);
         row.clear();
-        row.resize(STANDARD_COLUMNS.len(), 0.0);
-        row[0] = t.as_secs();
-        for (b, feeds) in model.blocks.iter().zip(&feeds) {
-            scratch.clear();
-            (b.vtable.probe)(model.sim.model_dyn(b.id).as_any(), t, &mut scratch);
-            for f in feeds {
-                let v = scratch.get(f.probe).map_or(0.0, |p| p.1);
-                if f.add {
-                    row[f.column] += v;
-                } else {
-                    row[f.column] = v;
-                }
-            }
-            row.extend(scratch.iter().map(|(_, v)| *v));
-        }
-        if k == 0 && model.blocks.iter().any(|b| b.kind == "Battery") {
-            soc_initial = Some(row[4]);
+        row.push(t.as_secs());
+        row.extend(
+            STANDARD
+                .iter()
+                .map(|&(_, q)| quantities.get(q).unwrap_or(0.0)),
+        );
+        row.extend(cols.iter().map(|(_, v)| *v));
+        if k == 0 {
+            soc_initial = quantities.get(Quantity::Soc);
         }
         series.push_row(&row)?;
-        if let Some(b) = &bar {
-            b.set_position((t.as_secs() * 10.0) as u64);
-        }
+        progress(Progress {
+            simulated_s: t.as_secs(),
+            end_s,
+        });
         if t >= t_end {
             break;
         }
         k += 1;
     }
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
     model.sim.log_counters();
 
     let mut ledger = Ledger::default();
-    let mut distance_m = 0.0;
-    let mut soc_final = None;
-    let mut trace_miss = 0.0f64;
-    let mut fuel_kg = 0.0;
     for b in &model.blocks {
-        let m = model.sim.model_dyn(b.id);
-        (b.vtable.ledger)(m.as_any(), t_end, &mut ledger);
-        scratch.clear();
-        (b.vtable.probe)(m.as_any(), t_end, &mut scratch);
-        match b.kind {
-            "Wheels" => distance_m += probe_value(&scratch, "position_m").unwrap_or(0.0),
-            "Battery" => soc_final = probe_value(&scratch, "soc"),
-            "Driver" => {
-                trace_miss = trace_miss.max(probe_value(&scratch, "trace_miss_mps").unwrap_or(0.0))
-            }
-            "FuelTank" => fuel_kg += probe_value(&scratch, "fuel_used_kg").unwrap_or(0.0),
-            _ => {}
-        }
+        (b.vtable.ledger)(model.sim.model_dyn(b.id).as_any(), t_end, &mut ledger);
     }
+    // The quantities of the last sample, at t_end.
+    let fuel_kg = quantities.get(Quantity::FuelUsed).unwrap_or(0.0);
     // Fuel litres by energy (FASTSim's convention), so the density is what makes kg ↔ L agree.
     let fuel_l = ledger.fuel / model.fuel_energy_density_j_per_l;
     let fuel_density = if fuel_l > 0.0 && fuel_kg > 0.0 {
@@ -220,7 +221,7 @@ pub fn run(model: &mut Model, opts: &RunOptions) -> Result<RunResult, RunError> 
     };
     // The standard fuel column holds kg so far; turn it into litres with the same density.
     if fuel_density > 0.0 {
-        series.map_column(8, |kg| kg / fuel_density);
+        series.map_column(FUEL_COLUMN, |kg| kg / fuel_density);
     }
     let stats = model.sim.stats();
     let summary = Summary::new(SummaryInputs {
@@ -231,15 +232,15 @@ pub fn run(model: &mut Model, opts: &RunOptions) -> Result<RunResult, RunError> 
             .map(|c| c.name().to_string())
             .unwrap_or_default(),
         duration_s: t_end.as_secs(),
-        distance_m,
+        distance_m: quantities.get(Quantity::Position).unwrap_or(0.0),
         battery_dc_energy_j: ledger.battery_chemical_out
             - ledger.battery_loss
             - ledger.rc_storage_change,
         fuel_kg,
         fuel_density_kg_per_l: fuel_density,
         soc_initial,
-        soc_final,
-        max_trace_miss_mps: trace_miss,
+        soc_final: quantities.get(Quantity::Soc),
+        max_trace_miss_mps: quantities.get(Quantity::TraceMiss).unwrap_or(0.0),
         events: stats.messages,
         steps: stats.steps,
         wall_s: wall.elapsed().as_secs_f64(),
@@ -249,20 +250,30 @@ pub fn run(model: &mut Model, opts: &RunOptions) -> Result<RunResult, RunError> 
         summary,
         series,
         ledger,
+        quantities,
     })
 }
 
-fn progress_bar(enabled: bool, end_s: f64) -> Option<indicatif::ProgressBar> {
-    use std::io::IsTerminal;
-    if !enabled || !std::io::stderr().is_terminal() {
-        return None;
+impl RunResult {
+    /// The run plot titled `title`: speed vs target, SOC, power by source and fuel, without
+    /// the panels and lines of quantities the model does not report (they would only show
+    /// zeros).
+    pub fn plot_spec(&self, title: &str) -> PlotSpec {
+        let mut spec = PlotSpec::from_series(title, &self.series);
+        let reported = |column: &str| {
+            STANDARD
+                .iter()
+                .find(|(c, _)| *c == column)
+                .map_or(true, |&(_, q)| self.quantities.has(q))
+        };
+        if !reported("fuel_l") {
+            spec.fuel_l = None;
+        }
+        if !reported("soc") {
+            spec.soc = None;
+        }
+        spec.powers_w
+            .retain(|(name, _)| reported(&format!("{name}_power_w")));
+        spec
     }
-    let bar = indicatif::ProgressBar::new((end_s * 10.0) as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{spinner} simulated {msg} [{bar:40}] {percent}% ({eta})",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    Some(bar)
 }

@@ -3,7 +3,8 @@
 use std::path::{Path, PathBuf};
 
 use evdevs::cycle::DriveCycle;
-use evdevs::topology::{self, EventScript, LoadOptions};
+use evdevs::powertrain::Controller;
+use evdevs::topology::{self, DistanceScript, EventScript, LoadOptions};
 
 fn models_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("models")
@@ -12,7 +13,7 @@ fn models_dir() -> PathBuf {
 fn udds() -> LoadOptions {
     LoadOptions {
         cycle: Some(DriveCycle::bundled("udds").expect("bundled udds")),
-        events: None,
+        ..LoadOptions::default()
     }
 }
 
@@ -61,7 +62,7 @@ fn example_event_script_builds_with_the_series_hybrid() {
     assert_eq!(model.name, "series_hybrid");
     // Distance-triggered events add the EventScript block.
     assert!(
-        model.blocks.iter().any(|b| b.kind == "EventScript"),
+        model.blocks.iter().any(|b| b.kind.is::<DistanceScript>()),
         "the distance-event block is added"
     );
 }
@@ -89,6 +90,7 @@ fn balance(file: &Path, cycle: &str, events: Option<EventScript>) -> (f64, f64) 
     let opts = LoadOptions {
         cycle: Some(DriveCycle::bundled(cycle).expect("bundled cycle")),
         events,
+        ..LoadOptions::default()
     };
     let mut model =
         topology::load(file, &opts).unwrap_or_else(|e| panic!("{} loads: {e}", file.display()));
@@ -191,7 +193,7 @@ fn controller_context_is_found_in_nested_sub_topologies() {
     let b = model
         .blocks
         .iter()
-        .find(|b| b.kind == "Controller")
+        .find(|b| b.kind.is::<Controller>())
         .unwrap();
     let ctl = model
         .sim
@@ -235,6 +237,7 @@ fn an_event_script_given_to_load_alone_drives_the_run() {
         let opts = LoadOptions {
             cycle: Some(DriveCycle::bundled("udds").expect("bundled cycle")),
             events,
+            ..LoadOptions::default()
         };
         let mut model = topology::load(&bolt, &opts).expect("loads");
         let o = evdevs::run::RunOptions {

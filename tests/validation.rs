@@ -1,5 +1,5 @@
 //! Validation against FASTSim 3.1.0 (the targets). One shared run of
-//! `evdevs::validate::validate` over UDDS, HWFET and the synthetic aggressive cycle.
+//! `validate::validate` (the harness of `evdevs validate`) over UDDS, HWFET and the synthetic aggressive cycle.
 //!
 //! Set `EVDEVS_WRITE_VALIDATION_DOCS=1` to regenerate `docs/VALIDATION.md` and
 //! `docs/img/bolt_soc_udds.svg` from the same run.
@@ -8,7 +8,13 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use evdevs::cycle::DriveCycle;
-use evdevs::validate::{self, ValidationReport};
+
+/// The harness of `evdevs validate`, which lives in the binary.
+#[path = "../src/bin/evdevs/validate.rs"]
+#[allow(dead_code)]
+mod validate;
+
+use validate::ValidationReport;
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf()

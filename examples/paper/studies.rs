@@ -508,7 +508,7 @@ pub fn load_model(file: &str, patch: &dyn Fn(String) -> String) -> topology::Mod
         &path,
         &LoadOptions {
             cycle: Some(fig2_cycle()),
-            events: None,
+            ..LoadOptions::default()
         },
     )
     .expect("model builds")
@@ -528,7 +528,6 @@ pub fn fig2_run(file: &str, patch: &dyn Fn(String) -> String, until_s: f64) -> (
         &RunOptions {
             until_s: Some(until_s),
             sample_s: 0.5,
-            progress: false,
         },
     )
     .expect("run");

@@ -1,26 +1,355 @@
-//! What every powertrain block provides beyond the DEVS [`Atomic`] interface.
+//! The block contract: what every powertrain block is, beyond a DEVS [`Atomic`] model on
+//! [`Msg`].
+//!
+//! * **Ports**, declared once with [`block_ports!`](crate::block_ports): one list gives the
+//!   port-index constants, the [`PortDecl`]s the kernel checks couplings against, and the
+//!   [`Need`] of each input (which must be coupled), as the block's [`Ports`].
+//! * **Energy and observation** ([`Block`]): the block books its energy flows into the
+//!   [`Ledger`], and its [`probe`](Block::probe) writes its series columns and the standard
+//!   [`Quantity`]s (speed, position, SOC, …) the run loop reads. Nobody reads a block through
+//!   its name, its kind or its column names.
+//! * **Construction from RON** ([`BlockType`]): a parameter type (serde), a name for RON, the
+//!   facts the block offers the other blocks of its topology ([`Vehicle`]) and a `build`
+//!   function. The topology loader's registry holds the built-in blocks and a user's own alike.
+//!
+//! ```
+//! use evdevs::block_ports;
+//! use evdevs::devs::{Atomic, Bag, Duration, ModelError, Outbox, PortDecl, Time};
+//! use evdevs::powertrain::block::{Block, Need, Probe, Quantity};
+//! use evdevs::powertrain::signal::POWER_W;
+//! use evdevs::powertrain::{Ledger, Msg};
+//!
+//! /// A constant aux load \[W\] drawn whenever `on` is true (a cabin heater, say).
+//! struct Heater { on_w: f64, on: bool }
+//!
+//! block_ports!(Heater {
+//!     inputs: [
+//!         /// Switch: 1 on, 0 off.
+//!         SWITCH: "switch", POWER_W, Need::Required;
+//!     ]
+//!     outputs: [
+//!         /// The load \[W\].
+//!         LOAD_W: "load_w", POWER_W;
+//!     ]
+//! });
+//!
+//! impl Atomic for Heater {
+//!     type Msg = Msg;
+//!     fn input_ports(&self) -> &[PortDecl] { Self::PORTS.inputs }
+//!     fn output_ports(&self) -> &[PortDecl] { Self::PORTS.outputs }
+//!     fn ta(&self) -> Duration { Duration::INFINITY }
+//!     fn delta_int(&mut self) -> Result<(), ModelError> { Ok(()) }
+//!     fn delta_ext(&mut self, _e: Duration, bag: Bag<'_, Msg>) -> Result<(), ModelError> {
+//!         if let Some(v) = bag.last_on(Self::SWITCH).and_then(Msg::value) {
+//!             self.on = v > 0.5;
+//!         }
+//!         Ok(())
+//!     }
+//!     fn lambda(&self, out: &mut Outbox<'_, Msg>) {
+//!         out.send(Self::LOAD_W, Msg::Value(if self.on { self.on_w } else { 0.0 }));
+//!     }
+//! }
+//!
+//! impl Block for Heater {
+//!     fn input_needs(&self) -> &[Need] { Self::PORTS.needs }
+//!     fn ledger(&self, _t: Time, _ledger: &mut Ledger) {}
+//!     fn probe(&self, _t: Time, out: &mut Probe<'_>) {
+//!         out.column("on", if self.on { 1.0 } else { 0.0 });
+//!     }
+//! }
+//!
+//! assert_eq!(Heater::SWITCH.index(), 0);
+//! assert_eq!(Heater::PORTS.outputs[0].name, "load_w");
+//! assert_eq!(Heater::PORTS.needs, &[Need::Required]);
+//! ```
 
-use std::any::Any;
+use std::any::{Any, TypeId};
+use std::fmt::Debug;
 
-use crate::devs::{Atomic, Time};
+use serde::de::DeserializeOwned;
+use serde::Serialize;
+
+use crate::cycle::DriveCycle;
+use crate::devs::{Atomic, PortDecl, Time};
 
 use super::ledger::Ledger;
 use super::signal::Msg;
+use super::vehicle::Vehicle;
 
-/// A powertrain block: an atomic model on [`Msg`] that books its energy flows and exposes
-/// values for the time-series recorder.
+/// Whether an input port must be coupled for the block to make sense; checked when a topology
+/// is built (an unconnected required input is an error naming the component and the port).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Need {
+    /// May be left unconnected (it then holds its default).
+    Optional,
+    /// Must be coupled.
+    Required,
+    /// At least one of the inputs labelled with this group name must be coupled (the Wheels
+    /// need a motor or an engine).
+    OneOf(&'static str),
+}
+
+/// A block's ports, as [`block_ports!`](crate::block_ports) declares them: `needs[i]` is the
+/// need of `inputs[i]`.
+#[derive(Clone, Copy, Debug)]
+pub struct Ports {
+    /// Input declarations, in index order.
+    pub inputs: &'static [PortDecl],
+    /// The need of each input, in index order.
+    pub needs: &'static [Need],
+    /// Output declarations, in index order.
+    pub outputs: &'static [PortDecl],
+}
+
+/// Index of `name` in `names`, at compile time (used by [`block_ports!`](crate::block_ports)).
+/// Panics — a compile error in a `const` — when `name` is missing, which the macro rules out.
+pub const fn port_index(names: &[&str], name: &str) -> u32 {
+    let mut i = 0;
+    while i < names.len() {
+        let (a, b) = (names[i].as_bytes(), name.as_bytes());
+        if a.len() == b.len() {
+            let mut j = 0;
+            while j < a.len() && a[j] == b[j] {
+                j += 1;
+            }
+            if j == a.len() {
+                return i as u32;
+            }
+        }
+        i += 1;
+    }
+    panic!("port name not in the list")
+}
+
+/// Declares a block's ports once: an index constant per port (`Self::DEMAND_W`, an
+/// [`InPort`](crate::devs::InPort) or [`OutPort`](crate::devs::OutPort)), and `Self::PORTS`
+/// ([`Ports`]) with the declarations and the [`Need`] of each input (default
+/// [`Need::Optional`]). Doc comments on the entries document the constants.
+///
+/// ```text
+/// block_ports!(Motor {
+///     inputs: [
+///         /// Requested shaft power [W].
+///         REQUEST_W: "request_w", POWER_W, Need::Required;
+///         SPEED_IN: "speed_mps", SPEED_MPS;
+///     ]
+///     outputs: [
+///         SHAFT_W: "shaft_w", POWER_W;
+///     ]
+/// });
+/// ```
+#[macro_export]
+macro_rules! block_ports {
+    ($ty:ty {
+        inputs: [$($(#[$im:meta])* $ic:ident: $iname:literal, $ikind:expr $(, $need:expr)?;)*]
+        outputs: [$($(#[$om:meta])* $oc:ident: $oname:literal, $okind:expr;)*]
+    }) => {
+        impl $ty {
+            const INPUT_NAMES: &'static [&'static str] = &[$($iname),*];
+            const OUTPUT_NAMES: &'static [&'static str] = &[$($oname),*];
+            $(
+                $(#[$im])*
+                pub const $ic: $crate::devs::InPort = $crate::devs::InPort(
+                    $crate::powertrain::block::port_index(Self::INPUT_NAMES, $iname),
+                );
+            )*
+            $(
+                $(#[$om])*
+                pub const $oc: $crate::devs::OutPort = $crate::devs::OutPort(
+                    $crate::powertrain::block::port_index(Self::OUTPUT_NAMES, $oname),
+                );
+            )*
+            /// The block's ports: declarations and input needs, in index order.
+            pub const PORTS: $crate::powertrain::block::Ports = $crate::powertrain::block::Ports {
+                inputs: &[$($crate::devs::PortDecl::new($iname, $ikind)),*],
+                needs: &[$($crate::block_ports!(@need $($need)?)),*],
+                outputs: &[$($crate::devs::PortDecl::new($oname, $okind)),*],
+            };
+        }
+    };
+    (@need) => {
+        $crate::powertrain::block::Need::Optional
+    };
+    (@need $need:expr) => {
+        $need
+    };
+}
+
+/// A quantity the run loop reads from whichever blocks report it in their
+/// [`probe`](Block::probe): the standard columns of every series and the summary. Values of
+/// several blocks combine as [`Quantity::combine`] says.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum Quantity {
+    /// The drive cycle's target speed \[m/s\] (series column `target_mps`).
+    TargetSpeed,
+    /// Vehicle speed \[m/s\] (`speed_mps`).
+    Speed,
+    /// Distance travelled \[m\] (`position_m`; the summary's `distance_km`).
+    Position,
+    /// Battery state of charge [-] (`soc`; the summary's `soc_initial`, `soc_final`).
+    Soc,
+    /// Battery terminal power \[W\], positive discharging (`battery_power_w`).
+    BatteryPower,
+    /// Traction motor shaft power \[W\] (`motor_power_w`).
+    MotorPower,
+    /// Engine shaft power \[W\] (`engine_power_w`).
+    EnginePower,
+    /// Fuel used so far \[kg\] (`fuel_l`, converted; the summary's `fuel_kg`).
+    FuelUsed,
+    /// Largest trace miss so far \[m/s\] (the summary's `max_trace_miss_mps`).
+    TraceMiss,
+}
+
+/// How the values of several blocks reporting one [`Quantity`] combine.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Combine {
+    /// The last block's value (in model order).
+    Last,
+    /// The sum over blocks (flows: machine powers, fuel).
+    Sum,
+    /// The largest value, and at least 0.
+    Max,
+}
+
+impl Quantity {
+    /// Every quantity, in the order of the standard series columns.
+    pub const ALL: [Quantity; 9] = [
+        Quantity::TargetSpeed,
+        Quantity::Speed,
+        Quantity::Position,
+        Quantity::Soc,
+        Quantity::BatteryPower,
+        Quantity::MotorPower,
+        Quantity::EnginePower,
+        Quantity::FuelUsed,
+        Quantity::TraceMiss,
+    ];
+
+    /// How values of several blocks combine.
+    pub fn combine(self) -> Combine {
+        match self {
+            Quantity::MotorPower | Quantity::EnginePower | Quantity::FuelUsed => Combine::Sum,
+            Quantity::TraceMiss => Combine::Max,
+            _ => Combine::Last,
+        }
+    }
+
+    fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// The standard quantities reported at one instant, combined over blocks.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Quantities {
+    value: [f64; Quantity::ALL.len()],
+    seen: [bool; Quantity::ALL.len()],
+}
+
+impl Quantities {
+    /// The combined value of `q`, if any block reported it.
+    pub fn get(&self, q: Quantity) -> Option<f64> {
+        self.seen[q.index()].then(|| self.value[q.index()])
+    }
+    /// Whether any block reported `q`.
+    pub fn has(&self, q: Quantity) -> bool {
+        self.seen[q.index()]
+    }
+    /// Adds one block's value of `q`.
+    pub fn record(&mut self, q: Quantity, v: f64) {
+        let i = q.index();
+        let acc = &mut self.value[i];
+        match q.combine() {
+            Combine::Last => *acc = v,
+            // The accumulators start at 0.
+            Combine::Sum => *acc += v,
+            Combine::Max => *acc = acc.max(v),
+        }
+        self.seen[i] = true;
+    }
+    /// Forgets every value.
+    pub fn clear(&mut self) {
+        *self = Quantities::default();
+    }
+}
+
+/// Where a block's [`probe`](Block::probe) writes: its series columns and the standard
+/// quantities it knows.
+pub struct Probe<'a> {
+    columns: &'a mut Vec<(&'static str, f64)>,
+    quantities: &'a mut Quantities,
+}
+
+impl<'a> Probe<'a> {
+    /// A probe writing columns to `columns` and quantities to `quantities`.
+    pub fn new(columns: &'a mut Vec<(&'static str, f64)>, quantities: &'a mut Quantities) -> Self {
+        Probe {
+            columns,
+            quantities,
+        }
+    }
+    /// A column of the block's series (`snake_case` with the unit as suffix, e.g. `soc`,
+    /// `speed_mps`, `power_w`; the recorder prefixes it with the component name). A block
+    /// writes the same columns, in the same order, at every call.
+    pub fn column(&mut self, name: &'static str, value: f64) {
+        self.columns.push((name, value));
+    }
+    /// A standard quantity, for the run loop.
+    pub fn quantity(&mut self, q: Quantity, value: f64) {
+        self.quantities.record(q, value);
+    }
+}
+
+/// A powertrain block: an atomic model on [`Msg`] that books its energy flows and reports what
+/// it observes.
 ///
 /// `t` arguments are absolute simulation times at or after the block's last transition
 /// ([`Simulation::last_time`](crate::devs::Simulation::last_time)); a block extrapolates its
 /// state from that transition to `t` without changing itself (piecewise-constant powers: rate ×
 /// elapsed time; continuous blocks: integrate a copy of their state).
 pub trait Block: Atomic<Msg = Msg> {
+    /// The [`Need`] of each input port, in port order (shorter than the inputs: the rest are
+    /// optional). Default: none required. Blocks declared with
+    /// [`block_ports!`](crate::block_ports) return `Self::PORTS.needs`.
+    fn input_needs(&self) -> &[Need] {
+        &[]
+    }
     /// Add this block's energy flows from the start of the run up to `t` to `ledger`.
     fn ledger(&self, t: Time, ledger: &mut Ledger);
-    /// Push `(column, value)` pairs describing the block at `t` (column names are
-    /// `snake_case` with the unit as suffix, e.g. `soc`, `speed_mps`, `power_w`; the recorder
-    /// prefixes them with the component name).
-    fn probe(&self, _t: Time, _out: &mut Vec<(&'static str, f64)>) {}
+    /// Write the block's series columns and standard quantities at `t`.
+    fn probe(&self, _t: Time, _out: &mut Probe<'_>) {}
+}
+
+/// What a block is, for display and type tests: its RON name and its Rust type.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BlockKind {
+    name: &'static str,
+    type_id: TypeId,
+}
+
+impl BlockKind {
+    /// The kind of block type `B`, displayed as `name`.
+    pub fn of<B: Block>(name: &'static str) -> BlockKind {
+        BlockKind {
+            name,
+            type_id: TypeId::of::<B>(),
+        }
+    }
+    /// The name it is written with in RON (`Battery`).
+    pub fn name(&self) -> &'static str {
+        self.name
+    }
+    /// Whether the block is a `B`.
+    pub fn is<B: Block>(&self) -> bool {
+        self.type_id == TypeId::of::<B>()
+    }
+}
+
+impl std::fmt::Display for BlockKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name)
+    }
 }
 
 /// Type-erased access to a [`Block`] stored as `dyn Atomic` in a simulation.
@@ -29,7 +358,7 @@ pub struct BlockVtable {
     /// Calls [`Block::ledger`].
     pub ledger: fn(&dyn Any, Time, &mut Ledger),
     /// Calls [`Block::probe`].
-    pub probe: fn(&dyn Any, Time, &mut Vec<(&'static str, f64)>),
+    pub probe: fn(&dyn Any, Time, &mut Probe<'_>),
 }
 
 impl BlockVtable {
@@ -48,4 +377,56 @@ impl BlockVtable {
             },
         }
     }
+}
+
+/// Why a block could not be built from its parameters.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum BlockError {
+    /// The block follows a drive cycle and none was given.
+    #[error("needs a drive cycle")]
+    NeedsCycle,
+    /// A parameter is invalid; the message names the field.
+    #[error(transparent)]
+    Invalid(Box<dyn std::error::Error + Send + Sync + 'static>),
+}
+
+impl BlockError {
+    /// An invalid-parameter error (its message should name the field).
+    pub fn invalid(e: impl std::error::Error + Send + Sync + 'static) -> BlockError {
+        BlockError::Invalid(Box::new(e))
+    }
+}
+
+/// What a block is built with besides its parameters.
+#[derive(Clone, Copy)]
+pub struct BuildContext<'a> {
+    /// The drive cycle of the run, if any.
+    pub cycle: Option<&'a DriveCycle>,
+    /// What the other components of the block's topology told each other
+    /// ([`BlockType::describe`]).
+    pub vehicle: &'a Vehicle,
+}
+
+/// A block that can be named in a RON topology: `("motor", Motor((max_power_w: …)))`.
+///
+/// The topology loader, for each coupled model it builds, first [validates](Self::validate)
+/// every component of its tree and lets each [describe](Self::describe) itself into a
+/// [`Vehicle`] (this file's components in order, then each sub-topology's, depth first; the
+/// first offer of each fact wins), then [builds](Self::build) each block with that
+/// [`Vehicle`]. Register a type with the topology's `Registry` to name it in RON.
+pub trait BlockType: Block + Sized {
+    /// Its name in RON (`Battery`), unique in a registry.
+    const NAME: &'static str;
+    /// Its parameters, deserialised from the RON after the name (`Motor((…))`); serialisable
+    /// so that a topology can be written back.
+    type Params: Serialize + DeserializeOwned + Clone + Debug + Send + Sync + 'static;
+    /// Checks the parameters (the error names the field). Default: nothing to check.
+    fn validate(_params: &Self::Params) -> Result<(), BlockError> {
+        Ok(())
+    }
+    /// Offers facts about the vehicle to the other blocks of the topology. Default: none.
+    fn describe(_params: &Self::Params, _vehicle: &mut Vehicle) {}
+    /// Builds the block at t = 0.
+    fn build(params: &Self::Params, ctx: &BuildContext<'_>) -> Result<Self, BlockError>;
 }

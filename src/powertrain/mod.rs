@@ -6,7 +6,8 @@
 //!   battery models, road load.
 //! * the protocol every block speaks — [`signal`] (the [`Msg`] type and the port kinds),
 //!   [`ledger`] (the energy [`Ledger`]), [`block`] (the [`Block`] contract: ports, probes,
-//!   standard quantities, and how a block is built from RON) and [`param`] (parameter checks).
+//!   standard quantities, and how a block is built from RON, [`BlockType`]), [`vehicle`] (the
+//!   facts blocks of one topology share) and [`param`] (parameter checks).
 //! * [`blocks`] — Driver, Road, Controller, FuelTank, Engine, Generator, Inverter, Battery, Motor
 //!   and Wheels (DESIGN §4), one module each.
 
@@ -16,22 +17,24 @@ pub mod ledger;
 pub mod param;
 pub mod physics;
 pub mod signal;
+pub mod vehicle;
 
 // Module paths from before the physics/blocks split.
 pub use blocks::{battery, controller, driver, engine, fuel_tank, motor, road, wheels};
 pub use physics::battery as battery_model;
 pub use physics::{machine, map, road_load};
 
-pub use block::{Block, BlockVtable};
+pub use block::{
+    Block, BlockError, BlockKind, BlockType, BlockVtable, BuildContext, Need, Probe, Quantity,
+};
 pub use blocks::battery::{Battery, BatteryError, BatteryParams};
 pub use blocks::controller::{
     Controller, ControllerContext, ControllerError, ControllerParams, Strategy,
 };
+pub use blocks::converter::{Generator, GeneratorParams, Inverter, InverterParams};
 pub use blocks::driver::{Driver, DriverError, DriverParams};
 pub use blocks::engine::{Engine, EngineParams};
 pub use blocks::fuel_tank::{FuelTank, FuelTankParams};
-pub use blocks::generator::{Generator, GeneratorParams};
-pub use blocks::inverter::{Inverter, InverterParams};
 pub use blocks::motor::{Motor, MotorParams};
 pub use blocks::road::{GradeProfile, Road, RoadError, RoadParams};
 pub use blocks::wheels::{Wheels, WheelsError, WheelsParams};
@@ -49,3 +52,4 @@ pub use physics::road_load::{
     CoastDown, DriveType, RoadLoad, RoadLoadError, RotatingMass, Traction,
 };
 pub use signal::{DriverStyle, Msg};
+pub use vehicle::Vehicle;

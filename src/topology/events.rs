@@ -24,7 +24,7 @@ use serde::Deserialize;
 use crate::devs::{Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Time};
 use crate::powertrain::{signal, Block, Ledger, Msg};
 
-use super::{ComponentSpec, PortSpec, TopologyError, TopologyFile};
+use super::{PortSpec, TopologyError, TopologyFile};
 
 /// When a scripted event fires.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
@@ -119,7 +119,8 @@ impl EventScript {
     }
 
     /// Add to `file` the root input ports (and, for distance events, the script block and its
-    /// couplings) this script needs.
+    /// output couplings) this script needs. The builder feeds the script block with the
+    /// position of the first top-level component reporting it (the Wheels).
     pub(crate) fn attach(&self, file: &mut TopologyFile, path: &Path) -> Result<(), TopologyError> {
         // Root ports already added (one per timed-event target).
         let mut added: Vec<String> = Vec::new();
@@ -157,25 +158,12 @@ impl EventScript {
             })
             .collect();
         if !distance.is_empty() {
-            let wheels = file
-                .components
-                .iter()
-                .find(|(_, s)| matches!(s, ComponentSpec::Wheels(_)))
-                .map(|(n, _)| n.clone())
-                .ok_or_else(|| TopologyError::Missing {
-                    path: path.to_path_buf(),
-                    message: "distance-triggered events need a top-level Wheels component".into(),
-                })?;
             let mut targets: Vec<String> = Vec::new();
             for (_, t, _) in &distance {
                 if !targets.contains(t) {
                     targets.push(t.clone());
                 }
             }
-            file.couplings.push((
-                format!("{wheels}.position_m"),
-                format!("{SCRIPT_COMPONENT}.position_m"),
-            ));
             for (k, t) in targets.iter().enumerate() {
                 file.couplings
                     .push((format!("{SCRIPT_COMPONENT}.out{k}"), t.clone()));

@@ -39,17 +39,18 @@
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 
-use crate::devs::{Bag, InPort, OutPort, Outbox, PortDecl, Time};
+use crate::block_ports;
+use crate::devs::{Bag, Outbox, PortDecl, Time};
 use crate::ode::{
     ContinuousSystem, CrossingDirection, Hybrid, HybridConfig, HybridError, Method, OutputReason,
 };
 
 use super::memo::Memo;
-use crate::powertrain::block::Block;
+use crate::powertrain::block::{Block, BlockError, BlockType, BuildContext, Probe, Quantity};
 use crate::powertrain::ledger::Ledger;
 use crate::powertrain::param::{self, require, ParamError};
 use crate::powertrain::physics::battery::{BatteryModel, BatteryModelError, BatteryState};
-use crate::powertrain::signal::{port, Msg, CURRENT_A, POWER_W, SOC, VOLTAGE_V};
+use crate::powertrain::signal::{Msg, CURRENT_A, POWER_W, SOC, VOLTAGE_V};
 
 /// Number of states.
 pub const N: usize = 9;
@@ -168,34 +169,28 @@ impl BatteryParams {
     }
 }
 
-/// Input `load_w`.
-pub const LOAD_W: InPort = InPort(0);
-/// Input `source_w`.
-pub const SOURCE_W: InPort = InPort(1);
-/// Input `aux_w`.
-pub const AUX_W: InPort = InPort(2);
-/// Output `soc`.
-pub const SOC_OUT: OutPort = OutPort(0);
-/// Output `voltage_v`.
-pub const VOLTAGE_OUT: OutPort = OutPort(1);
-/// Output `current_a`.
-pub const CURRENT_OUT: OutPort = OutPort(2);
-/// Output `max_discharge_w`.
-pub const MAX_DISCHARGE_W: OutPort = OutPort(3);
-/// Output `max_charge_w`.
-pub const MAX_CHARGE_W: OutPort = OutPort(4);
-static INPUTS: [PortDecl; 3] = [
-    port("load_w", POWER_W),
-    port("source_w", POWER_W),
-    port("aux_w", POWER_W),
-];
-static OUTPUTS: [PortDecl; 5] = [
-    port("soc", SOC),
-    port("voltage_v", VOLTAGE_V),
-    port("current_a", CURRENT_A),
-    port("max_discharge_w", POWER_W),
-    port("max_charge_w", POWER_W),
-];
+block_ports!(Battery {
+    inputs: [
+        /// Input `load_w`: DC power drawn by the inverter \[W\].
+        LOAD_W: "load_w", POWER_W;
+        /// Input `source_w`: DC power fed by a generator \[W\].
+        SOURCE_W: "source_w", POWER_W;
+        /// Input `aux_w`: auxiliary load on the terminal \[W\].
+        AUX_W: "aux_w", POWER_W;
+    ]
+    outputs: [
+        /// Output `soc`: state of charge [-].
+        SOC_OUT: "soc", SOC;
+        /// Output `voltage_v`: terminal voltage \[V\].
+        VOLTAGE_OUT: "voltage_v", VOLTAGE_V;
+        /// Output `current_a`: current \[A\], positive discharging.
+        CURRENT_OUT: "current_a", CURRENT_A;
+        /// Output `max_discharge_w`: available terminal discharge power \[W\].
+        MAX_DISCHARGE_W: "max_discharge_w", POWER_W;
+        /// Output `max_charge_w`: available terminal charge power \[W\] (a magnitude).
+        MAX_CHARGE_W: "max_charge_w", POWER_W;
+    ]
+});
 
 /// The operating point at a state.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -349,14 +344,17 @@ impl BatterySystem {
         out: &mut Outbox<'_, Msg>,
     ) {
         let op = self.operating(x, op_bounds.0, op_bounds.1);
-        out.send(SOC_OUT, Msg::Value(x[X_SOC]));
-        out.send(VOLTAGE_OUT, Msg::Value(op.voltage_v));
-        out.send(CURRENT_OUT, Msg::Value(op.current_a));
+        out.send(Battery::SOC_OUT, Msg::Value(x[X_SOC]));
+        out.send(Battery::VOLTAGE_OUT, Msg::Value(op.voltage_v));
+        out.send(Battery::CURRENT_OUT, Msg::Value(op.current_a));
         out.send(
-            MAX_DISCHARGE_W,
+            Battery::MAX_DISCHARGE_W,
             Msg::Value(self.max_discharge_w(x, lim_bounds.0)),
         );
-        out.send(MAX_CHARGE_W, Msg::Value(self.max_charge_w(x, lim_bounds.1)));
+        out.send(
+            Battery::MAX_CHARGE_W,
+            Msg::Value(self.max_charge_w(x, lim_bounds.1)),
+        );
     }
 }
 
@@ -364,10 +362,10 @@ impl ContinuousSystem<N, G> for BatterySystem {
     type Msg = Msg;
 
     fn input_ports(&self) -> &[PortDecl] {
-        &INPUTS
+        Battery::PORTS.inputs
     }
     fn output_ports(&self) -> &[PortDecl] {
-        &OUTPUTS
+        Battery::PORTS.outputs
     }
 
     fn derivative(&self, _t: f64, x: &SVector<f64, N>, dx: &mut SVector<f64, N>) {
@@ -406,9 +404,9 @@ impl ContinuousSystem<N, G> for BatterySystem {
         for (port, m) in bag.iter() {
             if let Some(v) = m.value() {
                 match port {
-                    LOAD_W => self.load_w = v,
-                    SOURCE_W => self.source_w = v,
-                    AUX_W => self.aux_w = v,
+                    Battery::LOAD_W => self.load_w = v,
+                    Battery::SOURCE_W => self.source_w = v,
+                    Battery::AUX_W => self.aux_w = v,
                     _ => {}
                 }
             }
@@ -526,12 +524,6 @@ impl Battery {
         let x = self.state_at(t);
         x[X_REQ] - x[X_TERM]
     }
-
-    /// The operating point at `t`.
-    pub fn operating_at(&self, t: Time) -> OperatingPoint {
-        let s = self.hy.system();
-        s.operating(&self.state_at(t), s.at_min, s.at_max)
-    }
 }
 
 crate::forward_atomic!(Battery, hy, Msg);
@@ -546,27 +538,40 @@ impl Block for Battery {
         // Requested but not delivered (the battery at a limit): see `Ledger::unserved`.
         ledger.unserved += x[X_REQ] - x[X_TERM];
     }
-    fn probe(&self, t: Time, out: &mut Vec<(&'static str, f64)>) {
+    fn probe(&self, t: Time, out: &mut Probe<'_>) {
         let x = self.state_at(t);
         let s = self.hy.system();
         let op = s.operating(&x, s.at_min, s.at_max);
-        out.push(("soc", x[X_SOC]));
-        out.push(("voltage_v", op.voltage_v));
-        out.push(("current_a", op.current_a));
-        out.push(("power_w", op.power_w));
-        out.push(("temperature_c", x[X_TEMP]));
-        out.push(("v1_v", x[X_V1]));
+        out.column("soc", x[X_SOC]);
+        out.quantity(Quantity::Soc, x[X_SOC]);
+        out.column("voltage_v", op.voltage_v);
+        out.column("current_a", op.current_a);
+        out.column("power_w", op.power_w);
+        out.quantity(Quantity::BatteryPower, op.power_w);
+        out.column("temperature_c", x[X_TEMP]);
+        out.column("v1_v", x[X_V1]);
         let (lo, hi) = s.reported_bounds(&x);
-        out.push(("max_discharge_w", s.max_discharge_w(&x, lo)));
-        out.push(("max_charge_w", s.max_charge_w(&x, hi)));
-        out.push(("unserved_j", x[X_REQ] - x[X_TERM]));
+        out.column("max_discharge_w", s.max_discharge_w(&x, lo));
+        out.column("max_charge_w", s.max_charge_w(&x, hi));
+        out.column("unserved_j", x[X_REQ] - x[X_TERM]);
+    }
+}
+
+impl BlockType for Battery {
+    const NAME: &'static str = "Battery";
+    type Params = BatteryParams;
+    fn validate(params: &BatteryParams) -> Result<(), BlockError> {
+        params.validate().map_err(BlockError::invalid)
+    }
+    fn build(params: &BatteryParams, _ctx: &BuildContext<'_>) -> Result<Self, BlockError> {
+        Battery::new(params.clone()).map_err(BlockError::invalid)
     }
 }
 
 #[cfg(test)]
 mod tests {
+    use super::super::rig::{on, rel, t, Rig, LEDGER_TOL};
     use super::*;
-    use crate::powertrain::blocks::inverter::rig::{on, rel, t, Rig, LEDGER_TOL};
     use crate::powertrain::physics::battery::{Capacity, ChargeEfficiency, Ocv, RcBranch};
     use crate::powertrain::physics::map::Table1D;
 

@@ -70,38 +70,34 @@ use std::cell::Cell;
 
 use serde::{Deserialize, Serialize};
 
+use crate::block_ports;
 use crate::cycle::DriveCycle;
-use crate::devs::{Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Time};
-use crate::powertrain::block::Block;
+use crate::devs::{Atomic, Bag, Duration, ModelError, Outbox, PortDecl, Time};
+use crate::powertrain::block::{Block, BlockError, BlockType, BuildContext, Need, Probe, Quantity};
 use crate::powertrain::ledger::Ledger;
 use crate::powertrain::physics::road_load::{
     grade_angle, RoadLoad, DEFAULT_AIR_DENSITY_KG_M3, STANDARD_GRAVITY_MPS2,
 };
-use crate::powertrain::signal::{
-    port, DriverStyle, Msg, FRACTION, GRADE, POWER_W, SPEED_MPS, STYLE,
-};
+use crate::powertrain::signal::{DriverStyle, Msg, FRACTION, GRADE, POWER_W, SPEED_MPS, STYLE};
 
-/// Input port: vehicle speed [m/s].
-pub const SPEED_IN: InPort = InPort(0);
-/// Input port: road grade [-].
-pub const GRADE_IN: InPort = InPort(1);
-/// Input port: accelerator-pedal override, fraction [-] or `Release`.
-pub const PEDAL_IN: InPort = InPort(2);
-/// Input port: brake override, fraction [-] or `Release`.
-pub const BRAKE_IN: InPort = InPort(3);
-/// Input port: driving style (`Style(..)`).
-pub const STYLE_IN: InPort = InPort(4);
-/// Output port: wheel-power demand \[W\].
-pub const DEMAND_OUT: OutPort = OutPort(0);
-
-static INPUTS: [PortDecl; 5] = [
-    port("speed_mps", SPEED_MPS),
-    port("grade", GRADE),
-    port("pedal", FRACTION),
-    port("brake", FRACTION),
-    port("style", STYLE),
-];
-static OUTPUTS: [PortDecl; 1] = [port("demand_w", POWER_W)];
+block_ports!(Driver {
+    inputs: [
+        /// Input `speed_mps`: vehicle speed \[m/s\].
+        SPEED_IN: "speed_mps", SPEED_MPS, Need::Required;
+        /// Input `grade`: road grade [-].
+        GRADE_IN: "grade", GRADE;
+        /// Input `pedal`: accelerator-pedal override, fraction [-] or `Release`.
+        PEDAL_IN: "pedal", FRACTION;
+        /// Input `brake`: brake override, fraction [-] or `Release`.
+        BRAKE_IN: "brake", FRACTION;
+        /// Input `style`: driving style (`Style(..)`).
+        STYLE_IN: "style", STYLE;
+    ]
+    outputs: [
+        /// Output `demand_w`: wheel-power demand \[W\].
+        DEMAND_OUT: "demand_w", POWER_W;
+    ]
+});
 
 /// Eco style: cap on |commanded acceleration| [m/s²].
 pub const ECO_ACCEL_CAP_MPS2: f64 = 1.5;
@@ -491,10 +487,10 @@ impl Atomic for Driver {
     type Msg = Msg;
 
     fn input_ports(&self) -> &[PortDecl] {
-        &INPUTS
+        Self::PORTS.inputs
     }
     fn output_ports(&self) -> &[PortDecl] {
-        &OUTPUTS
+        Self::PORTS.outputs
     }
 
     fn ta(&self) -> Duration {
@@ -529,19 +525,19 @@ impl Atomic for Driver {
         let mut released = false;
         for (p, m) in bag.iter() {
             match (p, m) {
-                (GRADE_IN, Msg::Value(g)) if g.is_finite() => self.theta = grade_angle(*g),
-                (STYLE_IN, Msg::Style(s)) => self.style = *s,
-                (PEDAL_IN, Msg::Value(f)) if !f.is_nan() => {
+                (Self::GRADE_IN, Msg::Value(g)) if g.is_finite() => self.theta = grade_angle(*g),
+                (Self::STYLE_IN, Msg::Style(s)) => self.style = *s,
+                (Self::PEDAL_IN, Msg::Value(f)) if !f.is_nan() => {
                     self.over = Some(Override::Pedal(f.clamp(0.0, 1.0)))
                 }
-                (BRAKE_IN, Msg::Value(f)) if !f.is_nan() => {
+                (Self::BRAKE_IN, Msg::Value(f)) if !f.is_nan() => {
                     self.over = Some(Override::Brake(f.clamp(0.0, 1.0)))
                 }
-                (PEDAL_IN, Msg::Release) if matches!(self.over, Some(Override::Pedal(_))) => {
+                (Self::PEDAL_IN, Msg::Release) if matches!(self.over, Some(Override::Pedal(_))) => {
                     self.over = None;
                     released = true;
                 }
-                (BRAKE_IN, Msg::Release) if matches!(self.over, Some(Override::Brake(_))) => {
+                (Self::BRAKE_IN, Msg::Release) if matches!(self.over, Some(Override::Brake(_))) => {
                     self.over = None;
                     released = true;
                 }
@@ -549,7 +545,7 @@ impl Atomic for Driver {
             }
         }
         let speed = bag
-            .last_on(SPEED_IN)
+            .last_on(Self::SPEED_IN)
             .and_then(Msg::value)
             .filter(|v| v.is_finite());
         if let Some(v) = speed {
@@ -573,21 +569,45 @@ impl Atomic for Driver {
 
     fn lambda(&self, out: &mut Outbox<'_, Msg>) {
         if self.pending {
-            out.send(DEMAND_OUT, Msg::Value(self.demand));
+            out.send(Self::DEMAND_OUT, Msg::Value(self.demand));
         } else if self.end_due() && self.over.is_none() && self.emitted != 0.0 {
-            out.send(DEMAND_OUT, Msg::Value(0.0));
+            out.send(Self::DEMAND_OUT, Msg::Value(0.0));
         }
     }
 }
 
 impl Block for Driver {
+    fn input_needs(&self) -> &[Need] {
+        Self::PORTS.needs
+    }
+
     /// The Driver books no energy.
     fn ledger(&self, _t: Time, _ledger: &mut Ledger) {}
 
-    fn probe(&self, t: Time, out: &mut Vec<(&'static str, f64)>) {
-        out.push(("target_mps", self.target_at(t.as_secs())));
-        out.push(("demand_w", self.demand));
-        out.push(("trace_miss_mps", self.trace_miss));
+    fn probe(&self, t: Time, out: &mut Probe<'_>) {
+        let target = self.target_at(t.as_secs());
+        out.column("target_mps", target);
+        out.quantity(Quantity::TargetSpeed, target);
+        out.column("demand_w", self.demand);
+        out.column("trace_miss_mps", self.trace_miss);
+        out.quantity(Quantity::TraceMiss, self.trace_miss);
+    }
+}
+
+impl BlockType for Driver {
+    const NAME: &'static str = "Driver";
+    type Params = DriverParams;
+    fn validate(params: &DriverParams) -> Result<(), BlockError> {
+        params.validate().map_err(BlockError::invalid)
+    }
+    /// Follows the run's drive cycle, with the Wheels' road load as its feed-forward model.
+    fn build(params: &DriverParams, ctx: &BuildContext<'_>) -> Result<Self, BlockError> {
+        let cycle = ctx.cycle.ok_or(BlockError::NeedsCycle)?;
+        let mut d = Driver::new(params.clone(), cycle.clone()).map_err(BlockError::invalid)?;
+        if let Some(w) = &ctx.vehicle.wheels {
+            d.set_vehicle(w.road_load.clone());
+        }
+        Ok(d)
     }
 }
 
@@ -683,8 +703,11 @@ mod tests {
         assert!(d.windows(2).all(|w| w[0].1 != w[1].1 || w[0].0 != w[1].0));
         assert_eq!(d.last().unwrap().1, 0.0);
         assert!(d.iter().any(|&(_, p)| p < 0.0), "braking demand");
-        let mut probe = Vec::new();
-        driver(&sim).probe(at(20.0), &mut probe);
+        let (mut probe, mut q) = (Vec::new(), crate::powertrain::block::Quantities::default());
+        driver(&sim).probe(
+            at(20.0),
+            &mut crate::powertrain::block::Probe::new(&mut probe, &mut q),
+        );
         assert_eq!(
             probe.iter().map(|p| p.0).collect::<Vec<_>>(),
             ["target_mps", "demand_w", "trace_miss_mps"]

@@ -13,18 +13,20 @@
 //! booked by the [`FuelTank`](super::fuel_tank) that `fuel_w` feeds.
 //!
 //! No transient (ramp-lag) power limit is modelled: the shaft power follows the request at
-//! once. Timing as the [`Inverter`](super::inverter).
+//! once. Timing as the [`Inverter`](super::converter).
 
 use serde::{Deserialize, Serialize};
 
-use crate::devs::{Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Time};
+use crate::block_ports;
+use crate::devs::{Atomic, Bag, Duration, ModelError, Outbox, PortDecl, Time};
 
 use super::held::HeldFlows;
-use crate::powertrain::block::Block;
+use crate::powertrain::block::{Block, BlockError, BlockType, BuildContext, Need, Probe, Quantity};
 use crate::powertrain::ledger::Ledger;
 use crate::powertrain::physics::machine::{self, MachineError};
 use crate::powertrain::physics::map::EfficiencyMap;
-use crate::powertrain::signal::{port, Msg, FLAG, POWER_W};
+use crate::powertrain::signal::{Msg, FLAG, POWER_W};
+use crate::powertrain::vehicle::Vehicle;
 
 /// Engine parameters. RON:
 /// `(max_power_w: 71000.0, efficiency: Map(x: [0.0, 0.14, 1.0], eff: [0.1, 0.38, 0.3]),
@@ -75,25 +77,24 @@ impl EngineParams {
     }
 }
 
-/// Input `request_w`.
-pub const REQUEST_W: InPort = InPort(0);
-/// Input `on`.
-pub const ON: InPort = InPort(1);
-/// Input `aux_w`.
-pub const AUX_W: InPort = InPort(2);
-/// Output `shaft_w`.
-pub const SHAFT_W: OutPort = OutPort(0);
-/// Output `fuel_w`.
-pub const FUEL_W: OutPort = OutPort(1);
-static INPUTS: [PortDecl; 3] = [
-    port("request_w", POWER_W),
-    port("on", FLAG),
-    port("aux_w", POWER_W),
-];
-static OUTPUTS: [PortDecl; 2] = [port("shaft_w", POWER_W), port("fuel_w", POWER_W)];
+block_ports!(Engine {
+    inputs: [
+        /// Input `request_w`: requested shaft power \[W\], to the drivetrain or generator.
+        REQUEST_W: "request_w", POWER_W, Need::Required;
+        /// Input `on`: engine running.
+        ON: "on", FLAG;
+        /// Input `aux_w`: auxiliary load the engine serves \[W\].
+        AUX_W: "aux_w", POWER_W;
+    ]
+    outputs: [
+        /// Output `shaft_w`: shaft power delivered \[W\], excluding aux.
+        SHAFT_W: "shaft_w", POWER_W;
+        /// Output `fuel_w`: fuel chemical power \[W\].
+        FUEL_W: "fuel_w", POWER_W;
+    ]
+});
 
-/// The Engine block (named so as not to clash with the [`machine::CombustionEngine`] model); see the
-/// module docs.
+/// The Engine block, around the [`machine::CombustionEngine`] model; see the module docs.
 #[derive(Clone, Debug)]
 pub struct Engine {
     engine: machine::CombustionEngine,
@@ -158,10 +159,10 @@ impl Engine {
 impl Atomic for Engine {
     type Msg = Msg;
     fn input_ports(&self) -> &[PortDecl] {
-        &INPUTS
+        Self::PORTS.inputs
     }
     fn output_ports(&self) -> &[PortDecl] {
-        &OUTPUTS
+        Self::PORTS.outputs
     }
     fn ta(&self) -> Duration {
         if self.flows.power_w()[..2] != self.emitted_w {
@@ -177,14 +178,14 @@ impl Atomic for Engine {
     }
     fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) -> Result<(), ModelError> {
         self.flows.elapse(e);
-        if let Some(v) = bag.on(REQUEST_W).filter_map(Msg::value).last() {
+        if let Some(v) = bag.on(Self::REQUEST_W).filter_map(Msg::value).last() {
             self.request_w = v;
         }
-        if let Some(v) = bag.on(AUX_W).filter_map(Msg::value).last() {
+        if let Some(v) = bag.on(Self::AUX_W).filter_map(Msg::value).last() {
             self.aux_in_w = v;
         }
         if let Some(on) = bag
-            .on(ON)
+            .on(Self::ON)
             .filter_map(|m| match m {
                 Msg::Flag(b) => Some(*b),
                 _ => None,
@@ -197,7 +198,7 @@ impl Atomic for Engine {
         Ok(())
     }
     fn lambda(&self, out: &mut Outbox<'_, Msg>) {
-        for (i, port) in [SHAFT_W, FUEL_W].into_iter().enumerate() {
+        for (i, port) in [Self::SHAFT_W, Self::FUEL_W].into_iter().enumerate() {
             if self.flows.power_w()[i] != self.emitted_w[i] {
                 out.send(port, Msg::Value(self.flows.power_w()[i]));
             }
@@ -206,24 +207,43 @@ impl Atomic for Engine {
 }
 
 impl Block for Engine {
+    fn input_needs(&self) -> &[Need] {
+        Self::PORTS.needs
+    }
     fn ledger(&self, t: Time, ledger: &mut Ledger) {
         let [shaft, fuel, aux] = self.energies_j(t);
         ledger.engine_loss += fuel - shaft - aux;
         ledger.aux += aux;
     }
-    fn probe(&self, _t: Time, out: &mut Vec<(&'static str, f64)>) {
-        out.push(("on", if self.on { 1.0 } else { 0.0 }));
-        out.push(("request_w", self.request_w));
-        out.push(("shaft_w", self.flows.power_w()[0]));
-        out.push(("fuel_w", self.flows.power_w()[1]));
-        out.push(("aux_w", self.flows.power_w()[2]));
+    fn probe(&self, _t: Time, out: &mut Probe<'_>) {
+        out.column("on", if self.on { 1.0 } else { 0.0 });
+        out.column("request_w", self.request_w);
+        out.column("shaft_w", self.shaft_w());
+        out.quantity(Quantity::EnginePower, self.shaft_w());
+        out.column("fuel_w", self.fuel_w());
+        out.column("aux_w", self.aux_served_w());
+    }
+}
+
+impl BlockType for Engine {
+    const NAME: &'static str = "Engine";
+    type Params = EngineParams;
+    fn validate(params: &EngineParams) -> Result<(), BlockError> {
+        params.validate().map_err(BlockError::invalid)
+    }
+    /// Offers the engine map (its fuel heating value is the tank's: see [`Vehicle::fuel`]).
+    fn describe(params: &EngineParams, vehicle: &mut Vehicle) {
+        Vehicle::offer(&mut vehicle.engine, || params.machine());
+    }
+    fn build(params: &EngineParams, _ctx: &BuildContext<'_>) -> Result<Self, BlockError> {
+        Engine::new(params.clone()).map_err(BlockError::invalid)
     }
 }
 
 #[cfg(test)]
 mod tests {
+    use super::super::rig::{on, rel, t, Rig, LEDGER_TOL};
     use super::*;
-    use crate::powertrain::blocks::inverter::rig::{on, rel, t, Rig, LEDGER_TOL};
 
     fn params() -> EngineParams {
         ron::from_str(

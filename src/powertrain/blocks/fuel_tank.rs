@@ -16,12 +16,14 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::devs::{Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Time};
+use crate::block_ports;
+use crate::devs::{Atomic, Bag, Duration, ModelError, Outbox, PortDecl, Time};
 
-use crate::powertrain::block::Block;
+use crate::powertrain::block::{Block, BlockError, BlockType, BuildContext, Need, Probe, Quantity};
 use crate::powertrain::ledger::Ledger;
 use crate::powertrain::physics::machine::MachineError;
-use crate::powertrain::signal::{port, Msg, FLAG, FUEL_KG, POWER_W};
+use crate::powertrain::signal::{Msg, FLAG, FUEL_KG, POWER_W};
+use crate::powertrain::vehicle::{Fuel, Vehicle};
 
 /// Fuel tank parameters. RON: `(fuel_lhv_j_per_kg: 43.2e6, initial_fuel_kg: Some(30.0))`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -78,14 +80,18 @@ impl FuelTankParams {
     }
 }
 
-/// Input `fuel_w`.
-pub const FUEL_W: InPort = InPort(0);
-/// Output `fuel_kg`.
-pub const FUEL_KG_OUT: OutPort = OutPort(0);
-/// Output `empty`.
-pub const EMPTY: OutPort = OutPort(1);
-static INPUTS: [PortDecl; 1] = [port("fuel_w", POWER_W)];
-static OUTPUTS: [PortDecl; 2] = [port("fuel_kg", FUEL_KG), port("empty", FLAG)];
+block_ports!(FuelTank {
+    inputs: [
+        /// Input `fuel_w`: fuel chemical power drawn by the engine \[W\].
+        FUEL_W: "fuel_w", POWER_W, Need::Required;
+    ]
+    outputs: [
+        /// Output `fuel_kg`: fuel mass used since the start \[kg\].
+        FUEL_KG_OUT: "fuel_kg", FUEL_KG;
+        /// Output `empty`: `Flag(true)` once, when the tank runs dry.
+        EMPTY: "empty", FLAG;
+    ]
+});
 
 /// The FuelTank block; see the module docs.
 #[derive(Clone, Debug)]
@@ -164,10 +170,10 @@ impl FuelTank {
 impl Atomic for FuelTank {
     type Msg = Msg;
     fn input_ports(&self) -> &[PortDecl] {
-        &INPUTS
+        Self::PORTS.inputs
     }
     fn output_ports(&self) -> &[PortDecl] {
-        &OUTPUTS
+        Self::PORTS.outputs
     }
     fn ta(&self) -> Duration {
         if self.pending {
@@ -193,7 +199,7 @@ impl Atomic for FuelTank {
     fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) -> Result<(), ModelError> {
         self.used_j += self.rate_w * e.as_secs();
         self.t_last = self.t_last + e;
-        if let Some(v) = bag.on(FUEL_W).filter_map(Msg::value).last() {
+        if let Some(v) = bag.on(Self::FUEL_W).filter_map(Msg::value).last() {
             self.rate_w = v;
         }
         self.pending = self.used_j != self.emitted_used_j || self.empty != self.empty_emitted;
@@ -209,30 +215,53 @@ impl Atomic for FuelTank {
             )
         };
         if used_j != self.emitted_used_j {
-            out.send(FUEL_KG_OUT, Msg::Value(used_j / self.lhv));
+            out.send(Self::FUEL_KG_OUT, Msg::Value(used_j / self.lhv));
         }
         if empty && !self.empty_emitted {
-            out.send(EMPTY, Msg::Flag(true));
+            out.send(Self::EMPTY, Msg::Flag(true));
         }
     }
 }
 
 impl Block for FuelTank {
+    fn input_needs(&self) -> &[Need] {
+        Self::PORTS.needs
+    }
     fn ledger(&self, t: Time, ledger: &mut Ledger) {
         ledger.fuel += self.used_j(t);
     }
-    fn probe(&self, t: Time, out: &mut Vec<(&'static str, f64)>) {
-        out.push(("fuel_w", self.rate_w));
-        out.push(("fuel_used_kg", self.used_kg(t)));
-        out.push(("fuel_remaining_kg", self.remaining_kg(t)));
-        out.push(("empty", if self.empty { 1.0 } else { 0.0 }));
+    fn probe(&self, t: Time, out: &mut Probe<'_>) {
+        out.column("fuel_w", self.rate_w);
+        let used_kg = self.used_kg(t);
+        out.column("fuel_used_kg", used_kg);
+        out.quantity(Quantity::FuelUsed, used_kg);
+        out.column("fuel_remaining_kg", self.remaining_kg(t));
+        out.column("empty", if self.empty { 1.0 } else { 0.0 });
+    }
+}
+
+impl BlockType for FuelTank {
+    const NAME: &'static str = "FuelTank";
+    type Params = FuelTankParams;
+    fn validate(params: &FuelTankParams) -> Result<(), BlockError> {
+        params.validate().map_err(BlockError::invalid)
+    }
+    /// Offers the fuel: its heating value and the energy density litres are counted with.
+    fn describe(params: &FuelTankParams, vehicle: &mut Vehicle) {
+        Vehicle::offer(&mut vehicle.fuel, || Fuel {
+            lhv_j_per_kg: params.fuel_lhv_j_per_kg,
+            energy_density_j_per_l: params.fuel_energy_density_j_per_l,
+        });
+    }
+    fn build(params: &FuelTankParams, _ctx: &BuildContext<'_>) -> Result<Self, BlockError> {
+        FuelTank::new(params.clone()).map_err(BlockError::invalid)
     }
 }
 
 #[cfg(test)]
 mod tests {
+    use super::super::rig::{on, rel, t, Rig, LEDGER_TOL};
     use super::*;
-    use crate::powertrain::blocks::inverter::rig::{on, rel, t, Rig, LEDGER_TOL};
 
     /// The empty instant is rounded to the picosecond.
     const EVENT_TOL_S: f64 = 1e-12;

@@ -1,5 +1,5 @@
 //! Piecewise-constant power flows: what every zero-delay block (Inverter, Motor, Generator,
-//! Engine) keeps to book its energies exactly, and the whole state of the one-input converters.
+//! Engine) keeps to book its energies exactly.
 
 use crate::devs::{Duration, Time};
 
@@ -45,52 +45,6 @@ impl<const K: usize> HeldFlows<K> {
     pub fn energy_at(&self, t: Time) -> [f64; K] {
         let dt = t.since(self.t_last).as_secs();
         std::array::from_fn(|i| self.energy_j[i] + self.power_w[i] * dt)
-    }
-}
-
-/// The state of a one-input, one-output zero-delay converter (Inverter, Generator): the held
-/// `[input, output]` powers with their energies, and the output last emitted. On an input the
-/// output is recomputed; while it differs from what receivers hold, `ta` is 0 and `λ` emits it.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Conversion {
-    flows: HeldFlows<2>,
-    /// Output last emitted \[W\] (receivers start from 0).
-    emitted_w: f64,
-}
-
-impl Conversion {
-    /// Held input power \[W\].
-    pub fn input_w(&self) -> f64 {
-        self.flows.power_w()[0]
-    }
-    /// Held output power \[W\].
-    pub fn output_w(&self) -> f64 {
-        self.flows.power_w()[1]
-    }
-    /// `(input, output)` energies up to `t` \[J\].
-    pub fn energies_j(&self, t: Time) -> (f64, f64) {
-        let [i, o] = self.flows.energy_at(t);
-        (i, o)
-    }
-    /// 0 while the output has not been emitted, else ∞.
-    pub fn ta(&self) -> Duration {
-        if self.output_w() != self.emitted_w {
-            Duration::ZERO
-        } else {
-            Duration::INFINITY
-        }
-    }
-    /// `δint`: the output has been emitted.
-    pub fn emitted(&mut self) {
-        self.emitted_w = self.output_w();
-    }
-    /// `δext`: books the held powers over `e`, then holds `input` \[W\] (if any) and its
-    /// `convert`ed output.
-    pub fn input(&mut self, e: Duration, input: Option<f64>, convert: impl Fn(f64) -> f64) {
-        self.flows.elapse(e);
-        if let Some(v) = input {
-            self.flows.set([v, convert(v)]);
-        }
     }
 }
 

@@ -19,13 +19,14 @@
 
 pub mod battery;
 pub mod controller;
+pub mod converter;
 pub mod driver;
 pub mod engine;
 pub mod fuel_tank;
-pub mod generator;
 pub mod held;
-pub mod inverter;
 pub mod memo;
 pub mod motor;
+#[cfg(test)]
+pub(crate) mod rig;
 pub mod road;
 pub mod wheels;

@@ -11,19 +11,21 @@
 //! power is also clamped to `F_max·max(v, min_speed_mps)` (F_max = T_max·G/r), in both
 //! directions: the force the Wheels then apply (`P/max(v, v_min)`) never exceeds what the
 //! machine's torque allows. Until a speed arrives only `±max_power_w` applies. Timing as the
-//! [`Inverter`](super::inverter): book the held powers over `e`, recompute, emit the outputs
+//! [`Inverter`](super::converter): book the held powers over `e`, recompute, emit the outputs
 //! that changed at the same instant.
 
 use serde::{Deserialize, Serialize};
 
-use crate::devs::{Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Time};
+use crate::block_ports;
+use crate::devs::{Atomic, Bag, Duration, ModelError, Outbox, PortDecl, Time};
 
 use super::held::HeldFlows;
-use crate::powertrain::block::Block;
+use crate::powertrain::block::{Block, BlockError, BlockType, BuildContext, Need, Probe, Quantity};
 use crate::powertrain::ledger::Ledger;
 use crate::powertrain::physics::machine::{ElectricMachine, MachineError, TorqueLimit};
 use crate::powertrain::physics::map::EfficiencyMap;
-use crate::powertrain::signal::{port, Msg, POWER_W, SPEED_MPS};
+use crate::powertrain::signal::{Msg, POWER_W, SPEED_MPS};
+use crate::powertrain::vehicle::Vehicle;
 
 /// Motor parameters. RON:
 /// `(max_power_w: 150000.0, efficiency: Map(x: [0.0, 0.4, 1.0], eff: [0.85, 0.94, 0.92]))`.
@@ -75,17 +77,6 @@ impl MotorParams {
     }
 }
 
-/// Input `request_w`.
-pub const REQUEST_W: InPort = InPort(0);
-/// Input `speed_mps` (optional; used by the torque limit).
-pub const SPEED_MPS_IN: InPort = InPort(1);
-/// Output `shaft_w`.
-pub const SHAFT_W: OutPort = OutPort(0);
-/// Output `elec_w`.
-pub const ELEC_W: OutPort = OutPort(1);
-static INPUTS: [PortDecl; 2] = [port("request_w", POWER_W), port("speed_mps", SPEED_MPS)];
-static OUTPUTS: [PortDecl; 2] = [port("shaft_w", POWER_W), port("elec_w", POWER_W)];
-
 /// The Motor block; see the module docs.
 #[derive(Clone, Debug)]
 pub struct Motor {
@@ -99,6 +90,21 @@ pub struct Motor {
     /// Last outputs emitted \[W\] (receivers start from 0).
     emitted_w: [f64; 2],
 }
+
+block_ports!(Motor {
+    inputs: [
+        /// Input `request_w`: requested shaft power \[W\] (negative: regenerate).
+        REQUEST_W: "request_w", POWER_W, Need::Required;
+        /// Input `speed_mps`: vehicle speed \[m/s\] (optional; used by the torque limit).
+        SPEED_MPS_IN: "speed_mps", SPEED_MPS;
+    ]
+    outputs: [
+        /// Output `shaft_w`: shaft power delivered \[W\].
+        SHAFT_W: "shaft_w", POWER_W;
+        /// Output `elec_w`: electrical power drawn \[W\] (negative: regenerating).
+        ELEC_W: "elec_w", POWER_W;
+    ]
+});
 
 impl Motor {
     /// A validated motor at rest.
@@ -139,10 +145,10 @@ impl Motor {
 impl Atomic for Motor {
     type Msg = Msg;
     fn input_ports(&self) -> &[PortDecl] {
-        &INPUTS
+        Self::PORTS.inputs
     }
     fn output_ports(&self) -> &[PortDecl] {
-        &OUTPUTS
+        Self::PORTS.outputs
     }
     fn ta(&self) -> Duration {
         if self.flows.power_w() != self.emitted_w {
@@ -157,10 +163,10 @@ impl Atomic for Motor {
     }
     fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) -> Result<(), ModelError> {
         self.flows.elapse(e);
-        if let Some(v) = bag.on(SPEED_MPS_IN).filter_map(Msg::value).last() {
+        if let Some(v) = bag.on(Self::SPEED_MPS_IN).filter_map(Msg::value).last() {
             self.speed_mps = Some(v.max(self.min_speed_mps));
         }
-        if let Some(v) = bag.on(REQUEST_W).filter_map(Msg::value).last() {
+        if let Some(v) = bag.on(Self::REQUEST_W).filter_map(Msg::value).last() {
             self.request_w = v;
         }
         let shaft = self
@@ -172,7 +178,7 @@ impl Atomic for Motor {
         Ok(())
     }
     fn lambda(&self, out: &mut Outbox<'_, Msg>) {
-        for (i, port) in [SHAFT_W, ELEC_W].into_iter().enumerate() {
+        for (i, port) in [Self::SHAFT_W, Self::ELEC_W].into_iter().enumerate() {
             if self.flows.power_w()[i] != self.emitted_w[i] {
                 out.send(port, Msg::Value(self.flows.power_w()[i]));
             }
@@ -181,21 +187,39 @@ impl Atomic for Motor {
 }
 
 impl Block for Motor {
+    fn input_needs(&self) -> &[Need] {
+        Self::PORTS.needs
+    }
     fn ledger(&self, t: Time, ledger: &mut Ledger) {
         let (shaft, elec) = self.energies_j(t);
         ledger.motor_loss += elec - shaft;
     }
-    fn probe(&self, _t: Time, out: &mut Vec<(&'static str, f64)>) {
-        out.push(("request_w", self.request_w));
-        out.push(("shaft_w", self.flows.power_w()[0]));
-        out.push(("elec_w", self.flows.power_w()[1]));
+    fn probe(&self, _t: Time, out: &mut Probe<'_>) {
+        out.column("request_w", self.request_w);
+        out.column("shaft_w", self.shaft_w());
+        out.quantity(Quantity::MotorPower, self.shaft_w());
+        out.column("elec_w", self.elec_w());
+    }
+}
+
+impl BlockType for Motor {
+    const NAME: &'static str = "Motor";
+    type Params = MotorParams;
+    fn validate(params: &MotorParams) -> Result<(), BlockError> {
+        params.validate().map_err(BlockError::invalid)
+    }
+    fn describe(params: &MotorParams, vehicle: &mut Vehicle) {
+        Vehicle::offer(&mut vehicle.motor, || params.machine());
+    }
+    fn build(params: &MotorParams, _ctx: &BuildContext<'_>) -> Result<Self, BlockError> {
+        Motor::new(params.clone()).map_err(BlockError::invalid)
     }
 }
 
 #[cfg(test)]
 mod tests {
+    use super::super::rig::{on, rel, t, Rig, LEDGER_TOL};
     use super::*;
-    use crate::powertrain::blocks::inverter::rig::{on, rel, t, Rig, LEDGER_TOL};
 
     fn params() -> MotorParams {
         ron::from_str(
@@ -234,6 +258,8 @@ mod tests {
         let expected = 2.0 * machine.loss_w(20e3) + machine.loss_w(50e3) + 5.0 * 1500.0;
         assert!(rel(l.motor_loss, expected) < LEDGER_TOL, "{}", l.motor_loss);
         assert!(rel(es, 2.0 * 20e3 + 50e3 - 5.0 * 10e3) < LEDGER_TOL);
+        assert_eq!(r.quantity::<Motor>(12.0, Quantity::MotorPower), Some(0.0));
+        assert_eq!(r.quantity::<Motor>(12.0, Quantity::Soc), None);
     }
 
     #[test]

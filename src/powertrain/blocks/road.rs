@@ -20,27 +20,34 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::block_ports;
 use crate::cycle::{DriveCycle, MAX_GRADE};
-use crate::devs::{Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Time};
-use crate::powertrain::block::Block;
+use crate::devs::{Atomic, Bag, Duration, ModelError, Outbox, PortDecl, Time};
+use crate::powertrain::block::{Block, BlockError, BlockType, BuildContext, Need, Probe};
 use crate::powertrain::ledger::Ledger;
-use crate::powertrain::signal::{port, Msg, GRADE, POSITION_M};
+use crate::powertrain::signal::{Msg, GRADE, POSITION_M};
 
-/// Input port: vehicle position \[m\].
-pub const POSITION_IN: InPort = InPort(0);
-/// Input port: grade override [-].
-pub const GRADE_IN: InPort = InPort(1);
-/// Output port: grade [-].
-pub const GRADE_OUT: OutPort = OutPort(0);
-/// Output port: next breakpoint position \[m\].
-pub const ALARM_OUT: OutPort = OutPort(1);
+block_ports!(Road {
+    inputs: [
+        /// Input `position_m`: vehicle position \[m\] (needed by a `ByDistance` profile).
+        POSITION_IN: "position_m", POSITION_M;
+        /// Input `grade`: grade override [-].
+        GRADE_IN: "grade", GRADE;
+    ]
+    outputs: [
+        /// Output `grade`: the grade in force [-].
+        GRADE_OUT: "grade", GRADE;
+        /// Output `alarm_m`: the next breakpoint position \[m\] (`ByDistance`).
+        ALARM_OUT: "alarm_m", POSITION_M;
+    ]
+});
+
+/// Input needs of a `ByDistance` profile: it follows the vehicle's position.
+const BY_DISTANCE_NEEDS: &[Need] = &[Need::Required, Need::Optional];
 
 /// A position this close below the alarm counts as reaching it \[m\] (the Wheels locate the
 /// alarm to 1e-9 s).
 const ALARM_TOL_M: f64 = 1e-6;
-
-static INPUTS: [PortDecl; 2] = [port("position_m", POSITION_M), port("grade", GRADE)];
-static OUTPUTS: [PortDecl; 2] = [port("grade", GRADE), port("alarm_m", POSITION_M)];
 
 /// The grade along the run; see the [module docs](self).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -223,10 +230,10 @@ impl Atomic for Road {
     type Msg = Msg;
 
     fn input_ports(&self) -> &[PortDecl] {
-        &INPUTS
+        Self::PORTS.inputs
     }
     fn output_ports(&self) -> &[PortDecl] {
-        &OUTPUTS
+        Self::PORTS.outputs
     }
 
     fn ta(&self) -> Duration {
@@ -260,13 +267,13 @@ impl Atomic for Road {
     fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) -> Result<(), ModelError> {
         self.t_last = self.t_last + e;
         if let Mode::Distance = self.mode {
-            if let Some(x) = bag.last_on(POSITION_IN).and_then(Msg::value) {
+            if let Some(x) = bag.last_on(Self::POSITION_IN).and_then(Msg::value) {
                 if let Some(a) = self.alarm.filter(|&a| x >= a - ALARM_TOL_M) {
                     self.enter(x.max(a));
                 }
             }
         }
-        if let Some(g) = bag.last_on(GRADE_IN).and_then(Msg::value) {
+        if let Some(g) = bag.last_on(Self::GRADE_IN).and_then(Msg::value) {
             if g.is_finite() {
                 self.grade = g;
                 self.pending_grade = Some(g);
@@ -283,24 +290,43 @@ impl Atomic for Road {
     fn lambda(&self, out: &mut Outbox<'_, Msg>) {
         if self.pending() {
             if let Some(g) = self.pending_grade {
-                out.send(GRADE_OUT, Msg::Value(g));
+                out.send(Self::GRADE_OUT, Msg::Value(g));
             }
             if let Some(a) = self.pending_alarm {
-                out.send(ALARM_OUT, Msg::Value(a));
+                out.send(Self::ALARM_OUT, Msg::Value(a));
             }
         } else if let Some(p) = self.points.get(self.next) {
             if p.1 != self.grade {
-                out.send(GRADE_OUT, Msg::Value(p.1));
+                out.send(Self::GRADE_OUT, Msg::Value(p.1));
             }
         }
     }
 }
 
 impl Block for Road {
+    fn input_needs(&self) -> &[Need] {
+        match self.mode {
+            Mode::Distance => BY_DISTANCE_NEEDS,
+            Mode::Time => Self::PORTS.needs,
+        }
+    }
+
     fn ledger(&self, _t: Time, _ledger: &mut Ledger) {}
 
-    fn probe(&self, _t: Time, out: &mut Vec<(&'static str, f64)>) {
-        out.push(("grade", self.grade));
+    fn probe(&self, _t: Time, out: &mut Probe<'_>) {
+        out.column("grade", self.grade);
+    }
+}
+
+impl BlockType for Road {
+    const NAME: &'static str = "Road";
+    type Params = RoadParams;
+    fn validate(params: &RoadParams) -> Result<(), BlockError> {
+        params.validate().map_err(BlockError::invalid)
+    }
+    /// Needs the drive cycle for a `FromCycle` profile.
+    fn build(params: &RoadParams, ctx: &BuildContext<'_>) -> Result<Self, BlockError> {
+        Road::new(params, ctx.cycle).map_err(BlockError::invalid)
     }
 }
 

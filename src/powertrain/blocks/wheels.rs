@@ -93,16 +93,18 @@
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 
-use crate::devs::{Bag, InPort, OutPort, Outbox, PortDecl, Time};
+use crate::block_ports;
+use crate::devs::{Bag, InPort, Outbox, PortDecl, Time};
 use crate::ode::{
     ContinuousSystem, CrossingDirection, Hybrid, HybridConfig, HybridError, HybridStats, Method,
     OutputReason,
 };
-use crate::powertrain::block::Block;
+use crate::powertrain::block::{Block, BlockError, BlockType, BuildContext, Need, Probe, Quantity};
 use crate::powertrain::ledger::Ledger;
 use crate::powertrain::param::{self, ParamError};
 use crate::powertrain::physics::road_load::{grade_angle, RoadLoad, RoadLoadError};
-use crate::powertrain::signal::{port, Msg, GRADE, POSITION_M, POWER_W, SPEED_MPS};
+use crate::powertrain::signal::{Msg, GRADE, POSITION_M, POWER_W, SPEED_MPS};
+use crate::powertrain::vehicle::{Vehicle, WheelFacts};
 
 /// Number of ODE states.
 const N: usize = 10;
@@ -141,29 +143,29 @@ const G_ALARM: usize = 2;
 /// limit: a kink in the force law, located so that no RK4 step straddles it; silent).
 const G_TRACTION: usize = 3;
 
-/// Input port: motor shaft power \[W\].
-pub const MOTOR_W: InPort = InPort(0);
-/// Input port: engine shaft power \[W\].
-pub const ENGINE_W: InPort = InPort(1);
-/// Input port: friction-brake power request at the wheel \[W\], ≥ 0.
-pub const BRAKE_W: InPort = InPort(2);
-/// Input port: road grade [-].
-pub const GRADE_IN: InPort = InPort(3);
-/// Input port: position alarm \[m\].
-pub const ALARM_M: InPort = InPort(4);
-/// Output port: speed [m/s].
-pub const SPEED_OUT: OutPort = OutPort(0);
-/// Output port: position \[m\].
-pub const POSITION_OUT: OutPort = OutPort(1);
+block_ports!(Wheels {
+    inputs: [
+        /// Input `motor_w`: motor shaft power \[W\].
+        MOTOR_W: "motor_w", POWER_W, Need::OneOf(TRACTION);
+        /// Input `engine_w`: engine shaft power \[W\].
+        ENGINE_W: "engine_w", POWER_W, Need::OneOf(TRACTION);
+        /// Input `brake_w`: friction-brake power request at the wheel \[W\], ≥ 0.
+        BRAKE_W: "brake_w", POWER_W;
+        /// Input `grade`: road grade [-].
+        GRADE_IN: "grade", GRADE;
+        /// Input `alarm_m`: position alarm \[m\].
+        ALARM_M: "alarm_m", POSITION_M;
+    ]
+    outputs: [
+        /// Output `speed_mps`: speed \[m/s\].
+        SPEED_OUT: "speed_mps", SPEED_MPS;
+        /// Output `position_m`: position \[m\].
+        POSITION_OUT: "position_m", POSITION_M;
+    ]
+});
 
-static INPUTS: [PortDecl; 5] = [
-    port("motor_w", POWER_W),
-    port("engine_w", POWER_W),
-    port("brake_w", POWER_W),
-    port("grade", GRADE),
-    port("alarm_m", POSITION_M),
-];
-static OUTPUTS: [PortDecl; 2] = [port("speed_mps", SPEED_MPS), port("position_m", POSITION_M)];
+/// The need group of the traction inputs: a motor, an engine or both must drive the wheels.
+const TRACTION: &str = "traction";
 
 /// An invalid Wheels parameter, or a failure to build the hybrid model.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -539,10 +541,10 @@ impl ContinuousSystem<N, G> for WheelsSystem {
     type Msg = Msg;
 
     fn input_ports(&self) -> &[PortDecl] {
-        &INPUTS
+        Wheels::PORTS.inputs
     }
     fn output_ports(&self) -> &[PortDecl] {
-        &OUTPUTS
+        Wheels::PORTS.outputs
     }
 
     fn derivative(&self, _t: f64, x: &SVector<f64, N>, dx: &mut SVector<f64, N>) {
@@ -584,21 +586,21 @@ impl ContinuousSystem<N, G> for WheelsSystem {
     fn on_input(&mut self, _t: f64, x: &mut SVector<f64, N>, bag: Bag<'_, Msg>) {
         let value = |p: InPort| bag.last_on(p).and_then(Msg::value);
         let finite = |p: InPort| value(p).filter(|v| v.is_finite());
-        if let Some(p) = finite(MOTOR_W) {
+        if let Some(p) = finite(Wheels::MOTOR_W) {
             self.motor_w = p;
         }
-        if let Some(p) = finite(ENGINE_W) {
+        if let Some(p) = finite(Wheels::ENGINE_W) {
             self.engine_w = p;
         }
-        if let Some(p) = finite(BRAKE_W) {
+        if let Some(p) = finite(Wheels::BRAKE_W) {
             self.brake_w = p.max(0.0);
         }
-        if let Some(g) = finite(GRADE_IN) {
+        if let Some(g) = finite(Wheels::GRADE_IN) {
             let theta = grade_angle(g);
             self.grade = g;
             (self.sin_theta, self.cos_theta) = theta.sin_cos();
         }
-        if let Some(a) = value(ALARM_M).filter(|a| !a.is_nan()) {
+        if let Some(a) = value(Wheels::ALARM_M).filter(|a| !a.is_nan()) {
             self.alarm_m = a;
         }
         self.settle(x);
@@ -636,8 +638,8 @@ impl ContinuousSystem<N, G> for WheelsSystem {
         }
         let stop = matches!(reason, OutputReason::StateEvent(f) if f[G_STOP]);
         let v = if stop { 0.0 } else { self.speed(x).max(0.0) };
-        out.send(SPEED_OUT, Msg::Value(v));
-        out.send(POSITION_OUT, Msg::Value(x[X]));
+        out.send(Wheels::SPEED_OUT, Msg::Value(v));
+        out.send(Wheels::POSITION_OUT, Msg::Value(x[X]));
     }
 }
 
@@ -723,21 +725,48 @@ impl Wheels {
 crate::forward_atomic!(Wheels, inner, Msg);
 
 impl Block for Wheels {
+    fn input_needs(&self) -> &[Need] {
+        Self::PORTS.needs
+    }
+
     fn ledger(&self, t: Time, ledger: &mut Ledger) {
         let x = self.state_at(t);
         self.ledger_of(&x, ledger);
     }
 
-    fn probe(&self, t: Time, out: &mut Vec<(&'static str, f64)>) {
+    fn probe(&self, t: Time, out: &mut Probe<'_>) {
         let x = self.state_at(t);
         let sys = self.inner.system();
-        out.push(("speed_mps", sys.speed(&x).max(0.0)));
-        out.push(("position_m", x[X]));
-        out.push(("grade", sys.grade));
-        out.push(("shaft_w", sys.shaft_w()));
-        out.push(("brake_w", sys.brake_w));
-        out.push(("stopped", if sys.stopped { 1.0 } else { 0.0 }));
-        out.push(("regen_shortfall_j", x[E_SHORTFALL]));
+        let v = sys.speed(&x).max(0.0);
+        out.column("speed_mps", v);
+        out.quantity(Quantity::Speed, v);
+        out.column("position_m", x[X]);
+        out.quantity(Quantity::Position, x[X]);
+        out.column("grade", sys.grade);
+        out.column("shaft_w", sys.shaft_w());
+        out.column("brake_w", sys.brake_w);
+        out.column("stopped", if sys.stopped { 1.0 } else { 0.0 });
+        out.column("regen_shortfall_j", x[E_SHORTFALL]);
+    }
+}
+
+impl BlockType for Wheels {
+    const NAME: &'static str = "Wheels";
+    type Params = WheelsParams;
+    fn validate(params: &WheelsParams) -> Result<(), BlockError> {
+        params.validate().map_err(BlockError::invalid)
+    }
+    /// Offers the road load, the driveline efficiency and `v_min` (the Driver's feed-forward,
+    /// the Controller's driveline and traction limits).
+    fn describe(params: &WheelsParams, vehicle: &mut Vehicle) {
+        Vehicle::offer(&mut vehicle.wheels, || WheelFacts {
+            road_load: params.road_load.clone(),
+            driveline_eff: params.driveline_eff,
+            v_min_mps: params.v_min_mps,
+        });
+    }
+    fn build(params: &WheelsParams, _ctx: &BuildContext<'_>) -> Result<Self, BlockError> {
+        Wheels::new(params).map_err(BlockError::invalid)
     }
 }
 
@@ -909,8 +938,11 @@ mod tests {
             cd.distance_at(12.345),
             max_relative = COAST_REL_TOL
         );
-        let mut probe = Vec::new();
-        w.probe(at(12.345), &mut probe);
+        let (mut probe, mut q) = (Vec::new(), crate::powertrain::block::Quantities::default());
+        w.probe(
+            at(12.345),
+            &mut crate::powertrain::block::Probe::new(&mut probe, &mut q),
+        );
         assert_eq!(probe[0].0, "speed_mps");
         assert_relative_eq!(
             probe[0].1,

@@ -2,14 +2,14 @@
 //! units, which the [blocks](super::blocks) wrap into models and the controller's strategies
 //! query for their limits.
 //!
-//! * [`map`]: efficiency maps over load fraction ([`EfficiencyMap`](map::EfficiencyMap)).
-//! * [`machine`]: [`ElectricMachine`](machine::ElectricMachine),
+//! * [`map`] — efficiency maps over load fraction ([`EfficiencyMap`](map::EfficiencyMap)).
+//! * [`machine`] — [`ElectricMachine`](machine::ElectricMachine),
 //!   [`CombustionEngine`](machine::CombustionEngine) and fixed-efficiency
 //!   [`Converter`](machine::Converter)s (FASTSim conventions, paper eqs. 1, 2, 8, 9).
-//! * [`battery`]: battery equations — energy bucket, internal resistance with optional 1-RC
+//! * [`battery`] — battery equations: energy bucket, internal resistance with optional 1-RC
 //!   branch and lumped thermal model, power limits and loss accounting
 //!   ([`BatteryModel`](battery::BatteryModel)).
-//! * [`road_load`]: longitudinal dynamics — aero, rolling and grade forces, `dv/dt`, the
+//! * [`road_load`] — longitudinal dynamics: aero, rolling and grade forces, `dv/dt`, the
 //!   traction limit and the closed-form coast-down ([`RoadLoad`](road_load::RoadLoad)).
 //!
 //! Architecture invariant: nothing here names a block, a port or a message; it depends only on

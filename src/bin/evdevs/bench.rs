@@ -11,9 +11,9 @@ use std::fmt;
 use std::path::Path;
 use std::time::Instant;
 
-use crate::cycle::DriveCycle;
-use crate::run::{self, RunError, RunOptions};
-use crate::topology::{self, LoadOptions, TopologyError};
+use evdevs::cycle::DriveCycle;
+use evdevs::run::{self, RunError, RunOptions};
+use evdevs::topology::{self, LoadOptions, TopologyError};
 
 /// Why a benchmark failed.
 #[derive(Debug, thiserror::Error)]
@@ -94,7 +94,7 @@ pub fn bench(
     let file = topology::parse_file(topology)?;
     let load = LoadOptions {
         cycle: Some(cycle.clone()),
-        events: None,
+        ..LoadOptions::default()
     };
     let opts = RunOptions {
         sample_s,

@@ -7,9 +7,12 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 
+mod bench;
+mod validate;
+
 use evdevs::cycle::DriveCycle;
 use evdevs::devstone;
-use evdevs::report::{self, PlotSpec};
+use evdevs::report;
 use evdevs::run::{self as runner, RunOptions};
 use evdevs::topology::{self, EventScript, LoadOptions};
 
@@ -166,36 +169,33 @@ fn run_cmd(a: RunArgs, trace_tmp: Option<tempfile::NamedTempFile>) -> Result<()>
         .map(|c| resolve_cycle(c, &a.topology))
         .transpose()?;
     let events = a.events.as_deref().map(EventScript::load).transpose()?;
-    let opts = LoadOptions { cycle, events };
+    let opts = LoadOptions {
+        cycle,
+        events,
+        ..LoadOptions::default()
+    };
     let mut model = topology::load(&a.topology, &opts)?;
     let run_opts = RunOptions {
         until_s: a.until,
         sample_s: a.sample,
-        progress: true,
     };
-    let res = runner::run(&mut model, &run_opts)
-        .with_context(|| format!("running {}", a.topology.display()))?;
+    let bar = progress_bar();
+    let res = runner::run_with_progress(&mut model, &run_opts, |p| {
+        if let Some(b) = &bar {
+            b.set_length((p.end_s * 10.0) as u64);
+            b.set_position((p.simulated_s * 10.0) as u64);
+        }
+    });
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let res = res.with_context(|| format!("running {}", a.topology.display()))?;
     if let Some(p) = &a.out {
         res.series.write_csv_file(p)?;
     }
     if let Some(p) = &a.plot {
         let title = format!("{} on {}", res.summary.topology, res.summary.cycle);
-        let mut spec = PlotSpec::from_series(&title, &res.series);
-        // Panels and lines for parts the model does not have would only show zeros.
-        let has = |kind: &str| model.blocks.iter().any(|b| b.kind == kind);
-        if !has("FuelTank") {
-            spec.fuel_l = None;
-        }
-        if !has("Battery") {
-            spec.soc = None;
-        }
-        spec.powers_w.retain(|(name, _)| match name.as_str() {
-            "battery" => has("Battery"),
-            "motor" => has("Motor"),
-            "engine" => has("Engine"),
-            _ => true,
-        });
-        report::render_svg(&spec, p)?;
+        report::render_svg(&res.plot_spec(&title), p)?;
     }
     if let (Some(tmp), Some(p)) = (trace_tmp, &a.trace_json) {
         tmp.persist(p)
@@ -208,8 +208,23 @@ fn run_cmd(a: RunArgs, trace_tmp: Option<tempfile::NamedTempFile>) -> Result<()>
     Ok(())
 }
 
+/// A progress bar on stderr, when it is a terminal.
+fn progress_bar() -> Option<indicatif::ProgressBar> {
+    use std::io::IsTerminal;
+    if !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar = indicatif::ProgressBar::new(0);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{spinner} simulated {msg} [{bar:40}] {percent}% ({eta})",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    Some(bar)
+}
+
 fn validate_cmd(models: &Path, data: &Path, out: &Path) -> Result<()> {
-    use evdevs::validate;
     let cycles = [
         DriveCycle::bundled("udds")?,
         DriveCycle::bundled("hwfet")?,
@@ -248,7 +263,7 @@ fn validate_cmd(models: &Path, data: &Path, out: &Path) -> Result<()> {
 
 fn bench_cmd(topology: &Path, cycle: &str, runs: usize, sample: f64) -> Result<()> {
     let cycle = resolve_cycle(cycle, topology)?;
-    let r = evdevs::bench::bench(topology, &cycle, runs, sample)?;
+    let r = bench::bench(topology, &cycle, runs, sample)?;
     println!("topology={} cycle={} {r}", topology.display(), cycle.name());
     Ok(())
 }
@@ -262,7 +277,7 @@ fn check_cmd(path: &Path, cycle: Option<&str>) -> Result<()> {
         path,
         &LoadOptions {
             cycle: Some(cycle),
-            events: None,
+            ..LoadOptions::default()
         },
     )?;
     let sim = &model.sim;
@@ -289,7 +304,7 @@ fn graph_cmd(path: &Path, out: Option<&Path>) -> Result<()> {
         path,
         &LoadOptions {
             cycle: Some(cycle),
-            events: None,
+            ..LoadOptions::default()
         },
     )?;
     let sim = &model.sim;

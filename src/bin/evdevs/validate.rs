@@ -27,10 +27,11 @@ use std::path::{Path, PathBuf};
 use plotters::prelude::*;
 use serde::Deserialize;
 
-use crate::cycle::{CycleError, DriveCycle};
-use crate::report::{write_string_atomic, ReportError, Series, Summary};
-use crate::run::{run, RunError, RunOptions};
-use crate::topology::{self, ComponentSpec, LoadOptions, TopologyError};
+use evdevs::cycle::{CycleError, DriveCycle};
+use evdevs::powertrain::Battery;
+use evdevs::report::{write_string_atomic, ReportError, Series, Summary};
+use evdevs::run::{run, RunError, RunOptions};
+use evdevs::topology::{self, LoadOptions, TopologyError};
 
 /// FASTSim's charge-sustaining criterion: |net battery chemical energy| < 0.5 % of fuel energy.
 pub const SOC_BALANCE_TOL: f64 = 0.005;
@@ -147,12 +148,6 @@ pub struct ReferenceRun {
     /// Battery terminal energy per achieved km \[Wh/km\].
     #[serde(default, rename = "battery_dc_Wh_per_km")]
     pub battery_dc_wh_per_km: Option<f64>,
-    /// Net battery chemical energy \[kWh\].
-    #[serde(default, rename = "battery_chemical_energy_out_kWh")]
-    pub battery_chemical_kwh: Option<f64>,
-    /// Fuel energy \[kWh\].
-    #[serde(default, rename = "fuel_energy_kWh")]
-    pub fuel_energy_kwh: Option<f64>,
     /// Fuel at 33.7 kWh/gal \[L/100 km\].
     #[serde(default, rename = "fuel_L_per_100km_at_33p7kWh_per_gal")]
     pub fuel_l_per_100km: Option<f64>,
@@ -303,7 +298,8 @@ impl ValidationReport {
     pub fn all_pass(&self) -> bool {
         self.verdicts().all(|(_, _, p)| p)
     }
-    /// The run of `model` on `cycle`.
+    /// The run of `model` on `cycle` (for `tests/validation.rs`, which includes this module).
+    #[allow(dead_code)]
     pub fn run(&self, model: &str, cycle: &str) -> Option<&VehicleRun> {
         self.runs
             .iter()
@@ -472,7 +468,7 @@ fn soc_trace(series: &Series, ref_t: &[f64], ref_soc: &[f64]) -> SocTrace {
 /// Sets every top-level Battery's `initial_soc`.
 fn set_initial_soc(file: &mut topology::TopologyFile, soc: f64) {
     for (_, spec) in &mut file.components {
-        if let ComponentSpec::Battery(p) = spec {
+        if let Some(p) = spec.params_mut::<Battery>() {
             p.initial_soc = soc;
         }
     }
@@ -483,13 +479,13 @@ fn run_once(
     path: &Path,
     cycle: &DriveCycle,
     model: &str,
-) -> Result<crate::run::RunResult, ValidateError> {
+) -> Result<evdevs::run::RunResult, ValidateError> {
     let mut m = topology::build(
         file.clone(),
         path,
         &LoadOptions {
             cycle: Some(cycle.clone()),
-            events: None,
+            ..LoadOptions::default()
         },
     )?;
     run(&mut m, &RunOptions::default()).map_err(|source| ValidateError::Run {

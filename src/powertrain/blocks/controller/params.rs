@@ -1,0 +1,193 @@
+//! The Controller's parameters: the energy-management [`Strategy`] and its settings.
+
+use serde::{Deserialize, Serialize};
+
+use crate::powertrain::param::{fraction, non_negative, require};
+
+/// An invalid controller parameter; `field` is the RON field path (`strategy.soc_low`).
+pub type ControllerError = crate::powertrain::param::ParamError;
+
+fn default_regen_min_speed() -> f64 {
+    0.5
+}
+
+/// The energy-management strategy. Powers in \[W\], SOC as a fraction [-] in 0..1.
+///
+/// In every strategy, braking (`demand_w < 0`) regenerates through the motor as far as the
+/// motor, inverter and battery charge limits allow (above `regen_min_speed_mps`), the rest goes
+/// to the friction brakes; the engine request is 0 while braking.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum Strategy {
+    /// Battery only: the motor takes the demand within the discharge and motor limits; the
+    /// engine is never on.
+    Bev,
+    /// Engine only, always on (unless inhibited): `engine_w = demand/η_d` up to the engine's
+    /// maximum; braking is all friction; the motor request is 0.
+    Conventional,
+    /// Series hybrid, the paper's schematic (engine → generator → bus; the motor drives the
+    /// wheels as in [`Strategy::Bev`]). Thermostat: the engine turns on when `soc < soc_low` and
+    /// runs at `engine_power_w` (clamped to its maximum) until `soc ≥ soc_high`. The generator
+    /// output adds to the power available to the motor; it is cut back when the battery could
+    /// not absorb it (charge limit), regen taking priority.
+    SeriesThermostat {
+        /// SOC [-] below which the engine turns on.
+        soc_low: f64,
+        /// SOC [-] at or above which it turns off (> `soc_low`).
+        soc_high: f64,
+        /// Engine shaft power while on \[W\], ≥ 0 (its chosen operating point).
+        engine_power_w: f64,
+    },
+    /// Series hybrid, power follower: the engine is always on (unless inhibited) and supplies
+    /// the bus — the DC power the motor needs for the traction demand (clamped to the motor
+    /// maximum) plus aux — corrected by `gain_w_per_soc·(soc_target − soc)`, converted to shaft
+    /// power through the generator and clamped to `[min_power_w, max_power_w]` (and the engine
+    /// maximum). The correction is 0 until a SOC has been received. As in the thermostat, the
+    /// generator output is cut back to respect the battery charge limit.
+    PowerFollower {
+        /// SOC [-] the correction steers to.
+        soc_target: f64,
+        /// Correction gain \[W per unit SOC\], ≥ 0 (e.g. 1e5: 1 kW per 1 % SOC).
+        gain_w_per_soc: f64,
+        /// Minimum engine shaft power while on \[W\], ≥ 0.
+        min_power_w: f64,
+        /// Maximum engine shaft power \[W\], ≥ `min_power_w`.
+        max_power_w: f64,
+    },
+    /// Parallel hybrid (eq. 3, `P_total = P_ICE + P_EM`, both to the wheels), a rule set inspired
+    /// by FASTSim's RGWDB control. With `S = demand/η_d` the shaft demand:
+    ///
+    /// * **Engine on** (unless inhibited) when any of: `demand > engine_on_power_w`; the motor
+    ///   cannot meet `S` alone (discharge or motor limit); charge mode (`soc < soc_low`, kept until
+    ///   `soc ≥ soc_high`); `speed ≥ engine_forced_on_speed_mps`; or it turned on less than
+    ///   `engine_min_on_s` ago.
+    /// * **Engine on, traction**: the engine targets `max(S + charge, engine_min_power_w)`
+    ///   (clamped to its maximum), with `charge = charge_power_w` in charge mode, else 0; the
+    ///   motor takes `S − target`: positive = assist (within the discharge and motor limits),
+    ///   negative = generating (within the charge and motor limits, above
+    ///   `regen_min_speed_mps`). When the motor cannot absorb the surplus the engine is turned
+    ///   down, so the wheels get exactly the demand; when the motor cannot assist enough the
+    ///   vehicle gets less.
+    /// * **Engine on, braking**: engine at 0 (idling), motor regenerates, rest friction.
+    /// * **Engine off**: as [`Strategy::Bev`].
+    ParallelSplit {
+        /// Wheel demand \[W\] above which the engine turns on, ≥ 0.
+        engine_on_power_w: f64,
+        /// SOC [-] below which the charge mode starts.
+        soc_low: f64,
+        /// SOC [-] at or above which the charge mode ends (> `soc_low`).
+        soc_high: f64,
+        /// Extra engine shaft power \[W\] sent through the motor as generator in charge mode, ≥ 0.
+        charge_power_w: f64,
+        /// Minimum engine shaft power while on \[W\], ≥ 0 (FASTSim runs at ≥ its most efficient
+        /// power, the excess charging the battery); default 0.
+        #[serde(default)]
+        engine_min_power_w: f64,
+        /// Minimum engine on-time \[s\], ≥ 0 (Prius RGWDB: 5 s); default 0.
+        #[serde(default)]
+        engine_min_on_s: f64,
+        /// Speed \[m/s\] at or above which the engine is forced on (Prius RGWDB: 37.998);
+        /// default none.
+        #[serde(default)]
+        engine_forced_on_speed_mps: Option<f64>,
+    },
+}
+
+/// Controller parameters.
+///
+/// ```
+/// use evdevs::powertrain::controller::{ControllerParams, Strategy};
+/// let p: ControllerParams = ron::from_str(
+///     "(strategy: SeriesThermostat(soc_low: 0.3, soc_high: 0.8, engine_power_w: 30000.0))",
+/// )?;
+/// p.validate()?;
+/// assert_eq!(p.regen_min_speed_mps, 0.5);
+/// assert!(matches!(p.strategy, Strategy::SeriesThermostat { .. }));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerParams {
+    /// The energy-management strategy.
+    pub strategy: Strategy,
+    /// Speed \[m/s\] at or below which the motor does not generate (all braking is friction),
+    /// ≥ 0; default 0.5.
+    #[serde(default = "default_regen_min_speed")]
+    pub regen_min_speed_mps: f64,
+}
+
+impl ControllerParams {
+    /// Parameters with the default `regen_min_speed_mps`.
+    pub fn new(strategy: Strategy) -> Self {
+        ControllerParams {
+            strategy,
+            regen_min_speed_mps: default_regen_min_speed(),
+        }
+    }
+
+    /// Checks the parameters, naming the field.
+    pub fn validate(&self) -> Result<(), ControllerError> {
+        non_negative("regen_min_speed_mps", self.regen_min_speed_mps)?;
+        match &self.strategy {
+            Strategy::Bev | Strategy::Conventional => {}
+            Strategy::SeriesThermostat {
+                soc_low,
+                soc_high,
+                engine_power_w,
+            } => {
+                fraction("strategy.soc_low", *soc_low)?;
+                fraction("strategy.soc_high", *soc_high)?;
+                require(
+                    "strategy.soc_high",
+                    *soc_high,
+                    soc_high > soc_low,
+                    "must be > soc_low",
+                )?;
+                non_negative("strategy.engine_power_w", *engine_power_w)?;
+            }
+            Strategy::PowerFollower {
+                soc_target,
+                gain_w_per_soc,
+                min_power_w,
+                max_power_w,
+            } => {
+                fraction("strategy.soc_target", *soc_target)?;
+                non_negative("strategy.gain_w_per_soc", *gain_w_per_soc)?;
+                non_negative("strategy.min_power_w", *min_power_w)?;
+                non_negative("strategy.max_power_w", *max_power_w)?;
+                require(
+                    "strategy.max_power_w",
+                    *max_power_w,
+                    max_power_w >= min_power_w,
+                    "must be ≥ min_power_w",
+                )?;
+            }
+            Strategy::ParallelSplit {
+                engine_on_power_w,
+                soc_low,
+                soc_high,
+                charge_power_w,
+                engine_min_power_w,
+                engine_min_on_s,
+                engine_forced_on_speed_mps,
+            } => {
+                non_negative("strategy.engine_on_power_w", *engine_on_power_w)?;
+                fraction("strategy.soc_low", *soc_low)?;
+                fraction("strategy.soc_high", *soc_high)?;
+                require(
+                    "strategy.soc_high",
+                    *soc_high,
+                    soc_high > soc_low,
+                    "must be > soc_low",
+                )?;
+                non_negative("strategy.charge_power_w", *charge_power_w)?;
+                non_negative("strategy.engine_min_power_w", *engine_min_power_w)?;
+                non_negative("strategy.engine_min_on_s", *engine_min_on_s)?;
+                if let Some(v) = engine_forced_on_speed_mps {
+                    non_negative("strategy.engine_forced_on_speed_mps", *v)?;
+                }
+            }
+        }
+        Ok(())
+    }
+}

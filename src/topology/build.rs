@@ -1,0 +1,335 @@
+//! Building a parsed topology into a [`Model`]: the vehicle facts of each coupled model, its
+//! blocks, sub-topologies, couplings and required inputs, then the flattened simulation.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+
+use crate::devs::{Coupled, Endpoint, PortDecl, Simulation};
+use crate::powertrain::block::{BlockError, BlockKind, BlockVtable, BuildContext, Need, Quantity};
+use crate::powertrain::blocks::fuel_tank::DEFAULT_FUEL_ENERGY_DENSITY_J_PER_L;
+use crate::powertrain::{Msg, Vehicle};
+
+use super::events::{self, DistanceScript};
+use super::{
+    parse_file_with, BuiltBlock, ComponentSpec, LoadOptions, Model, SubSpec, TopologyError,
+    TopologyFile,
+};
+
+pub(super) fn build(
+    mut file: TopologyFile,
+    path: &Path,
+    opts: &LoadOptions,
+) -> Result<Model, TopologyError> {
+    let name = file.name.clone();
+    if let Some(script) = &opts.events {
+        script.attach(&mut file, path)?;
+    }
+    let mut b = Builder {
+        opts,
+        blocks: Vec::new(),
+        chain: vec![path.to_path_buf()],
+        unconnected: None,
+    };
+    let (root, vehicle) = b.coupled(&file, path, &name)?;
+    let sim = Simulation::new(root).map_err(|e| TopologyError::Build {
+        path: path.to_path_buf(),
+        source: Box::new(e),
+    })?;
+    if let Some(e) = b.unconnected.take() {
+        return Err(e);
+    }
+    let mut blocks = Vec::with_capacity(b.blocks.len());
+    for (cpath, kind, vtable) in b.blocks {
+        let id = sim
+            .find_model(&cpath)
+            .ok_or_else(|| TopologyError::Missing {
+                path: path.to_path_buf(),
+                message: format!("internal: block {cpath} not found after build"),
+            })?;
+        let name = cpath.rsplit('.').next().unwrap_or_default().to_string();
+        blocks.push(BuiltBlock {
+            id,
+            path: cpath,
+            name,
+            kind,
+            vtable,
+        });
+    }
+    Ok(Model {
+        sim,
+        blocks,
+        path: path.to_path_buf(),
+        name,
+        cycle: opts.cycle.clone(),
+        events: opts.events.clone(),
+        fuel_energy_density_j_per_l: vehicle
+            .fuel
+            .map_or(DEFAULT_FUEL_ENERGY_DENSITY_J_PER_L, |f| {
+                f.energy_density_j_per_l
+            }),
+    })
+}
+
+struct Builder<'a> {
+    opts: &'a LoadOptions,
+    /// Every block built so far: path, kind, vtable.
+    blocks: Vec<(String, BlockKind, BlockVtable)>,
+    /// The files being built, outermost first (include loops).
+    chain: Vec<PathBuf>,
+    /// The first unconnected required input, reported after the kernel's own checks.
+    unconnected: Option<TopologyError>,
+}
+
+fn invalid(path: &Path, component: &str, message: impl std::fmt::Display) -> TopologyError {
+    TopologyError::Invalid {
+        path: path.to_path_buf(),
+        component: component.to_string(),
+        message: message.to_string(),
+    }
+}
+
+/// A block error of component `cpath` (a `kind`) written in `path`.
+fn block_error(path: &Path, cpath: &str, kind: &str, e: BlockError) -> TopologyError {
+    match e {
+        BlockError::NeedsCycle => TopologyError::Missing {
+            path: path.to_path_buf(),
+            message: format!(
+                "component \"{cpath}\" is a {kind}: give a drive cycle (--cycle udds, hwfet or a CSV path)"
+            ),
+        },
+        e => invalid(path, cpath, e),
+    }
+}
+
+/// The file a sub-topology comes from, relative to the including file.
+fn sub_path(path: &Path, rel: &str) -> PathBuf {
+    path.parent().unwrap_or(Path::new(".")).join(rel)
+}
+
+impl Builder<'_> {
+    /// The vehicle facts of `file`'s tree: each block component, in the documented search
+    /// order (`file`'s own components in order, then each sub-topology's tree by the same rule,
+    /// in component order), validated (errors name the component) and then described. A
+    /// sub-topology file that cannot be read or parsed, or that would loop, is skipped here:
+    /// building it reports the error.
+    fn vehicle(
+        &self,
+        file: &TopologyFile,
+        path: &Path,
+        model_path: &str,
+        chain: &mut Vec<PathBuf>,
+        v: &mut Vehicle,
+    ) -> Result<(), TopologyError> {
+        for (name, spec) in &file.components {
+            if let ComponentSpec::Block(b) = spec {
+                let cpath = format!("{model_path}.{name}");
+                b.validate()
+                    .map_err(|e| block_error(path, &cpath, b.type_name(), e))?;
+                b.describe(v);
+            }
+        }
+        for (name, spec) in &file.components {
+            let ComponentSpec::Sub(sub) = spec else {
+                continue;
+            };
+            let cpath = format!("{model_path}.{name}");
+            match sub {
+                SubSpec::Inline(f) => self.vehicle(f, path, &cpath, chain, v)?,
+                SubSpec::File(rel) => {
+                    let p = sub_path(path, rel);
+                    if chain.contains(&p) || chain.len() > 64 {
+                        continue;
+                    }
+                    if let Ok(f) = parse_file_with(&p, &self.opts.registry) {
+                        chain.push(p.clone());
+                        self.vehicle(&f, &p, &cpath, chain, v)?;
+                        chain.pop();
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Builds `file` (written in `path`) as the coupled model at `model_path`; returns it with
+    /// its vehicle facts.
+    fn coupled(
+        &mut self,
+        file: &TopologyFile,
+        path: &Path,
+        model_path: &str,
+    ) -> Result<(Coupled<Msg>, Vehicle), TopologyError> {
+        let mut c = Coupled::<Msg>::with_capacity(
+            file.name.clone(),
+            file.components.len(),
+            file.couplings.len(),
+        );
+        for p in &file.inputs {
+            c.add_input_port(PortDecl::owned(p.name.clone(), p.kind.clone()));
+        }
+        for p in &file.outputs {
+            c.add_output_port(PortDecl::owned(p.name.clone(), p.kind.clone()));
+        }
+        let mut vehicle = Vehicle::default();
+        let mut chain = self.chain.clone();
+        self.vehicle(file, path, model_path, &mut chain, &mut vehicle)?;
+        let ctx = BuildContext {
+            cycle: self.opts.cycle.as_ref(),
+            vehicle: &vehicle,
+        };
+        // Inputs that must be coupled, per component; the first component reporting the
+        // vehicle's position (for distance-triggered events).
+        let mut needs: Vec<(&str, Vec<(String, Need)>)> = Vec::new();
+        let mut position_source = None;
+        for (name, spec) in &file.components {
+            let cpath = format!("{model_path}.{name}");
+            match spec {
+                ComponentSpec::Block(b) => {
+                    let built = b
+                        .build_into(name, &ctx, &mut c)
+                        .map_err(|e| block_error(path, &cpath, b.type_name(), e))?;
+                    if position_source.is_none() && built.quantities.has(Quantity::Position) {
+                        position_source = Some(name.as_str());
+                    }
+                    needs.push((name, built.needs));
+                    self.blocks.push((cpath, built.kind, built.vtable));
+                }
+                ComponentSpec::Sub(sub) => {
+                    let (sub_file, sub_path) = match sub {
+                        SubSpec::Inline(f) => ((**f).clone(), path.to_path_buf()),
+                        SubSpec::File(rel) => {
+                            let p = sub_path(path, rel);
+                            if self.chain.contains(&p) {
+                                let mut chain = self.chain.clone();
+                                chain.push(p);
+                                return Err(TopologyError::IncludeLoop { chain });
+                            }
+                            (parse_file_with(&p, &self.opts.registry)?, p)
+                        }
+                    };
+                    // The component's name wins over the sub-topology's own: it is what
+                    // couplings in this file use.
+                    self.chain.push(sub_path.clone());
+                    let (mut sub_c, _) = self.coupled(&sub_file, &sub_path, &cpath)?;
+                    self.chain.pop();
+                    sub_c.rename(name.clone());
+                    c.add_coupled(sub_c);
+                }
+            }
+        }
+        self.couple(&mut c, file, path)?;
+        if let Some(script) = &file.pending_script {
+            self.add_script(&mut c, script, position_source, path, model_path)?;
+        }
+        self.check_needs(file, &needs, path, model_path);
+        Ok((c, vehicle))
+    }
+
+    /// Adds the distance-event block, fed with the position of `source`.
+    fn add_script(
+        &mut self,
+        c: &mut Coupled<Msg>,
+        script: &DistanceScript,
+        source: Option<&str>,
+        path: &Path,
+        model_path: &str,
+    ) -> Result<(), TopologyError> {
+        let source = source.ok_or_else(|| TopologyError::Missing {
+            path: path.to_path_buf(),
+            message: "distance-triggered events need a top-level component reporting the \
+                      vehicle position (the Wheels) with a position_m output"
+                .into(),
+        })?;
+        self.blocks.push((
+            format!("{model_path}.{}", events::SCRIPT_COMPONENT),
+            BlockKind::of::<DistanceScript>("EventScript"),
+            BlockVtable::of::<DistanceScript>(),
+        ));
+        c.add_atomic(events::SCRIPT_COMPONENT, script.clone());
+        c.connect(
+            Endpoint::from(format!("{source}.position_m")),
+            Endpoint::from(format!("{}.position_m", events::SCRIPT_COMPONENT)),
+        );
+        Ok(())
+    }
+
+    /// The file's couplings, checked for form.
+    fn couple(
+        &self,
+        c: &mut Coupled<Msg>,
+        file: &TopologyFile,
+        path: &Path,
+    ) -> Result<(), TopologyError> {
+        for (i, (src, dst)) in file.couplings.iter().enumerate() {
+            for (end, what) in [(src, "source"), (dst, "destination")] {
+                if end.is_empty()
+                    || end.starts_with('.')
+                    || end.ends_with('.')
+                    || end.matches('.').count() > 1
+                {
+                    return Err(TopologyError::Coupling {
+                        path: path.to_path_buf(),
+                        index: i,
+                        message: format!(
+                            "{what} \"{end}\" must be \"component.port\" or a root port name"
+                        ),
+                    });
+                }
+            }
+            c.connect(Endpoint::from(src.clone()), Endpoint::from(dst.clone()));
+        }
+        Ok(())
+    }
+
+    /// Records the first required input left unconnected. It is reported after the kernel's
+    /// own checks, which explain a miswired coupling (a wrong direction, say) better than "not
+    /// connected".
+    fn check_needs(
+        &mut self,
+        file: &TopologyFile,
+        needs: &[(&str, Vec<(String, Need)>)],
+        path: &Path,
+        model_path: &str,
+    ) {
+        let fed: BTreeSet<(&str, &str)> = file
+            .couplings
+            .iter()
+            .filter_map(|(_, dst)| dst.split_once('.'))
+            .collect();
+        for (name, ports) in needs {
+            let is_fed = |p: &str| fed.contains(&(*name, p));
+            let mut missing = None;
+            for (port, need) in ports {
+                match need {
+                    Need::Required if !is_fed(port) => missing = Some(port.clone()),
+                    Need::OneOf(group) => {
+                        let members: Vec<&str> = ports
+                            .iter()
+                            .filter(|(_, n)| *n == Need::OneOf(group))
+                            .map(|(p, _)| p.as_str())
+                            .collect();
+                        if !members.iter().any(|p| is_fed(p)) {
+                            missing = Some(match members.split_first() {
+                                Some((first, rest)) if !rest.is_empty() => {
+                                    format!("{first} (or {})", rest.join(", "))
+                                }
+                                _ => port.clone(),
+                            });
+                        }
+                    }
+                    _ => {}
+                }
+                if missing.is_some() {
+                    break;
+                }
+            }
+            if let Some(port) = missing {
+                self.unconnected.get_or_insert(TopologyError::Unconnected {
+                    path: path.to_path_buf(),
+                    component: format!("{model_path}.{name}"),
+                    port,
+                });
+            }
+        }
+    }
+}

@@ -1,0 +1,237 @@
+//! Reading a topology file: RON text to a [`TopologyFile`], in two passes so that block types
+//! come from a [`Registry`] instead of a closed enum.
+//!
+//! Pass 1 reads the file's structure with serde, each component's spec kept as the raw RON
+//! text (`Battery((…))`, borrowed from the file). Pass 2 reads the spec's leading identifier,
+//! finds the block type in the registry (or `Sub`) and parses the text with that type's
+//! parameters. Error positions of pass 2 are relative to the spec's text; they are moved to
+//! the file's line and column, so every error names `file:line:column` as a single parse would.
+
+use std::path::Path;
+
+use ron::value::RawValue;
+use serde::Deserialize;
+
+use super::error::{syntax, TopologyError};
+use super::registry::{Registry, SUB};
+use super::{ComponentSpec, PortSpec, SubSpec, TopologyFile};
+
+/// A topology file with its components' specs unparsed.
+#[derive(Deserialize)]
+#[serde(rename = "TopologyFile", deny_unknown_fields)]
+struct RawFile<'a> {
+    name: String,
+    #[serde(default)]
+    description: String,
+    #[serde(default)]
+    inputs: Vec<PortSpec>,
+    #[serde(default)]
+    outputs: Vec<PortSpec>,
+    #[serde(borrow)]
+    components: Vec<(String, &'a RawValue)>,
+    #[serde(default)]
+    couplings: Vec<(String, String)>,
+}
+
+/// `Sub(…)`: the one component spec that is not a block.
+#[derive(Deserialize)]
+#[serde(rename = "ComponentSpec")]
+enum RawSubComponent<'a> {
+    Sub(#[serde(borrow)] RawSub<'a>),
+}
+
+#[derive(Deserialize)]
+#[serde(rename = "SubSpec")]
+enum RawSub<'a> {
+    File(String),
+    Inline(#[serde(borrow)] RawFile<'a>),
+}
+
+/// Parses `text` (the contents of `path`) with the block types of `registry`.
+pub(crate) fn parse(
+    text: &str,
+    path: &Path,
+    registry: &Registry,
+) -> Result<TopologyFile, TopologyError> {
+    let raw: RawFile<'_> = ron::Options::default()
+        .from_str(text)
+        .map_err(|e| syntax(path, e))?;
+    let src = Source { text, path };
+    src.file(raw, registry)
+}
+
+/// The file being parsed, for error positions.
+struct Source<'a> {
+    text: &'a str,
+    path: &'a Path,
+}
+
+impl Source<'_> {
+    fn file(&self, raw: RawFile<'_>, registry: &Registry) -> Result<TopologyFile, TopologyError> {
+        let mut components = Vec::with_capacity(raw.components.len());
+        for (name, spec) in raw.components {
+            components.push((name, self.component(spec.get_ron(), registry)?));
+        }
+        Ok(TopologyFile {
+            name: raw.name,
+            description: raw.description,
+            inputs: raw.inputs,
+            outputs: raw.outputs,
+            components,
+            couplings: raw.couplings,
+            pending_script: None,
+        })
+    }
+
+    fn component(&self, spec: &str, registry: &Registry) -> Result<ComponentSpec, TopologyError> {
+        let lead = spec.len() - spec.trim_start().len();
+        let rest = &spec[lead..];
+        let ident: String = if rest.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_') {
+            rest.chars()
+                .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+                .collect()
+        } else {
+            String::new()
+        };
+        if ident == SUB {
+            let RawSubComponent::Sub(sub) = ron::Options::default()
+                .from_str::<RawSubComponent<'_>>(spec)
+                .map_err(|e| self.error_in(spec, e))?;
+            return Ok(ComponentSpec::Sub(match sub {
+                RawSub::File(f) => SubSpec::File(f),
+                RawSub::Inline(f) => SubSpec::Inline(Box::new(self.file(f, registry)?)),
+            }));
+        }
+        match registry.parse(&ident, spec) {
+            Some(parsed) => parsed
+                .map(ComponentSpec::Block)
+                .map_err(|e| self.error_in(spec, e)),
+            None => Err(self.unknown_block(spec, lead, &ident, registry)),
+        }
+    }
+
+    /// A RON error in `spec` (a slice of the file's text), at its position in the file.
+    fn error_in(&self, spec: &str, e: ron::error::SpannedError) -> TopologyError {
+        let (line0, col0) = self.position(spec, 0);
+        let p = e.span.start;
+        let (line, col) = if p.line <= 1 {
+            (line0, col0 + p.col.saturating_sub(1))
+        } else {
+            (line0 + p.line - 1, p.col)
+        };
+        match syntax(self.path, e) {
+            TopologyError::Syntax { path, message, .. } => TopologyError::Syntax {
+                path,
+                line,
+                col,
+                message,
+            },
+            other => other,
+        }
+    }
+
+    /// 1-based line and column (in characters) of byte `at` of `spec` in the file.
+    fn position(&self, spec: &str, at: usize) -> (usize, usize) {
+        let offset = (spec.as_ptr() as usize)
+            .checked_sub(self.text.as_ptr() as usize)
+            .filter(|&o| o <= self.text.len())
+            .map_or(0, |o| o + at);
+        let before = &self.text[..offset.min(self.text.len())];
+        let line = before.matches('\n').count() + 1;
+        let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+        (line, before[line_start..].chars().count() + 1)
+    }
+
+    fn unknown_block(
+        &self,
+        spec: &str,
+        lead: usize,
+        ident: &str,
+        registry: &Registry,
+    ) -> TopologyError {
+        let (line, col) = self.position(spec, lead);
+        let known: Vec<&str> = registry.names().chain([SUB]).collect();
+        let message = if ident.is_empty() {
+            format!(
+                "expected a block type name, as in `Battery((…))`: one of {}",
+                list(&known)
+            )
+        } else {
+            let hint = crate::devs::did_you_mean(ident, known.iter().copied())
+                .map(|s| format!(" (did you mean `{s}`?)"))
+                .unwrap_or_default();
+            format!(
+                "unknown block type `{ident}`{hint}; the registered ones are {}",
+                list(&known)
+            )
+        };
+        TopologyError::Syntax {
+            path: self.path.to_path_buf(),
+            line,
+            col,
+            message,
+        }
+    }
+}
+
+fn list(names: &[&str]) -> String {
+    names
+        .iter()
+        .map(|n| format!("`{n}`"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn err(text: &str) -> (usize, usize, String) {
+        match parse(text, Path::new("t.ron"), &Registry::builtin()).unwrap_err() {
+            TopologyError::Syntax {
+                line, col, message, ..
+            } => (line, col, message),
+            other => panic!("{other}"),
+        }
+    }
+
+    #[test]
+    fn errors_inside_a_component_are_placed_in_the_file() {
+        let text = "(\n  name: \"t\",\n  components: [\n    (\"inv\", Inverter((efficency: 0.9))),\n  ],\n)";
+        let (line, col, message) = err(text);
+        assert_eq!(line, 4, "{message}");
+        // The field starts at column 24 of line 4.
+        assert!((20..=30).contains(&col), "col {col}: {message}");
+        assert!(message.contains("efficency"), "{message}");
+
+        let text =
+            "(name: \"t\", components: [\n (\"x\", Inverter((\n   efficiency: \"high\",\n ))),\n])";
+        let (line, col, message) = err(text);
+        assert_eq!((line, col), (3, 15), "{message}");
+        assert!(message.contains("float"), "{message}");
+    }
+
+    #[test]
+    fn an_unknown_block_type_is_named_with_a_suggestion() {
+        let text = "(name: \"t\", components: [\n  (\"m\", Motr((max_power_w: 1.0))),\n])";
+        let (line, col, message) = err(text);
+        assert_eq!((line, col), (2, 9), "{message}");
+        assert!(message.contains("`Motr`") && message.contains("did you mean `Motor`"));
+        let (_, _, message) = err("(name: \"t\", components: [(\"m\", 3.0)])");
+        assert!(message.contains("expected a block type name"), "{message}");
+    }
+
+    #[test]
+    fn inline_sub_topologies_are_parsed_with_the_same_registry() {
+        let text = "(name: \"t\", components: [(\"s\", Sub(Inline((name: \"s\", components: [\n (\"i\", Inverter((efficiency: 0.9))),\n (\"j\", Inverter((eta: 0.9))),\n]))))])";
+        let (line, _, message) = err(text);
+        assert_eq!(line, 3, "{message}");
+        assert!(message.contains("eta"), "{message}");
+        let ok = "(name: \"t\", components: [(\"s\", Sub(Inline((name: \"s\", components: [(\"i\", Inverter((efficiency: 0.9)))]))))])";
+        let f = parse(ok, Path::new("t.ron"), &Registry::builtin()).unwrap();
+        let ComponentSpec::Sub(SubSpec::Inline(inner)) = &f.components[0].1 else {
+            panic!("{f:?}");
+        };
+        assert_eq!(inner.components[0].1.type_name(), "Inverter");
+    }
+}
