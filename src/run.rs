@@ -260,20 +260,21 @@ impl RunResult {
     /// zeros).
     pub fn plot_spec(&self, title: &str) -> PlotSpec {
         let mut spec = PlotSpec::from_series(title, &self.series);
-        let reported = |column: &str| {
-            STANDARD
-                .iter()
-                .find(|(c, _)| *c == column)
-                .map_or(true, |&(_, q)| self.quantities.has(q))
-        };
-        if !reported("fuel_l") {
+        let q = &self.quantities;
+        if !q.has(Quantity::FuelUsed) {
             spec.fuel_l = None;
         }
-        if !reported("soc") {
+        if !q.has(Quantity::Soc) {
             spec.soc = None;
         }
+        // The power lines are the standard `*_power_w` columns, named by their prefix.
+        let unreported: Vec<&str> = STANDARD
+            .iter()
+            .filter(|(_, quantity)| !q.has(*quantity))
+            .filter_map(|(column, _)| column.strip_suffix("_power_w"))
+            .collect();
         spec.powers_w
-            .retain(|(name, _)| reported(&format!("{name}_power_w")));
+            .retain(|(name, _)| !unreported.contains(&name.as_str()));
         spec
     }
 }

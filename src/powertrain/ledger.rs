@@ -5,9 +5,10 @@
 //! height). The run's balance is
 //!
 //! ```text
-//!   fuel + battery_chemical_out + unserved + regen_shortfall
+//!   fuel + battery_chemical_out + unserved + regen_shortfall + other_source
 //!     = engine_loss + generator_loss + inverter_loss + motor_loss + battery_loss
 //!     + driveline_loss + aero + rolling + grade + brakes + aux + slip + Δkinetic
+//!     + rc_storage_change + other_loss
 //! ```
 //!
 //! and [`Ledger::balance_rel_error`] is `|lhs − rhs| / max(|lhs|, |rhs|, 1 J)`. Each block books
@@ -63,12 +64,17 @@ pub struct Ledger {
     pub kinetic_change: f64,
     /// Energy stored in the battery's RC branch at the end minus at the start \[J\].
     pub rc_storage_change: f64,
+    /// Energy entering the vehicle other than fuel and battery \[J\]: booked by blocks
+    /// outside the built-in set (a solar roof, an external charger).
+    pub other_source: f64,
+    /// Losses of blocks outside the built-in set \[J\] (a DC/DC converter's, say).
+    pub other_loss: f64,
 }
 
 impl Ledger {
-    /// Sources: fuel and battery chemical energy \[J\].
+    /// Sources: fuel and battery chemical energy, and what else entered \[J\].
     pub fn sources(&self) -> f64 {
-        self.fuel + self.battery_chemical_out + self.unserved + self.regen_shortfall
+        self.fuel + self.battery_chemical_out + self.unserved + self.regen_shortfall + self.other_source
     }
     /// Sinks and store changes \[J\].
     pub fn sinks(&self) -> f64 {
@@ -86,6 +92,7 @@ impl Ledger {
             + self.slip
             + self.kinetic_change
             + self.rc_storage_change
+            + self.other_loss
     }
     /// `|sources − sinks| / max(|sources|, |sinks|, 1 J)`.
     pub fn balance_rel_error(&self) -> f64 {
@@ -121,5 +128,9 @@ mod tests {
         assert!((l.tank_to_wheel_efficiency() - 0.3).abs() < 1e-12);
         l.aero = 25.0;
         assert!((l.balance_rel_error() - 5.0 / 105.0).abs() < 1e-12);
+        // What other blocks book counts: 5 J from a solar roof, 3 J lost in a converter.
+        l.other_source = 8.0;
+        l.other_loss = 3.0;
+        assert_eq!(l.balance_rel_error(), 0.0);
     }
 }

@@ -132,7 +132,7 @@ fn ledger_kwh(l: &Ledger) -> BTreeMap<String, f64> {
 }
 
 /// Ledger rows of the human table: label and value \[J\], in the ledger's order.
-fn ledger_rows(l: &Ledger) -> [(&'static str, f64); 16] {
+fn ledger_rows(l: &Ledger) -> [(&'static str, f64); 18] {
     [
         ("fuel (chemical)", l.fuel),
         ("battery (chemical, net)", l.battery_chemical_out),
@@ -150,6 +150,8 @@ fn ledger_rows(l: &Ledger) -> [(&'static str, f64); 16] {
         ("tyre slip", l.slip),
         ("kinetic energy change", l.kinetic_change),
         ("RC branch storage change", l.rc_storage_change),
+        ("other sources", l.other_source),
+        ("other losses", l.other_loss),
     ]
 }
 
