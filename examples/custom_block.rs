@@ -173,7 +173,8 @@ fn main() -> ExitCode {
 fn run_example() -> Result<(), Box<dyn std::error::Error>> {
     let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/models/bev_bolt.ron"));
     let bolt = std::fs::read_to_string(path)?;
-    let text = bolt_with_dcdc(&bolt).ok_or("models/bev_bolt.ron changed: no anchor for the DC/DC")?;
+    let text =
+        bolt_with_dcdc(&bolt).ok_or("models/bev_bolt.ron changed: no anchor for the DC/DC")?;
 
     let mut registry = Registry::builtin();
     registry.register::<DcDc>()?;
@@ -198,10 +199,10 @@ fn run_example() -> Result<(), Box<dyn std::error::Error>> {
         wo.battery_wh_per_km
     );
     println!("energy balance error {:.3e}", w.energy_balance_rel_error);
-    if !(w.energy_balance_rel_error <= 1e-6) {
+    if w.energy_balance_rel_error.is_nan() || w.energy_balance_rel_error > 1e-6 {
         return Err("the energy balance does not close".into());
     }
-    if !(w.battery_wh_per_km > wo.battery_wh_per_km && with.ledger.other_loss > 0.0) {
+    if w.battery_wh_per_km <= wo.battery_wh_per_km || with.ledger.other_loss <= 0.0 {
         return Err("the converter should cost energy".into());
     }
     Ok(())

@@ -29,8 +29,6 @@ pub enum Kind {
 }
 
 impl Kind {
-    /// All kinds.
-    pub const ALL: [Kind; 4] = [Kind::Li, Kind::Hi, Kind::Ho, Kind::HoMod];
     /// `"li"`, `"hi"`, `"ho"`, `"homod"`.
     pub const fn as_str(self) -> &'static str {
         match self {
@@ -341,9 +339,9 @@ pub struct Report {
     pub events: u64,
     /// Steps (zero-time instants).
     pub steps: u64,
-    /// Model construction and flattening [s].
+    /// Model construction and flattening \[s\].
     pub build_seconds: f64,
-    /// Simulation phase only [s].
+    /// Simulation phase only \[s\].
     pub seconds: f64,
 }
 

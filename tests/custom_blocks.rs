@@ -255,8 +255,5 @@ fn parameters_are_read_and_changed_through_the_block_type() {
         &registry(),
     )
     .unwrap();
-    assert_eq!(
-        back.components[0].1.params::<Solar>().unwrap().power_w,
-        0.0
-    );
+    assert_eq!(back.components[0].1.params::<Solar>().unwrap().power_w, 0.0);
 }

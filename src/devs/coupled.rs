@@ -185,14 +185,6 @@ impl<M: Message> Coupled<M> {
     pub fn add_atomic(&mut self, name: impl Into<String>, model: impl Atomic<Msg = M>) -> ChildId {
         self.add_component(name, Component::Atomic(Box::new(model)))
     }
-    /// Add a boxed atomic child called `name`.
-    pub fn add_boxed(
-        &mut self,
-        name: impl Into<String>,
-        model: Box<dyn Atomic<Msg = M>>,
-    ) -> ChildId {
-        self.add_component(name, Component::Atomic(model))
-    }
     /// Add a nested coupled child; its name is its own [`Coupled::name`].
     pub fn add_coupled(&mut self, model: Coupled<M>) -> ChildId {
         let name = model.name.clone();

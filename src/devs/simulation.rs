@@ -250,10 +250,6 @@ impl<M: Message> Simulation<M> {
             .map(|c| self.tree.coupled_path(c))
             .collect()
     }
-    /// Name of the root model.
-    pub fn root_name(&self) -> &str {
-        &self.tree.coupled_name[0]
-    }
     /// The model at `path`, if it is an atomic model.
     pub fn find_model(&self, path: &str) -> Option<ModelId> {
         let leaf = path.rsplit('.').next()?;
@@ -267,12 +263,6 @@ impl<M: Message> Simulation<M> {
         self.models
             .get(id.index())
             .and_then(|m| m.as_any().downcast_ref())
-    }
-    /// An atomic model as its concrete type, mutably (between steps only).
-    pub fn model_mut<T: Atomic<Msg = M>>(&mut self, id: ModelId) -> Option<&mut T> {
-        self.models
-            .get_mut(id.index())
-            .and_then(|m| m.as_any_mut().downcast_mut())
     }
     /// An atomic model as a trait object.
     pub fn model_dyn(&self, id: ModelId) -> &dyn Atomic<Msg = M> {

@@ -63,11 +63,11 @@ impl Time {
     /// Never: the time of a passive model's next internal event.
     pub const INFINITY: Time = Time(u64::MAX);
 
-    /// From an exact tick count [ps].
+    /// From an exact tick count \[ps\].
     pub const fn from_ticks(ticks: u64) -> Time {
         Time(ticks)
     }
-    /// The tick count [ps].
+    /// The tick count \[ps\].
     pub const fn ticks(self) -> u64 {
         self.0
     }
@@ -110,11 +110,11 @@ impl Duration {
     /// Forever: `ta` of a passive model.
     pub const INFINITY: Duration = Duration(u64::MAX);
 
-    /// From an exact tick count [ps].
+    /// From an exact tick count \[ps\].
     pub const fn from_ticks(ticks: u64) -> Duration {
         Duration(ticks)
     }
-    /// The tick count [ps].
+    /// The tick count \[ps\].
     pub const fn ticks(self) -> u64 {
         self.0
     }

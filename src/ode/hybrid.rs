@@ -530,12 +530,6 @@ where
     pub fn last_time(&self) -> Time {
         self.t_last
     }
-    /// The predicted state at the next internal event (`last_time() + ta()`). Between a
-    /// transition and the end of its instant ([`Atomic::settle`]) this is the prediction made
-    /// before the transition.
-    pub fn predicted_state(&self) -> &SVector<f64, N> {
-        &self.next.x
-    }
     /// The state at `t` (at or after [`last_time`](Self::last_time)), integrated on a copy
     /// with the model's method and maximum step, inputs held; the model is unchanged. This is
     /// what recorders and ledgers read between transitions. A state event on the way is not

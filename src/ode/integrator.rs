@@ -88,6 +88,7 @@ impl StepStats {
 
 /// Errors reported by the integrators instead of looping or panicking.
 #[derive(Debug, Clone, Copy, PartialEq, Error)]
+#[non_exhaustive]
 pub enum OdeError {
     /// The interval is not finite or runs backwards.
     #[error("invalid integration interval [{t0}, {t1}]: bounds must be finite with t0 <= t1")]
@@ -251,12 +252,6 @@ impl<const N: usize> Integrator<N> {
             fsal_valid: false,
             stats: StepStats::default(),
         }
-    }
-
-    /// Replaces the RK45 step-size controller parameters.
-    pub fn with_control(mut self, control: StepControl) -> Self {
-        self.control = control;
-        self
     }
 
     /// The integration method.

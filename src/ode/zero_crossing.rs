@@ -106,12 +106,6 @@ impl<const M: usize> EventLocator<M> {
         }
     }
 
-    /// Sets the final bracket width (non-positive or NaN values just run to the iteration cap).
-    pub fn with_tolerance(mut self, tolerance: f64) -> Self {
-        self.tolerance = tolerance;
-        self
-    }
-
     /// Sets the iteration cap.
     pub fn with_max_iterations(mut self, max_iterations: usize) -> Self {
         self.max_iterations = max_iterations;

@@ -74,7 +74,11 @@ pub struct Ledger {
 impl Ledger {
     /// Sources: fuel and battery chemical energy, and what else entered \[J\].
     pub fn sources(&self) -> f64 {
-        self.fuel + self.battery_chemical_out + self.unserved + self.regen_shortfall + self.other_source
+        self.fuel
+            + self.battery_chemical_out
+            + self.unserved
+            + self.regen_shortfall
+            + self.other_source
     }
     /// Sinks and store changes \[J\].
     pub fn sinks(&self) -> f64 {

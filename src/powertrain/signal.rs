@@ -44,19 +44,19 @@ impl Msg {
     }
 }
 
-/// Power [W]. Positive flows towards the wheels (discharging a battery, motoring, traction).
+/// Power \[W\]. Positive flows towards the wheels (discharging a battery, motoring, traction).
 pub const POWER_W: &str = "power_w";
 /// Speed [m/s].
 pub const SPEED_MPS: &str = "speed_mps";
-/// Position along the road [m].
+/// Position along the road \[m\].
 pub const POSITION_M: &str = "position_m";
 /// Road grade, rise over run [-].
 pub const GRADE: &str = "grade";
 /// State of charge [-], 0..1.
 pub const SOC: &str = "soc";
-/// Voltage [V].
+/// Voltage \[V\].
 pub const VOLTAGE_V: &str = "voltage_v";
-/// Current [A], positive discharging.
+/// Current \[A\], positive discharging.
 pub const CURRENT_A: &str = "current_a";
 /// A fraction [-] in 0..1 (pedal or brake override).
 pub const FRACTION: &str = "fraction";
@@ -66,7 +66,7 @@ pub const FLAG: &str = "flag";
 pub const STYLE: &str = "style";
 /// Temperature [°C].
 pub const TEMPERATURE_C: &str = "temperature_c";
-/// Fuel mass [kg].
+/// Fuel mass \[kg\].
 pub const FUEL_KG: &str = "fuel_kg";
 
 /// Shorthand for a port declaration of a kind.

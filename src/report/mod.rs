@@ -23,6 +23,7 @@ pub use summary::{Summary, SummaryInputs};
 
 /// An error of the report layer. Every variant concerning a file names it.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum ReportError {
     /// An I/O error while creating, writing or renaming a file.
     #[error("cannot write {}: {err}", path.display())]

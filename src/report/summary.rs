@@ -340,7 +340,7 @@ mod tests {
         assert!((s.tank_to_wheel_efficiency - 2.2 / 3.6).abs() < 1e-12);
         assert!((s.energy_kwh["battery_chemical_out"] - 1.0).abs() < 1e-12);
         assert!((s.energy_kwh["aero"] - 1.2 / 3.6).abs() < 1e-12);
-        assert_eq!(s.energy_kwh.len(), 18);
+        assert_eq!(s.energy_kwh.len(), 20);
         assert!((s.energy_sources_kwh - 1.0).abs() < 1e-12);
     }
 

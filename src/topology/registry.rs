@@ -51,8 +51,11 @@ struct Entry {
     parse: Parse,
 }
 
-/// The block types a topology may name; see the [module docs](self). `Default` is
-/// [`Registry::builtin`].
+/// The block types a topology may name. The built-in blocks and a user's own alike: a type
+/// implementing [`BlockType`] is [registered](Registry::register) under its
+/// [`NAME`](BlockType::NAME), and a component `("x", Name((…)))` is then read into a
+/// [`BlockSpec`] holding its typed parameters, validated, described and built through that
+/// type. `Default` is [`Registry::builtin`].
 ///
 /// ```
 /// use evdevs::topology::Registry;

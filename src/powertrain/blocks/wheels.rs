@@ -523,14 +523,6 @@ impl WheelsSystem {
     pub fn alarm_m(&self) -> f64 {
         self.alarm_m
     }
-    /// Held shaft power, motor + engine \[W\].
-    pub fn held_shaft_w(&self) -> f64 {
-        self.shaft_w()
-    }
-    /// Held friction-brake power request \[W\].
-    pub fn held_brake_w(&self) -> f64 {
-        self.brake_w
-    }
     /// Vehicle mass \[kg\].
     pub fn mass_kg(&self) -> f64 {
         self.mass

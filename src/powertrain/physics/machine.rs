@@ -97,11 +97,6 @@ impl TorqueLimit {
     pub fn max_wheel_force_n(&self) -> f64 {
         self.max_torque_nm * self.gear_ratio / self.wheel_radius_m
     }
-
-    /// Machine speed at vehicle speed `v_mps` \[m/s\]: `ω = v·G/r` \[rad/s\].
-    pub fn machine_speed_rad_s(&self, v_mps: f64) -> f64 {
-        v_mps * self.gear_ratio / self.wheel_radius_m
-    }
 }
 
 /// An electric machine (traction motor or motor-generator), FASTSim style.

@@ -30,7 +30,7 @@
 //! `P_bat = P_dc,motor − P_gen + P_aux` (Battery: `load − source + aux`). So
 //!
 //! * motoring: `P_dc,motor ≤ max_discharge − aux + P_gen` (P_gen: generator output, series only);
-//!   `P_ac = η_inv·P_dc`, shaft via [`ElectricMachine::mech_power_for_electrical`];
+//!   `P_ac = η_inv·P_dc`, shaft via [`ElectricMachine::mech_power_for_electrical`](crate::powertrain::physics::machine::ElectricMachine::mech_power_for_electrical);
 //! * generating (regen or parallel charging): `|P_dc,motor| ≤ max_charge + aux − P_gen`;
 //!   `|P_ac| = |P_dc|/η_inv`, `|P_shaft| = |P_ac|/η_regen`;
 //! * both clamped to the motor's `max_power_w`; wheel ↔ shaft through the driveline:
