@@ -253,3 +253,38 @@ fn an_event_script_given_to_load_alone_drives_the_run() {
     // 20 s of full pedal covers far more than the cycle's first 30 s.
     assert!(with > 2.0 * without, "{with} km vs {without} km");
 }
+
+/// Regression: an include loop written with `..` (`loop/../loop/x.ron`) was not recognised; with
+/// two such includes the loader re-read the files exponentially (it hung). A missing
+/// sub-topology file names the including component.
+#[test]
+fn include_loops_through_dotdot_are_detected_and_missing_subs_name_their_component() {
+    let dir = tempfile::tempdir().unwrap();
+    let sub = dir.path().join("loop");
+    std::fs::create_dir(&sub).unwrap();
+    let f = sub.join("twice.ron");
+    std::fs::write(
+        &f,
+        r#"(name: "t", components: [("p", Sub(File("../loop/twice.ron"))), ("q", Sub(File("../loop/twice.ron")))])"#,
+    )
+    .unwrap();
+    let e = topology::load(&f, &udds()).err().expect("a loop");
+    assert!(
+        matches!(e, topology::TopologyError::IncludeLoop { .. }),
+        "{e}"
+    );
+    let g = dir.path().join("missing.ron");
+    std::fs::write(
+        &g,
+        r#"(name: "m", components: [("drive", Sub(File("nowhere.ron")))])"#,
+    )
+    .unwrap();
+    let e = topology::load(&g, &udds())
+        .err()
+        .expect("missing file")
+        .to_string();
+    assert!(
+        e.contains("missing.ron") && e.contains("m.drive") && e.contains("nowhere.ron"),
+        "{e}"
+    );
+}

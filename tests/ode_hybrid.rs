@@ -623,7 +623,7 @@ fn integration_failure_is_a_model_error_naming_path_and_time() {
         let SimulationError::ModelFailed {
             model,
             time,
-            source,
+            error: source,
             ..
         } = &err
         else {

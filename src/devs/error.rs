@@ -212,7 +212,7 @@ pub enum SimulationError {
     },
     /// A model's transition returned an error ([`ModelError`](crate::devs::ModelError)): an
     /// integration that could not proceed, say. The simulation cannot continue.
-    #[error("{model} failed at t = {time} (in {phase}): {source}")]
+    #[error("{model} failed at t = {time} (in {phase}): {error}")]
     ModelFailed {
         /// Path of the model.
         model: String,
@@ -220,8 +220,8 @@ pub enum SimulationError {
         phase: &'static str,
         /// Time of the step.
         time: Time,
-        /// The model's error.
-        source: Fault,
+        /// The model's error (quoted in the message, so not also a `source()`).
+        error: Fault,
     },
     /// A previous error left the simulation in an inconsistent state.
     #[error("the simulation stopped after an earlier error and cannot continue")]

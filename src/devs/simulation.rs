@@ -771,7 +771,7 @@ impl<M: Message> Simulation<M> {
             model: self.tree.atomic_path(m),
             phase: self.current.1,
             time: t,
-            source: e.into(),
+            error: e.into(),
         }
     }
 

@@ -103,6 +103,7 @@ pub struct Ports {
 
 /// Index of `name` in `names`, at compile time (used by [`block_ports!`](crate::block_ports)).
 /// Panics — a compile error in a `const` — when `name` is missing, which the macro rules out.
+#[doc(hidden)]
 pub const fn port_index(names: &[&str], name: &str) -> u32 {
     let mut i = 0;
     while i < names.len() {
@@ -145,18 +146,18 @@ macro_rules! block_ports {
         outputs: [$($(#[$om:meta])* $oc:ident: $oname:literal, $okind:expr;)*]
     }) => {
         impl $ty {
-            const INPUT_NAMES: &'static [&'static str] = &[$($iname),*];
-            const OUTPUT_NAMES: &'static [&'static str] = &[$($oname),*];
+            const __INPUT_NAMES: &'static [&'static str] = &[$($iname),*];
+            const __OUTPUT_NAMES: &'static [&'static str] = &[$($oname),*];
             $(
                 $(#[$im])*
                 pub const $ic: $crate::devs::InPort = $crate::devs::InPort(
-                    $crate::powertrain::block::port_index(Self::INPUT_NAMES, $iname),
+                    $crate::powertrain::block::port_index(Self::__INPUT_NAMES, $iname),
                 );
             )*
             $(
                 $(#[$om])*
                 pub const $oc: $crate::devs::OutPort = $crate::devs::OutPort(
-                    $crate::powertrain::block::port_index(Self::OUTPUT_NAMES, $oname),
+                    $crate::powertrain::block::port_index(Self::__OUTPUT_NAMES, $oname),
                 );
             )*
             /// The block's ports: declarations and input needs, in index order.
@@ -310,11 +311,10 @@ impl<'a> Probe<'a> {
 /// elapsed time; continuous blocks: integrate a copy of their state).
 pub trait Block: Atomic<Msg = Msg> {
     /// The [`Need`] of each input port, in port order (shorter than the inputs: the rest are
-    /// optional). Default: none required. Blocks declared with
-    /// [`block_ports!`](crate::block_ports) return `Self::PORTS.needs`.
-    fn input_needs(&self) -> &[Need] {
-        &[]
-    }
+    /// optional). Blocks declared with [`block_ports!`](crate::block_ports) return
+    /// `Self::PORTS.needs`. No default: a block that forgets it would silently lose its
+    /// required-input checks.
+    fn input_needs(&self) -> &[Need];
     /// Add this block's energy flows from the start of the run up to `t` to `ledger`.
     fn ledger(&self, t: Time, ledger: &mut Ledger);
     /// Write the block's series columns and standard quantities at `t`.

@@ -20,12 +20,15 @@ pub mod signal;
 pub mod vehicle;
 
 // Module paths from before the physics/blocks split.
-pub use blocks::{battery, controller, driver, engine, fuel_tank, motor, road, wheels};
+pub use blocks::converter as generator;
+pub use blocks::converter as inverter;
+pub use blocks::{battery, controller, driver, engine, fuel_tank, held, memo, motor, road, wheels};
 pub use physics::battery as battery_model;
 pub use physics::{machine, map, road_load};
 
 pub use block::{
-    Block, BlockError, BlockKind, BlockType, BlockVtable, BuildContext, Need, Probe, Quantity,
+    Block, BlockError, BlockKind, BlockType, BlockVtable, BuildContext, Need, Probe, Quantities,
+    Quantity,
 };
 pub use blocks::battery::{Battery, BatteryError, BatteryParams};
 pub use blocks::controller::{

@@ -1,14 +1,12 @@
 //! Parameter validation shared by the blocks: one error shape naming the field, and the
 //! range checks every parameter set uses.
 
-use crate::ode::Method;
-
 /// An invalid parameter; `field` is its RON field path (`torque_limit.gear_ratio`).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum ParamError {
     /// A parameter violates its requirement.
-    #[error("{field} = {value}: {requirement}")]
+    #[error("{field} = {}: {requirement}", show(*value))]
     Invalid {
         /// The parameter's field path.
         field: &'static str,
@@ -17,6 +15,17 @@ pub enum ParamError {
         /// What it must satisfy.
         requirement: &'static str,
     },
+}
+
+/// `value` as written in RON, in scientific notation when plain digits would be unreadable
+/// (`1e-20`, not `0.00000000000000000001`).
+fn show(value: f64) -> String {
+    let a = value.abs();
+    if a != 0.0 && a.is_finite() && !(1e-4..1e9).contains(&a) {
+        format!("{value:e}")
+    } else {
+        format!("{value}")
+    }
 }
 
 /// `Ok` when `value` is finite and `ok` holds, else [`ParamError::Invalid`].
@@ -57,24 +66,17 @@ pub(crate) fn efficiency(field: &'static str, v: f64) -> Result<(), ParamError> 
     require(field, v, v > 0.0 && v <= 1.0, "must be in (0, 1]")
 }
 
-/// Smallest relative tolerance a block's RK45 accepts: 100 ε. Below it the error test asks for
-/// less than f64 can resolve and the step size underflows (SciPy's `solve_ivp` draws the line
-/// at the same place).
-pub const MIN_RTOL: f64 = 100.0 * f64::EPSILON;
+#[cfg(test)]
+mod tests {
+    use super::*;
 
-/// RK45 tolerances of a block's `method` field: `rtol` in [[`MIN_RTOL`], 1) (a block's states
-/// span many magnitudes, from metres to joules, so its step control must be relative),
-/// `atol` finite and ≥ 0 (nothing to check for Euler and RK4). Errors name `method.rtol` /
-/// `method.atol`.
-pub(crate) fn method(m: &Method) -> Result<(), ParamError> {
-    if let Method::Rk45 { rtol, atol } = *m {
-        require(
-            "method.rtol",
-            rtol,
-            (MIN_RTOL..1.0).contains(&rtol),
-            "must be in [2.2e-14, 1): a relative tolerance f64 can resolve",
-        )?;
-        require("method.atol", atol, atol >= 0.0, "must be finite and ≥ 0")?;
+    #[test]
+    fn values_read_as_written() {
+        let e = |v: f64| positive("x", v).unwrap_err().to_string();
+        assert_eq!(e(-1626.129), "x = -1626.129: must be finite and > 0");
+        assert_eq!(e(-1e-20), "x = -1e-20: must be finite and > 0");
+        assert_eq!(e(-2.5e12), "x = -2.5e12: must be finite and > 0");
+        assert_eq!(e(f64::NAN), "x = NaN: must be finite and > 0");
+        assert_eq!(e(0.0), "x = 0: must be finite and > 0");
     }
-    Ok(())
 }

@@ -27,7 +27,7 @@ pub(super) fn build(
     let mut b = Builder {
         opts,
         blocks: Vec::new(),
-        chain: vec![path.to_path_buf()],
+        chain: vec![Include::of(path)],
         unconnected: None,
     };
     let (root, vehicle) = b.coupled(&file, path, &name)?;
@@ -75,7 +75,7 @@ struct Builder<'a> {
     /// Every block built so far: path, kind, vtable.
     blocks: Vec<(String, BlockKind, BlockVtable)>,
     /// The files being built, outermost first (include loops).
-    chain: Vec<PathBuf>,
+    chain: Vec<Include>,
     /// The first unconnected required input, reported after the kernel's own checks.
     unconnected: Option<TopologyError>,
 }
@@ -106,6 +106,28 @@ fn sub_path(path: &Path, rel: &str) -> PathBuf {
     path.parent().unwrap_or(Path::new(".")).join(rel)
 }
 
+/// A file on the include chain: as written (for messages) and as the file it is (for loops:
+/// `a/../a/x.ron` is `a/x.ron`).
+#[derive(Clone)]
+struct Include {
+    path: PathBuf,
+    file: PathBuf,
+}
+
+impl Include {
+    fn of(path: &Path) -> Include {
+        Include {
+            path: path.to_path_buf(),
+            file: std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf()),
+        }
+    }
+}
+
+/// Whether including `next` from the end of `chain` would loop.
+fn loops(chain: &[Include], next: &Include) -> bool {
+    chain.iter().any(|i| i.file == next.file)
+}
+
 impl Builder<'_> {
     /// The vehicle facts of `file`'s tree: each block component, in the documented search
     /// order (`file`'s own components in order, then each sub-topology's tree by the same rule,
@@ -117,7 +139,7 @@ impl Builder<'_> {
         file: &TopologyFile,
         path: &Path,
         model_path: &str,
-        chain: &mut Vec<PathBuf>,
+        chain: &mut Vec<Include>,
         v: &mut Vehicle,
     ) -> Result<(), TopologyError> {
         for (name, spec) in &file.components {
@@ -137,11 +159,12 @@ impl Builder<'_> {
                 SubSpec::Inline(f) => self.vehicle(f, path, &cpath, chain, v)?,
                 SubSpec::File(rel) => {
                     let p = sub_path(path, rel);
-                    if chain.contains(&p) || chain.len() > 64 {
+                    let next = Include::of(&p);
+                    if loops(chain, &next) || chain.len() > 64 {
                         continue;
                     }
                     if let Ok(f) = parse_file_with(&p, &self.opts.registry) {
-                        chain.push(p.clone());
+                        chain.push(next);
                         self.vehicle(&f, &p, &cpath, chain, v)?;
                         chain.pop();
                     }
@@ -189,7 +212,7 @@ impl Builder<'_> {
                         .build_into(name, &ctx, &mut c)
                         .map_err(|e| block_error(path, &cpath, b.type_name(), e))?;
                     if position_source.is_none() && built.quantities.has(Quantity::Position) {
-                        position_source = Some(name.as_str());
+                        position_source = Some((name.as_str(), built.outputs.clone()));
                     }
                     needs.push((name, built.needs));
                     self.blocks.push((cpath, built.kind, built.vtable));
@@ -199,17 +222,36 @@ impl Builder<'_> {
                         SubSpec::Inline(f) => ((**f).clone(), path.to_path_buf()),
                         SubSpec::File(rel) => {
                             let p = sub_path(path, rel);
-                            if self.chain.contains(&p) {
-                                let mut chain = self.chain.clone();
+                            let next = Include::of(&p);
+                            if loops(&self.chain, &next) {
+                                let mut chain: Vec<PathBuf> =
+                                    self.chain.iter().map(|i| i.path.clone()).collect();
                                 chain.push(p);
                                 return Err(TopologyError::IncludeLoop { chain });
                             }
-                            (parse_file_with(&p, &self.opts.registry)?, p)
+                            let f = parse_file_with(&p, &self.opts.registry).map_err(|e| {
+                                match e {
+                                    // Say which component of which file wanted it.
+                                    TopologyError::Io {
+                                        path: missing,
+                                        source,
+                                    } => invalid(
+                                        path,
+                                        &cpath,
+                                        format!(
+                                            "sub-topology {}: cannot read: {source}",
+                                            missing.display()
+                                        ),
+                                    ),
+                                    e => e,
+                                }
+                            })?;
+                            (f, p)
                         }
                     };
                     // The component's name wins over the sub-topology's own: it is what
                     // couplings in this file use.
-                    self.chain.push(sub_path.clone());
+                    self.chain.push(Include::of(&sub_path));
                     let (mut sub_c, _) = self.coupled(&sub_file, &sub_path, &cpath)?;
                     self.chain.pop();
                     sub_c.rename(name.clone());
@@ -230,16 +272,27 @@ impl Builder<'_> {
         &mut self,
         c: &mut Coupled<Msg>,
         script: &DistanceScript,
-        source: Option<&str>,
+        source: Option<(&str, Vec<String>)>,
         path: &Path,
         model_path: &str,
     ) -> Result<(), TopologyError> {
-        let source = source.ok_or_else(|| TopologyError::Missing {
+        let missing = |message: String| TopologyError::Missing {
             path: path.to_path_buf(),
-            message: "distance-triggered events need a top-level component reporting the \
-                      vehicle position (the Wheels) with a position_m output"
-                .into(),
+            message,
+        };
+        let (source, outputs) = source.ok_or_else(|| {
+            missing(
+                "distance-triggered events need a top-level component reporting the vehicle \
+                 position (the Wheels) with a position_m output"
+                    .into(),
+            )
         })?;
+        if !outputs.iter().any(|o| o == "position_m") {
+            return Err(missing(format!(
+                "distance-triggered events follow the position of \"{model_path}.{source}\", \
+                 which has no position_m output"
+            )));
+        }
         self.blocks.push((
             format!("{model_path}.{}", events::SCRIPT_COMPONENT),
             BlockKind::of::<DistanceScript>("EventScript"),

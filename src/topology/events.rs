@@ -243,5 +243,8 @@ impl Atomic for DistanceScript {
 }
 
 impl Block for DistanceScript {
+    fn input_needs(&self) -> &[crate::powertrain::Need] {
+        &[]
+    }
     fn ledger(&self, _t: Time, _ledger: &mut Ledger) {}
 }

@@ -56,14 +56,75 @@ pub(crate) fn parse(
     let raw: RawFile<'_> = ron::Options::default()
         .from_str(text)
         .map_err(|e| syntax(path, e))?;
-    let src = Source { text, path };
+    // The file's `#![enable(…)]` extensions hold for its components too.
+    let options = ron::Options::default().with_default_extension(extensions(text));
+    let src = Source {
+        text,
+        path,
+        options,
+    };
     src.file(raw, registry)
 }
 
-/// The file being parsed, for error positions.
+/// Length of the whitespace and comments (`// …`, `/* … */`, nested) at the start of `s`.
+fn trivia(s: &str) -> usize {
+    let b = s.as_bytes();
+    let mut i = 0;
+    loop {
+        while i < b.len() && b[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        if b[i..].starts_with(b"//") {
+            i += s[i..].find('\n').map_or(s.len() - i, |n| n + 1);
+        } else if b[i..].starts_with(b"/*") {
+            let (mut depth, mut j) = (0usize, i);
+            while j < b.len() {
+                if b[j..].starts_with(b"/*") {
+                    depth += 1;
+                    j += 2;
+                } else if b[j..].starts_with(b"*/") {
+                    depth -= 1;
+                    j += 2;
+                    if depth == 0 {
+                        break;
+                    }
+                } else {
+                    j += 1;
+                }
+            }
+            i = j;
+        } else {
+            return i;
+        }
+    }
+}
+
+/// The extensions a file enables in its `#![enable(…)]` attributes (pass 1 has checked them).
+fn extensions(text: &str) -> ron::extensions::Extensions {
+    let mut ext = ron::extensions::Extensions::empty();
+    let mut rest = text;
+    loop {
+        rest = &rest[trivia(rest)..];
+        let Some(attr) = rest.strip_prefix("#![enable(") else {
+            return ext;
+        };
+        let Some(end) = attr.find(")]") else {
+            return ext;
+        };
+        for name in attr[..end].split(',') {
+            if let Some(e) = ron::extensions::Extensions::from_ident(name.trim()) {
+                ext |= e;
+            }
+        }
+        rest = &attr[end + 2..];
+    }
+}
+
+/// The file being parsed, for error positions, and the RON options of its components.
 struct Source<'a> {
     text: &'a str,
     path: &'a Path,
+    options: ron::Options,
 }
 
 impl Source<'_> {
@@ -84,17 +145,20 @@ impl Source<'_> {
     }
 
     fn component(&self, spec: &str, registry: &Registry) -> Result<ComponentSpec, TopologyError> {
-        let lead = spec.len() - spec.trim_start().len();
+        let lead = trivia(spec);
+        // A raw identifier (`r#Battery`) names the same type.
         let rest = &spec[lead..];
-        let ident: String = if rest.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_') {
+        let rest = rest.strip_prefix("r#").unwrap_or(rest);
+        let ident: String = if rest.starts_with(|c: char| c.is_alphabetic() || c == '_') {
             rest.chars()
-                .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+                .take_while(|c| c.is_alphanumeric() || *c == '_')
                 .collect()
         } else {
             String::new()
         };
         if ident == SUB {
-            let RawSubComponent::Sub(sub) = ron::Options::default()
+            let RawSubComponent::Sub(sub) = self
+                .options
                 .from_str::<RawSubComponent<'_>>(spec)
                 .map_err(|e| self.error_in(spec, e))?;
             return Ok(ComponentSpec::Sub(match sub {
@@ -102,7 +166,7 @@ impl Source<'_> {
                 RawSub::Inline(f) => SubSpec::Inline(Box::new(self.file(f, registry)?)),
             }));
         }
-        match registry.parse(&ident, spec) {
+        match registry.parse(&ident, spec, &self.options) {
             Some(parsed) => parsed
                 .map(ComponentSpec::Block)
                 .map_err(|e| self.error_in(spec, e)),
@@ -219,6 +283,40 @@ mod tests {
         assert!(message.contains("`Motr`") && message.contains("did you mean `Motor`"));
         let (_, _, message) = err("(name: \"t\", components: [(\"m\", 3.0)])");
         assert!(message.contains("expected a block type name"), "{message}");
+    }
+
+    /// Regression: a comment between a component's name and its block type, and a file's
+    /// `#![enable(…)]` extensions, were lost by the second pass (valid files were refused).
+    #[test]
+    fn comments_and_extensions_reach_the_components() {
+        let text = "#![enable(implicit_some)]\n/* a file */ #![enable(unwrap_variant_newtypes)]\n(name: \"t\", components: [\n  (\"i\", // the inverter\n   /* a /* nested */ comment */ Inverter(efficiency: 0.9)),\n  (\"c\", Controller(strategy: ParallelSplit(engine_on_power_w: 1.0, soc_low: 0.4, soc_high: 0.6, charge_power_w: 0.0, engine_forced_on_speed_mps: 30.0))),\n])";
+        let f = parse(text, Path::new("t.ron"), &Registry::builtin()).unwrap();
+        assert_eq!(f.components[0].1.type_name(), "Inverter");
+        let ComponentSpec::Block(c) = &f.components[1].1 else {
+            panic!("{f:?}");
+        };
+        let p = c
+            .params::<crate::powertrain::blocks::controller::Controller>()
+            .unwrap();
+        assert!(matches!(
+            p.strategy,
+            crate::powertrain::Strategy::ParallelSplit {
+                engine_forced_on_speed_mps: Some(v),
+                ..
+            } if v == 30.0
+        ));
+        // Without the extension the same component is an error at its place in the file.
+        let plain = text.replacen("#![enable(implicit_some)]", "", 1);
+        assert!(parse(&plain, Path::new("t.ron"), &Registry::builtin()).is_err());
+        assert_eq!(trivia("  // x\n /* a /* b */ c */ Name"), 26);
+        // A raw identifier names the same block type.
+        let raw = "(name: \"t\", components: [(\"i\", r#Inverter((efficiency: 0.9)))])";
+        let f = parse(raw, Path::new("t.ron"), &Registry::builtin()).unwrap();
+        assert_eq!(f.components[0].1.type_name(), "Inverter");
+        let (_, _, message) =
+            err("(name: \"t\", components: [(\"i\", Invérter((efficiency: 0.9)))])");
+        assert!(message.contains("`Invérter`"), "{message}");
+        assert_eq!(trivia("/* unterminated"), 15);
     }
 
     #[test]

@@ -28,7 +28,7 @@ use crate::powertrain::blocks::wheels::Wheels;
 use crate::powertrain::{Msg, Vehicle};
 
 /// The component name reserved for nested topologies (`Sub(File("x.ron"))`).
-pub const SUB: &str = "Sub";
+pub(crate) const SUB: &str = "Sub";
 
 /// Why a block type could not be registered.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -43,7 +43,7 @@ pub enum RegistryError {
 }
 
 /// A parser of one block type's components: RON text `Name((…))` to a [`BlockSpec`].
-type Parse = fn(&str) -> Result<BlockSpec, ron::error::SpannedError>;
+type Parse = fn(&str, &ron::Options) -> Result<BlockSpec, ron::error::SpannedError>;
 
 #[derive(Clone, Copy)]
 struct Entry {
@@ -140,14 +140,15 @@ impl Registry {
             .map(|i| &self.entries[i])
     }
 
-    /// Parses the RON text of a component of type `name` (`Name((…))`), or `None` when no
-    /// such type is registered. Error spans are relative to `text`.
+    /// Parses the RON text of a component of type `name` (`Name((…))`) with `options`, or
+    /// `None` when no such type is registered. Error spans are relative to `text`.
     pub(crate) fn parse(
         &self,
         name: &str,
         text: &str,
+        options: &ron::Options,
     ) -> Option<Result<BlockSpec, ron::error::SpannedError>> {
-        self.entry(name).map(|e| (e.parse)(text))
+        self.entry(name).map(|e| (e.parse)(text, options))
     }
 }
 
@@ -166,8 +167,11 @@ pub(crate) fn is_identifier(s: &str) -> bool {
 }
 
 /// Reads `Name(params)` as `B`'s parameters (the name was matched by the caller).
-fn parse<B: BlockType>(text: &str) -> Result<BlockSpec, ron::error::SpannedError> {
-    let params = ron::Options::default().from_str_seed(text, Tagged::<B>(PhantomData))?;
+fn parse<B: BlockType>(
+    text: &str,
+    options: &ron::Options,
+) -> Result<BlockSpec, ron::error::SpannedError> {
+    let params = options.from_str_seed(text, Tagged::<B>(PhantomData))?;
     Ok(BlockSpec::new::<B>(params))
 }
 
@@ -223,6 +227,8 @@ pub(crate) struct Built {
     pub needs: Vec<(String, Need)>,
     /// The quantities it reports at t = 0.
     pub quantities: Quantities,
+    /// Its output port names.
+    pub outputs: Vec<String>,
 }
 
 /// The type-erased operations of a [`BlockSpec`].
@@ -282,6 +288,11 @@ impl<B: BlockType> ErasedSpec for Typed<B> {
             .filter(|(_, n)| **n != Need::Optional)
             .map(|(p, n)| (p.name.to_string(), *n))
             .collect();
+        let outputs = block
+            .output_ports()
+            .iter()
+            .map(|p| p.name.to_string())
+            .collect();
         let mut quantities = Quantities::default();
         block.probe(
             Time::ZERO,
@@ -293,6 +304,7 @@ impl<B: BlockType> ErasedSpec for Typed<B> {
             vtable: BlockVtable::of::<B>(),
             needs,
             quantities,
+            outputs,
         })
     }
     fn to_ron(&self) -> Result<String, ron::Error> {
@@ -419,7 +431,11 @@ mod tests {
     fn a_spec_parses_with_its_type_and_round_trips_through_ron() {
         let r = Registry::builtin();
         let s = r
-            .parse("Inverter", "Inverter((efficiency: 0.95))")
+            .parse(
+                "Inverter",
+                "Inverter((efficiency: 0.95))",
+                &ron::Options::default(),
+            )
             .unwrap()
             .unwrap();
         assert_eq!(s.type_name(), "Inverter");
@@ -427,17 +443,26 @@ mod tests {
         assert_eq!(s.params::<Inverter>().unwrap().efficiency, 0.95);
         assert!(s.params::<Generator>().is_none());
         let text = s.to_ron().unwrap();
-        let back = r.parse("Inverter", &text).unwrap().unwrap();
+        let back = r
+            .parse("Inverter", &text, &ron::Options::default())
+            .unwrap()
+            .unwrap();
         assert_eq!(
             back.params::<Inverter>(),
             Some(&InverterParams { efficiency: 0.95 })
         );
         let e = r
-            .parse("Inverter", "Inverter((efficency: 0.95))")
+            .parse(
+                "Inverter",
+                "Inverter((efficency: 0.95))",
+                &ron::Options::default(),
+            )
             .unwrap()
             .unwrap_err();
         assert!(e.to_string().contains("efficency"), "{e}");
-        assert!(r.parse("Nope", "Nope(())").is_none());
+        assert!(r
+            .parse("Nope", "Nope(())", &ron::Options::default())
+            .is_none());
         let mut s = s;
         s.params_mut::<Inverter>().unwrap().efficiency = 0.9;
         assert_eq!(s.params::<Inverter>().unwrap().efficiency, 0.9);

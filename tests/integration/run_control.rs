@@ -346,7 +346,7 @@ fn a_failing_transition_is_reported_by_path_phase_and_time_then_the_simulation_i
                 model,
                 phase: p,
                 time,
-                source,
+                error: source,
             } => {
                 assert_eq!(model, "top.inner.m");
                 assert_eq!(*p, phase);

@@ -263,7 +263,8 @@ fn validate_cmd(models: &Path, data: &Path, out: &Path) -> Result<()> {
 
 fn bench_cmd(topology: &Path, cycle: &str, runs: usize, sample: f64) -> Result<()> {
     let cycle = resolve_cycle(cycle, topology)?;
-    let r = bench::bench(topology, &cycle, runs, sample)?;
+    let r = bench::bench(topology, &cycle, runs, sample)
+        .with_context(|| format!("benchmarking {}", topology.display()))?;
     println!("topology={} cycle={} {r}", topology.display(), cycle.name());
     Ok(())
 }

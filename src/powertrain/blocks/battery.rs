@@ -46,9 +46,9 @@ use crate::ode::{
 };
 
 use super::memo::Memo;
-use crate::powertrain::block::{Block, BlockError, BlockType, BuildContext, Probe, Quantity};
+use crate::powertrain::block::{Block, BlockError, BlockType, BuildContext, Need, Probe, Quantity};
 use crate::powertrain::ledger::Ledger;
-use crate::powertrain::param::{self, require, ParamError};
+use crate::powertrain::param::{require, ParamError};
 use crate::powertrain::physics::battery::{BatteryModel, BatteryModelError, BatteryState};
 use crate::powertrain::signal::{Msg, CURRENT_A, POWER_W, SOC, VOLTAGE_V};
 
@@ -164,7 +164,7 @@ impl BatteryParams {
             self.h_max_s >= 1e-12,
             "must be finite and ≥ 1 ps",
         )?;
-        param::method(&self.method)?;
+        super::check_method(&self.method)?;
         Ok(())
     }
 }
@@ -529,6 +529,9 @@ impl Battery {
 crate::forward_atomic!(Battery, hy, Msg);
 
 impl Block for Battery {
+    fn input_needs(&self) -> &[Need] {
+        Self::PORTS.needs
+    }
     fn ledger(&self, t: Time, ledger: &mut Ledger) {
         let x = self.state_at(t);
         ledger.battery_chemical_out += x[X_CHEM];

@@ -172,6 +172,13 @@ impl<R: Role> ConverterBlock<R> {
 }
 
 impl Inverter {
+    /// Input `ac_w`.
+    pub const AC_W: InPort = InverterRole::AC_W;
+    /// Output `dc_w`.
+    pub const DC_W: OutPort = InverterRole::DC_W;
+    /// The Inverter's ports.
+    pub const PORTS: Ports = InverterRole::PORTS;
+
     /// Held AC power \[W\].
     pub fn ac_w(&self) -> f64 {
         self.input_w()
@@ -183,6 +190,13 @@ impl Inverter {
 }
 
 impl Generator {
+    /// Input `shaft_w`.
+    pub const SHAFT_W: InPort = GeneratorRole::SHAFT_W;
+    /// Output `elec_w`.
+    pub const ELEC_W: OutPort = GeneratorRole::ELEC_W;
+    /// The Generator's ports.
+    pub const PORTS: Ports = GeneratorRole::PORTS;
+
     /// Held shaft power \[W\].
     pub fn shaft_w(&self) -> f64 {
         self.input_w()
@@ -324,6 +338,9 @@ mod tests {
         assert_eq!(GeneratorRole::PORTS.outputs[0].name, "elec_w");
         assert_eq!(InverterRole::AC_W, INPUT);
         assert_eq!(GeneratorRole::ELEC_W, OUTPUT);
+        assert_eq!((Inverter::AC_W, Inverter::DC_W), (INPUT, OUTPUT));
+        assert_eq!((Generator::SHAFT_W, Generator::ELEC_W), (INPUT, OUTPUT));
+        assert_eq!(Generator::PORTS.inputs[0].name, "shaft_w");
         let c = Converter { efficiency: 0.9 };
         let mut v = Vehicle::default();
         Generator::describe(&c, &mut v);

@@ -30,3 +30,28 @@ pub mod motor;
 pub(crate) mod rig;
 pub mod road;
 pub mod wheels;
+
+use crate::ode::Method;
+use crate::powertrain::param::{require, ParamError};
+
+/// Smallest relative tolerance a block's RK45 accepts: 100 ε. Below it the error test asks for
+/// less than f64 can resolve and the step size underflows (SciPy's `solve_ivp` draws the line
+/// at the same place).
+pub const MIN_RTOL: f64 = 100.0 * f64::EPSILON;
+
+/// RK45 tolerances of a block's `method` field: `rtol` in [[`MIN_RTOL`], 1) (a block's states
+/// span many magnitudes, from metres to joules, so its step control must be relative),
+/// `atol` finite and ≥ 0 (nothing to check for Euler and RK4). Errors name `method.rtol` /
+/// `method.atol`.
+pub(crate) fn check_method(m: &Method) -> Result<(), ParamError> {
+    if let Method::Rk45 { rtol, atol } = *m {
+        require(
+            "method.rtol",
+            rtol,
+            (MIN_RTOL..1.0).contains(&rtol),
+            "must be in [2.2e-14, 1): a relative tolerance f64 can resolve",
+        )?;
+        require("method.atol", atol, atol >= 0.0, "must be finite and ≥ 0")?;
+    }
+    Ok(())
+}

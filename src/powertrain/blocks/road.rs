@@ -43,7 +43,11 @@ block_ports!(Road {
 });
 
 /// Input needs of a `ByDistance` profile: it follows the vehicle's position.
-const BY_DISTANCE_NEEDS: &[Need] = &[Need::Required, Need::Optional];
+const BY_DISTANCE_NEEDS: [Need; Road::PORTS.inputs.len()] = {
+    let mut needs = [Need::Optional; Road::PORTS.inputs.len()];
+    needs[Road::POSITION_IN.index()] = Need::Required;
+    needs
+};
 
 /// A position this close below the alarm counts as reaching it \[m\] (the Wheels locate the
 /// alarm to 1e-9 s).
@@ -306,7 +310,7 @@ impl Atomic for Road {
 impl Block for Road {
     fn input_needs(&self) -> &[Need] {
         match self.mode {
-            Mode::Distance => BY_DISTANCE_NEEDS,
+            Mode::Distance => &BY_DISTANCE_NEEDS,
             Mode::Time => Self::PORTS.needs,
         }
     }

@@ -275,7 +275,7 @@ impl WheelsParams {
             p >= 1e-12,
             "must be finite and ≥ 1 ps",
         )?;
-        param::method(&self.method).map_err(WheelsError::Invalid)?;
+        super::check_method(&self.method).map_err(WheelsError::Invalid)?;
         Ok(())
     }
 }
