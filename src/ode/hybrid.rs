@@ -198,11 +198,12 @@ impl Default for HybridConfig {
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum HybridError {
-    /// `h_max_s` is not positive and finite, or shorter than 1 ps.
-    #[error("invalid maximum step {0} s: must be finite and at least 1 ps")]
+    /// `h_max_s` is not a number of picoseconds the scheduler can hold (≥ 1 ps, finite,
+    /// within its horizon of about 213 days).
+    #[error("invalid maximum step {0} s: must be at least 1 ps and within the scheduler horizon (about 213 days)")]
     Step(f64),
-    /// The sample period is not positive and finite, or rounds to 0 ps.
-    #[error("invalid sample period {0} s: must be finite and at least 1 ps")]
+    /// The sample period is not a number of picoseconds the scheduler can hold.
+    #[error("invalid sample period {0} s: must be at least 1 ps and within the scheduler horizon (about 213 days)")]
     SamplePeriod(f64),
     /// The event tolerance is not positive and finite.
     #[error("invalid event tolerance {0} s: must be positive and finite")]

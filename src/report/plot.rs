@@ -140,9 +140,10 @@ fn thin(pts: Vec<(f64, f64)>, max: usize) -> Vec<(f64, f64)> {
             out.push(chunk[b]);
         }
     }
-    let last = *pts.last().unwrap();
-    if out.last() != Some(&last) {
-        out.push(last);
+    if let Some(&last) = pts.last() {
+        if out.last() != Some(&last) {
+            out.push(last);
+        }
     }
     out
 }
