@@ -113,7 +113,7 @@ pub enum OdeError {
         atol: f64,
     },
     /// The step size became too small to make progress in floating point.
-    #[error("step size underflow at t = {t} (h = {h})")]
+    #[error("step size underflow at t = {t} (h = {h:e})")]
     StepSizeUnderflow {
         /// Time at which the step failed.
         t: f64,

@@ -40,9 +40,9 @@ use crate::powertrain::param::{require, ParamError};
 pub const MIN_RTOL: f64 = 100.0 * f64::EPSILON;
 
 /// RK45 tolerances of a block's `method` field: `rtol` in [[`MIN_RTOL`], 1) (a block's states
-/// span many magnitudes, from metres to joules, so its step control must be relative),
-/// `atol` finite and ≥ 0 (nothing to check for Euler and RK4). Errors name `method.rtol` /
-/// `method.atol`.
+/// span many magnitudes, from metres to joules, so its step control must be relative), `atol`
+/// finite and > 0 (its ledger states start at 0 J) — nothing to check for Euler and RK4.
+/// Errors name `method.rtol` / `method.atol`.
 pub(crate) fn check_method(m: &Method) -> Result<(), ParamError> {
     if let Method::Rk45 { rtol, atol } = *m {
         require(
@@ -51,7 +51,37 @@ pub(crate) fn check_method(m: &Method) -> Result<(), ParamError> {
             (MIN_RTOL..1.0).contains(&rtol),
             "must be in [2.2e-14, 1): a relative tolerance f64 can resolve",
         )?;
-        require("method.atol", atol, atol >= 0.0, "must be finite and ≥ 0")?;
+        require(
+            "method.atol",
+            atol,
+            atol > 0.0,
+            "must be finite and > 0: a block's energy states start at 0, where a relative \
+             tolerance alone accepts no error",
+        )?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Regression: `Rk45(rtol: 0.0, atol: 1e-300)` passed and the run panicked; `atol: 0.0`
+    /// passed and failed at t = 0 (the energy states start at 0).
+    #[test]
+    fn block_tolerances_must_be_resolvable() {
+        let field = |rtol: f64, atol: f64| match check_method(&Method::Rk45 { rtol, atol }) {
+            Ok(()) => "ok",
+            Err(ParamError::Invalid { field, .. }) => field,
+        };
+        assert_eq!(field(1e-6, 1e-6), "ok");
+        assert_eq!(field(MIN_RTOL, 1e-300), "ok");
+        for rtol in [0.0, -1e-6, 1e-20, 1.0, f64::NAN, f64::INFINITY] {
+            assert_eq!(field(rtol, 1e-6), "method.rtol", "rtol {rtol}");
+        }
+        for atol in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            assert_eq!(field(1e-6, atol), "method.atol", "atol {atol}");
+        }
+        assert!(check_method(&Method::Euler).is_ok() && check_method(&Method::Rk4).is_ok());
+    }
 }
