@@ -106,9 +106,6 @@ pub const STANDARD_COLUMNS: [&str; 9] = [
     STANDARD[7].0,
 ];
 
-/// Index of the fuel column in a series.
-const FUEL_COLUMN: usize = 8;
-
 /// Probes every block of `model` at `t`: their columns in `columns` (block after block), the
 /// quantities they report combined in `quantities`.
 fn probe_all(
@@ -220,8 +217,12 @@ pub fn run_with_progress(
         0.0
     };
     // The standard fuel column holds kg so far; turn it into litres with the same density.
-    if fuel_density > 0.0 {
-        series.map_column(FUEL_COLUMN, |kg| kg / fuel_density);
+    let fuel_column = STANDARD
+        .iter()
+        .position(|&(_, q)| q == Quantity::FuelUsed)
+        .map(|i| i + 1);
+    if let (Some(c), true) = (fuel_column, fuel_density > 0.0) {
+        series.map_column(c, |kg| kg / fuel_density);
     }
     let stats = model.sim.stats();
     let summary = Summary::new(SummaryInputs {

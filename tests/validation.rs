@@ -10,7 +10,7 @@ use std::sync::OnceLock;
 use evdevs::cycle::DriveCycle;
 
 /// The harness of `evdevs validate`, which lives in the binary.
-#[path = "../src/bin/evdevs/validate.rs"]
+#[path = "../src/bin/evdevs/validate/mod.rs"]
 #[allow(dead_code)]
 mod validate;
 
@@ -27,7 +27,7 @@ fn report() -> &'static ValidationReport {
         let cycles = [
             DriveCycle::bundled("udds").expect("udds"),
             DriveCycle::bundled("hwfet").expect("hwfet"),
-            validate::aggressive_cycle(),
+            validate::aggressive_cycle().expect("the synthetic cycle"),
         ];
         let rep = validate::validate(
             &r.join("models"),

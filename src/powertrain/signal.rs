@@ -42,6 +42,13 @@ impl Msg {
             _ => None,
         }
     }
+    /// The value of a [`Msg::Flag`].
+    pub fn flag(&self) -> Option<bool> {
+        match self {
+            Msg::Flag(b) => Some(*b),
+            _ => None,
+        }
+    }
 }
 
 /// Power \[W\]. Positive flows towards the wheels (discharging a battery, motoring, traction).

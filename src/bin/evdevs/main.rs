@@ -228,7 +228,7 @@ fn validate_cmd(models: &Path, data: &Path, out: &Path) -> Result<()> {
     let cycles = [
         DriveCycle::bundled("udds")?,
         DriveCycle::bundled("hwfet")?,
-        validate::aggressive_cycle(),
+        validate::aggressive_cycle()?,
     ];
     let r = validate::validate(
         models,
@@ -269,18 +269,22 @@ fn bench_cmd(topology: &Path, cycle: &str, runs: usize, sample: f64) -> Result<(
     Ok(())
 }
 
-fn check_cmd(path: &Path, cycle: Option<&str>) -> Result<()> {
+/// A topology loaded to be inspected (`check`, `graph`): its Driver needs a cycle, `udds`
+/// unless another is given.
+fn load_for_inspection(path: &Path, cycle: Option<&str>) -> Result<topology::Model> {
     let cycle = match cycle {
         Some(c) => resolve_cycle(c, path)?,
         None => DriveCycle::bundled("udds")?,
     };
-    let model = topology::load(
-        path,
-        &LoadOptions {
-            cycle: Some(cycle),
-            ..LoadOptions::default()
-        },
-    )?;
+    let opts = LoadOptions {
+        cycle: Some(cycle),
+        ..LoadOptions::default()
+    };
+    Ok(topology::load(path, &opts)?)
+}
+
+fn check_cmd(path: &Path, cycle: Option<&str>) -> Result<()> {
+    let model = load_for_inspection(path, cycle)?;
     let sim = &model.sim;
     println!("{}: ok, {} blocks", path.display(), model.blocks.len());
     for c in sim.coupled_paths() {
@@ -300,14 +304,7 @@ fn check_cmd(path: &Path, cycle: Option<&str>) -> Result<()> {
 }
 
 fn graph_cmd(path: &Path, out: Option<&Path>) -> Result<()> {
-    let cycle = DriveCycle::bundled("udds")?;
-    let model = topology::load(
-        path,
-        &LoadOptions {
-            cycle: Some(cycle),
-            ..LoadOptions::default()
-        },
-    )?;
+    let model = load_for_inspection(path, None)?;
     let sim = &model.sim;
     let mut dot = String::from("digraph evdevs {\n  rankdir=LR;\n  node [shape=box];\n");
     for b in &model.blocks {

@@ -152,19 +152,7 @@ impl BatteryParams {
             self.aux_w >= 0.0,
             "must be finite and ≥ 0",
         )?;
-        require(
-            "sample_period_s",
-            self.sample_period_s,
-            self.sample_period_s >= 1e-12,
-            "must be finite and ≥ 1 ps",
-        )?;
-        require(
-            "h_max_s",
-            self.h_max_s,
-            self.h_max_s >= 1e-12,
-            "must be finite and ≥ 1 ps",
-        )?;
-        super::check_method(&self.method)?;
+        super::check_numerics(&self.method, self.h_max_s, self.sample_period_s)?;
         Ok(())
     }
 }

@@ -25,7 +25,7 @@ use crate::powertrain::physics::machine::{Converter, MachineError};
 use crate::powertrain::signal::{Msg, POWER_W};
 use crate::powertrain::vehicle::Vehicle;
 
-use super::held::HeldFlows;
+use super::held::{Emitted, HeldFlows};
 
 /// Inverter parameters, a [`Converter`] (one-way efficiency η [-] in (0, 1], applied in both
 /// directions). RON: `(efficiency: 0.95)`.
@@ -126,8 +126,8 @@ pub struct ConverterBlock<R> {
     conv: Converter,
     /// The held `[input, output]` powers and their energies.
     flows: HeldFlows<2>,
-    /// Output last emitted \[W\] (receivers start from 0).
-    emitted_w: f64,
+    /// Output emitted \[W\].
+    emitted: Emitted<1>,
     role: PhantomData<R>,
 }
 
@@ -136,7 +136,7 @@ impl<R> Clone for ConverterBlock<R> {
         ConverterBlock {
             conv: self.conv.clone(),
             flows: self.flows,
-            emitted_w: self.emitted_w,
+            emitted: self.emitted,
             role: PhantomData,
         }
     }
@@ -152,7 +152,7 @@ impl<R: Role> ConverterBlock<R> {
         Ok(ConverterBlock {
             conv: params,
             flows: HeldFlows::default(),
-            emitted_w: 0.0,
+            emitted: Emitted::default(),
             role: PhantomData,
         })
     }
@@ -216,14 +216,10 @@ impl<R: Role> Atomic for ConverterBlock<R> {
         R::ports().outputs
     }
     fn ta(&self) -> Duration {
-        if self.output_w() != self.emitted_w {
-            Duration::ZERO
-        } else {
-            Duration::INFINITY
-        }
+        self.emitted.ta([self.output_w()])
     }
     fn delta_int(&mut self) -> Result<(), ModelError> {
-        self.emitted_w = self.output_w();
+        self.emitted.record([self.output_w()]);
         Ok(())
     }
     fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) -> Result<(), ModelError> {
@@ -234,7 +230,7 @@ impl<R: Role> Atomic for ConverterBlock<R> {
         Ok(())
     }
     fn lambda(&self, out: &mut Outbox<'_, Msg>) {
-        out.send(OUTPUT, Msg::Value(self.output_w()));
+        self.emitted.send_changed([self.output_w()], [OUTPUT], out);
     }
 }
 

@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 use crate::block_ports;
 use crate::devs::{Atomic, Bag, Duration, ModelError, Outbox, PortDecl, Time};
 
-use super::held::HeldFlows;
+use super::held::{Emitted, HeldFlows};
 use crate::powertrain::block::{Block, BlockError, BlockType, BuildContext, Need, Probe, Quantity};
 use crate::powertrain::ledger::Ledger;
 use crate::powertrain::physics::machine::{self, MachineError};
@@ -104,7 +104,7 @@ pub struct Engine {
     /// `[shaft, fuel, aux served]` powers held and energies booked.
     flows: HeldFlows<3>,
     /// Last `[shaft, fuel]` emitted \[W\] (receivers start from 0).
-    emitted_w: [f64; 2],
+    emitted: Emitted<2>,
 }
 
 impl Engine {
@@ -117,7 +117,7 @@ impl Engine {
             request_w: 0.0,
             aux_in_w: params.aux_w,
             flows: HeldFlows::default(),
-            emitted_w: [0.0; 2],
+            emitted: Emitted::default(),
         };
         e.update();
         Ok(e)
@@ -150,6 +150,11 @@ impl Engine {
     pub fn aux_served_w(&self) -> f64 {
         self.flows.power_w()[2]
     }
+    /// The emitted outputs `[shaft, fuel]` \[W\].
+    fn outputs_w(&self) -> [f64; 2] {
+        let [shaft, fuel, _] = self.flows.power_w();
+        [shaft, fuel]
+    }
     /// `[shaft, fuel, aux]` energies up to `t` \[J\].
     pub fn energies_j(&self, t: Time) -> [f64; 3] {
         self.flows.energy_at(t)
@@ -165,15 +170,10 @@ impl Atomic for Engine {
         Self::PORTS.outputs
     }
     fn ta(&self) -> Duration {
-        if self.flows.power_w()[..2] != self.emitted_w {
-            Duration::ZERO
-        } else {
-            Duration::INFINITY
-        }
+        self.emitted.ta(self.outputs_w())
     }
     fn delta_int(&mut self) -> Result<(), ModelError> {
-        let [shaft, fuel, _] = self.flows.power_w();
-        self.emitted_w = [shaft, fuel];
+        self.emitted.record(self.outputs_w());
         Ok(())
     }
     fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) -> Result<(), ModelError> {
@@ -184,25 +184,15 @@ impl Atomic for Engine {
         if let Some(v) = bag.on(Self::AUX_W).filter_map(Msg::value).last() {
             self.aux_in_w = v;
         }
-        if let Some(on) = bag
-            .on(Self::ON)
-            .filter_map(|m| match m {
-                Msg::Flag(b) => Some(*b),
-                _ => None,
-            })
-            .last()
-        {
+        if let Some(on) = bag.on(Self::ON).filter_map(Msg::flag).last() {
             self.on = on;
         }
         self.update();
         Ok(())
     }
     fn lambda(&self, out: &mut Outbox<'_, Msg>) {
-        for (i, port) in [Self::SHAFT_W, Self::FUEL_W].into_iter().enumerate() {
-            if self.flows.power_w()[i] != self.emitted_w[i] {
-                out.send(port, Msg::Value(self.flows.power_w()[i]));
-            }
-        }
+        self.emitted
+            .send_changed(self.outputs_w(), [Self::SHAFT_W, Self::FUEL_W], out);
     }
 }
 

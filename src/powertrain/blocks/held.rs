@@ -1,7 +1,8 @@
 //! Piecewise-constant power flows: what every zero-delay block (Inverter, Motor, Generator,
 //! Engine) keeps to book its energies exactly.
 
-use crate::devs::{Duration, Time};
+use crate::devs::{Duration, OutPort, Outbox, Time};
+use crate::powertrain::signal::Msg;
 
 /// `K` held powers \[W\] and the energies \[J\] they have carried since t = 0. Call
 /// [`elapse`](Self::elapse) first in every transition (books `power × e`), then
@@ -45,6 +46,41 @@ impl<const K: usize> HeldFlows<K> {
     pub fn energy_at(&self, t: Time) -> [f64; K] {
         let dt = t.since(self.t_last).as_secs();
         std::array::from_fn(|i| self.energy_j[i] + self.power_w[i] * dt)
+    }
+}
+
+/// The `K` output values a zero-delay block last emitted. Receivers hold them (from 0 at the
+/// start), so the block owes an output while its current values differ: `ta` is 0 until `λ`
+/// has sent the ones that changed and `δint` has recorded them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Emitted<const K: usize>([f64; K]);
+
+impl<const K: usize> Default for Emitted<K> {
+    fn default() -> Self {
+        Emitted([0.0; K])
+    }
+}
+
+impl<const K: usize> Emitted<K> {
+    /// 0 while some of `now` has not been emitted, else ∞.
+    pub fn ta(&self, now: [f64; K]) -> Duration {
+        if now != self.0 {
+            Duration::ZERO
+        } else {
+            Duration::INFINITY
+        }
+    }
+    /// `λ`: sends on `ports[i]` each `now[i]` that differs from what was emitted.
+    pub fn send_changed(&self, now: [f64; K], ports: [OutPort; K], out: &mut Outbox<'_, Msg>) {
+        for i in 0..K {
+            if now[i] != self.0[i] {
+                out.send(ports[i], Msg::Value(now[i]));
+            }
+        }
+    }
+    /// `δint`: `now` has been emitted.
+    pub fn record(&mut self, now: [f64; K]) {
+        self.0 = now;
     }
 }
 

@@ -34,6 +34,24 @@ pub mod wheels;
 use crate::ode::Method;
 use crate::powertrain::param::{require, ParamError};
 
+/// The integration settings of a continuous block (Battery, Wheels): `h_max_s` and
+/// `sample_period_s` finite and at least 1 ps, and the RK45 tolerances of [`check_method`].
+pub(crate) fn check_numerics(
+    method: &Method,
+    h_max_s: f64,
+    sample_period_s: f64,
+) -> Result<(), ParamError> {
+    let ps = "must be finite and ≥ 1 ps";
+    require("h_max_s", h_max_s, h_max_s >= 1e-12, ps)?;
+    require(
+        "sample_period_s",
+        sample_period_s,
+        sample_period_s >= 1e-12,
+        ps,
+    )?;
+    check_method(method)
+}
+
 /// Smallest relative tolerance a block's RK45 accepts: 100 ε. Below it the error test asks for
 /// less than f64 can resolve and the step size underflows (SciPy's `solve_ivp` draws the line
 /// at the same place).
@@ -43,7 +61,7 @@ pub const MIN_RTOL: f64 = 100.0 * f64::EPSILON;
 /// span many magnitudes, from metres to joules, so its step control must be relative), `atol`
 /// finite and > 0 (its ledger states start at 0 J) — nothing to check for Euler and RK4.
 /// Errors name `method.rtol` / `method.atol`.
-pub(crate) fn check_method(m: &Method) -> Result<(), ParamError> {
+fn check_method(m: &Method) -> Result<(), ParamError> {
     if let Method::Rk45 { rtol, atol } = *m {
         require(
             "method.rtol",

@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 use crate::block_ports;
 use crate::devs::{Atomic, Bag, Duration, ModelError, Outbox, PortDecl, Time};
 
-use super::held::HeldFlows;
+use super::held::{Emitted, HeldFlows};
 use crate::powertrain::block::{Block, BlockError, BlockType, BuildContext, Need, Probe, Quantity};
 use crate::powertrain::ledger::Ledger;
 use crate::powertrain::physics::machine::{ElectricMachine, MachineError, TorqueLimit};
@@ -87,8 +87,8 @@ pub struct Motor {
     request_w: f64,
     /// `[shaft, elec]` powers held (the current outputs) and energies booked.
     flows: HeldFlows<2>,
-    /// Last outputs emitted \[W\] (receivers start from 0).
-    emitted_w: [f64; 2],
+    /// Outputs emitted \[W\]: `[shaft, elec]`.
+    emitted: Emitted<2>,
 }
 
 block_ports!(Motor {
@@ -116,7 +116,7 @@ impl Motor {
             speed_mps: None,
             request_w: 0.0,
             flows: HeldFlows::default(),
-            emitted_w: [0.0; 2],
+            emitted: Emitted::default(),
         })
     }
     /// The machine model.
@@ -151,14 +151,10 @@ impl Atomic for Motor {
         Self::PORTS.outputs
     }
     fn ta(&self) -> Duration {
-        if self.flows.power_w() != self.emitted_w {
-            Duration::ZERO
-        } else {
-            Duration::INFINITY
-        }
+        self.emitted.ta(self.flows.power_w())
     }
     fn delta_int(&mut self) -> Result<(), ModelError> {
-        self.emitted_w = self.flows.power_w();
+        self.emitted.record(self.flows.power_w());
         Ok(())
     }
     fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) -> Result<(), ModelError> {
@@ -178,11 +174,8 @@ impl Atomic for Motor {
         Ok(())
     }
     fn lambda(&self, out: &mut Outbox<'_, Msg>) {
-        for (i, port) in [Self::SHAFT_W, Self::ELEC_W].into_iter().enumerate() {
-            if self.flows.power_w()[i] != self.emitted_w[i] {
-                out.send(port, Msg::Value(self.flows.power_w()[i]));
-            }
-        }
+        self.emitted
+            .send_changed(self.flows.power_w(), [Self::SHAFT_W, Self::ELEC_W], out);
     }
 }
 

@@ -7,13 +7,13 @@ use super::decision::{nonneg_or_zero, ControlState, Mode, Requests, Situation};
 pub(super) fn conventional(s: &Situation<'_>) -> Requests {
     let on = !s.inhibit;
     let (engine_w, brake_w, shortfall_w) = if s.d >= 0.0 {
-        let shaft = s.d / s.eta_d;
+        let shaft = s.d / s.eta_d();
         let p = if on {
-            shaft.min(s.ctx.engine_max_w())
+            shaft.min(s.ctx().engine_max_w())
         } else {
             0.0
         };
-        (p, 0.0, nonneg_or_zero((shaft - p) * s.eta_d))
+        (p, 0.0, nonneg_or_zero((shaft - p) * s.eta_d()))
     } else {
         (0.0, -s.d, 0.0)
     };

@@ -130,9 +130,6 @@ pub(super) fn finite_or_zero(v: f64) -> f64 {
 /// how much) the motor may regenerate.
 pub(super) struct Situation<'a> {
     ctl: &'a Controller,
-    pub ctx: &'a ControllerContext,
-    /// Driveline efficiency η_d [-].
-    pub eta_d: f64,
     /// Wheel power demand \[W\] (0 if not finite; negative: braking).
     pub d: f64,
     /// Vehicle speed \[m/s\] (0 if not finite).
@@ -158,6 +155,16 @@ pub(super) struct Situation<'a> {
 }
 
 impl<'a> Situation<'a> {
+    /// The controller's context.
+    pub fn ctx(&self) -> &'a ControllerContext {
+        &self.ctl.ctx
+    }
+
+    /// Driveline efficiency η_d [-].
+    pub fn eta_d(&self) -> f64 {
+        self.ctl.ctx.driveline_eff
+    }
+
     /// The situation of `ctl` for `inputs`.
     pub fn new(ctl: &'a Controller, inputs: &Inputs) -> Self {
         let ctx = &ctl.ctx;
@@ -173,8 +180,6 @@ impl<'a> Situation<'a> {
         };
         Situation {
             ctl,
-            ctx,
-            eta_d,
             d: finite_or_zero(inputs.demand_w),
             v,
             soc: inputs.soc,
@@ -233,7 +238,7 @@ impl<'a> Situation<'a> {
         dc_motoring_w: f64,
         dc_charging_w: f64,
     ) -> Electric {
-        let eta_d = self.eta_d;
+        let eta_d = self.eta_d();
         if d >= 0.0 {
             let s = d / eta_d;
             let cap = self.motoring_cap_w(dc_motoring_w);

@@ -20,10 +20,10 @@ pub(super) struct Split {
 
 /// The parallel split; see [`Strategy::ParallelSplit`](super::Strategy::ParallelSplit).
 pub(super) fn parallel_split(s: &Situation<'_>, p: &Split) -> Requests {
-    let ctx = s.ctx;
+    let ctx = s.ctx();
     let prev = s.prev;
     let charging = s.hysteresis(p.soc_low, p.soc_high);
-    let shaft = nonneg_or_zero(s.d) / s.eta_d;
+    let shaft = nonneg_or_zero(s.d) / s.eta_d();
     let assist_cap = s.motoring_cap_w(nonneg_or_zero(s.max_dis - s.aux));
     let want_on = s.d > p.engine_on_power_w
         || shaft > assist_cap
@@ -80,7 +80,7 @@ pub(super) fn parallel_split(s: &Situation<'_>, p: &Split) -> Requests {
         engine_w,
         engine_on: true,
         mode,
-        shortfall_w: nonneg_or_zero((shaft - motor_w - engine_w) * s.eta_d),
+        shortfall_w: nonneg_or_zero((shaft - motor_w - engine_w) * s.eta_d()),
         state,
         wake_at_s,
     }

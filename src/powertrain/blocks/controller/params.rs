@@ -135,14 +135,7 @@ impl ControllerParams {
                 soc_high,
                 engine_power_w,
             } => {
-                fraction("strategy.soc_low", *soc_low)?;
-                fraction("strategy.soc_high", *soc_high)?;
-                require(
-                    "strategy.soc_high",
-                    *soc_high,
-                    soc_high > soc_low,
-                    "must be > soc_low",
-                )?;
+                soc_band(*soc_low, *soc_high)?;
                 non_negative("strategy.engine_power_w", *engine_power_w)?;
             }
             Strategy::PowerFollower {
@@ -172,14 +165,7 @@ impl ControllerParams {
                 engine_forced_on_speed_mps,
             } => {
                 non_negative("strategy.engine_on_power_w", *engine_on_power_w)?;
-                fraction("strategy.soc_low", *soc_low)?;
-                fraction("strategy.soc_high", *soc_high)?;
-                require(
-                    "strategy.soc_high",
-                    *soc_high,
-                    soc_high > soc_low,
-                    "must be > soc_low",
-                )?;
+                soc_band(*soc_low, *soc_high)?;
                 non_negative("strategy.charge_power_w", *charge_power_w)?;
                 non_negative("strategy.engine_min_power_w", *engine_min_power_w)?;
                 non_negative("strategy.engine_min_on_s", *engine_min_on_s)?;
@@ -190,4 +176,16 @@ impl ControllerParams {
         }
         Ok(())
     }
+}
+
+/// The SOC hysteresis band of a strategy: `soc_low` and `soc_high` fractions, `soc_high > soc_low`.
+fn soc_band(soc_low: f64, soc_high: f64) -> Result<(), ControllerError> {
+    fraction("strategy.soc_low", soc_low)?;
+    fraction("strategy.soc_high", soc_high)?;
+    require(
+        "strategy.soc_high",
+        soc_high,
+        soc_high > soc_low,
+        "must be > soc_low",
+    )
 }

@@ -31,9 +31,9 @@ pub(super) fn power_follower(
     min_power_w: f64,
     max_power_w: f64,
 ) -> Requests {
-    let ctx = s.ctx;
+    let ctx = s.ctx();
     let on = !s.inhibit;
-    let shaft = (nonneg_or_zero(s.d) / s.eta_d).min(ctx.motor_max_w());
+    let shaft = (nonneg_or_zero(s.d) / s.eta_d()).min(ctx.motor_max_w());
     let bus = nonneg_or_zero(ctx.dc_for_shaft_w(shaft)) + s.aux;
     let correction = if s.soc.is_finite() {
         gain_w_per_soc * (soc_target - s.soc)
@@ -52,7 +52,7 @@ fn series(s: &Situation<'_>, on: bool, p_engine: f64, charging: bool, mode: Mode
     if !on {
         return s.bev(charging, mode);
     }
-    let ctx = s.ctx;
+    let ctx = s.ctx();
     let eta_g = ctx.eta_gen();
     let p_engine = p_engine.clamp(0.0, ctx.engine_max_w());
     let gen_wanted = eta_g * p_engine;
