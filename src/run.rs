@@ -11,6 +11,7 @@ use std::time::Instant;
 use crate::devs::{Duration, SimulationError, Time, TimeError};
 use crate::powertrain::block::{Probe, Quantities, Quantity};
 use crate::powertrain::Ledger;
+use crate::report::summary::{PackSummary, J_PER_KWH};
 use crate::report::{PlotSpec, Series, Summary, SummaryInputs};
 use crate::topology::Model;
 
@@ -122,6 +123,25 @@ fn probe_all(
     }
 }
 
+/// `(block index, SOC)` of every block reporting a SOC (the packs) at `t`.
+fn pack_socs(model: &Model, t: Time) -> Vec<(usize, f64)> {
+    let (mut cols, mut q) = (Vec::new(), Quantities::default());
+    let mut out = Vec::new();
+    for (i, b) in model.blocks.iter().enumerate() {
+        cols.clear();
+        q.clear();
+        (b.vtable.probe)(
+            model.sim.model_dyn(b.id).as_any(),
+            t,
+            &mut Probe::new(&mut cols, &mut q),
+        );
+        if let Some(soc) = q.get(Quantity::Soc) {
+            out.push((i, soc));
+        }
+    }
+    out
+}
+
 /// Run `model` to the end of its cycle (or `opts.until_s`), with the timed events of the
 /// script it was built with ([`Model::events`]) injected.
 pub fn run(model: &mut Model, opts: &RunOptions) -> Result<RunResult, RunError> {
@@ -171,6 +191,7 @@ pub fn run_with_progress(
     let mut series = Series::new(columns);
 
     let mut soc_initial = None;
+    let mut pack_soc_initial = Vec::new();
     let mut row = Vec::new();
     let mut k: u64 = 0;
     loop {
@@ -190,6 +211,7 @@ pub fn run_with_progress(
         row.extend(cols.iter().map(|(_, v)| *v));
         if k == 0 {
             soc_initial = quantities.get(Quantity::Soc);
+            pack_soc_initial = pack_socs(model, t);
         }
         series.push_row(&row)?;
         progress(Progress {
@@ -207,6 +229,24 @@ pub fn run_with_progress(
     for b in &model.blocks {
         (b.vtable.ledger)(model.sim.model_dyn(b.id).as_any(), t_end, &mut ledger);
     }
+    let packs = pack_socs(model, t_end)
+        .into_iter()
+        .zip(pack_soc_initial)
+        .map(|((i, soc_final), (_, soc_initial))| {
+            let b = &model.blocks[i];
+            let mut l = Ledger::default();
+            (b.vtable.ledger)(model.sim.model_dyn(b.id).as_any(), t_end, &mut l);
+            PackSummary {
+                name: b.path.clone(),
+                soc_initial,
+                soc_final,
+                chemical_kwh: l.battery_chemical_out / J_PER_KWH,
+                loss_kwh: l.battery_loss / J_PER_KWH,
+                dc_energy_kwh: (l.battery_chemical_out - l.battery_loss - l.rc_storage_change)
+                    / J_PER_KWH,
+            }
+        })
+        .collect();
     // The quantities of the last sample, at t_end.
     let fuel_kg = quantities.get(Quantity::FuelUsed).unwrap_or(0.0);
     // Fuel litres by energy (FASTSim's convention), so the density is what makes kg ↔ L agree.
@@ -246,6 +286,7 @@ pub fn run_with_progress(
         steps: stats.steps,
         wall_s: wall.elapsed().as_secs_f64(),
         ledger,
+        packs,
     });
     Ok(RunResult {
         summary,

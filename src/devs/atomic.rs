@@ -27,18 +27,41 @@ impl<T: Any> AsAny for T {
     }
 }
 
+/// One message delivered to a model: the input port it arrived on, its lane and the message.
+///
+/// The lane tells the sources of an input apart: the sources of each input port are numbered
+/// 0, 1, … when the simulation is built (injected root inputs first, then model outputs in
+/// model order), so a model whose input sums its sources ([`Arity::Sum`](crate::devs::Arity))
+/// keeps the last value of each lane. An input with one source only sees lane 0.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Delivery<M> {
+    /// The input port.
+    pub port: InPort,
+    /// The source's lane on that port.
+    pub lane: u32,
+    /// The message.
+    pub msg: M,
+}
+
+impl<M> Delivery<M> {
+    /// A message on `port`, lane 0.
+    pub fn new(port: InPort, msg: M) -> Self {
+        Delivery { port, lane: 0, msg }
+    }
+}
+
 /// The messages that reached a model at one instant, in a deterministic order: injected
 /// messages first (in injection order), then model outputs by ascending sender index (the
 /// depth-first order of the flattened tree), each sender's messages in the order it sent them,
 /// and for one sent message its receivers in coupling order.
 #[derive(Clone, Copy, Debug)]
 pub struct Bag<'a, M> {
-    msgs: &'a [(InPort, M)],
+    msgs: &'a [Delivery<M>],
 }
 
 impl<'a, M> Bag<'a, M> {
-    /// A bag over a slice of `(port, message)` pairs.
-    pub fn new(msgs: &'a [(InPort, M)]) -> Self {
+    /// A bag over a slice of deliveries.
+    pub fn new(msgs: &'a [Delivery<M>]) -> Self {
         Bag { msgs }
     }
     /// Number of messages.
@@ -51,22 +74,26 @@ impl<'a, M> Bag<'a, M> {
     }
     /// Every `(port, message)` in bag order.
     pub fn iter(&self) -> impl Iterator<Item = (InPort, &'a M)> + 'a {
-        self.msgs.iter().map(|(p, m)| (*p, m))
+        self.msgs.iter().map(|d| (d.port, &d.msg))
+    }
+    /// Every `(port, lane, message)` in bag order (see [`Delivery::lane`]).
+    pub fn iter_lanes(&self) -> impl Iterator<Item = (InPort, u32, &'a M)> + 'a {
+        self.msgs.iter().map(|d| (d.port, d.lane, &d.msg))
     }
     /// The messages that arrived on `port`, in bag order.
     pub fn on(&self, port: InPort) -> impl Iterator<Item = &'a M> + 'a {
         self.msgs
             .iter()
-            .filter(move |(p, _)| *p == port)
-            .map(|(_, m)| m)
+            .filter(move |d| d.port == port)
+            .map(|d| &d.msg)
     }
     /// The last message that arrived on `port`, if any.
     pub fn last_on(&self, port: InPort) -> Option<&'a M> {
         self.msgs
             .iter()
             .rev()
-            .find(|(p, _)| *p == port)
-            .map(|(_, m)| m)
+            .find(|d| d.port == port)
+            .map(|d| &d.msg)
     }
 }
 

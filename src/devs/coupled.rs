@@ -160,6 +160,7 @@ impl<M: Message> Coupled<M> {
         self.inputs.push(PortDecl {
             name: name.into(),
             kind: Cow::Borrowed(super::port::ANY_KIND),
+            arity: super::port::Arity::Any,
         });
         self
     }
@@ -168,6 +169,7 @@ impl<M: Message> Coupled<M> {
         self.outputs.push(PortDecl {
             name: name.into(),
             kind: Cow::Borrowed(super::port::ANY_KIND),
+            arity: super::port::Arity::Any,
         });
         self
     }

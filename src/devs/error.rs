@@ -137,12 +137,53 @@ pub enum BuildError {
         /// The coupling.
         coupling: String,
     },
+    /// An input that takes one source ([`Arity::One`](crate::devs::Arity)) is fed by several
+    /// model outputs: a held value would keep only the last one sent.
+    #[error(
+        "{port} takes one source, but {} couplings feed it: {}",
+        sources.len(),
+        couplings(sources, port, true)
+    )]
+    ManySources {
+        /// The input, as `component.port` from the root model.
+        port: String,
+        /// Its sources, as `component.port`, in model order.
+        sources: Vec<String>,
+    },
+    /// An output that takes one receiver ([`Arity::One`](crate::devs::Arity)) — a flow — is
+    /// coupled to several: each would act on the whole flow.
+    #[error(
+        "{port} carries a flow and takes one receiver, but {} couplings take it: {}",
+        receivers.len(),
+        couplings(receivers, port, false)
+    )]
+    FanOut {
+        /// The output, as `component.port` from the root model.
+        port: String,
+        /// Its receivers, as `component.port`.
+        receivers: Vec<String>,
+    },
     /// Couplings through coupled-model ports form a cycle with no atomic model on it.
     #[error("couplings form a loop with no atomic model on it: {}", ports.join(" -> "))]
     CouplingLoop {
         /// The ports on the loop, as `path.port`.
         ports: Vec<String>,
     },
+}
+
+/// `` `a -> port` and `b -> port` `` (or `port -> a` when `into` is false).
+fn couplings(ends: &[String], port: &str, into: bool) -> String {
+    let each: Vec<String> = ends
+        .iter()
+        .map(|e| {
+            if into {
+                format!("`{e} -> {port}`")
+            } else {
+                format!("`{port} -> {e}`")
+            }
+        })
+        .collect();
+    each.join(" and ")
 }
 
 /// Why a running simulation stopped with an error.

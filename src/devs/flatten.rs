@@ -12,7 +12,7 @@ use std::hash::{BuildHasherDefault, Hasher};
 
 use super::coupled::{Component, Coupled, RawCoupling, RawEnd, NAMED, OWN};
 use super::error::{did_you_mean, BuildError, PortDirection};
-use super::port::{same_str, PortDecl};
+use super::port::{same_str, Arity, PortDecl};
 
 /// Receiver model index meaning "a root output port".
 pub(crate) const ROOT: u32 = u32::MAX;
@@ -22,6 +22,8 @@ pub(crate) const ROOT: u32 = u32::MAX;
 pub(crate) struct Dest {
     pub model: u32,
     pub port: u32,
+    /// The source's lane on that input ([`Delivery::lane`](super::atomic::Delivery)).
+    pub lane: u32,
 }
 
 /// Names and parents of every model, from which paths are built on demand (storing every full
@@ -86,6 +88,14 @@ impl RouteTable {
     #[inline]
     pub fn dests(&self, p: usize) -> &[Dest] {
         &self.dests[self.start[p] as usize..self.start[p + 1] as usize]
+    }
+    /// Number of source ports.
+    pub fn len(&self) -> usize {
+        self.start.len().saturating_sub(1)
+    }
+    /// Atomic receivers of source port `p`, to set their lanes.
+    fn dests_mut(&mut self, p: usize) -> &mut [Dest] {
+        &mut self.dests[self.start[p] as usize..self.start[p + 1] as usize]
     }
     /// Root output ports fed by source port `p`.
     #[inline]
@@ -662,10 +672,12 @@ pub(crate) fn flatten<M: Message>(root: Coupled<M>) -> Result<Flat<M>, BuildErro
                     Node::AtomicIn(p) => out.push(Dest {
                         model: node_model[d as usize],
                         port: p,
+                        lane: 0,
                     }),
                     Node::CoupledOut(0, p) => out.push(Dest {
                         model: ROOT,
                         port: p,
+                        lane: 0,
                     }),
                     Node::CoupledIn | Node::CoupledOut(..) => {
                         if on_stack[d as usize] {
@@ -711,6 +723,8 @@ pub(crate) fn flatten<M: Message>(root: Coupled<M>) -> Result<Flat<M>, BuildErro
         root_in_routes.push_port(&found);
     }
 
+    lanes_and_arity(&f.models, &f.tree, &out_base, &mut routes, &mut root_in_routes)?;
+
     let mut coupled = std::mem::take(&mut f.coupled);
     let root_inputs = std::mem::take(&mut coupled[0].inputs);
     let root_outputs = std::mem::take(&mut coupled[0].outputs);
@@ -723,4 +737,114 @@ pub(crate) fn flatten<M: Message>(root: Coupled<M>) -> Result<Flat<M>, BuildErro
         root_outputs,
         root_in_routes,
     })
+}
+
+/// Numbers the sources of every atomic input (its lanes: injected root inputs first, then
+/// model outputs in model order) and checks every port's [`Arity`]: an input taking one
+/// source has at most one atomic source, an output taking one receiver at most one receiver.
+fn lanes_and_arity<M: Message>(
+    models: &[Box<dyn Atomic<Msg = M>>],
+    tree: &Tree,
+    out_base: &[u32],
+    routes: &mut RouteTable,
+    root_in_routes: &mut RouteTable,
+) -> Result<(), BuildError> {
+    let mut in_base = Vec::with_capacity(models.len() + 1);
+    let mut n = 0u32;
+    for m in models {
+        in_base.push(n);
+        n += m.input_ports().len() as u32;
+    }
+    let slot = |d: &Dest| (in_base[d.model as usize] + d.port) as usize;
+    let mut lanes = vec![0u32; n as usize];
+    for p in 0..root_in_routes.len() {
+        for d in root_in_routes.dests_mut(p) {
+            let s = slot(d);
+            d.lane = lanes[s];
+            lanes[s] += 1;
+        }
+    }
+    let mut atomic_sources = vec![0u32; n as usize];
+    for (m, model) in models.iter().enumerate() {
+        for (q, decl) in model.output_ports().iter().enumerate() {
+            let p = (out_base[m] + q as u32) as usize;
+            let receivers = routes.dests(p).len() + routes.root_ports(p).len();
+            if decl.arity == Arity::One && receivers > 1 {
+                return Err(fan_out(models, tree, routes, p, m, q));
+            }
+            for d in routes.dests_mut(p) {
+                let s = slot(d);
+                d.lane = lanes[s];
+                lanes[s] += 1;
+                atomic_sources[s] += 1;
+                let input = &models[d.model as usize].input_ports()[d.port as usize];
+                if input.arity == Arity::One && atomic_sources[s] > 1 {
+                    let (dm, dp) = (d.model, d.port);
+                    return Err(many_sources(models, tree, out_base, routes, dm, dp));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `path.port` of an atomic port, relative to the root model (as couplings are written there).
+fn port_label(tree: &Tree, model: u32, port: &str) -> String {
+    let path = tree.atomic_path(model);
+    let rel = path
+        .split_once('.')
+        .map_or(path.as_str(), |(_, rest)| rest)
+        .to_string();
+    format!("{rel}.{port}")
+}
+
+fn fan_out<M: Message>(
+    models: &[Box<dyn Atomic<Msg = M>>],
+    tree: &Tree,
+    routes: &RouteTable,
+    p: usize,
+    m: usize,
+    q: usize,
+) -> BuildError {
+    let mut receivers: Vec<String> = routes
+        .dests(p)
+        .iter()
+        .map(|d| {
+            let name = &models[d.model as usize].input_ports()[d.port as usize].name;
+            port_label(tree, d.model, name)
+        })
+        .collect();
+    receivers.extend(routes.root_ports(p).iter().map(|r| format!("root output #{r}")));
+    BuildError::FanOut {
+        port: port_label(tree, m as u32, &models[m].output_ports()[q].name),
+        receivers,
+    }
+}
+
+fn many_sources<M: Message>(
+    models: &[Box<dyn Atomic<Msg = M>>],
+    tree: &Tree,
+    out_base: &[u32],
+    routes: &RouteTable,
+    dm: u32,
+    dp: u32,
+) -> BuildError {
+    let mut sources = Vec::new();
+    for (m, model) in models.iter().enumerate() {
+        for (q, decl) in model.output_ports().iter().enumerate() {
+            let p = (out_base[m] + q as u32) as usize;
+            if routes
+                .dests(p)
+                .iter()
+                .any(|d| d.model == dm && d.port == dp)
+            {
+                sources.push(port_label(tree, m as u32, &decl.name));
+            }
+        }
+    }
+    let name = &models[dm as usize].input_ports()[dp as usize].name;
+    BuildError::ManySources {
+        port: port_label(tree, dm, name),
+        sources,
+    }
 }

@@ -53,11 +53,11 @@ mod scheduler;
 mod simulation;
 mod time;
 
-pub use atomic::{AsAny, Atomic, Bag, Message, ModelError, Outbox};
+pub use atomic::{AsAny, Atomic, Bag, Delivery, Message, ModelError, Outbox};
 pub use coupled::{ChildId, ChildRef, Component, Coupled, Coupling, Endpoint};
 pub use error::{did_you_mean, BuildError, Fault, PortDirection, SimulationError};
 pub use observer::{ModelId, Observer, ObserverId, Receiver, Sender, Transition};
-pub use port::{InPort, OutPort, PortDecl, ANY_KIND};
+pub use port::{Arity, InPort, OutPort, PortDecl, ANY_KIND};
 pub use scheduler::Scheduler;
 pub use simulation::{
     RootInput, RootOutputEvent, Simulation, Stats, DEFAULT_MAX_STEPS_PER_INSTANT, TRACE_TARGET,

@@ -3,7 +3,8 @@
 use std::borrow::Cow;
 use std::fmt;
 
-/// A port declaration: its name and the kind of message it carries.
+/// A port declaration: its name, the kind of message it carries and how many couplings it
+/// takes.
 ///
 /// The kind is a short label (`"power_w"`, `"speed_mps"`, …) checked when couplings are resolved:
 /// coupling ports of different kinds is a build error. [`ANY_KIND`] matches every kind.
@@ -13,6 +14,36 @@ pub struct PortDecl {
     pub name: Cow<'static, str>,
     /// Message kind carried by the port.
     pub kind: Cow<'static, str>,
+    /// How many couplings the port takes, checked on the flattened model ([`Arity`]).
+    pub arity: Arity,
+}
+
+/// How many couplings a port takes, checked when a simulation is built (through any number of
+/// coupled-model ports: what counts is the atomic ports at the two ends of a route).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Arity {
+    /// Any number (the kernel's default): an input's bag holds every message sent to it; an
+    /// output fans out to every receiver.
+    #[default]
+    Any,
+    /// Input: at most one atomic source (messages injected at root inputs, such as scripted
+    /// events, do not count). Output: at most one receiver — a flow (a power request, a
+    /// delivered power) that fanned out would be counted twice.
+    One,
+    /// Input only: any number of sources, each on its own [lane](crate::devs::Bag::iter_lanes),
+    /// which the model combines (a bus summing its loads). On an output it means [`Arity::Any`].
+    Sum,
+}
+
+impl Arity {
+    /// Short name for messages and graphs: `any`, `one`, `sum`.
+    pub fn label(self) -> &'static str {
+        match self {
+            Arity::Any => "any",
+            Arity::One => "one",
+            Arity::Sum => "sum",
+        }
+    }
 }
 
 /// The kind that is compatible with every other kind.
@@ -21,24 +52,33 @@ pub const ANY_KIND: &str = "any";
 impl PortDecl {
     /// A port of the [`ANY_KIND`] kind.
     pub const fn any(name: &'static str) -> PortDecl {
-        PortDecl {
-            name: Cow::Borrowed(name),
-            kind: Cow::Borrowed(ANY_KIND),
-        }
+        PortDecl::new(name, ANY_KIND)
     }
-    /// A port carrying messages of `kind`.
+    /// A port carrying messages of `kind`, taking any number of couplings ([`Arity::Any`]).
     pub const fn new(name: &'static str, kind: &'static str) -> PortDecl {
+        PortDecl::with_arity(name, kind, Arity::Any)
+    }
+    /// A port carrying messages of `kind` and taking couplings as `arity` says.
+    pub const fn with_arity(name: &'static str, kind: &'static str, arity: Arity) -> PortDecl {
         PortDecl {
             name: Cow::Borrowed(name),
             kind: Cow::Borrowed(kind),
+            arity,
         }
     }
-    /// A port with owned name and kind (for models whose ports come from a file).
+    /// A port with owned name and kind (for models whose ports come from a file), taking any
+    /// number of couplings.
     pub fn owned(name: impl Into<String>, kind: impl Into<String>) -> PortDecl {
         PortDecl {
             name: Cow::Owned(name.into()),
             kind: Cow::Owned(kind.into()),
+            arity: Arity::Any,
         }
+    }
+    /// The same port taking couplings as `arity` says.
+    pub fn arity(mut self, arity: Arity) -> PortDecl {
+        self.arity = arity;
+        self
     }
     /// True when messages may flow from a port of kind `self.kind` into one of kind `other.kind`.
     pub fn kind_compatible(&self, other: &PortDecl) -> bool {

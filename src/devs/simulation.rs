@@ -20,7 +20,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use tracing::{debug, trace, Level};
 
-use super::atomic::{Atomic, Bag, Message, ModelError, Outbox};
+use super::atomic::{Atomic, Bag, Delivery, Message, ModelError, Outbox};
 use super::coupled::Coupled;
 use super::error::{did_you_mean, BuildError, SimulationError};
 use super::flatten::{flatten, Dest, RouteTable, Tree};
@@ -89,7 +89,7 @@ pub struct Simulation<M: Message> {
 
     tl: Vec<Time>,
     tn: Vec<Time>,
-    bags: Vec<Vec<(InPort, M)>>,
+    bags: Vec<Vec<Delivery<M>>>,
     heap: Scheduler,
     now_list: Vec<u32>,
     now_time: Time,
@@ -522,7 +522,11 @@ impl<M: Message> Simulation<M> {
             if bag.is_empty() && tn[m] != t {
                 touched.push(d.model);
             }
-            bag.push((InPort(d.port), msg));
+            bag.push(Delivery {
+                port: InPort(d.port),
+                lane: d.lane,
+                msg,
+            });
         };
         for d in rest {
             put(d, msg.clone());

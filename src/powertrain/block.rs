@@ -127,6 +127,13 @@ pub const fn port_index(names: &[&str], name: &str) -> u32 {
 /// ([`Ports`]) with the declarations and the [`Need`] of each input (default
 /// [`Need::Optional`]). Doc comments on the entries document the constants.
 ///
+/// After the need, an input may give its [`Arity`](crate::devs::Arity): by default
+/// `Arity::One` (a held value has one source: two couplings into it are a load error), or
+/// `Arity::Sum` (any number of sources, told apart by their lane, which the block sums). An
+/// output may give `Arity::One` after its kind: a flow (a power request, a delivered power)
+/// that must reach exactly one receiver; by default `Arity::Any` (a signal: speed, SOC,
+/// limits), which fans out freely.
+///
 /// ```text
 /// block_ports!(Motor {
 ///     inputs: [
@@ -142,8 +149,8 @@ pub const fn port_index(names: &[&str], name: &str) -> u32 {
 #[macro_export]
 macro_rules! block_ports {
     ($ty:ty {
-        inputs: [$($(#[$im:meta])* $ic:ident: $iname:literal, $ikind:expr $(, $need:expr)?;)*]
-        outputs: [$($(#[$om:meta])* $oc:ident: $oname:literal, $okind:expr;)*]
+        inputs: [$($(#[$im:meta])* $ic:ident: $iname:literal, $ikind:expr $(, $need:expr $(, $iarity:expr)?)?;)*]
+        outputs: [$($(#[$om:meta])* $oc:ident: $oname:literal, $okind:expr $(, $oarity:expr)?;)*]
     }) => {
         impl $ty {
             const __INPUT_NAMES: &'static [&'static str] = &[$($iname),*];
@@ -162,9 +169,17 @@ macro_rules! block_ports {
             )*
             /// The block's ports: declarations and input needs, in index order.
             pub const PORTS: $crate::powertrain::block::Ports = $crate::powertrain::block::Ports {
-                inputs: &[$($crate::devs::PortDecl::new($iname, $ikind)),*],
+                inputs: &[$($crate::devs::PortDecl::with_arity(
+                    $iname,
+                    $ikind,
+                    $crate::block_ports!(@in_arity $($($iarity)?)?),
+                )),*],
                 needs: &[$($crate::block_ports!(@need $($need)?)),*],
-                outputs: &[$($crate::devs::PortDecl::new($oname, $okind)),*],
+                outputs: &[$($crate::devs::PortDecl::with_arity(
+                    $oname,
+                    $okind,
+                    $crate::block_ports!(@out_arity $($oarity)?),
+                )),*],
             };
         }
     };
@@ -173,6 +188,18 @@ macro_rules! block_ports {
     };
     (@need $need:expr) => {
         $need
+    };
+    (@in_arity) => {
+        $crate::devs::Arity::One
+    };
+    (@in_arity $a:expr) => {
+        $a
+    };
+    (@out_arity) => {
+        $crate::devs::Arity::Any
+    };
+    (@out_arity $a:expr) => {
+        $a
     };
 }
 
@@ -188,9 +215,11 @@ pub enum Quantity {
     Speed,
     /// Distance travelled \[m\] (`position_m`; the summary's `distance_km`).
     Position,
-    /// Battery state of charge [-] (`soc`; the summary's `soc_initial`, `soc_final`).
+    /// Battery state of charge [-] (`soc`; the summary's `soc_initial`, `soc_final`); several
+    /// packs: weighted by their capacities.
     Soc,
-    /// Battery terminal power \[W\], positive discharging (`battery_power_w`).
+    /// Battery terminal power \[W\], positive discharging (`battery_power_w`); several packs:
+    /// the sum.
     BatteryPower,
     /// Traction motor shaft power \[W\] (`motor_power_w`).
     MotorPower,
@@ -211,6 +240,11 @@ pub enum Combine {
     Sum,
     /// The largest value, and at least 0.
     Max,
+    /// The sum over blocks, starting from the first value (one block's value as it is).
+    Total,
+    /// The average weighted by what each block gives with its value
+    /// ([`Probe::weighted`]: packs' SOC by their capacities); one block's value as it is.
+    Weighted,
 }
 
 impl Quantity {
@@ -232,6 +266,8 @@ impl Quantity {
         match self {
             Quantity::MotorPower | Quantity::EnginePower | Quantity::FuelUsed => Combine::Sum,
             Quantity::TraceMiss => Combine::Max,
+            Quantity::BatteryPower => Combine::Total,
+            Quantity::Soc => Combine::Weighted,
             _ => Combine::Last,
         }
     }
@@ -246,6 +282,8 @@ impl Quantity {
 pub struct Quantities {
     value: [f64; Quantity::ALL.len()],
     seen: [bool; Quantity::ALL.len()],
+    /// Sum of the weights so far ([`Combine::Weighted`]).
+    weight: [f64; Quantity::ALL.len()],
 }
 
 impl Quantities {
@@ -257,15 +295,32 @@ impl Quantities {
     pub fn has(&self, q: Quantity) -> bool {
         self.seen[q.index()]
     }
-    /// Adds one block's value of `q`.
+    /// Adds one block's value of `q` (weight 1 where `q` is [`Combine::Weighted`]).
     pub fn record(&mut self, q: Quantity, v: f64) {
+        self.record_weighted(q, v, 1.0);
+    }
+    /// Adds one block's value of `q` with a weight (used by [`Combine::Weighted`] only).
+    pub fn record_weighted(&mut self, q: Quantity, v: f64, w: f64) {
         let i = q.index();
+        let seen = self.seen[i];
         let acc = &mut self.value[i];
         match q.combine() {
             Combine::Last => *acc = v,
             // The accumulators start at 0.
             Combine::Sum => *acc += v,
             Combine::Max => *acc = acc.max(v),
+            Combine::Total if seen => *acc += v,
+            Combine::Weighted if seen => {
+                let total = self.weight[i] + w;
+                if total > 0.0 {
+                    *acc = (*acc * self.weight[i] + v * w) / total;
+                }
+                self.weight[i] = total;
+            }
+            Combine::Total | Combine::Weighted => {
+                *acc = v;
+                self.weight[i] = w;
+            }
         }
         self.seen[i] = true;
     }
@@ -299,6 +354,11 @@ impl<'a> Probe<'a> {
     /// A standard quantity, for the run loop.
     pub fn quantity(&mut self, q: Quantity, value: f64) {
         self.quantities.record(q, value);
+    }
+    /// A standard quantity with the weight it has among several blocks' values (a pack's SOC
+    /// with its capacity \[J\]; see [`Combine::Weighted`]).
+    pub fn weighted(&mut self, q: Quantity, value: f64, weight: f64) {
+        self.quantities.record_weighted(q, value, weight);
     }
 }
 

@@ -5,8 +5,8 @@
 //! height). The run's balance is
 //!
 //! ```text
-//!   fuel + battery_chemical_out + unserved + regen_shortfall + other_source
-//!     = engine_loss + generator_loss + inverter_loss + motor_loss + battery_loss
+//!   fuel + battery_chemical_out + unserved + regen_shortfall + bus_residual + other_source
+//!     = engine_loss + generator_loss + dcdc_loss + inverter_loss + motor_loss + battery_loss
 //!     + driveline_loss + aero + rolling + grade + brakes + aux + slip + Δkinetic
 //!     + rc_storage_change + other_loss
 //! ```
@@ -35,10 +35,15 @@ pub struct Ledger {
     /// a state event and the Controller re-plans at the onset, which keeps it at 0 or at the
     /// event-location level (see `powertrain::wheels`). Non-zero beyond rounding is a defect.
     pub regen_shortfall: f64,
+    /// Power the DC buses handed their loads beyond what their sources and packs gave them
+    /// \[J\] (0 to rounding: a bus balances its flows at every instant). Counted as a source.
+    pub bus_residual: f64,
     /// Engine losses: fuel power minus shaft power \[J\].
     pub engine_loss: f64,
     /// Generator losses \[J\].
     pub generator_loss: f64,
+    /// DC/DC converter losses \[J\].
+    pub dcdc_loss: f64,
     /// Inverter losses \[J\].
     pub inverter_loss: f64,
     /// Motor losses, motoring and regenerating \[J\].
@@ -78,12 +83,14 @@ impl Ledger {
             + self.battery_chemical_out
             + self.unserved
             + self.regen_shortfall
+            + self.bus_residual
             + self.other_source
     }
     /// Sinks and store changes \[J\].
     pub fn sinks(&self) -> f64 {
         self.engine_loss
             + self.generator_loss
+            + self.dcdc_loss
             + self.inverter_loss
             + self.motor_loss
             + self.battery_loss

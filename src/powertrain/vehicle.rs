@@ -4,8 +4,10 @@
 //! plans with the Wheels' road load; the Controller plans its limits with the motor, inverter,
 //! generator and engine maps and the fuel's heating value.
 //!
-//! Each fact is the first one offered, in the loader's search order (the topology's own
-//! components in order, then each sub-topology's, depth first): [`Vehicle::offer`].
+//! Each single fact is the first one offered, in the loader's search order (the topology's own
+//! components in order, then each sub-topology's, depth first): [`Vehicle::offer`]. Facts
+//! that several components offer — every machine, every pack — are lists of [`Named`] facts,
+//! named by the loader after the component that offered them ([`Vehicle::offer_named`]).
 
 use super::physics::machine::{CombustionEngine, Converter, ElectricMachine};
 use super::physics::road_load::RoadLoad;
@@ -30,7 +32,35 @@ pub struct Fuel {
     pub energy_density_j_per_l: f64,
 }
 
-/// The vehicle facts of one topology; every field is the first offer, or `None`.
+/// A fact offered by one of several components: the component's path relative to the
+/// topology being built (`motor_front`, or `axle.motor` inside a sub-topology) and the fact.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Named<T> {
+    /// The offering component, relative to the topology (empty until the loader names it).
+    pub component: String,
+    /// The fact.
+    pub fact: T,
+}
+
+/// A battery pack, as the Battery block describes it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PackFacts {
+    /// Energy capacity \[J\] (the SOC's full scale).
+    pub capacity_j: f64,
+}
+
+/// How a Splitter divides the traction request between two machines, as it describes itself.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AxleSplit {
+    /// The front machine's component (a key of [`Vehicle::machines`]).
+    pub front: String,
+    /// The rear machine's component.
+    pub rear: String,
+    /// Front share of a regenerating (braking) request [-], in [0, 1].
+    pub regen_front_share: f64,
+}
+
+/// The vehicle facts of one topology; every single field is the first offer, or `None`.
 #[derive(Clone, Debug, Default, PartialEq)]
 #[non_exhaustive]
 pub struct Vehicle {
@@ -46,6 +76,12 @@ pub struct Vehicle {
     pub engine: Option<CombustionEngine>,
     /// The fuel.
     pub fuel: Option<Fuel>,
+    /// Every electric machine, by component (the first is also [`Vehicle::motor`]).
+    pub machines: Vec<Named<ElectricMachine>>,
+    /// Every battery pack, by component.
+    pub packs: Vec<Named<PackFacts>>,
+    /// The division of the traction request between two machines (a Splitter).
+    pub split: Option<AxleSplit>,
 }
 
 impl Vehicle {
@@ -55,4 +91,54 @@ impl Vehicle {
             *slot = Some(fact());
         }
     }
+
+    /// Appends `fact` to `list`; the loader names it after the offering component.
+    pub fn offer_named<T>(list: &mut Vec<Named<T>>, fact: T) {
+        list.push(Named {
+            component: String::new(),
+            fact,
+        });
+    }
+
+    /// Names the facts offered since the last call after `component` (the loader calls it
+    /// after each component's `describe`).
+    pub fn name_offers(&mut self, component: &str) {
+        for n in self.machines.iter_mut().filter(|n| n.component.is_empty()) {
+            n.component = component.to_string();
+        }
+        for n in self.packs.iter_mut().filter(|n| n.component.is_empty()) {
+            n.component = component.to_string();
+        }
+    }
+
+    /// The machine offered by `component`.
+    pub fn machine(&self, component: &str) -> Option<&ElectricMachine> {
+        find(&self.machines, component)
+    }
+
+    /// The pack offered by `component`.
+    pub fn pack(&self, component: &str) -> Option<&PackFacts> {
+        find(&self.packs, component)
+    }
+
+    /// The traction drive the Controller plans with: with a Splitter, the two machines as one
+    /// (their ratings summed, the front machine's efficiency over the load fraction — exact
+    /// for identical machines split in proportion to their ratings); else the first motor.
+    pub fn traction_machine(&self) -> Option<ElectricMachine> {
+        if let Some(s) = &self.split {
+            if let (Some(f), Some(r)) = (self.machine(&s.front), self.machine(&s.rear)) {
+                let mut m = f.clone();
+                m.max_power_w = f.max_power_w + r.max_power_w;
+                m.torque_limit = None;
+                return Some(m);
+            }
+        }
+        self.motor.clone()
+    }
+}
+
+fn find<'a, T>(list: &'a [Named<T>], component: &str) -> Option<&'a T> {
+    list.iter()
+        .find(|n| n.component == component)
+        .map(|n| &n.fact)
 }

@@ -56,6 +56,25 @@ pub struct SummaryInputs {
     pub wall_s: f64,
     /// The run's energy ledger \[J\].
     pub ledger: Ledger,
+    /// Every battery pack, in model order.
+    pub packs: Vec<PackSummary>,
+}
+
+/// One battery pack's part of a run (the summary's `packs: [...]`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct PackSummary {
+    /// The pack's model path (`bev_two_pack.boost`).
+    pub name: String,
+    /// SOC at the start [-].
+    pub soc_initial: f64,
+    /// SOC at the end [-].
+    pub soc_final: f64,
+    /// Chemical energy released, net \[kWh\].
+    pub chemical_kwh: f64,
+    /// Losses \[kWh\].
+    pub loss_kwh: f64,
+    /// Terminal (DC) energy delivered, net \[kWh\].
+    pub dc_energy_kwh: f64,
 }
 
 /// The run summary. Serialized as one JSON object ([`Summary::to_json_pretty`]); the field
@@ -104,6 +123,8 @@ pub struct Summary {
     pub steps: u64,
     /// Wall-clock time of the simulation \[s\].
     pub wall_s: f64,
+    /// Every battery pack: SOC, chemical energy, losses, DC energy.
+    pub packs: Vec<PackSummary>,
     /// The ledger in joules, for [`Summary::human_table`] (not serialized; see `energy_kwh`).
     #[serde(skip)]
     pub ledger: Ledger,
@@ -132,12 +153,13 @@ fn ledger_kwh(l: &Ledger) -> BTreeMap<String, f64> {
 }
 
 /// Ledger rows of the human table: label and value \[J\], in the ledger's order.
-fn ledger_rows(l: &Ledger) -> [(&'static str, f64); 18] {
+fn ledger_rows(l: &Ledger) -> [(&'static str, f64); 20] {
     [
         ("fuel (chemical)", l.fuel),
         ("battery (chemical, net)", l.battery_chemical_out),
         ("engine loss", l.engine_loss),
         ("generator loss", l.generator_loss),
+        ("DC/DC loss", l.dcdc_loss),
         ("inverter loss", l.inverter_loss),
         ("motor loss", l.motor_loss),
         ("battery loss", l.battery_loss),
@@ -150,6 +172,7 @@ fn ledger_rows(l: &Ledger) -> [(&'static str, f64); 18] {
         ("tyre slip", l.slip),
         ("kinetic energy change", l.kinetic_change),
         ("RC branch storage change", l.rc_storage_change),
+        ("DC bus residual", l.bus_residual),
         ("other sources", l.other_source),
         ("other losses", l.other_loss),
     ]
@@ -184,6 +207,7 @@ impl Summary {
             events: i.events,
             steps: i.steps,
             wall_s: i.wall_s,
+            packs: i.packs,
             ledger: i.ledger,
         }
     }
@@ -268,6 +292,23 @@ impl Summary {
         );
         row(&mut out, "SOC initial", opt(self.soc_initial, 4), "-");
         row(&mut out, "SOC final", opt(self.soc_final, 4), "-");
+        if self.packs.len() > 1 {
+            for p in &self.packs {
+                let name = p.name.rsplit('.').next().unwrap_or(&p.name);
+                row(
+                    &mut out,
+                    &format!("{name}: SOC"),
+                    format!("{:.4} → {:.4}", p.soc_initial, p.soc_final),
+                    "-",
+                );
+                row(
+                    &mut out,
+                    &format!("{name}: DC energy out"),
+                    f(p.dc_energy_kwh, 4),
+                    "kWh",
+                );
+            }
+        }
 
         section(&mut out, "fuel");
         row(&mut out, "fuel used", f(self.fuel_l, 3), "L");

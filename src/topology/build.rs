@@ -134,20 +134,32 @@ impl Builder<'_> {
     /// in component order), validated (errors name the component) and then described. A
     /// sub-topology file that cannot be read or parsed, or that would loop, is skipped here:
     /// building it reports the error.
+    ///
+    /// `rel` is `file`'s path relative to the topology the facts are for (empty for itself):
+    /// facts offered by several components are named `rel.component`.
     fn vehicle(
         &self,
         file: &TopologyFile,
         path: &Path,
         model_path: &str,
+        rel: &str,
         chain: &mut Vec<Include>,
         v: &mut Vehicle,
     ) -> Result<(), TopologyError> {
+        let relative = |name: &str| {
+            if rel.is_empty() {
+                name.to_string()
+            } else {
+                format!("{rel}.{name}")
+            }
+        };
         for (name, spec) in &file.components {
             if let ComponentSpec::Block(b) = spec {
                 let cpath = format!("{model_path}.{name}");
                 b.validate()
                     .map_err(|e| block_error(path, &cpath, b.type_name(), e))?;
                 b.describe(v);
+                v.name_offers(&relative(name));
             }
         }
         for (name, spec) in &file.components {
@@ -156,7 +168,7 @@ impl Builder<'_> {
             };
             let cpath = format!("{model_path}.{name}");
             match sub {
-                SubSpec::Inline(f) => self.vehicle(f, path, &cpath, chain, v)?,
+                SubSpec::Inline(f) => self.vehicle(f, path, &cpath, &relative(name), chain, v)?,
                 SubSpec::File(rel) => {
                     let p = sub_path(path, rel);
                     let next = Include::of(&p);
@@ -165,7 +177,7 @@ impl Builder<'_> {
                     }
                     if let Ok(f) = parse_file_with(&p, &self.opts.registry) {
                         chain.push(next);
-                        self.vehicle(&f, &p, &cpath, chain, v)?;
+                        self.vehicle(&f, &p, &cpath, &relative(name), chain, v)?;
                         chain.pop();
                     }
                 }
@@ -195,7 +207,7 @@ impl Builder<'_> {
         }
         let mut vehicle = Vehicle::default();
         let mut chain = self.chain.clone();
-        self.vehicle(file, path, model_path, &mut chain, &mut vehicle)?;
+        self.vehicle(file, path, model_path, "", &mut chain, &mut vehicle)?;
         let ctx = BuildContext {
             cycle: self.opts.cycle.as_ref(),
             vehicle: &vehicle,

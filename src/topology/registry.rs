@@ -17,6 +17,9 @@ use crate::powertrain::block::{
     BlockError, BlockKind, BlockType, BlockVtable, BuildContext, Need, Probe, Quantities,
 };
 use crate::powertrain::blocks::battery::Battery;
+use crate::powertrain::blocks::bus::DcBus;
+use crate::powertrain::blocks::dcdc::DcDc;
+use crate::powertrain::blocks::splitter::Splitter;
 use crate::powertrain::blocks::controller::Controller;
 use crate::powertrain::blocks::converter::{Generator, Inverter};
 use crate::powertrain::blocks::driver::Driver;
@@ -89,12 +92,14 @@ impl Registry {
         }
     }
 
-    /// The built-in blocks: Battery, Controller, Driver, Engine, FuelTank, Generator,
-    /// Inverter, Motor, Road and Wheels.
+    /// The built-in blocks: Battery, Controller, DcBus, DcDc, Driver, Engine, FuelTank,
+    /// Generator, Inverter, Motor, Road, Splitter and Wheels.
     pub fn builtin() -> Registry {
         let mut entries = vec![
             entry::<Battery>(),
             entry::<Controller>(),
+            entry::<DcBus>(),
+            entry::<DcDc>(),
             entry::<Driver>(),
             entry::<Engine>(),
             entry::<FuelTank>(),
@@ -102,6 +107,7 @@ impl Registry {
             entry::<Inverter>(),
             entry::<Motor>(),
             entry::<Road>(),
+            entry::<Splitter>(),
             entry::<Wheels>(),
         ];
         entries.sort_by_key(|e| e.name);

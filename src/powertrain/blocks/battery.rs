@@ -51,6 +51,7 @@ use crate::powertrain::ledger::Ledger;
 use crate::powertrain::param::{require, ParamError};
 use crate::powertrain::physics::battery::{BatteryModel, BatteryModelError, BatteryState};
 use crate::powertrain::signal::{Msg, CURRENT_A, POWER_W, SOC, VOLTAGE_V};
+use crate::powertrain::vehicle::{PackFacts, Vehicle};
 
 /// Number of states.
 pub const N: usize = 9;
@@ -534,7 +535,7 @@ impl Block for Battery {
         let s = self.hy.system();
         let op = s.operating(&x, s.at_min, s.at_max);
         out.column("soc", x[X_SOC]);
-        out.quantity(Quantity::Soc, x[X_SOC]);
+        out.weighted(Quantity::Soc, x[X_SOC], s.params().energy_capacity_j());
         out.column("voltage_v", op.voltage_v);
         out.column("current_a", op.current_a);
         out.column("power_w", op.power_w);
@@ -553,6 +554,15 @@ impl BlockType for Battery {
     type Params = BatteryParams;
     fn validate(params: &BatteryParams) -> Result<(), BlockError> {
         params.validate().map_err(BlockError::invalid)
+    }
+    /// Offers the pack's capacity (a bus sharing by capacity reads it).
+    fn describe(params: &BatteryParams, vehicle: &mut Vehicle) {
+        Vehicle::offer_named(
+            &mut vehicle.packs,
+            PackFacts {
+                capacity_j: params.battery.energy_capacity_j(),
+            },
+        );
     }
     fn build(params: &BatteryParams, _ctx: &BuildContext<'_>) -> Result<Self, BlockError> {
         Battery::new(params.clone()).map_err(BlockError::invalid)

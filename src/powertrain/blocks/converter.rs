@@ -62,7 +62,7 @@ block_ports!(InverterRole {
     ]
     outputs: [
         /// Output `dc_w`: the DC power drawn from the bus \[W\].
-        DC_W: "dc_w", POWER_W;
+        DC_W: "dc_w", POWER_W, crate::devs::Arity::One;
     ]
 });
 
@@ -94,7 +94,7 @@ block_ports!(GeneratorRole {
     ]
     outputs: [
         /// Output `elec_w`: the electrical power fed to the bus \[W\].
-        ELEC_W: "elec_w", POWER_W;
+        ELEC_W: "elec_w", POWER_W, crate::devs::Arity::One;
     ]
 });
 

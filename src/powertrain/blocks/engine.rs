@@ -88,9 +88,9 @@ block_ports!(Engine {
     ]
     outputs: [
         /// Output `shaft_w`: shaft power delivered \[W\], excluding aux.
-        SHAFT_W: "shaft_w", POWER_W;
+        SHAFT_W: "shaft_w", POWER_W, crate::devs::Arity::One;
         /// Output `fuel_w`: fuel chemical power \[W\].
-        FUEL_W: "fuel_w", POWER_W;
+        FUEL_W: "fuel_w", POWER_W, crate::devs::Arity::One;
     ]
 });
 

@@ -12,14 +12,19 @@
 //! | [`Battery`](battery::Battery) | [`battery`] | `Battery` |
 //! | [`Motor`](motor::Motor) | [`motor`] | `Motor` |
 //! | [`Wheels`](wheels::Wheels) | [`wheels`] | `Wheels` |
+//! | [`DcBus`](bus::DcBus) | [`bus`] | `DcBus` |
+//! | [`DcDc`](dcdc::DcDc) | [`dcdc`] | `DcDc` |
+//! | [`Splitter`](splitter::Splitter) | [`splitter`] | `Splitter` |
 //!
 //! Architecture invariant: blocks depend on the protocol ([`signal`](super::signal),
 //! [`ledger`](super::ledger), [`block`](super::block)), on [`physics`](super::physics) and on
 //! the kernel and hybrid layers; never on the topology loader, the run loop or each other.
 
 pub mod battery;
+pub mod bus;
 pub mod controller;
 pub mod converter;
+pub mod dcdc;
 pub mod driver;
 pub mod engine;
 pub mod fuel_tank;
@@ -29,6 +34,7 @@ pub mod motor;
 #[cfg(test)]
 pub(crate) mod rig;
 pub mod road;
+pub mod splitter;
 pub mod wheels;
 
 use crate::ode::Method;

@@ -100,9 +100,9 @@ block_ports!(Motor {
     ]
     outputs: [
         /// Output `shaft_w`: shaft power delivered \[W\].
-        SHAFT_W: "shaft_w", POWER_W;
+        SHAFT_W: "shaft_w", POWER_W, crate::devs::Arity::One;
         /// Output `elec_w`: electrical power drawn \[W\] (negative: regenerating).
-        ELEC_W: "elec_w", POWER_W;
+        ELEC_W: "elec_w", POWER_W, crate::devs::Arity::One;
     ]
 });
 
@@ -203,6 +203,7 @@ impl BlockType for Motor {
     }
     fn describe(params: &MotorParams, vehicle: &mut Vehicle) {
         Vehicle::offer(&mut vehicle.motor, || params.machine());
+        Vehicle::offer_named(&mut vehicle.machines, params.machine());
     }
     fn build(params: &MotorParams, _ctx: &BuildContext<'_>) -> Result<Self, BlockError> {
         Motor::new(params.clone()).map_err(BlockError::invalid)

@@ -314,10 +314,101 @@ impl Converter {
     }
 }
 
+/// A DC/DC converter between a bus and a pack: rated power and an efficiency over the
+/// bus-side load fraction `|P_bus|/P_max`. Bus-side power `P_bus` is positive when the pack
+/// discharges into the bus: the pack then delivers `P_bus/η`; charging (`P_bus < 0`) the pack
+/// receives `|P_bus|·η`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DcDcConverter {
+    /// Rated power `P_max` \[W\], > 0, on the bus side, both ways.
+    pub max_power_w: f64,
+    /// Efficiency over `|P_bus|/P_max` [-].
+    pub efficiency: EfficiencyMap,
+}
+
+/// Bisection steps of the DC/DC limit inversions (the interval shrinks to `P_max·2⁻⁶⁰`).
+const DCDC_BISECTIONS: usize = 60;
+
+impl DcDcConverter {
+    /// Checks `max_power_w > 0` (the map is checked when deserialised).
+    pub fn validate(&self) -> Result<(), MachineError> {
+        positive("max_power_w", self.max_power_w)
+    }
+
+    /// Efficiency [-] at bus-side power `p_bus_w` \[W\].
+    pub fn efficiency_at(&self, p_bus_w: f64) -> f64 {
+        self.efficiency.eval(p_bus_w.abs() / self.max_power_w)
+    }
+
+    /// Pack-side power \[W\] for bus-side power `p_bus_w` \[W\] (not clamped).
+    pub fn pack_power_for_bus(&self, p_bus_w: f64) -> f64 {
+        let eta = self.efficiency_at(p_bus_w);
+        if p_bus_w >= 0.0 {
+            p_bus_w / eta
+        } else {
+            p_bus_w * eta
+        }
+    }
+
+    /// Largest bus-side discharge power \[W\] (≤ `P_max`) for which the pack delivers at most
+    /// `pack_max_w` \[W\] (≥ 0; ∞ = unlimited).
+    pub fn bus_discharge_limit_w(&self, pack_max_w: f64) -> f64 {
+        self.largest(|p| self.pack_power_for_bus(p) <= pack_max_w)
+    }
+
+    /// Largest bus-side charge power magnitude \[W\] (≤ `P_max`) for which the pack takes at
+    /// most `pack_max_w` \[W\] (a magnitude ≥ 0; ∞ = unlimited).
+    pub fn bus_charge_limit_w(&self, pack_max_w: f64) -> f64 {
+        self.largest(|p| -self.pack_power_for_bus(-p) <= pack_max_w)
+    }
+
+    /// The largest `p` in `[0, P_max]` with `ok(p)` (`ok` monotone: true up to a point).
+    fn largest(&self, ok: impl Fn(f64) -> bool) -> f64 {
+        let max = self.max_power_w;
+        if ok(max) {
+            return max;
+        }
+        let (mut lo, mut hi) = (0.0, max);
+        if !ok(lo) {
+            return 0.0;
+        }
+        for _ in 0..DCDC_BISECTIONS {
+            let mid = 0.5 * (lo + hi);
+            if ok(mid) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        lo
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use approx::assert_relative_eq;
+
+    #[test]
+    fn dcdc_converts_both_ways_and_inverts_its_limits() {
+        let c = DcDcConverter {
+            max_power_w: 50_000.0,
+            efficiency: EfficiencyMap::map(vec![0.0, 0.5, 1.0], vec![0.9, 0.98, 0.96]).unwrap(),
+        };
+        c.validate().unwrap();
+        assert_relative_eq!(c.pack_power_for_bus(25_000.0), 25_000.0 / 0.98);
+        assert_relative_eq!(c.pack_power_for_bus(-25_000.0), -25_000.0 * 0.98);
+        // The pack can deliver 20 kW: the bus gets p with p/η(p) = 20 kW.
+        let p = c.bus_discharge_limit_w(20_000.0);
+        assert_relative_eq!(c.pack_power_for_bus(p), 20_000.0, max_relative = 1e-12);
+        let q = c.bus_charge_limit_w(10_000.0);
+        assert_relative_eq!(-c.pack_power_for_bus(-q), 10_000.0, max_relative = 1e-12);
+        // The rating binds first; a blocked pack gives nothing.
+        assert_eq!(c.bus_discharge_limit_w(f64::INFINITY), 50_000.0);
+        assert_eq!(c.bus_charge_limit_w(0.0), 0.0);
+        assert!(DcDcConverter { max_power_w: 0.0, ..c }.validate().is_err());
+    }
 
     /// Exact expressions and per-segment linear solves: rounding only.
     const EXACT: f64 = 1e-12;

@@ -10,7 +10,10 @@
 //!   branch and lumped thermal model, power limits and loss accounting
 //!   ([`BatteryModel`](battery::BatteryModel)).
 //! * [`road_load`] — longitudinal dynamics: aero, rolling and grade forces, `dv/dt`, the
-//!   traction limit and the closed-form coast-down ([`RoadLoad`](road_load::RoadLoad)).
+//!   traction limit (per axle, with static load transfer) and the closed-form coast-down
+//!   ([`RoadLoad`](road_load::RoadLoad)).
+//! * [`sharing`] — sharing a DC bus's net demand between packs ([`Sharing`](sharing::Sharing)).
+//! * [`split`] — the efficiency-optimal division of a traction request between two machines.
 //!
 //! Architecture invariant: nothing here names a block, a port or a message; it depends only on
 //! [`crate::table`] and [`param`](super::param).
@@ -19,3 +22,5 @@ pub mod battery;
 pub mod machine;
 pub mod map;
 pub mod road_load;
+pub mod sharing;
+pub mod split;

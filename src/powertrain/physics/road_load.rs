@@ -77,6 +77,11 @@ pub struct Traction {
     pub wheelbase_m: f64,
     /// Driven axle(s): `FWD`, `RWD` or `AWD`.
     pub drive: DriveType,
+    /// Static fraction of the weight on the front axle [-], in (0, 1): with it, the limit is
+    /// per axle for the division of the force between the axles (two machines,
+    /// [`RoadLoad::axle_traction_limit_n`]). Default: none (the single limit above).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub front_weight_frac: Option<f64>,
 }
 
 /// Rotating inertia of wheels and driveline, as an equivalent translating mass.
@@ -219,6 +224,14 @@ impl RoadLoad {
                 "must be in (0, 1]",
             )?;
             non_negative("traction.cg_height_m", t.cg_height_m)?;
+            if let Some(f) = t.front_weight_frac {
+                require(
+                    "traction.front_weight_frac",
+                    f,
+                    f > 0.0 && f < 1.0,
+                    "must be in (0, 1)",
+                )?;
+            }
             positive("traction.wheelbase_m", t.wheelbase_m)?;
             let d = 1.0 + t.drive.transfer_sign() * t.cg_height_m * t.friction_coef / t.wheelbase_m;
             require(
@@ -298,6 +311,34 @@ impl RoadLoad {
                 t.drive,
             )
         })
+    }
+
+    /// Largest total tyre force \[N\] when a share `front_share` ∈ [0, 1] of it acts on the
+    /// front axle, each axle limited to `μ·N` with the static load transfer `m·a·h/L`
+    /// (`a ≈ F/m`) onto the rear when accelerating and onto the front when braking
+    /// (`braking`). `None` without [`Traction::front_weight_frac`]. With `front_share` = 1
+    /// (0) accelerating it is the FWD (RWD) limit of [`traction_accel_limit`] × m.
+    pub fn axle_traction_limit_n(&self, front_share: f64, braking: bool) -> Option<f64> {
+        let t = self.traction.as_ref()?;
+        let phi = t.front_weight_frac?;
+        let r = front_share.clamp(0.0, 1.0);
+        let mg = self.mass_kg * self.g_mps2;
+        let k = t.friction_coef * t.cg_height_m / t.wheelbase_m;
+        let mu = t.friction_coef;
+        // Axle limit from `share·F ≤ μ(static ∓ F·h/L)`: F ≤ μ·static/(share ± k).
+        let axle = |share: f64, stat: f64, transfer: f64| {
+            let den = share + transfer * k;
+            if den > 0.0 {
+                mu * stat / den
+            } else {
+                f64::INFINITY
+            }
+        };
+        // Accelerating unloads the front (+k) and loads the rear (−k); braking the reverse.
+        let s = if braking { -1.0 } else { 1.0 };
+        let front = axle(r, mg * phi, s);
+        let rear = axle(1.0 - r, mg * (1.0 - phi), -s);
+        Some(front.min(rear))
     }
 
     /// Maximum tractive force at the tyres \[N\] = `m·a_trac`, `None` if unlimited.
@@ -440,6 +481,7 @@ mod tests {
                 cg_height_m: f(&c["cg_height_m"]),
                 wheelbase_m: f(&c["wheel_base_m"]),
                 drive: serde_json::from_value(c["drive_type"].clone()).unwrap(),
+                front_weight_frac: None,
             }),
         };
         rl.validate().unwrap();
@@ -449,6 +491,34 @@ mod tests {
             max_relative = CLOSED_FORM_TOL
         );
         rl
+    }
+
+    #[test]
+    fn axle_limits_reduce_to_fwd_and_rwd_and_split_evenly_loaded_axles_best() {
+        let mut rl = bolt();
+        let t = rl.traction.as_mut().unwrap();
+        let (mu, h, l) = (t.friction_coef, t.cg_height_m, t.wheelbase_m);
+        t.front_weight_frac = Some(0.59);
+        let mg = rl.mass_kg * rl.g_mps2;
+        let fwd = rl.axle_traction_limit_n(1.0, false).unwrap();
+        assert!((fwd - mu * 0.59 * mg / (1.0 + h * mu / l)).abs() < 1e-9 * fwd);
+        let rwd = rl.axle_traction_limit_n(0.0, false).unwrap();
+        assert!((rwd - mu * 0.41 * mg / (1.0 - h * mu / l)).abs() < 1e-9 * rwd);
+        // The split that matches the dynamic axle loads uses the whole grip μ·m·g.
+        let a = mu * rl.g_mps2;
+        let share = 0.59 - a * h / (rl.g_mps2 * l);
+        let best = rl.axle_traction_limit_n(share, false).unwrap();
+        assert!((best - mu * mg).abs() < 1e-9 * best, "{best} vs {}", mu * mg);
+        for s in [0.0, 0.2, 0.5, 0.8, 1.0] {
+            assert!(rl.axle_traction_limit_n(s, false).unwrap() <= best * (1.0 + 1e-12));
+        }
+        // Braking loads the front: a front-heavy brake split holds more than a rear one.
+        assert!(
+            rl.axle_traction_limit_n(0.7, true).unwrap()
+                > rl.axle_traction_limit_n(0.3, true).unwrap()
+        );
+        rl.traction.as_mut().unwrap().front_weight_frac = Some(1.0);
+        assert!(rl.validate().is_err());
     }
 
     #[test]

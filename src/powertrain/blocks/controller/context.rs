@@ -60,7 +60,7 @@ impl ControllerContext {
         let wheels = v.wheels.as_ref();
         ControllerContext {
             driveline_eff: wheels.map_or(1.0, |w| w.driveline_eff),
-            motor: v.motor.clone(),
+            motor: v.traction_machine(),
             inverter_eff: v.inverter.as_ref().map(|c| c.efficiency),
             generator_eff: v.generator.as_ref().map(|c| c.efficiency),
             engine: v.engine.clone().map(|mut e| {
@@ -69,8 +69,14 @@ impl ControllerContext {
                 }
                 e
             }),
+            // Two machines on per-axle traction: the limit for their braking division.
             traction_limit_n: wheels
-                .and_then(|w| w.road_load.traction_force_limit_n())
+                .and_then(|w| {
+                    v.split
+                        .as_ref()
+                        .and_then(|s| w.road_load.axle_traction_limit_n(s.regen_front_share, true))
+                        .or_else(|| w.road_load.traction_force_limit_n())
+                })
                 .unwrap_or(f64::INFINITY),
             wheels_v_min_mps: wheels.map_or(0.0, |w| w.v_min_mps),
         }

@@ -111,11 +111,11 @@ block_ports!(Controller {
     ]
     outputs: [
         /// Output `motor_w`: motor shaft power request \[W\] (negative: generating).
-        MOTOR_W: "motor_w", POWER_W;
+        MOTOR_W: "motor_w", POWER_W, crate::devs::Arity::One;
         /// Output `brake_w`: friction brake power at the wheel \[W\], ≥ 0.
-        BRAKE_W: "brake_w", POWER_W;
+        BRAKE_W: "brake_w", POWER_W, crate::devs::Arity::One;
         /// Output `engine_w`: engine shaft power request \[W\], ≥ 0.
-        ENGINE_W: "engine_w", POWER_W;
+        ENGINE_W: "engine_w", POWER_W, crate::devs::Arity::One;
         /// Output `engine_on`: engine running.
         ENGINE_ON: "engine_on", FLAG;
     ]

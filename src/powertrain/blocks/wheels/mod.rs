@@ -17,11 +17,16 @@
 //! (below, "Kinetic-energy form"): the ledger flows are integrated by the same steps as the
 //! motion, so they agree with it to the integrator's accuracy. Per unit time:
 //!
-//! * `P_shaft = motor_w + engine_w` (held inputs, W).
+//! * `P_shaft = motor_w + engine_w + front_w + rear_w` (held inputs, W; `front_w`/`rear_w`
+//!   are the axles' machines of a two-machine drive).
 //! * `P_wheel = η·P_shaft` when `P_shaft ≥ 0`, `P_shaft/η` when regenerating: the driveline
 //!   loss `P_shaft − P_wheel` is ≥ 0 both ways.
 //! * `F_trac = P_wheel / max(v, v_min)`, clamped to `±` the traction force limit
-//!   ([`RoadLoad::traction_force_limit_n`]); the tyres deliver `F_trac·v`.
+//!   ([`RoadLoad::traction_force_limit_n`]); the tyres deliver `F_trac·v`. With
+//!   `traction.front_weight_frac` the limit is per axle instead: for the held division of the
+//!   shaft powers between the axles (`front_w`, `rear_w`, and `motor_w + engine_w` on the
+//!   `drive` axle), each axle at most `μ·N` with static load transfer
+//!   ([`RoadLoad::axle_traction_limit_n`]), re-evaluated at every input.
 //! * The residual `P_wheel − F_trac·v` is **slip** when positive: power the tyres cannot pass
 //!   on (launch below `v_min`, traction limit, a stalled vehicle pushing against a hill).
 //! * When the residual is negative the shaft takes more regenerative power than the wheels
@@ -124,6 +129,11 @@ block_ports!(Wheels {
         GRADE_IN: "grade", GRADE;
         /// Input `alarm_m`: position alarm \[m\].
         ALARM_M: "alarm_m", POSITION_M;
+        /// Input `front_w`: front-axle machine shaft power \[W\] (two machines; per-axle
+        /// traction with `traction.front_weight_frac`).
+        FRONT_W: "front_w", POWER_W, Need::OneOf(TRACTION);
+        /// Input `rear_w`: rear-axle machine shaft power \[W\].
+        REAR_W: "rear_w", POWER_W, Need::OneOf(TRACTION);
     ]
     outputs: [
         /// Output `speed_mps`: speed \[m/s\].

@@ -5,7 +5,7 @@ use nalgebra::SVector;
 
 use crate::devs::{Bag, InPort, Outbox, PortDecl};
 use crate::ode::{ContinuousSystem, CrossingDirection, OutputReason};
-use crate::powertrain::physics::road_load::grade_angle;
+use crate::powertrain::physics::road_load::{grade_angle, DriveType, RoadLoad};
 use crate::powertrain::signal::Msg;
 
 use super::{Wheels, WheelsParams};
@@ -76,6 +76,12 @@ pub struct WheelsSystem {
     // held inputs
     pub(super) motor_w: f64,
     pub(super) engine_w: f64,
+    /// Front- and rear-axle shaft powers \[W\] (two machines).
+    pub(super) front_w: f64,
+    pub(super) rear_w: f64,
+    /// Per-axle traction (`traction.front_weight_frac` set): the road load for the limit, and
+    /// the front share of `motor_w + engine_w` (1 FWD, 0 RWD, the static front weight AWD).
+    pub(super) axles: Option<(RoadLoad, f64)>,
     pub(super) brake_w: f64,
     pub(super) grade: f64,
     pub(super) cos_theta: f64,
@@ -103,6 +109,20 @@ impl WheelsSystem {
             v0: p.initial_speed_mps,
             motor_w: 0.0,
             engine_w: 0.0,
+            front_w: 0.0,
+            rear_w: 0.0,
+            axles: rl
+                .traction
+                .as_ref()
+                .and_then(|t| t.front_weight_frac.map(|phi| (t.drive, phi)))
+                .map(|(drive, phi)| {
+                    let share = match drive {
+                        DriveType::Fwd => 1.0,
+                        DriveType::Rwd => 0.0,
+                        DriveType::Awd => phi,
+                    };
+                    (rl.clone(), share)
+                }),
             brake_w: 0.0,
             grade: 0.0,
             cos_theta: 1.0,
@@ -177,7 +197,32 @@ impl WheelsSystem {
     }
 
     pub(super) fn shaft_w(&self) -> f64 {
-        self.motor_w + self.engine_w
+        let p = self.motor_w + self.engine_w;
+        if self.axles.is_some() {
+            p + self.front_w + self.rear_w
+        } else {
+            p
+        }
+    }
+
+    /// With per-axle traction, the limit for the current division of the shaft powers
+    /// between the axles (held between inputs, like the powers).
+    fn update_axle_limit(&mut self) {
+        let Some((rl, share)) = &self.axles else {
+            return;
+        };
+        let common = self.motor_w + self.engine_w;
+        let front = (self.front_w + share * common).abs();
+        let rear = (self.rear_w + (1.0 - share) * common).abs();
+        let r = if front + rear > 0.0 {
+            front / (front + rear)
+        } else {
+            *share
+        };
+        let braking = self.shaft_w() < 0.0;
+        self.traction_limit_n = rl
+            .axle_traction_limit_n(r, braking)
+            .unwrap_or(f64::INFINITY);
     }
 
     /// Wheel power [W] after the driveline.
@@ -351,6 +396,13 @@ impl ContinuousSystem<N, G> for WheelsSystem {
         if let Some(p) = finite(Wheels::ENGINE_W) {
             self.engine_w = p;
         }
+        if let Some(p) = finite(Wheels::FRONT_W) {
+            self.front_w = p;
+        }
+        if let Some(p) = finite(Wheels::REAR_W) {
+            self.rear_w = p;
+        }
+        self.update_axle_limit();
         if let Some(p) = finite(Wheels::BRAKE_W) {
             self.brake_w = p.max(0.0);
         }

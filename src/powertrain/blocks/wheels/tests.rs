@@ -343,6 +343,7 @@ fn ledger_closes_with_driveline_traction_limit_regen_and_grades() {
         cg_height_m: 0.5,
         wheelbase_m: 2.6,
         drive: DriveType::Fwd,
+        front_weight_frac: None,
     });
     let mut sim = rig(&p);
     // Launch: slip below v_min and at the traction limit.
