@@ -17,10 +17,11 @@
 //! * → `load_w` (power_w, **sums** its sources: any number of couplings): power drawn from
 //!   the bus (inverters' `dc_w`, aux loads; negative when a motor regenerates);
 //! * → `source_w` (power_w, sums its sources): power fed into the bus (generators' `elec_w`);
+//! * `aux_w` (parameter): a constant aux load on the bus \[W\];
 //! * ← `soc` (energy-weighted SOC `Σ SOCᵢ·Eᵢ / Σ Eᵢ`), `max_discharge_w`, `max_charge_w`
 //!   (the terminals' limits summed): what a Controller reads from a single battery.
 //!
-//! **Balance.** The net demand `D = Σ load − Σ source` is shared by the [`Sharing`] rule
+//! **Balance.** The net demand `D = Σ load + aux − Σ source` is shared by the [`Sharing`] rule
 //! ([`share`]): each terminal within its limit while the total allows, the shares summing to
 //! `D`. The bus stores and loses nothing; it books `bus_residual = ∫(Σ load − Σ source −
 //! Σ shares) dt`, 0 to rounding, so that a wrong bus would show in the ledger.
@@ -51,12 +52,19 @@ pub struct DcBusParams {
     /// How the net demand is shared between them (default [`Sharing::Capacity`]).
     #[serde(default)]
     pub sharing: Sharing,
+    /// A constant auxiliary load on the bus \[W\], ≥ 0 (default 0): put the vehicle's aux
+    /// here rather than on one pack, whose limit would then not leave room for it.
+    #[serde(default)]
+    pub aux_w: f64,
 }
 
 /// An invalid DC bus.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum DcBusError {
+    /// A negative or non-finite aux load.
+    #[error("aux_w = {0}: must be finite and ≥ 0")]
+    Aux(f64),
     /// No storage terminal.
     #[error("packs: at least one pack is needed (a bus with no storage cannot balance)")]
     NoPacks,
@@ -98,13 +106,14 @@ pub struct DcBus {
     sources: Vec<f64>,
     terminals: Vec<Terminal>,
     soc: Vec<f64>,
+    aux_w: f64,
     /// Current shares \[W\] (positive: the terminal delivers).
     shares: Vec<f64>,
     /// Current and last emitted output values.
     now: Vec<f64>,
     emitted: Vec<f64>,
-    /// `[Σ load, Σ source, Σ shares]` held, and their energies.
-    flows: HeldFlows<3>,
+    /// `[Σ load, Σ source, Σ shares, aux]` held, and their energies.
+    flows: HeldFlows<4>,
 }
 
 impl DcBus {
@@ -151,10 +160,15 @@ impl DcBus {
             sources: Vec::new(),
             terminals,
             soc: vec![0.0; n],
+            aux_w: params.aux_w,
             shares: vec![0.0; n],
             now: vec![0.0; COMBINED + n],
             emitted: vec![0.0; COMBINED + n],
-            flows: HeldFlows::default(),
+            flows: {
+                let mut f = HeldFlows::default();
+                f.set([0.0, 0.0, 0.0, params.aux_w]);
+                f
+            },
         })
     }
 
@@ -163,9 +177,9 @@ impl DcBus {
         &self.names
     }
 
-    /// Net demand on the terminals `Σ load − Σ source` \[W\].
+    /// Net demand on the terminals `Σ load + aux − Σ source` \[W\].
     pub fn demand_w(&self) -> f64 {
-        self.loads.iter().sum::<f64>() - self.sources.iter().sum::<f64>()
+        self.loads.iter().sum::<f64>() + self.aux_w - self.sources.iter().sum::<f64>()
     }
 
     /// Current share of terminal `i` \[W\].
@@ -203,11 +217,14 @@ impl DcBus {
         let load: f64 = self.loads.iter().sum();
         let source: f64 = self.sources.iter().sum();
         self.flows
-            .set([load, source, self.shares.iter().sum::<f64>()]);
+            .set([load, source, self.shares.iter().sum::<f64>(), self.aux_w]);
     }
 }
 
 fn check(params: &DcBusParams) -> Result<(), DcBusError> {
+    if !(params.aux_w.is_finite() && params.aux_w >= 0.0) {
+        return Err(DcBusError::Aux(params.aux_w));
+    }
     if params.packs.is_empty() {
         return Err(DcBusError::NoPacks);
     }
@@ -290,11 +307,12 @@ impl Block for DcBus {
         &self.needs
     }
     fn ledger(&self, t: Time, ledger: &mut Ledger) {
-        let [load, source, storage] = self.flows.energy_at(t);
-        ledger.bus_residual += load - source - storage;
+        let [load, source, storage, aux] = self.flows.energy_at(t);
+        ledger.aux += aux;
+        ledger.bus_residual += load + aux - source - storage;
     }
     fn probe(&self, _t: Time, out: &mut Probe<'_>) {
-        let [load, source, _] = self.flows.power_w();
+        let [load, source, _, _] = self.flows.power_w();
         out.column("load_w", load);
         out.column("source_w", source);
         out.column("soc", self.soc());
