@@ -11,7 +11,7 @@
 //! returns `P_battery = P_bus·η` while the motor regenerates; the difference is booked as the
 //! ledger's `other_loss`, so the energy balance still closes. The model is the bundled
 //! `models/bev_bolt.ron` with the converter inserted: its RON text gets one more component,
-//! `("dcdc", DcDc((efficiency: 0.98)))`, and the `inverter.dc_w → battery.load_w` coupling goes
+//! `("chopper", Chopper((efficiency: 0.98)))`, and the `inverter.dc_w → battery.load_w` coupling goes
 //! through it.
 //!
 //! Run: `cargo run --release --example custom_block`
@@ -34,13 +34,13 @@ use evdevs::topology::{self, LoadOptions, Registry};
 /// The converter's parameters. RON: `(efficiency: 0.98)`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct DcDcParams {
+struct ChopperParams {
     /// One-way efficiency [-] in (0, 1], both directions.
     efficiency: f64,
 }
 
 /// The DC/DC converter block: zero-delay, like the built-in Inverter.
-struct DcDc {
+struct Chopper {
     efficiency: f64,
     /// Held `[bus, battery]` powers [W] and the energies [J] they carried.
     flows: HeldFlows<2>,
@@ -48,7 +48,7 @@ struct DcDc {
     emitted_w: f64,
 }
 
-block_ports!(DcDc {
+block_ports!(Chopper {
     inputs: [
         /// Power the bus draws from the converter [W] (negative: regenerating).
         BUS_W: "bus_w", POWER_W, Need::Required;
@@ -59,7 +59,7 @@ block_ports!(DcDc {
     ]
 });
 
-impl DcDc {
+impl Chopper {
     fn battery_w(&self, bus_w: f64) -> f64 {
         if bus_w >= 0.0 {
             bus_w / self.efficiency
@@ -69,7 +69,7 @@ impl DcDc {
     }
 }
 
-impl Atomic for DcDc {
+impl Atomic for Chopper {
     type Msg = Msg;
     fn input_ports(&self) -> &[PortDecl] {
         Self::PORTS.inputs
@@ -100,7 +100,7 @@ impl Atomic for DcDc {
     }
 }
 
-impl Block for DcDc {
+impl Block for Chopper {
     fn input_needs(&self) -> &[Need] {
         Self::PORTS.needs
     }
@@ -115,10 +115,10 @@ impl Block for DcDc {
     }
 }
 
-impl BlockType for DcDc {
-    const NAME: &'static str = "DcDc";
-    type Params = DcDcParams;
-    fn validate(p: &DcDcParams) -> Result<(), BlockError> {
+impl BlockType for Chopper {
+    const NAME: &'static str = "Chopper";
+    type Params = ChopperParams;
+    fn validate(p: &ChopperParams) -> Result<(), BlockError> {
         if p.efficiency > 0.0 && p.efficiency <= 1.0 {
             Ok(())
         } else {
@@ -129,9 +129,9 @@ impl BlockType for DcDc {
             }))
         }
     }
-    fn build(p: &DcDcParams, _ctx: &BuildContext<'_>) -> Result<DcDc, BlockError> {
+    fn build(p: &ChopperParams, _ctx: &BuildContext<'_>) -> Result<Chopper, BlockError> {
         Self::validate(p)?;
-        Ok(DcDc {
+        Ok(Chopper {
             efficiency: p.efficiency,
             flows: HeldFlows::default(),
             emitted_w: 0.0,
@@ -149,12 +149,12 @@ fn bolt_with_dcdc(bolt: &str) -> Option<String> {
     Some(
         bolt.replacen(
             COMPONENTS,
-            "components: [\n        (\"dcdc\", DcDc((efficiency: 0.98))),",
+            "components: [\n        (\"dcdc\", Chopper((efficiency: 0.98))),",
             1,
         )
         .replacen(
             COUPLING,
-            r#"("inverter.dc_w", "dcdc.bus_w"), ("dcdc.battery_w", "battery.load_w"),"#,
+            r#"("inverter.dc_w", "chopper.bus_w"), ("chopper.battery_w", "battery.load_w"),"#,
             1,
         ),
     )
@@ -177,7 +177,7 @@ fn run_example() -> Result<(), Box<dyn std::error::Error>> {
         bolt_with_dcdc(&bolt).ok_or("models/bev_bolt.ron changed: no anchor for the DC/DC")?;
 
     let mut registry = Registry::builtin();
-    registry.register::<DcDc>()?;
+    registry.register::<Chopper>()?;
     let opts = LoadOptions {
         cycle: Some(DriveCycle::bundled("udds")?),
         registry: registry.clone(),

@@ -723,7 +723,13 @@ pub(crate) fn flatten<M: Message>(root: Coupled<M>) -> Result<Flat<M>, BuildErro
         root_in_routes.push_port(&found);
     }
 
-    lanes_and_arity(&f.models, &f.tree, &out_base, &mut routes, &mut root_in_routes)?;
+    lanes_and_arity(
+        &f.models,
+        &f.tree,
+        &out_base,
+        &mut routes,
+        &mut root_in_routes,
+    )?;
 
     let mut coupled = std::mem::take(&mut f.coupled);
     let root_inputs = std::mem::take(&mut coupled[0].inputs);
@@ -768,8 +774,8 @@ fn lanes_and_arity<M: Message>(
     for (m, model) in models.iter().enumerate() {
         for (q, decl) in model.output_ports().iter().enumerate() {
             let p = (out_base[m] + q as u32) as usize;
-            let receivers = routes.dests(p).len() + routes.root_ports(p).len();
-            if decl.arity == Arity::One && receivers > 1 {
+            // Root outputs observe a flow; only models act on it.
+            if decl.arity == Arity::One && routes.dests(p).len() > 1 {
                 return Err(fan_out(models, tree, routes, p, m, q));
             }
             for d in routes.dests_mut(p) {
@@ -806,7 +812,7 @@ fn fan_out<M: Message>(
     m: usize,
     q: usize,
 ) -> BuildError {
-    let mut receivers: Vec<String> = routes
+    let receivers: Vec<String> = routes
         .dests(p)
         .iter()
         .map(|d| {
@@ -814,7 +820,6 @@ fn fan_out<M: Message>(
             port_label(tree, d.model, name)
         })
         .collect();
-    receivers.extend(routes.root_ports(p).iter().map(|r| format!("root output #{r}")));
     BuildError::FanOut {
         port: port_label(tree, m as u32, &models[m].output_ports()[q].name),
         receivers,

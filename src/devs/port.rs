@@ -27,8 +27,9 @@ pub enum Arity {
     #[default]
     Any,
     /// Input: at most one atomic source (messages injected at root inputs, such as scripted
-    /// events, do not count). Output: at most one receiver — a flow (a power request, a
-    /// delivered power) that fanned out would be counted twice.
+    /// events, do not count). Output: at most one atomic receiver — a flow (a power request,
+    /// a delivered power) that fanned out would be counted twice; root outputs, which only
+    /// observe, do not count.
     One,
     /// Input only: any number of sources, each on its own [lane](crate::devs::Bag::iter_lanes),
     /// which the model combines (a bus summing its loads). On an output it means [`Arity::Any`].

@@ -361,6 +361,7 @@ mod tests {
                 brakes: 1.0e6,
                 ..Ledger::default()
             },
+            packs: Vec::new(),
         }
     }
 
@@ -381,7 +382,7 @@ mod tests {
         assert!((s.tank_to_wheel_efficiency - 2.2 / 3.6).abs() < 1e-12);
         assert!((s.energy_kwh["battery_chemical_out"] - 1.0).abs() < 1e-12);
         assert!((s.energy_kwh["aero"] - 1.2 / 3.6).abs() < 1e-12);
-        assert_eq!(s.energy_kwh.len(), 20);
+        assert_eq!(s.energy_kwh.len(), 22);
         assert!((s.energy_sources_kwh - 1.0).abs() < 1e-12);
     }
 

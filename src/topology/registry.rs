@@ -18,15 +18,15 @@ use crate::powertrain::block::{
 };
 use crate::powertrain::blocks::battery::Battery;
 use crate::powertrain::blocks::bus::DcBus;
-use crate::powertrain::blocks::dcdc::DcDc;
-use crate::powertrain::blocks::splitter::Splitter;
 use crate::powertrain::blocks::controller::Controller;
 use crate::powertrain::blocks::converter::{Generator, Inverter};
+use crate::powertrain::blocks::dcdc::DcDc;
 use crate::powertrain::blocks::driver::Driver;
 use crate::powertrain::blocks::engine::Engine;
 use crate::powertrain::blocks::fuel_tank::FuelTank;
 use crate::powertrain::blocks::motor::Motor;
 use crate::powertrain::blocks::road::Road;
+use crate::powertrain::blocks::splitter::Splitter;
 use crate::powertrain::blocks::wheels::Wheels;
 use crate::powertrain::{Msg, Vehicle};
 
@@ -415,6 +415,8 @@ mod tests {
             [
                 "Battery",
                 "Controller",
+                "DcBus",
+                "DcDc",
                 "Driver",
                 "Engine",
                 "FuelTank",
@@ -422,6 +424,7 @@ mod tests {
                 "Inverter",
                 "Motor",
                 "Road",
+                "Splitter",
                 "Wheels"
             ]
         );

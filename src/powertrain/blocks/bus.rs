@@ -325,8 +325,7 @@ impl Block for DcBus {
 /// Series columns of the terminals' shares, in the order of `packs` (at most
 /// [`MAX_PACKS`]).
 const TERMINAL_COLUMNS: [&str; MAX_PACKS] = [
-    "share0_w", "share1_w", "share2_w", "share3_w", "share4_w", "share5_w", "share6_w",
-    "share7_w",
+    "share0_w", "share1_w", "share2_w", "share3_w", "share4_w", "share5_w", "share6_w", "share7_w",
 ];
 
 /// Most storage terminals on one bus.

@@ -190,7 +190,10 @@ impl Splitter {
     /// Divides `p` \[W\]: the front's part by the rule, then whatever one machine cannot take
     /// moved to the other (each within its limit at the last speed).
     pub fn divide(&self, p: f64) -> [f64; 2] {
-        let limit = |m: &ElectricMachine| self.speed_mps.map_or(m.max_power_w, |v| m.max_mech_power_at_w(v));
+        let limit = |m: &ElectricMachine| {
+            self.speed_mps
+                .map_or(m.max_power_w, |v| m.max_mech_power_at_w(v))
+        };
         let (mf, mr) = (limit(&self.front), limit(&self.rear));
         let wanted = if p >= 0.0 {
             match self.rule {
@@ -224,7 +227,11 @@ impl Atomic for Splitter {
         Ok(())
     }
     fn delta_ext(&mut self, _e: Duration, bag: Bag<'_, Msg>) -> Result<(), ModelError> {
-        let value = |p| bag.last_on(p).and_then(Msg::value).filter(|v| v.is_finite());
+        let value = |p| {
+            bag.last_on(p)
+                .and_then(Msg::value)
+                .filter(|v| v.is_finite())
+        };
         if let Some(v) = value(Self::SPEED_MPS_IN) {
             self.speed_mps = Some(v);
         }

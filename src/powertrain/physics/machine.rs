@@ -407,7 +407,12 @@ mod tests {
         // The rating binds first; a blocked pack gives nothing.
         assert_eq!(c.bus_discharge_limit_w(f64::INFINITY), 50_000.0);
         assert_eq!(c.bus_charge_limit_w(0.0), 0.0);
-        assert!(DcDcConverter { max_power_w: 0.0, ..c }.validate().is_err());
+        assert!(DcDcConverter {
+            max_power_w: 0.0,
+            ..c
+        }
+        .validate()
+        .is_err());
     }
 
     /// Exact expressions and per-segment linear solves: rounding only.

@@ -508,7 +508,11 @@ mod tests {
         let a = mu * rl.g_mps2;
         let share = 0.59 - a * h / (rl.g_mps2 * l);
         let best = rl.axle_traction_limit_n(share, false).unwrap();
-        assert!((best - mu * mg).abs() < 1e-9 * best, "{best} vs {}", mu * mg);
+        assert!(
+            (best - mu * mg).abs() < 1e-9 * best,
+            "{best} vs {}",
+            mu * mg
+        );
         for s in [0.0, 0.2, 0.5, 0.8, 1.0] {
             assert!(rl.axle_traction_limit_n(s, false).unwrap() <= best * (1.0 + 1e-12));
         }

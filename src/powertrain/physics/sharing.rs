@@ -224,7 +224,10 @@ mod tests {
         assert!((p[0] - 15_000.0).abs() < 1e-9 && (p[1] - 5_000.0).abs() < 1e-9);
         // No charge accepted: the excess goes by capacity (the packs book it as unserved).
         share(Sharing::PowerLimit, -1_010.0, &ts, &mut p);
-        assert!((p[0] + 10.0).abs() < 1e-9 && (p[1] + 1_000.0).abs() < 1e-9, "{p:?}");
+        assert!(
+            (p[0] + 10.0).abs() < 1e-9 && (p[1] + 1_000.0).abs() < 1e-9,
+            "{p:?}"
+        );
     }
 
     #[test]

@@ -23,10 +23,11 @@ pub fn optimal_front_w(
 ) -> f64 {
     let lo = (total_w - max_rear_w).max(0.0);
     let hi = total_w.min(max_front_w);
-    if !(hi > lo) {
+    if hi <= lo || hi.is_nan() || lo.is_nan() {
         return hi.max(0.0).min(max_front_w);
     }
-    let cost = |f: f64| front.electrical_power_for_mech(f) + rear.electrical_power_for_mech(total_w - f);
+    let cost =
+        |f: f64| front.electrical_power_for_mech(f) + rear.electrical_power_for_mech(total_w - f);
     let step = (hi - lo) / GRID as f64;
     let (mut best_k, mut best) = (0, f64::INFINITY);
     for k in 0..=GRID {
@@ -94,7 +95,10 @@ mod tests {
                 let y = (total - 60e3).max(0.0)
                     + (total.min(100e3) - (total - 60e3).max(0.0)) * k as f64 / 1000.0;
                 let cy = f.electrical_power_for_mech(y) + r.electrical_power_for_mech(total - y);
-                assert!(c <= cy + 1e-9 * total, "{total}: {x} costs {c}, {y} costs {cy}");
+                assert!(
+                    c <= cy + 1e-9 * total,
+                    "{total}: {x} costs {c}, {y} costs {cy}"
+                );
             }
         }
     }
@@ -105,6 +109,6 @@ mod tests {
         // 5 + 5 kW (η 0.725 each).
         let m = machine(100e3);
         let x = optimal_front_w(&m, &m, 10e3, 100e3, 100e3);
-        assert!(x < 1.0 || x > 10e3 - 1.0, "{x}");
+        assert!(!(1.0..=10e3 - 1.0).contains(&x), "{x}");
     }
 }
