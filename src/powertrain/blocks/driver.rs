@@ -95,7 +95,7 @@ block_ports!(Driver {
     ]
     outputs: [
         /// Output `demand_w`: wheel-power demand \[W\].
-        DEMAND_OUT: "demand_w", POWER_W, crate::devs::Arity::One;
+        DEMAND_OUT: "demand_w", POWER_W;
     ]
 });
 
