@@ -365,3 +365,108 @@ impl BlockType for DcBus {
         DcBus::new(params, &caps).map_err(BlockError::invalid)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::rig::{on, rel, Rig, LEDGER_TOL};
+    use super::*;
+
+    fn bus(sharing: Sharing, caps: &[f64]) -> DcBus {
+        let packs = (0..caps.len()).map(|i| format!("p{i}")).collect();
+        let params = DcBusParams {
+            packs,
+            sharing,
+            aux_w: 100.0,
+        };
+        DcBus::new(&params, caps).unwrap()
+    }
+
+    #[test]
+    fn load_w_sums_its_lanes_and_the_shares_balance_them() {
+        let mut r = Rig::with_sources(
+            bus(Sharing::Capacity, &[3.0, 1.0]),
+            &[("second", "load_w"), ("third", "load_w")],
+        );
+        for p in ["p0", "p1"] {
+            r.value(0.0, &format!("{p}_max_discharge_w"), 1e6).value(
+                0.0,
+                &format!("{p}_max_charge_w"),
+                1e6,
+            );
+        }
+        r.value(0.0, "p0_soc", 0.5).value(0.0, "p1_soc", 0.9);
+        r.value(1.0, "load_w", 1_000.0)
+            .value(1.0, "second", 2_000.0)
+            .value(2.0, "third", 900.0)
+            .value(3.0, "second", 0.0)
+            .value(4.0, "source_w", 4_000.0)
+            .run_until(10.0);
+        let outs = r.outputs();
+        // Each lane is held: at 2 s the demand is 1000 + 2000 + 900 + aux 100 = 4000 W.
+        let p0 = on(&outs, "p0_w");
+        let p1 = on(&outs, "p1_w");
+        let at = |v: &[(f64, f64)], t: f64| v.iter().rev().find(|(s, _)| *s <= t).unwrap().1;
+        assert!(rel(at(&p0, 2.0) + at(&p1, 2.0), 4_000.0) < 1e-12);
+        assert!(rel(at(&p0, 2.0), 3_000.0) < 1e-12, "{p0:?}");
+        // A lane set back to 0 leaves the others: 1000 + 900 + 100 at 3 s.
+        assert!(rel(at(&p0, 3.0) + at(&p1, 3.0), 2_000.0) < 1e-12);
+        // A source beyond the loads charges the packs: 2000 − 4000 = −2000 W.
+        assert!(rel(at(&p0, 4.0) + at(&p1, 4.0), -2_000.0) < 1e-12);
+        // SOC weighted by capacity: (3·0.5 + 0.9)/4.
+        let soc = on(&outs, "soc");
+        assert!(rel(soc.last().unwrap().1, 0.6) < 1e-12);
+        assert_eq!(on(&outs, "max_discharge_w").last().unwrap().1, 2e6);
+        // Lossless: the residual is 0, the aux booked.
+        let l = r.ledger::<DcBus>(10.0);
+        assert!(l.bus_residual.abs() < LEDGER_TOL, "{}", l.bus_residual);
+        assert!(rel(l.aux, 1_000.0) < LEDGER_TOL);
+    }
+
+    #[test]
+    fn outputs_only_what_changed_and_priority_fills_in_order() {
+        let mut r = Rig::new(bus(Sharing::Priority, &[1.0, 1.0]));
+        r.value(0.0, "p0_max_discharge_w", 500.0)
+            .value(0.0, "p1_max_discharge_w", 1e5)
+            .value(1.0, "load_w", 1_900.0)
+            .value(2.0, "load_w", 1_900.0)
+            .run_until(3.0);
+        let outs = r.outputs();
+        let p0 = on(&outs, "p0_w");
+        let p1 = on(&outs, "p1_w");
+        assert_eq!(p0.last().unwrap(), &(1.0, 500.0));
+        assert_eq!(p1.last().unwrap(), &(1.0, 1_500.0));
+        assert!(
+            !p0.iter().any(|(t, _)| *t == 2.0),
+            "an unchanged input emits nothing"
+        );
+    }
+
+    #[test]
+    fn bad_parameters_are_refused_naming_the_problem() {
+        let p = |packs: &[&str], aux_w: f64| DcBusParams {
+            packs: packs.iter().map(|s| s.to_string()).collect(),
+            sharing: Sharing::Capacity,
+            aux_w,
+        };
+        assert_eq!(check(&p(&[], 0.0)), Err(DcBusError::NoPacks));
+        assert!(matches!(
+            check(&p(&["a", "a"], 0.0)),
+            Err(DcBusError::Duplicate(_))
+        ));
+        assert!(matches!(
+            check(&p(&["a.b"], 0.0)),
+            Err(DcBusError::BadName(_))
+        ));
+        assert!(matches!(check(&p(&["a"], -1.0)), Err(DcBusError::Aux(_))));
+        assert!(matches!(
+            check(&p(&["a", "b", "c", "d", "e", "f", "g", "h", "i"], 0.0)),
+            Err(DcBusError::TooMany(9))
+        ));
+        let b = DcBus::new(&p(&["main", "boost"], 0.0), &[1.0, 2.0]).unwrap();
+        let names: Vec<&str> = b.input_ports().iter().map(|d| d.name.as_ref()).collect();
+        assert!(names.contains(&"boost_max_charge_w"));
+        assert_eq!(b.input_ports()[0].arity, Arity::Sum);
+        assert_eq!(b.output_ports()[COMBINED + 1].name, "boost_w");
+        assert_eq!(b.output_ports()[COMBINED + 1].arity, Arity::One);
+    }
+}

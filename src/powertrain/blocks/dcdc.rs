@@ -149,3 +149,50 @@ impl BlockType for DcDc {
         DcDc::new(params.clone()).map_err(BlockError::invalid)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::rig::{on, rel, Rig, LEDGER_TOL};
+    use super::*;
+    use crate::powertrain::physics::map::EfficiencyMap;
+
+    fn dcdc() -> DcDc {
+        DcDc::new(DcDcConverter {
+            max_power_w: 10_000.0,
+            efficiency: EfficiencyMap::constant(0.95).unwrap(),
+        })
+        .unwrap()
+    }
+
+    #[test]
+    fn converts_books_its_loss_and_clamps_to_the_rating_as_unserved() {
+        let mut r = Rig::new(dcdc());
+        r.value(0.0, "request_w", 9_500.0)
+            .value(2.0, "request_w", -5_000.0)
+            .value(4.0, "request_w", 12_000.0)
+            .run_until(5.0);
+        let outs = r.outputs();
+        let pack = on(&outs, "pack_w");
+        assert!(rel(pack[0].1, 10_000.0) < 1e-12);
+        assert!(rel(pack[1].1, -4_750.0) < 1e-12);
+        assert!(rel(pack[2].1, 10_000.0 / 0.95) < 1e-12);
+        let l = r.ledger::<DcDc>(5.0);
+        let loss = 500.0 * 2.0 + 250.0 * 2.0 + (10_000.0 / 0.95 - 10_000.0);
+        assert!(rel(l.dcdc_loss, loss) < LEDGER_TOL, "{}", l.dcdc_loss);
+        assert!(rel(l.unserved, 2_000.0) < LEDGER_TOL);
+    }
+
+    #[test]
+    fn passes_the_pack_limits_back_converted() {
+        let mut r = Rig::new(dcdc());
+        r.run_until(0.0);
+        let outs = r.outputs();
+        assert_eq!(on(&outs, "max_discharge_w"), [(0.0, 10_000.0)]);
+        r.value(1.0, "pack_max_discharge_w", 5_000.0)
+            .value(1.0, "pack_max_charge_w", 0.0)
+            .run_until(2.0);
+        let outs = r.outputs();
+        assert!(rel(on(&outs, "max_discharge_w")[0].1, 4_750.0) < 1e-12);
+        assert_eq!(on(&outs, "max_charge_w"), [(1.0, 0.0)]);
+    }
+}

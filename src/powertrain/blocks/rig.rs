@@ -20,6 +20,11 @@ pub fn t(secs: f64) -> Time {
 
 impl Rig {
     pub fn new<B: Block>(block: B) -> Rig {
+        Rig::with_sources(block, &[])
+    }
+    /// A rig with extra root inputs `(name, block input)`: more sources of one input, each on
+    /// its own lane.
+    pub fn with_sources<B: Block>(block: B, extra: &[(&str, &str)]) -> Rig {
         let ins: Vec<_> = block.input_ports().to_vec();
         let outs: Vec<_> = block.output_ports().to_vec();
         let mut top = Coupled::new("top");
@@ -32,6 +37,10 @@ impl Rig {
         top.add_atomic("b", block);
         for p in &ins {
             top.connect(p.name.to_string(), format!("b.{}", p.name));
+        }
+        for (name, port) in extra {
+            top.add_input(name.to_string());
+            top.connect(name.to_string(), format!("b.{port}"));
         }
         for p in &outs {
             top.connect(format!("b.{}", p.name), p.name.to_string());

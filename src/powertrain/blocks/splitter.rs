@@ -297,3 +297,96 @@ impl BlockType for Splitter {
         Splitter::new(params, front, rear).map_err(BlockError::invalid)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::rig::{on, rel, Rig};
+    use super::*;
+    use crate::powertrain::physics::map::EfficiencyMap;
+
+    fn machine(max: f64) -> ElectricMachine {
+        ElectricMachine {
+            max_power_w: max,
+            efficiency: EfficiencyMap::map(vec![0.0, 0.2, 1.0], vec![0.7, 0.93, 0.9]).unwrap(),
+            regen_efficiency: Some(0.9),
+            torque_limit: None,
+        }
+    }
+
+    fn splitter(rule: SplitRule) -> Splitter {
+        let p = SplitterParams {
+            front: "f".into(),
+            rear: "r".into(),
+            rule,
+        };
+        Splitter::new(&p, machine(50e3), machine(30e3)).unwrap()
+    }
+
+    #[test]
+    fn fixed_divides_and_moves_what_a_machine_cannot_take() {
+        let s = splitter(SplitRule::Fixed {
+            front_share: 0.5,
+            regen_front_share: Some(0.7),
+        });
+        assert_eq!(s.divide(20e3), [10e3, 10e3]);
+        // 70 kW: rear limited to 30 kW, the front takes 40.
+        assert_eq!(s.divide(70e3), [40e3, 30e3]);
+        // Regeneration 70/30.
+        let [f, r] = s.divide(-10e3);
+        assert!(rel(f, -7e3) < 1e-12 && rel(r, -3e3) < 1e-12);
+        // Beyond both limits the front stays at its limit; the rear is given the rest.
+        assert_eq!(s.divide(100e3)[0], 50e3);
+    }
+
+    #[test]
+    fn optimal_never_draws_more_than_fixed_and_emits_at_the_request() {
+        let opt = splitter(SplitRule::Optimal {
+            regen_front_share: None,
+        });
+        let fixed = splitter(SplitRule::Fixed {
+            front_share: 0.5,
+            regen_front_share: None,
+        });
+        let draw = |s: &Splitter, p: f64| {
+            let [f, r] = s.divide(p);
+            s.front.electrical_power_for_mech(f) + s.rear.electrical_power_for_mech(r)
+        };
+        for p in [1e3, 5e3, 20e3, 60e3, 79e3] {
+            assert!(draw(&opt, p) <= draw(&fixed, p) + 1e-9, "{p}");
+            let [f, r] = opt.divide(p);
+            assert!(rel(f + r, p) < 1e-12 && f <= 50e3 && r <= 30e3);
+        }
+        assert!(draw(&opt, 5e3) < draw(&fixed, 5e3) * 0.97);
+        let mut rig = Rig::new(opt);
+        rig.value(1.0, "request_w", 5e3).run_until(2.0);
+        let outs = rig.outputs();
+        let f = on(&outs, "front_w");
+        let r = on(&outs, "rear_w");
+        // Only what changed from 0 is sent: light load on one machine.
+        assert_eq!(f.len() + r.len(), 1, "{outs:?}");
+        let last = |v: &[(f64, f64)]| v.last().map_or(0.0, |x| x.1);
+        assert!(rel(last(&f) + last(&r), 5e3) < 1e-12);
+    }
+
+    #[test]
+    fn shares_outside_unit_interval_and_one_machine_twice_are_refused() {
+        let p = |rule, rear: &str| SplitterParams {
+            front: "m".into(),
+            rear: rear.into(),
+            rule,
+        };
+        let fixed = |s| SplitRule::Fixed {
+            front_share: s,
+            regen_front_share: None,
+        };
+        assert!(matches!(
+            check(&p(fixed(1.5), "n")),
+            Err(SplitterError::Share { .. })
+        ));
+        assert!(matches!(
+            check(&p(fixed(0.5), "m")),
+            Err(SplitterError::Same(_))
+        ));
+        assert!(check(&p(fixed(0.0), "n")).is_ok());
+    }
+}
