@@ -9,7 +9,8 @@ use crate::powertrain::block::{BlockError, BlockKind, BlockVtable, BuildContext,
 use crate::powertrain::blocks::fuel_tank::DEFAULT_FUEL_ENERGY_DENSITY_J_PER_L;
 use crate::powertrain::{Msg, Vehicle};
 
-use super::events::{self, DistanceScript};
+use super::events::{self, DistanceScript, EventRoute};
+use super::overrides::{self, Override};
 use super::{
     parse_file_with, BuiltBlock, ComponentSpec, LoadOptions, Model, SubSpec, TopologyError,
     TopologyFile,
@@ -22,7 +23,7 @@ pub(super) fn build(
 ) -> Result<Model, TopologyError> {
     let name = file.name.clone();
     if let Some(script) = &opts.events {
-        script.attach(&mut file, path)?;
+        script.attach(&mut file);
     }
     let mut b = Builder {
         opts,
@@ -101,6 +102,33 @@ fn block_error(path: &Path, cpath: &str, kind: &str, e: BlockError) -> TopologyE
     }
 }
 
+/// Checks that the block `component`, reached by scripted event route `r`, has input `port`.
+fn check_event_port(
+    script: &Path,
+    r: &EventRoute,
+    target: String,
+    component: &str,
+    port: &str,
+    inputs: &[String],
+) -> Result<(), TopologyError> {
+    if inputs.iter().any(|p| p == port) {
+        return Ok(());
+    }
+    let hint = crate::devs::did_you_mean(port, inputs.iter().map(String::as_str))
+        .map(|s| format!(" (did you mean \"{s}\"?)"))
+        .unwrap_or_default();
+    let known: Vec<String> = inputs.iter().map(|n| format!("\"{n}\"")).collect();
+    Err(TopologyError::Event {
+        path: script.to_path_buf(),
+        index: r.event,
+        target,
+        message: format!(
+            "\"{component}\" has no input port \"{port}\"{hint}; its inputs are {}",
+            known.join(", ")
+        ),
+    })
+}
+
 /// The file a sub-topology comes from, relative to the including file.
 fn sub_path(path: &Path, rel: &str) -> PathBuf {
     path.parent().unwrap_or(Path::new(".")).join(rel)
@@ -157,13 +185,13 @@ impl Builder<'_> {
             let cpath = format!("{model_path}.{name}");
             match sub {
                 SubSpec::Inline(f) => self.vehicle(f, path, &cpath, chain, v)?,
-                SubSpec::File(rel) => {
+                SubSpec::File { path: rel, set } => {
                     let p = sub_path(path, rel);
                     let next = Include::of(&p);
                     if loops(chain, &next) || chain.len() > 64 {
                         continue;
                     }
-                    if let Ok(f) = parse_file_with(&p, &self.opts.registry) {
+                    if let Ok(f) = self.read_sub(&p, path, set) {
                         chain.push(next);
                         self.vehicle(&f, &p, &cpath, chain, v)?;
                         chain.pop();
@@ -193,6 +221,7 @@ impl Builder<'_> {
         for p in &file.outputs {
             c.add_output_port(PortDecl::owned(p.name.clone(), p.kind.clone()));
         }
+        let (routes, event_ports) = self.event_routes(&mut c, file)?;
         let mut vehicle = Vehicle::default();
         let mut chain = self.chain.clone();
         self.vehicle(file, path, model_path, &mut chain, &mut vehicle)?;
@@ -211,6 +240,16 @@ impl Builder<'_> {
                     let built = b
                         .build_into(name, &ctx, &mut c)
                         .map_err(|e| block_error(path, &cpath, b.type_name(), e))?;
+                    if let Some((_, port, r)) = event_ports.iter().find(|(c, _, _)| c == name) {
+                        check_event_port(
+                            self.script_path(),
+                            r,
+                            self.event_target(r),
+                            name,
+                            port,
+                            &built.inputs,
+                        )?;
+                    }
                     if position_source.is_none() && built.quantities.has(Quantity::Position) {
                         position_source = Some((name.as_str(), built.outputs.clone()));
                     }
@@ -218,9 +257,9 @@ impl Builder<'_> {
                     self.blocks.push((cpath, built.kind, built.vtable));
                 }
                 ComponentSpec::Sub(sub) => {
-                    let (sub_file, sub_path) = match sub {
+                    let (mut sub_file, sub_path) = match sub {
                         SubSpec::Inline(f) => ((**f).clone(), path.to_path_buf()),
-                        SubSpec::File(rel) => {
+                        SubSpec::File { path: rel, set } => {
                             let p = sub_path(path, rel);
                             let next = Include::of(&p);
                             if loops(&self.chain, &next) {
@@ -229,7 +268,7 @@ impl Builder<'_> {
                                 chain.push(p);
                                 return Err(TopologyError::IncludeLoop { chain });
                             }
-                            let f = parse_file_with(&p, &self.opts.registry).map_err(|e| {
+                            let f = self.read_sub(&p, path, set).map_err(|e| {
                                 match e {
                                     // Say which component of which file wanted it.
                                     TopologyError::Io {
@@ -249,6 +288,14 @@ impl Builder<'_> {
                             (f, p)
                         }
                     };
+                    // Scripted events for components inside it come in through ports
+                    // added to it.
+                    sub_file.event_routes.extend(
+                        routes
+                            .iter()
+                            .filter(|(c, _)| c == name)
+                            .map(|(_, r)| r.clone()),
+                    );
                     // The component's name wins over the sub-topology's own: it is what
                     // couplings in this file use.
                     self.chain.push(Include::of(&sub_path));
@@ -263,8 +310,137 @@ impl Builder<'_> {
         if let Some(script) = &file.pending_script {
             self.add_script(&mut c, script, position_source, path, model_path)?;
         }
-        self.check_needs(file, &needs, path, model_path);
+        let event_fed: Vec<(&str, &str)> = event_ports
+            .iter()
+            .map(|(c, p, _)| (c.as_str(), p.as_str()))
+            .collect();
+        self.check_needs(file, &needs, &event_fed, path, model_path);
         Ok((c, vehicle))
+    }
+
+    /// The event script's file (for errors).
+    fn script_path(&self) -> &Path {
+        self.opts
+            .events
+            .as_ref()
+            .map_or(Path::new("(events)"), |s| s.path.as_path())
+    }
+
+    /// The way in of each scripted event routed through `file`: adds the input ports and the
+    /// couplings to `c`. Returns the routes handed on to sub-topologies (by component) and
+    /// the block ports the events reach here (`component`, `port`, route), to be checked once
+    /// the blocks are built.
+    #[allow(clippy::type_complexity)]
+    fn event_routes(
+        &self,
+        c: &mut Coupled<Msg>,
+        file: &TopologyFile,
+    ) -> Result<(Vec<(String, EventRoute)>, Vec<(String, String, EventRoute)>), TopologyError> {
+        let script = self.script_path();
+        let mut inner: Vec<(String, EventRoute)> = Vec::new();
+        let mut ports: Vec<(String, String, EventRoute)> = Vec::new();
+        let mut done: Vec<&EventRoute> = Vec::new();
+        for r in &file.event_routes {
+            // Two events (a timed and a distance one) reaching the same sub-topology port.
+            if done.contains(&r) {
+                continue;
+            }
+            done.push(r);
+            let bad = |message: String| TopologyError::Event {
+                path: script.to_path_buf(),
+                index: r.event,
+                target: self.event_target(r),
+                message,
+            };
+            if r.add_input && !file.inputs.iter().any(|p| p.name == r.from) {
+                c.add_input_port(PortDecl::owned(r.from.clone(), crate::devs::ANY_KIND));
+            }
+            let name = &r.target[0];
+            let Some(spec) = file.component(name) else {
+                let names = file.components.iter().map(|(n, _)| n.as_str());
+                let hint = crate::devs::did_you_mean(name, names.clone())
+                    .map(|s| format!(" (did you mean \"{s}\"?)"))
+                    .unwrap_or_default();
+                let known: Vec<String> = names.map(|n| format!("\"{n}\"")).collect();
+                return Err(bad(format!(
+                    "\"{}\" has no component \"{name}\"{hint}; its components are {}",
+                    file.name,
+                    known.join(", ")
+                )));
+            };
+            match (spec, r.target.len()) {
+                (ComponentSpec::Block(_), 2) => {
+                    c.connect(
+                        Endpoint::from(r.from.clone()),
+                        Endpoint::named(name.clone(), r.target[1].clone()),
+                    );
+                    ports.push((name.clone(), r.target[1].clone(), r.clone()));
+                }
+                (ComponentSpec::Block(b), _) => {
+                    return Err(bad(format!(
+                        "\"{name}\" is a {} block, not a sub-topology: its ports are named \
+                         \"{name}.port\"",
+                        b.type_name()
+                    )))
+                }
+                (ComponentSpec::Sub(_), 2) => {
+                    return Err(bad(format!(
+                        "\"{name}\" is a sub-topology: name a component inside it, \
+                         \"{name}.component.port\""
+                    )))
+                }
+                (ComponentSpec::Sub(_), _) => {
+                    let port = events::root_port_name(&r.target[1..].join("."));
+                    c.connect(
+                        Endpoint::from(r.from.clone()),
+                        Endpoint::named(name.clone(), port.clone()),
+                    );
+                    inner.push((
+                        name.clone(),
+                        EventRoute {
+                            from: port,
+                            add_input: true,
+                            target: r.target[1..].to_vec(),
+                            event: r.event,
+                        },
+                    ));
+                }
+            }
+        }
+        Ok((inner, ports))
+    }
+
+    /// The target of route `r`'s event as written in the script.
+    fn event_target(&self, r: &EventRoute) -> String {
+        self.opts
+            .events
+            .as_ref()
+            .and_then(|s| s.events.get(r.event))
+            .map_or_else(|| r.target.join("."), |e| e.target.clone())
+    }
+
+    /// Reads the sub-topology file `p` (included from `including`) and applies its overrides.
+    fn read_sub(
+        &self,
+        p: &Path,
+        including: &Path,
+        set: &[Override],
+    ) -> Result<TopologyFile, TopologyError> {
+        let mut f = parse_file_with(p, &self.opts.registry)?;
+        for o in set {
+            overrides::apply(&mut f, o).map_err(|error| {
+                let (path, line_col) = match &o.origin {
+                    Some(origin) => (origin.path.clone(), origin.line_col),
+                    None => (including.to_path_buf(), None),
+                };
+                TopologyError::Override {
+                    path,
+                    line_col,
+                    error,
+                }
+            })?;
+        }
+        Ok(f)
     }
 
     /// Adds the distance-event block, fed with the position of `source`.
@@ -341,6 +517,7 @@ impl Builder<'_> {
         &mut self,
         file: &TopologyFile,
         needs: &[(&str, Vec<(String, Need)>)],
+        event_fed: &[(&str, &str)],
         path: &Path,
         model_path: &str,
     ) {
@@ -348,6 +525,7 @@ impl Builder<'_> {
             .couplings
             .iter()
             .filter_map(|(_, dst)| dst.split_once('.'))
+            .chain(event_fed.iter().copied())
             .collect();
         for (name, ports) in needs {
             let is_fed = |p: &str| fed.contains(&(*name, p));

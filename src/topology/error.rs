@@ -73,6 +73,28 @@ pub enum TopologyError {
         /// The chain of files.
         chain: Vec<PathBuf>,
     },
+    /// An event of a script cannot be delivered (or is malformed).
+    #[error("{}: events[{index}] (target \"{target}\"): {message}", path.display())]
+    Event {
+        /// The event script.
+        path: PathBuf,
+        /// The event's index in the script.
+        index: usize,
+        /// Its target as written.
+        target: String,
+        /// What is wrong, with a did-you-mean where one applies.
+        message: String,
+    },
+    /// A parameter override (`set:`) cannot be applied.
+    #[error("{}{}: {error}", path.display(), line_col.map(|(l, c)| format!(":{l}:{c}")).unwrap_or_default())]
+    Override {
+        /// The file the override is written in (or the file it was applied to).
+        path: PathBuf,
+        /// Line and column of the key, when known.
+        line_col: Option<(usize, usize)>,
+        /// What is wrong (quoted here, not returned as the source: each message once).
+        error: super::overrides::OverrideError,
+    },
     /// Something the topology needs is missing (a drive cycle for a Driver, say).
     #[error("{}: {message}", path.display())]
     Missing {

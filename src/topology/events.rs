@@ -11,20 +11,21 @@
 //! ])
 //! ```
 //!
-//! A target is `component.port` of a top-level component. Timed events are injected into the
+//! A target is `component.port`, or `sub.component.port` (any depth) for a component inside a
+//! sub-topology: the loader adds an input port on each sub-topology on the way. Timed events are injected into the
 //! simulation at exactly their time. Distance-triggered events go through a small `EventScript`
 //! block fed with the Wheels' `position_m`: they fire at the first position message at or past
 //! their distance (the Wheels emit position every sample period, 0.1 s by default), so their
 //! resolution is one sample.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
 use crate::devs::{Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Time};
 use crate::powertrain::{signal, Block, Ledger, Msg};
 
-use super::{PortSpec, TopologyError, TopologyFile};
+use super::{TopologyError, TopologyFile};
 
 /// When a scripted event fires.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
@@ -47,18 +48,44 @@ pub struct ScriptedEvent {
     pub value: Msg,
 }
 
-/// A parsed event script: `Events([ … ])`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(rename = "Events")]
-pub struct EventScript(pub Vec<ScriptedEvent>);
+/// A parsed event script: `Events([ … ])`, and the file it came from (for errors).
+#[derive(Debug, Clone, PartialEq)]
+pub struct EventScript {
+    /// The events, in script order.
+    pub events: Vec<ScriptedEvent>,
+    /// The script file (`events[3]` errors name it).
+    pub path: PathBuf,
+}
 
-/// Name of the root input port that feeds `component.port`.
+/// The file format: `Events([ … ])`.
+#[derive(Deserialize)]
+#[serde(rename = "Events")]
+struct RawScript(Vec<ScriptedEvent>);
+
+/// Name of the port that carries the events for `target` (`genset.engine.aux_w` →
+/// `genset:engine:aux_w`): the root input port of timed events, the script block's output of
+/// distance events, and (without its first part) the input port added to each sub-topology on
+/// the way.
 pub fn root_port_name(target: &str) -> String {
     target.replace('.', ":")
 }
 
 /// Name of the component the loader adds for distance-triggered events.
 pub const SCRIPT_COMPONENT: &str = "event_script";
+
+/// A way in for scripted events: from a port of a topology to `target` inside it.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct EventRoute {
+    /// The source in this topology: an input port of its own (`add_input`), or an output of
+    /// the script block (`event_script.port`).
+    pub from: String,
+    /// Whether `from` is an input port to add to this topology.
+    pub add_input: bool,
+    /// The rest of the target: components, then the port.
+    pub target: Vec<String>,
+    /// The first event with this target (its index in the script).
+    pub event: usize,
+}
 
 impl EventScript {
     /// Parse and check an event script file.
@@ -72,13 +99,14 @@ impl EventScript {
 
     /// Parse and check event-script text; `path` names it in errors.
     pub fn parse(text: &str, path: &Path) -> Result<EventScript, TopologyError> {
-        let s: EventScript = ron::Options::default()
+        let RawScript(events) = ron::Options::default()
             .from_str(text)
             .map_err(|e| super::error::syntax(path, e))?;
-        for (i, ev) in s.0.iter().enumerate() {
-            let bad = |m: String| TopologyError::Invalid {
+        for (i, ev) in events.iter().enumerate() {
+            let bad = |m: String| TopologyError::Event {
                 path: path.to_path_buf(),
-                component: format!("events[{i}]"),
+                index: i,
+                target: ev.target.clone(),
                 message: m,
             };
             let x = match ev.at {
@@ -90,14 +118,13 @@ impl EventScript {
                     "`at` must be a finite, non-negative time or distance, got {x}"
                 )));
             }
-            match ev.target.split_once('.') {
-                Some((c, p)) if !c.is_empty() && !p.is_empty() && !p.contains('.') => {}
-                _ => {
-                    return Err(bad(format!(
-                        "target \"{}\" must be \"component.port\"",
-                        ev.target
-                    )))
-                }
+            let parts: Vec<&str> = ev.target.split('.').collect();
+            if parts.len() < 2 || parts.iter().any(|p| p.is_empty()) {
+                return Err(bad(
+                    "a target is \"component.port\", or \"sub.component.port\" (any depth) for \
+                     a component inside a sub-topology"
+                        .into(),
+                ));
             }
             if let Msg::Value(v) = ev.value {
                 if !v.is_finite() {
@@ -105,12 +132,15 @@ impl EventScript {
                 }
             }
         }
-        Ok(s)
+        Ok(EventScript {
+            events,
+            path: path.to_path_buf(),
+        })
     }
 
     /// Timed events as `(time, root port name, message)`, in script order.
     pub fn timed(&self) -> impl Iterator<Item = (Time, String, Msg)> + '_ {
-        self.0.iter().filter_map(|e| match e.at {
+        self.events.iter().filter_map(|e| match e.at {
             EventTrigger::Time(t) => Time::from_secs(t)
                 .ok()
                 .map(|t| (t, root_port_name(&e.target), e.value.clone())),
@@ -118,67 +148,55 @@ impl EventScript {
         })
     }
 
-    /// Add to `file` the root input ports (and, for distance events, the script block and its
-    /// output couplings) this script needs. The builder feeds the script block with the
-    /// position of the first top-level component reporting it (the Wheels).
-    pub(crate) fn attach(&self, file: &mut TopologyFile, path: &Path) -> Result<(), TopologyError> {
-        // Root ports already added (one per timed-event target).
-        let mut added: Vec<String> = Vec::new();
-        for ev in &self.0 {
-            let (comp, _) = ev.target.split_once('.').unwrap_or_default();
-            if !file.components.iter().any(|(n, _)| n == comp) {
-                let names: Vec<&str> = file.components.iter().map(|(n, _)| n.as_str()).collect();
-                let hint = crate::devs::did_you_mean(comp, names.iter().copied())
-                    .map(|s| format!(" (did you mean \"{s}\"?)"))
-                    .unwrap_or_default();
-                return Err(TopologyError::Invalid {
-                    path: path.to_path_buf(),
-                    component: ev.target.clone(),
-                    message: format!("event target: no top-level component \"{comp}\"{hint}"),
-                });
+    /// Records in `file` the ways in this script needs (a root input port per timed-event
+    /// target, the script block's outputs for distance events); the builder adds the ports and
+    /// couplings, through each sub-topology on the way to a target, and checks the targets.
+    /// The builder feeds the script block with the position of the first top-level component
+    /// reporting it (the Wheels).
+    pub(crate) fn attach(&self, file: &mut TopologyFile) {
+        let mut timed: Vec<&str> = Vec::new();
+        let mut distance: Vec<&str> = Vec::new();
+        for (i, ev) in self.events.iter().enumerate() {
+            let (seen, from, add_input) = match ev.at {
+                EventTrigger::Time(_) => (&mut timed, root_port_name(&ev.target), true),
+                EventTrigger::Distance(_) => (
+                    &mut distance,
+                    format!("{SCRIPT_COMPONENT}.{}", root_port_name(&ev.target)),
+                    false,
+                ),
+            };
+            if seen.contains(&ev.target.as_str()) {
+                continue;
             }
-            if matches!(ev.at, EventTrigger::Time(_)) {
-                let port = root_port_name(&ev.target);
-                if !added.contains(&port) {
-                    file.inputs.push(PortSpec {
-                        name: port.clone(),
-                        kind: crate::devs::ANY_KIND.to_string(),
-                    });
-                    file.couplings.push((port.clone(), ev.target.clone()));
-                    added.push(port);
-                }
-            }
+            seen.push(&ev.target);
+            file.event_routes.push(EventRoute {
+                from,
+                add_input,
+                target: ev.target.split('.').map(str::to_string).collect(),
+                event: i,
+            });
         }
-        let distance: Vec<(f64, String, Msg)> = self
-            .0
-            .iter()
-            .filter_map(|e| match e.at {
-                EventTrigger::Distance(d) => Some((d, e.target.clone(), e.value.clone())),
-                EventTrigger::Time(_) => None,
-            })
-            .collect();
         if !distance.is_empty() {
-            let mut targets: Vec<String> = Vec::new();
-            for (_, t, _) in &distance {
-                if !targets.contains(t) {
-                    targets.push(t.clone());
-                }
-            }
-            for (k, t) in targets.iter().enumerate() {
-                file.couplings
-                    .push((format!("{SCRIPT_COMPONENT}.out{k}"), t.clone()));
-            }
-            let events = distance
-                .into_iter()
-                .map(|(d, t, m)| (d, targets.iter().position(|x| *x == t).unwrap_or(0), m))
+            let events = self
+                .events
+                .iter()
+                .filter_map(|e| match e.at {
+                    EventTrigger::Distance(d) => Some((
+                        d,
+                        distance.iter().position(|x| *x == e.target).unwrap_or(0),
+                        e.value.clone(),
+                    )),
+                    EventTrigger::Time(_) => None,
+                })
                 .collect();
-            file.pending_script = Some(DistanceScript::new(events, targets.len()));
+            let outputs = distance.iter().map(|t| root_port_name(t)).collect();
+            file.pending_script = Some(DistanceScript::new(events, outputs));
         }
-        Ok(())
     }
 }
 
-/// The block that fires distance-triggered events: `position_m` in, one output per target.
+/// The block that fires distance-triggered events: `position_m` in, one output per target,
+/// named after it (`genset:engine:aux_w`, so that traces say which event fired).
 #[derive(Debug, Clone)]
 pub struct DistanceScript {
     /// (distance \[m\], output index, message), sorted by distance.
@@ -192,10 +210,11 @@ static SCRIPT_IN: [PortDecl; 1] = [signal::port("position_m", signal::POSITION_M
 const POSITION: InPort = InPort(0);
 
 impl DistanceScript {
-    fn new(mut events: Vec<(f64, usize, Msg)>, n_out: usize) -> Self {
+    fn new(mut events: Vec<(f64, usize, Msg)>, outputs: Vec<String>) -> Self {
         events.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let outputs = (0..n_out)
-            .map(|k| PortDecl::owned(format!("out{k}"), crate::devs::ANY_KIND))
+        let outputs = outputs
+            .into_iter()
+            .map(|name| PortDecl::owned(name, crate::devs::ANY_KIND))
             .collect();
         DistanceScript {
             events,

@@ -14,6 +14,7 @@
 mod build;
 mod error;
 pub mod events;
+pub mod overrides;
 mod parse;
 mod registry;
 
@@ -23,6 +24,7 @@ use serde::Deserialize;
 
 pub use error::TopologyError;
 pub use events::{DistanceScript, EventScript, EventTrigger, ScriptedEvent};
+pub use overrides::{apply_overrides, Origin, Override, OverrideError};
 pub use registry::{BlockSpec, Registry, RegistryError};
 
 use crate::cycle::DriveCycle;
@@ -46,6 +48,8 @@ pub struct TopologyFile {
     pub couplings: Vec<(String, String)>,
     /// The distance-event block an event script adds (not part of the file format).
     pub(crate) pending_script: Option<events::DistanceScript>,
+    /// The ways in for scripted events (not part of the file format).
+    pub(crate) event_routes: Vec<events::EventRoute>,
 }
 
 impl TopologyFile {
@@ -59,6 +63,7 @@ impl TopologyFile {
             components: Vec::new(),
             couplings: Vec::new(),
             pending_script: None,
+            event_routes: Vec::new(),
         }
     }
     /// Adds component `name`, a block of type `B` with `params`.
@@ -115,7 +120,8 @@ fn any_kind() -> String {
 pub enum ComponentSpec {
     /// A block: `Battery((…))`.
     Block(BlockSpec),
-    /// A nested topology: `Sub(File("other.ron"))` or `Sub(Inline((name: …, …)))`.
+    /// A nested topology: `Sub(File("other.ron"))`, `Sub(File(path: "other.ron", set: {…}))`
+    /// or `Sub(Inline((name: …, …)))`.
     Sub(SubSpec),
 }
 
@@ -146,8 +152,14 @@ impl ComponentSpec {
 /// Where a nested topology comes from.
 #[derive(Debug, Clone)]
 pub enum SubSpec {
-    /// A file, relative to the including file.
-    File(String),
+    /// A file, relative to the including file, with parameter overrides applied to it when it
+    /// is read (`set: {"engine.max_power_w": "80000.0"}`, see [`overrides`]).
+    File {
+        /// The file, relative to the including file.
+        path: String,
+        /// The overrides, in order.
+        set: Vec<Override>,
+    },
     /// Written in place.
     Inline(Box<TopologyFile>),
 }

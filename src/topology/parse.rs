@@ -13,6 +13,7 @@ use ron::value::RawValue;
 use serde::Deserialize;
 
 use super::error::{syntax, TopologyError};
+use super::overrides::{Origin, Override};
 use super::registry::{Registry, SUB};
 use super::{ComponentSpec, PortSpec, SubSpec, TopologyFile};
 
@@ -45,6 +46,74 @@ enum RawSubComponent<'a> {
 enum RawSub<'a> {
     File(String),
     Inline(#[serde(borrow)] RawFile<'a>),
+}
+
+/// `Sub(File(path: "x.ron", set: {…}))`: the same, with overrides (told apart from
+/// `Sub(File("x.ron"))` by the text after `File(`).
+#[derive(Deserialize)]
+#[serde(rename = "ComponentSpec")]
+enum RawSubComponentSet<'a> {
+    Sub(#[serde(borrow)] RawSubSet<'a>),
+}
+
+#[derive(Deserialize)]
+#[serde(rename = "SubSpec", deny_unknown_fields)]
+enum RawSubSet<'a> {
+    File {
+        path: String,
+        #[serde(default)]
+        set: OrderedMap,
+    },
+    Inline(#[serde(borrow)] RawFile<'a>),
+}
+
+/// A RON map of strings, in the order written; a key given twice is an error.
+#[derive(Default)]
+struct OrderedMap(Vec<(String, String)>);
+
+impl<'de> Deserialize<'de> for OrderedMap {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = OrderedMap;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a map of \"component.field\": \"RON value\" strings")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut map: A,
+            ) -> Result<OrderedMap, A::Error> {
+                let mut out: Vec<(String, String)> = Vec::new();
+                while let Some((k, v)) = map.next_entry::<String, String>()? {
+                    if out.iter().any(|(x, _)| *x == k) {
+                        return Err(serde::de::Error::custom(format!(
+                            "set: key \"{k}\" is given twice"
+                        )));
+                    }
+                    out.push((k, v));
+                }
+                Ok(OrderedMap(out))
+            }
+        }
+        d.deserialize_map(V)
+    }
+}
+
+/// Whether the `Sub(…)` text `spec` is `Sub(File(<not a string>…`: the form with `set:`.
+fn is_file_with_set(spec: &str) -> bool {
+    let mut rest = spec;
+    for token in ["Sub", "(", "File", "("] {
+        rest = &rest[trivia(rest)..];
+        if token != "(" {
+            rest = rest.strip_prefix("r#").unwrap_or(rest);
+        }
+        match rest.strip_prefix(token) {
+            Some(r) => rest = r,
+            None => return false,
+        }
+    }
+    rest = &rest[trivia(rest)..];
+    !(rest.starts_with('"') || rest.starts_with("r\"") || rest.starts_with("r#"))
 }
 
 /// Parses `text` (the contents of `path`) with the block types of `registry`.
@@ -141,6 +210,7 @@ impl Source<'_> {
             components,
             couplings: raw.couplings,
             pending_script: None,
+            event_routes: Vec::new(),
         })
     }
 
@@ -156,13 +226,33 @@ impl Source<'_> {
         } else {
             String::new()
         };
+        if ident == SUB && is_file_with_set(spec) {
+            let RawSubComponentSet::Sub(sub) = self
+                .options
+                .from_str::<RawSubComponentSet<'_>>(spec)
+                .map_err(|e| self.error_in(spec, e))?;
+            return Ok(ComponentSpec::Sub(match sub {
+                RawSubSet::File { path, set } => SubSpec::File {
+                    path,
+                    set: set
+                        .0
+                        .into_iter()
+                        .map(|(key, value)| self.override_at(spec, key, value))
+                        .collect(),
+                },
+                RawSubSet::Inline(f) => SubSpec::Inline(Box::new(self.file(f, registry)?)),
+            }));
+        }
         if ident == SUB {
             let RawSubComponent::Sub(sub) = self
                 .options
                 .from_str::<RawSubComponent<'_>>(spec)
                 .map_err(|e| self.error_in(spec, e))?;
             return Ok(ComponentSpec::Sub(match sub {
-                RawSub::File(f) => SubSpec::File(f),
+                RawSub::File(path) => SubSpec::File {
+                    path,
+                    set: Vec::new(),
+                },
                 RawSub::Inline(f) => SubSpec::Inline(Box::new(self.file(f, registry)?)),
             }));
         }
@@ -171,6 +261,20 @@ impl Source<'_> {
                 .map(ComponentSpec::Block)
                 .map_err(|e| self.error_in(spec, e)),
             None => Err(self.unknown_block(spec, lead, &ident, registry)),
+        }
+    }
+
+    /// The override `key = value` written in `spec`, with the key's place in the file.
+    fn override_at(&self, spec: &str, key: String, value: String) -> Override {
+        let line_col = spec
+            .find(&format!("\"{key}\""))
+            .map(|at| self.position(spec, at));
+        Override {
+            origin: Some(Origin {
+                path: self.path.to_path_buf(),
+                line_col,
+            }),
+            ..Override::new(key, value)
         }
     }
 

@@ -12,6 +12,7 @@ use std::marker::PhantomData;
 
 use serde::de::{self, DeserializeSeed, EnumAccess, VariantAccess, Visitor};
 
+use super::overrides::{Node, TreeError};
 use crate::devs::{Coupled, Time};
 use crate::powertrain::block::{
     BlockError, BlockKind, BlockType, BlockVtable, BuildContext, Need, Probe, Quantities,
@@ -229,6 +230,8 @@ pub(crate) struct Built {
     pub quantities: Quantities,
     /// Its output port names.
     pub outputs: Vec<String>,
+    /// Its input port names.
+    pub inputs: Vec<String>,
 }
 
 /// The type-erased operations of a [`BlockSpec`].
@@ -244,6 +247,8 @@ trait ErasedSpec: fmt::Debug + Send + Sync {
         into: &mut Coupled<Msg>,
     ) -> Result<Built, BlockError>;
     fn to_ron(&self) -> Result<String, ron::Error>;
+    fn to_tree(&self) -> Result<Node, TreeError>;
+    fn with_params_ron(&self, text: &str) -> Result<Box<dyn ErasedSpec>, ron::error::SpannedError>;
     fn clone_box(&self) -> Box<dyn ErasedSpec>;
     fn as_any(&self) -> &dyn Any;
     fn as_any_mut(&mut self) -> &mut dyn Any;
@@ -293,6 +298,11 @@ impl<B: BlockType> ErasedSpec for Typed<B> {
             .iter()
             .map(|p| p.name.to_string())
             .collect();
+        let inputs = block
+            .input_ports()
+            .iter()
+            .map(|p| p.name.to_string())
+            .collect();
         let mut quantities = Quantities::default();
         block.probe(
             Time::ZERO,
@@ -305,10 +315,21 @@ impl<B: BlockType> ErasedSpec for Typed<B> {
             needs,
             quantities,
             outputs,
+            inputs,
         })
     }
     fn to_ron(&self) -> Result<String, ron::Error> {
         Ok(format!("{}({})", B::NAME, ron::to_string(&self.params)?))
+    }
+    fn to_tree(&self) -> Result<Node, TreeError> {
+        super::overrides::to_tree(&self.params)
+    }
+    fn with_params_ron(&self, text: &str) -> Result<Box<dyn ErasedSpec>, ron::error::SpannedError> {
+        let params: B::Params = ron::Options::default().from_str(text)?;
+        Ok(Box::new(Typed::<B> {
+            params,
+            block: PhantomData,
+        }))
     }
     fn clone_box(&self) -> Box<dyn ErasedSpec> {
         Box::new(Typed::<B> {
@@ -372,6 +393,14 @@ impl BlockSpec {
     /// The component as RON, `Name((…))`.
     pub fn to_ron(&self) -> Result<String, ron::Error> {
         self.0.to_ron()
+    }
+    /// The parameters as a tree that keeps structs, variants and options (for overrides).
+    pub(crate) fn params_tree(&self) -> Result<Node, TreeError> {
+        self.0.to_tree()
+    }
+    /// A spec of the same block type with parameters read from RON `text` (`(field: …)`).
+    pub(crate) fn with_params_ron(&self, text: &str) -> Result<BlockSpec, ron::error::SpannedError> {
+        self.0.with_params_ron(text).map(BlockSpec)
     }
     pub(crate) fn build_into(
         &self,
