@@ -52,7 +52,7 @@ fn every_bundled_topology_builds() {
 fn example_event_script_builds_with_the_series_hybrid() {
     let dir = models_dir();
     let script = EventScript::load(&dir.join("events/example.ron")).expect("example.ron parses");
-    assert!(!script.0.is_empty());
+    assert!(!script.events.is_empty());
     let opts = LoadOptions {
         events: Some(script),
         ..udds()
