@@ -9,13 +9,12 @@
 #[non_exhaustive]
 pub enum CycleError {
     /// The file could not be read (missing, unreadable).
-    #[error("{file}: cannot read drive cycle: {source}")]
+    #[error("{file}: cannot read drive cycle: {error}")]
     Io {
         /// The path.
         file: String,
-        /// The I/O error.
-        #[source]
-        source: std::io::Error,
+        /// The I/O error (quoted in the message, so not also a `source()`: each message once).
+        error: std::io::Error,
     },
     /// Malformed CSV (e.g. invalid UTF-8, unbalanced quotes).
     #[error("{file}:{line}: {message}")]

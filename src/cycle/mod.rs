@@ -282,9 +282,9 @@ impl DriveCycle {
     pub fn from_path(path: impl AsRef<Path>) -> Result<Self, CycleError> {
         let path = path.as_ref();
         let file = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|source| CycleError::Io {
+        let bytes = std::fs::read(path).map_err(|error| CycleError::Io {
             file: file.clone(),
-            source,
+            error,
         })?;
         let name = path
             .file_stem()

@@ -213,7 +213,7 @@ pub enum HybridError {
     Horizon,
     /// The first look-ahead failed (e.g. invalid RK45 tolerances).
     #[error("integration failed: {0}")]
-    Ode(#[from] OdeError),
+    Ode(OdeError),
     /// Integration failed during the run (a step-size underflow, a non-finite state): the
     /// error a [`Hybrid`] transition returns to the kernel.
     #[error("integration from t = {from} failed: {error}")]
@@ -223,6 +223,13 @@ pub enum HybridError {
         /// What went wrong (times in seconds since t = 0).
         error: OdeError,
     },
+}
+
+/// Quoted in the message, so not also a `source()`: each message once.
+impl From<OdeError> for HybridError {
+    fn from(e: OdeError) -> Self {
+        HybridError::Ode(e)
+    }
 }
 
 /// Counters of a [`Hybrid`] model.

@@ -60,7 +60,7 @@ pub enum ReportError {
     Csv(String),
     /// The summary could not be serialized.
     #[error("cannot serialize summary: {0}")]
-    Json(#[from] serde_json::Error),
+    Json(serde_json::Error),
     /// The plot could not be rendered.
     #[error("cannot render plot{}: {msg}", fmt_opt_path(path))]
     Plot {
@@ -84,5 +84,12 @@ fn fmt_opt_path(p: &Option<PathBuf>) -> String {
     match p {
         Some(p) => format!(" {}", p.display()),
         None => String::new(),
+    }
+}
+
+/// Quoted in the message, so not also a `source()`: each message once.
+impl From<serde_json::Error> for ReportError {
+    fn from(e: serde_json::Error) -> Self {
+        ReportError::Json(e)
     }
 }

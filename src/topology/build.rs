@@ -34,7 +34,7 @@ pub(super) fn build(
     let (root, vehicle) = b.coupled(&file, path, &name)?;
     let sim = Simulation::new(root).map_err(|e| TopologyError::Build {
         path: path.to_path_buf(),
-        source: Box::new(e),
+        error: Box::new(e),
     })?;
     if let Some(e) = b.unconnected.take() {
         return Err(e);
@@ -273,12 +273,12 @@ impl Builder<'_> {
                                     // Say which component of which file wanted it.
                                     TopologyError::Io {
                                         path: missing,
-                                        source,
+                                        error,
                                     } => invalid(
                                         path,
                                         &cpath,
                                         format!(
-                                            "sub-topology {}: cannot read: {source}",
+                                            "sub-topology {}: cannot read: {error}",
                                             missing.display()
                                         ),
                                     ),

@@ -1,5 +1,7 @@
 //! Errors of loading a topology or an event script. Each names the file and, where the problem
 //! is in the text, its line and column; cross-reference problems name the component path.
+//! An error quotes the error it wraps in its message and does not also return it from
+//! `source()`, so that a report walking the chain shows each message once.
 
 use std::path::PathBuf;
 
@@ -10,12 +12,12 @@ use crate::devs::BuildError;
 #[non_exhaustive]
 pub enum TopologyError {
     /// The file could not be read.
-    #[error("{}: cannot read: {source}", path.display())]
+    #[error("{}: cannot read: {error}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
+        /// The I/O error (quoted in the message, so not also a `source()`: each message once).
+        error: std::io::Error,
     },
     /// The RON text is malformed, or a field is unknown, missing or of the wrong type.
     #[error("{}:{line}:{col}: {message}", path.display())]
@@ -40,12 +42,13 @@ pub enum TopologyError {
         message: String,
     },
     /// The model tree failed validation (unknown port, wrong direction, kind mismatch, …).
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {error}", path.display())]
     Build {
         /// The top-level file.
         path: PathBuf,
-        /// The kernel's error, naming the model path and coupling.
-        source: Box<BuildError>,
+        /// The kernel's error, naming the model path and coupling (quoted in the message, so
+        /// not also a `source()`).
+        error: Box<BuildError>,
     },
     /// A coupling is not of the form `component.port` or `port`.
     #[error("{}: couplings[{index}]: {message}", path.display())]

@@ -218,9 +218,9 @@ pub fn parse_file(path: &Path) -> Result<TopologyFile, TopologyError> {
 
 /// Parse a topology file with the block types of `registry`.
 pub fn parse_file_with(path: &Path, registry: &Registry) -> Result<TopologyFile, TopologyError> {
-    let text = std::fs::read_to_string(path).map_err(|source| TopologyError::Io {
+    let text = std::fs::read_to_string(path).map_err(|error| TopologyError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     })?;
     parse_str_with(&text, path, registry)
 }

@@ -435,9 +435,9 @@ pub fn write_docs(report: &ValidationReport, docs_dir: &Path) -> Result<(), Vali
     if let Some(svg) = report.bolt_soc_svg()? {
         let img = docs_dir.join(BOLT_SOC_SVG);
         if let Some(dir) = img.parent() {
-            std::fs::create_dir_all(dir).map_err(|source| ValidateError::Io {
+            std::fs::create_dir_all(dir).map_err(|error| ValidateError::Io {
                 path: dir.to_path_buf(),
-                source,
+                error,
             })?;
         }
         write_string_atomic(&img, &svg)?;

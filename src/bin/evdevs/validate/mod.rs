@@ -75,20 +75,20 @@ pub enum Powertrain {
 #[non_exhaustive]
 pub enum ValidateError {
     /// A file could not be read.
-    #[error("cannot read {}: {source}", path.display())]
+    #[error("cannot read {}: {error}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
-        /// Why.
-        source: std::io::Error,
+        /// Why (quoted, so not also a `source()`).
+        error: std::io::Error,
     },
     /// The FASTSim reference JSON is malformed.
-    #[error("cannot parse {}: {source}", path.display())]
+    #[error("cannot parse {}: {error}", path.display())]
     Json {
         /// The file.
         path: PathBuf,
-        /// Why.
-        source: serde_json::Error,
+        /// Why (quoted, so not also a `source()`).
+        error: serde_json::Error,
     },
     /// The FASTSim series CSV is malformed.
     #[error("{}: {message}", path.display())]
@@ -102,14 +102,14 @@ pub enum ValidateError {
     #[error(transparent)]
     Topology(#[from] TopologyError),
     /// A run failed.
-    #[error("{model} on {cycle}: {source}")]
+    #[error("{model} on {cycle}: {error}")]
     Run {
         /// The model.
         model: String,
         /// The cycle.
         cycle: String,
-        /// Why.
-        source: RunError,
+        /// Why (quoted, so not also a `source()`).
+        error: RunError,
     },
     /// A drive cycle could not be built.
     #[error(transparent)]
@@ -381,9 +381,9 @@ pub fn aggressive_cycle() -> Result<DriveCycle, CycleError> {
 }
 
 fn read(path: &Path) -> Result<String, ValidateError> {
-    std::fs::read_to_string(path).map_err(|source| ValidateError::Io {
+    std::fs::read_to_string(path).map_err(|error| ValidateError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     })
 }
 
@@ -473,10 +473,10 @@ fn run_once(
             ..LoadOptions::default()
         },
     )?;
-    run(&mut m, &RunOptions::default()).map_err(|source| ValidateError::Run {
+    run(&mut m, &RunOptions::default()).map_err(|error| ValidateError::Run {
         model: model.to_string(),
         cycle: cycle.name().to_string(),
-        source,
+        error,
     })
 }
 
@@ -498,9 +498,9 @@ pub fn validate(
     cycles: &[DriveCycle],
 ) -> Result<ValidationReport, ValidateError> {
     let reference: ReferenceFile =
-        serde_json::from_str(&read(reference_json)?).map_err(|source| ValidateError::Json {
+        serde_json::from_str(&read(reference_json)?).map_err(|error| ValidateError::Json {
             path: reference_json.to_path_buf(),
-            source,
+            error,
         })?;
     let (ref_t, ref_soc) = read_soc_series(bolt_series_csv)?;
     let mut runs = Vec::new();
