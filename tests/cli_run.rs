@@ -377,3 +377,170 @@ fn impossible_tolerances_are_refused_at_load_and_integration_failures_name_model
         assert_eq!(first_line.matches(cause).count(), 1, "{what}: {first_line}");
     }
 }
+
+/// Regression: `evdevs check models/bev_bolt.ron | head -1` panicked in `println!` when the
+/// reader closed the pipe. Every subcommand writing to stdout now stops quietly.
+#[test]
+fn a_closed_stdout_ends_quietly() {
+    use std::process::{Command, Stdio};
+    let bolt = repo("models/bev_bolt.ron");
+    let bolt = bolt.to_str().unwrap();
+    let cases: [&[&str]; 4] = [
+        &["check", bolt],
+        &["graph", bolt],
+        &["run", bolt, "--cycle", "udds", "--until", "5"],
+        &["devstone", "--kind", "li", "--depth", "3", "--width", "3"],
+    ];
+    for args in cases {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_evdevs"))
+            .args(args)
+            .env_remove("RUST_LOG")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Close the reading end before the command writes anything.
+        drop(child.stdout.take());
+        let o = child.wait_with_output().unwrap();
+        let err = stderr(&o);
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert!(o.status.success(), "{args:?}: {:?} {err}", o.status);
+        assert!(err.is_empty(), "{args:?}: quiet, got {err}");
+    }
+}
+
+/// Regression: log lines on a stderr that is not a terminal carried ANSI colour codes.
+#[test]
+fn trace_output_has_no_colour_codes_off_a_terminal() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_evdevs"))
+        .args([
+            "run",
+            repo("models/bev_bolt.ron").to_str().unwrap(),
+            "--cycle",
+            "udds",
+            "--until",
+            "1",
+            "--summary",
+            dir.path().join("s.json").to_str().unwrap(),
+        ])
+        .env("RUST_LOG", "evdevs::devs=trace")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(err.contains("transition"), "the trace is on: {err:.300}");
+    assert!(!err.contains('\u{1b}'), "no escape codes: {err:.300}");
+}
+
+/// Regression: a coupling error printed its message twice (the error quoted its source and
+/// also returned it from `source()`). Each message appears once on the command line, and
+/// no error in a chain repeats the one it wraps.
+#[test]
+fn each_error_message_appears_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = file(
+        dir.path(),
+        "t.ron",
+        "(name: \"t\", components: [(\"a\", Inverter((efficiency: 0.9))), (\"b\", Inverter((efficiency: 0.9)))],\n couplings: [(\"a.dc_w\", \"b.acw\")])",
+    );
+    let o = evdevs(&["check", p.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert_eq!(err.matches("has no input port \"acw\"").count(), 1, "{err}");
+
+    // The library's errors: a message never contains its source's.
+    let errors: Vec<Box<dyn std::error::Error>> = vec![
+        Box::new(
+            evdevs::topology::load(&p, &Default::default())
+                .err()
+                .expect("a coupling error"),
+        ),
+        Box::new(evdevs::topology::parse_file(&dir.path().join("missing.ron")).unwrap_err()),
+        Box::new(evdevs::cycle::DriveCycle::from_path(dir.path().join("missing.csv")).unwrap_err()),
+    ];
+    for e in errors {
+        let mut cur: &dyn std::error::Error = e.as_ref();
+        while let Some(inner) = cur.source() {
+            assert!(
+                !cur.to_string().contains(&inner.to_string()),
+                "{cur} repeats its source {inner}"
+            );
+            cur = inner;
+        }
+    }
+}
+
+/// Regression: `evdevs graph` drew sub-topologies flat and did not escape names.
+#[test]
+fn graph_draws_one_cluster_per_sub_topology_and_escapes_names() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = file(
+        dir.path(),
+        "nest.ron",
+        r#"(name: "n", components: [
+            ("outer", Sub(Inline((name: "o", inputs: [(name: "x", kind: "power_w")], components: [
+                ("inner", Sub(Inline((name: "i", inputs: [(name: "x", kind: "power_w")],
+                    components: [("inv", Inverter((efficiency: 0.9)))],
+                    couplings: [("x", "inv.ac_w")])))),
+            ], couplings: [("x", "inner.x")])))),
+            ("q\"uo\\te", Inverter((efficiency: 0.9))),
+        ], inputs: [(name: "y", kind: "power_w")],
+        couplings: [("y", "q\"uo\\te.ac_w"), ("q\"uo\\te.dc_w", "outer.x")])"#,
+    );
+    let o = evdevs(&["graph", p.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let dot = String::from_utf8_lossy(&o.stdout);
+    let outer = dot.find("subgraph \"cluster_n.outer\" {").expect(&dot);
+    let inner = dot.find("subgraph \"cluster_n.outer.inner\" {").expect(&dot);
+    let node = dot.find("\"n.outer.inner.inv\" [label=").expect(&dot);
+    assert!(outer < inner && inner < node, "{dot}");
+    assert!(dot.contains("label=\"outer\";") && dot.contains("label=\"inner\";"), "{dot}");
+    // The node sits inside both clusters: both close after it.
+    assert!(
+        dot[node..].contains("[label=\"inv\\nInverter\"];\n    }\n  }\n"),
+        "{dot}"
+    );
+    assert!(dot.contains(r#""n.q\"uo\\te" -> "n.outer.inner.inv""#), "{dot}");
+}
+
+/// Regression: a distance-triggered event's trace said `port=out0`; both kinds of event now
+/// name their target.
+#[test]
+fn traces_name_the_event_target() {
+    let dir = tempfile::tempdir().unwrap();
+    let ev = file(
+        dir.path(),
+        "ev.ron",
+        "Events([(at: Time(20.0), target: \"genset.engine.aux_w\", value: Value(3000.0)),
+                 (at: Distance(30.0), target: \"battery.aux_w\", value: Value(900.0))])",
+    );
+    let t = dir.path().join("t.jsonl");
+    let o = evdevs(&[
+        "run",
+        repo("tests/data/parts/series_genset.ron").to_str().unwrap(),
+        "--cycle",
+        "udds",
+        "--until",
+        "60",
+        "--events",
+        ev.to_str().unwrap(),
+        "--trace-json",
+        t.to_str().unwrap(),
+        "--summary",
+        dir.path().join("s.json").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&t).unwrap();
+    let line = |port: &str| {
+        text.lines()
+            .find(|l| l.contains(&format!("\"port\":\"{port}\"")))
+            .unwrap_or_else(|| panic!("no message on {port}"))
+            .to_string()
+    };
+    let timed = line("genset:engine:aux_w");
+    assert!(timed.contains("\"receiver\":\"series_hybrid.genset.engine.aux_w\""), "{timed}");
+    let distance = line("battery:aux_w");
+    assert!(distance.contains("\"sender\":\"series_hybrid.event_script\""), "{distance}");
+    assert!(!text.contains("\"port\":\"out0\""));
+}

@@ -1,8 +1,8 @@
 //! The `evdevs` command-line tool: thin glue over the library.
 
-use std::process::ExitCode;
-
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
@@ -117,6 +117,36 @@ struct RunArgs {
     trace_json: Option<PathBuf>,
 }
 
+/// Standard output was closed by its reader (`evdevs check x.ron | head -1`): not an error,
+/// the command stops quietly.
+#[derive(Debug, thiserror::Error)]
+#[error("standard output closed")]
+struct StdoutClosed;
+
+/// Writes to standard output. A closed pipe is [`StdoutClosed`] (never a panic, as `println!`
+/// would); other write errors are errors.
+fn emit(args: std::fmt::Arguments<'_>) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    match out.write_fmt(args).and_then(|()| out.flush()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(StdoutClosed.into()),
+        r => r.context("cannot write to standard output"),
+    }
+}
+
+/// `println!` through [`emit`].
+macro_rules! outln {
+    ($($arg:tt)*) => {
+        emit(format_args!("{}\n", format_args!($($arg)*)))
+    };
+}
+
+/// Whether log output on stderr may use colours: stderr is a terminal and `NO_COLOR` is
+/// unset or empty (<https://no-color.org>).
+fn stderr_colours() -> bool {
+    use std::io::IsTerminal;
+    std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").map_or(true, |v| v.is_empty())
+}
+
 fn parse_kind(s: &str) -> Result<devstone::Kind, String> {
     s.parse()
         .map_err(|e: devstone::DevstoneError| e.to_string())
@@ -130,11 +160,13 @@ fn init_tracing(trace_json: Option<std::fs::File>) {
     let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("warn"));
     let stderr = tracing_subscriber::fmt::layer()
         .with_writer(std::io::stderr)
+        .with_ansi(stderr_colours())
         .with_target(true)
         .with_filter(filter);
     let json = trace_json.map(|f| {
         tracing_subscriber::fmt::layer()
             .json()
+            .with_ansi(false)
             .with_writer(std::sync::Mutex::new(f))
             .with_filter(Targets::new().with_target("evdevs::devs", tracing::Level::TRACE))
     });
@@ -203,7 +235,7 @@ fn run_cmd(a: RunArgs, trace_tmp: Option<tempfile::NamedTempFile>) -> Result<()>
     }
     match &a.summary {
         Some(p) => res.summary.write_json_file(p)?,
-        None => print!("{}", res.summary.human_table()),
+        None => emit(format_args!("{}", res.summary.human_table()))?,
     }
     Ok(())
 }
@@ -241,7 +273,7 @@ fn validate_cmd(models: &Path, data: &Path, out: &Path) -> Result<()> {
         let reference = check
             .reference
             .map_or("-".to_string(), |x| format!("{x:.6}"));
-        println!(
+        outln!(
             "model={} cycle={} quantity={} ours={:.6} fastsim={reference} unit={} result={}",
             run.model,
             run.cycle,
@@ -249,9 +281,9 @@ fn validate_cmd(models: &Path, data: &Path, out: &Path) -> Result<()> {
             check.ours,
             check.unit,
             if pass { "pass" } else { "FAIL" }
-        );
+        )?;
     }
-    println!("wrote {}", out.join("VALIDATION.md").display());
+    outln!("wrote {}", out.join("VALIDATION.md").display())?;
     if !r.all_pass() {
         bail!(
             "validation: some checks failed (see {})",
@@ -265,7 +297,7 @@ fn bench_cmd(topology: &Path, cycle: &str, runs: usize, sample: f64) -> Result<(
     let cycle = resolve_cycle(cycle, topology)?;
     let r = bench::bench(topology, &cycle, runs, sample)
         .with_context(|| format!("benchmarking {}", topology.display()))?;
-    println!("topology={} cycle={} {r}", topology.display(), cycle.name());
+    outln!("topology={} cycle={} {r}", topology.display(), cycle.name())?;
     Ok(())
 }
 
@@ -286,17 +318,17 @@ fn load_for_inspection(path: &Path, cycle: Option<&str>) -> Result<topology::Mod
 fn check_cmd(path: &Path, cycle: Option<&str>) -> Result<()> {
     let model = load_for_inspection(path, cycle)?;
     let sim = &model.sim;
-    println!("{}: ok, {} blocks", path.display(), model.blocks.len());
+    outln!("{}: ok, {} blocks", path.display(), model.blocks.len())?;
     for c in sim.coupled_paths() {
-        println!("coupled {c}");
+        outln!("coupled {c}")?;
     }
     for b in &model.blocks {
-        println!("  {} [{}]", b.path, b.kind);
+        outln!("  {} [{}]", b.path, b.kind)?;
         for (port, to) in sim.routes_of(b.id) {
             if to.is_empty() {
-                println!("    {port} -> (unconnected)");
+                outln!("    {port} -> (unconnected)")?;
             } else {
-                println!("    {port} -> {}", to.join(", "));
+                outln!("    {port} -> {}", to.join(", "))?;
             }
         }
     }
@@ -305,46 +337,101 @@ fn check_cmd(path: &Path, cycle: Option<&str>) -> Result<()> {
 
 fn graph_cmd(path: &Path, out: Option<&Path>) -> Result<()> {
     let model = load_for_inspection(path, None)?;
+    let dot = dot_graph(&model);
+    match out {
+        Some(p) => report::write_string_atomic(p, &dot)?,
+        None => emit(format_args!("{dot}"))?,
+    }
+    Ok(())
+}
+
+/// `s` as a DOT string, quoted: `"` and `\` escaped (a name may hold either).
+fn dot_quote(s: &str) -> String {
+    let mut q = String::with_capacity(s.len() + 2);
+    q.push('"');
+    for c in s.chars() {
+        match c {
+            '"' | '\\' => {
+                q.push('\\');
+                q.push(c);
+            }
+            '\n' => q.push_str("\\n"),
+            c => q.push(c),
+        }
+    }
+    q.push('"');
+    q
+}
+
+/// The model as a Graphviz DOT graph: one node per block, one `subgraph cluster_…` per
+/// sub-topology (nested as the sub-topologies are, labelled with the component name), one
+/// edge per route, labelled with the ports.
+fn dot_graph(model: &topology::Model) -> String {
+    use std::fmt::Write as _;
     let sim = &model.sim;
+    let coupled = sim.coupled_paths();
+    let parent = |p: &str| p.rsplit_once('.').map(|(a, _)| a.to_string());
     let mut dot = String::from("digraph evdevs {\n  rankdir=LR;\n  node [shape=box];\n");
-    for b in &model.blocks {
-        dot.push_str(&format!(
-            "  \"{}\" [label=\"{}\\n{}\"];\n",
-            b.path, b.name, b.kind
-        ));
+    // Depth first from the root: the clusters of each coupled model, then its blocks.
+    fn cluster(
+        dot: &mut String,
+        at: &str,
+        depth: usize,
+        coupled: &[String],
+        model: &topology::Model,
+        parent: &dyn Fn(&str) -> Option<String>,
+    ) {
+        let pad = "  ".repeat(depth + 1);
+        for c in coupled.iter().filter(|c| parent(c).as_deref() == Some(at)) {
+            let name = c.rsplit('.').next().unwrap_or(c);
+            let _ = writeln!(
+                dot,
+                "{pad}subgraph {} {{\n{pad}  label={};",
+                dot_quote(&format!("cluster_{c}")),
+                dot_quote(name)
+            );
+            cluster(dot, c, depth + 1, coupled, model, parent);
+            let _ = writeln!(dot, "{pad}}}");
+        }
+        for b in model.blocks.iter().filter(|b| parent(&b.path).as_deref() == Some(at)) {
+            let label = dot_quote(&format!("{}\n{}", b.name, b.kind));
+            let _ = writeln!(dot, "{pad}{} [label={label}];", dot_quote(&b.path));
+        }
+    }
+    if let Some(root) = coupled.first() {
+        cluster(&mut dot, root, 0, &coupled, model, &parent);
     }
     for b in &model.blocks {
         for (port, to) in sim.routes_of(b.id) {
             for dest in to {
                 let (node, in_port) = dest.rsplit_once('.').unwrap_or((dest.as_str(), ""));
-                dot.push_str(&format!(
-                    "  \"{}\" -> \"{node}\" [label=\"{port} -> {in_port}\"];\n",
-                    b.path
-                ));
+                let _ = writeln!(
+                    dot,
+                    "  {} -> {} [label={}];",
+                    dot_quote(&b.path),
+                    dot_quote(node),
+                    dot_quote(&format!("{port} -> {in_port}"))
+                );
             }
         }
     }
     dot.push_str("}\n");
-    match out {
-        Some(p) => report::write_string_atomic(p, &dot)?,
-        None => print!("{dot}"),
-    }
-    Ok(())
+    dot
 }
 
 fn devstone_cmd(kind: devstone::Kind, width: usize, depth: usize, json: bool) -> Result<()> {
     let r = devstone::run(kind, width, depth)
         .with_context(|| format!("DEVStone {kind} {width}x{depth}"))?;
-    println!("model={} width={} depth={}", r.kind, r.width, r.depth);
-    println!("atomics={}", r.atomics);
-    println!("internal_transitions={}", r.internal_transitions);
-    println!("external_transitions={}", r.external_transitions);
-    println!("events={}", r.events);
-    println!("steps={}", r.steps);
-    println!("build_seconds={:.6}", r.build_seconds);
-    println!("seconds={:.6}", r.seconds);
+    outln!("model={} width={} depth={}", r.kind, r.width, r.depth)?;
+    outln!("atomics={}", r.atomics)?;
+    outln!("internal_transitions={}", r.internal_transitions)?;
+    outln!("external_transitions={}", r.external_transitions)?;
+    outln!("events={}", r.events)?;
+    outln!("steps={}", r.steps)?;
+    outln!("build_seconds={:.6}", r.build_seconds)?;
+    outln!("seconds={:.6}", r.seconds)?;
     if json {
-        println!("{}", serde_json::to_string(&r)?);
+        outln!("{}", serde_json::to_string(&r)?)?;
     }
     Ok(())
 }
@@ -378,7 +465,7 @@ fn main() -> ExitCode {
             match tempfile::NamedTempFile::new_in(dir) {
                 Ok(t) => trace_tmp = Some(t),
                 Err(e) => {
-                    eprintln!("error: {}: cannot write: {e}", p.display());
+                    let _ = writeln!(std::io::stderr(), "error: {}: cannot write: {e}", p.display());
                     return ExitCode::FAILURE;
                 }
             }
@@ -405,8 +492,10 @@ fn main() -> ExitCode {
     };
     match res {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.is::<StdoutClosed>() => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {}", error_chain(&e));
+            // Not eprintln!: a closed stderr must not turn an error into a panic.
+            let _ = writeln!(std::io::stderr(), "error: {}", error_chain(&e));
             ExitCode::FAILURE
         }
     }
