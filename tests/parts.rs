@@ -202,6 +202,8 @@ fn bad_event_targets_name_the_script_and_the_event() {
         ("genset.aux_w", "is a sub-topology"),
         ("battery.x.aux_w", "is a Battery block, not a sub-topology"),
         ("gneset.engine.aux_w", "did you mean \"genset\""),
+        // A second port of a block another event reaches is checked too.
+        ("driver.pedl", "did you mean \"pedal\""),
     ];
     for (target, want) in cases {
         let ev = script(&format!(

@@ -240,7 +240,7 @@ impl Builder<'_> {
                     let built = b
                         .build_into(name, &ctx, &mut c)
                         .map_err(|e| block_error(path, &cpath, b.type_name(), e))?;
-                    if let Some((_, port, r)) = event_ports.iter().find(|(c, _, _)| c == name) {
+                    for (_, port, r) in event_ports.iter().filter(|(c, _, _)| c == name) {
                         check_event_port(
                             self.script_path(),
                             r,

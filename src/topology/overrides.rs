@@ -101,7 +101,7 @@ pub enum OverrideError {
         known: String,
     },
     /// The value is not one RON expression, or not of the field's type.
-    #[error("set \"{key}\" = \"{value}\": {message}")]
+    #[error("set \"{key}\" = {value:?}: {message}")]
     BadValue {
         /// The key.
         key: String,
