@@ -492,16 +492,24 @@ fn graph_draws_one_cluster_per_sub_topology_and_escapes_names() {
     assert!(o.status.success(), "{}", stderr(&o));
     let dot = String::from_utf8_lossy(&o.stdout);
     let outer = dot.find("subgraph \"cluster_n.outer\" {").expect(&dot);
-    let inner = dot.find("subgraph \"cluster_n.outer.inner\" {").expect(&dot);
+    let inner = dot
+        .find("subgraph \"cluster_n.outer.inner\" {")
+        .expect(&dot);
     let node = dot.find("\"n.outer.inner.inv\" [label=").expect(&dot);
     assert!(outer < inner && inner < node, "{dot}");
-    assert!(dot.contains("label=\"outer\";") && dot.contains("label=\"inner\";"), "{dot}");
+    assert!(
+        dot.contains("label=\"outer\";") && dot.contains("label=\"inner\";"),
+        "{dot}"
+    );
     // The node sits inside both clusters: both close after it.
     assert!(
         dot[node..].contains("[label=\"inv\\nInverter\"];\n    }\n  }\n"),
         "{dot}"
     );
-    assert!(dot.contains(r#""n.q\"uo\\te" -> "n.outer.inner.inv""#), "{dot}");
+    assert!(
+        dot.contains(r#""n.q\"uo\\te" -> "n.outer.inner.inv""#),
+        "{dot}"
+    );
 }
 
 /// Regression: a distance-triggered event's trace said `port=out0`; both kinds of event now
@@ -539,8 +547,14 @@ fn traces_name_the_event_target() {
             .to_string()
     };
     let timed = line("genset:engine:aux_w");
-    assert!(timed.contains("\"receiver\":\"series_hybrid.genset.engine.aux_w\""), "{timed}");
+    assert!(
+        timed.contains("\"receiver\":\"series_hybrid.genset.engine.aux_w\""),
+        "{timed}"
+    );
     let distance = line("battery:aux_w");
-    assert!(distance.contains("\"sender\":\"series_hybrid.event_script\""), "{distance}");
+    assert!(
+        distance.contains("\"sender\":\"series_hybrid.event_script\""),
+        "{distance}"
+    );
     assert!(!text.contains("\"port\":\"out0\""));
 }

@@ -71,13 +71,13 @@ fn a_part_with_set_runs_like_the_flat_model() {
     // Without the override the part's own 50 kW engine is used, and the run differs.
     let (_dir, p) = with_genset(
         "t.ron",
-        &genset_top().replace(
-            "set: {\"engine.max_power_w\": \"60000.0\"},",
-            "set: {},",
-        ),
+        &genset_top().replace("set: {\"engine.max_power_w\": \"60000.0\"},", "set: {},"),
     );
     let model = topology::load(&p, &udds(None)).unwrap();
-    assert!(model.blocks.iter().any(|b| b.path.ends_with("genset.engine")));
+    assert!(model
+        .blocks
+        .iter()
+        .any(|b| b.path.ends_with("genset.engine")));
     let plain = run_file(&p, None, 700.0);
     assert_ne!(rows(&flat), rows(&plain));
 }
@@ -234,7 +234,10 @@ fn flat_parallel_hybrid() -> (tempfile::TempDir, PathBuf) {
     let text = std::fs::read_to_string(root().join("models/parallel_hybrid.ron")).unwrap();
     let start = text.find("        (\"edrive\", Sub(Inline((").unwrap();
     let comps = text[start..].find("            components: [").unwrap() + start;
-    let comps_end = text[comps..].find("            ],\n            couplings:").unwrap() + comps;
+    let comps_end = text[comps..]
+        .find("            ],\n            couplings:")
+        .unwrap()
+        + comps;
     let end = text[start..].find(")))),\n").unwrap() + start + ")))),\n".len();
     let inner = &text[comps + "            components: [".len()..comps_end];
     let mut flat = format!("{}{}{}", &text[..start], inner, &text[end..]);

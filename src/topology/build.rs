@@ -342,7 +342,10 @@ impl Builder<'_> {
         let mut done: Vec<&EventRoute> = Vec::new();
         for r in &file.event_routes {
             // Two events (a timed and a distance one) reaching the same sub-topology port.
-            if done.iter().any(|d| d.from == r.from && d.target == r.target) {
+            if done
+                .iter()
+                .any(|d| d.from == r.from && d.target == r.target)
+            {
                 continue;
             }
             done.push(r);
@@ -436,7 +439,7 @@ impl Builder<'_> {
                 TopologyError::Override {
                     path,
                     line_col,
-                    error,
+                    error: Box::new(error),
                 }
             })?;
         }

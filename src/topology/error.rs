@@ -96,7 +96,7 @@ pub enum TopologyError {
         /// Line and column of the key, when known.
         line_col: Option<(usize, usize)>,
         /// What is wrong (quoted here, not returned as the source: each message once).
-        error: super::overrides::OverrideError,
+        error: Box<super::overrides::OverrideError>,
     },
     /// Something the topology needs is missing (a drive cycle for a Driver, say).
     #[error("{}: {message}", path.display())]

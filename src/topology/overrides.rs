@@ -73,7 +73,9 @@ pub enum OverrideError {
         message: String,
     },
     /// No component of that name where the key looks for it.
-    #[error("set \"{key}\": no component \"{name}\" in \"{within}\"{hint}; its components are {known}")]
+    #[error(
+        "set \"{key}\": no component \"{name}\" in \"{within}\"{hint}; its components are {known}"
+    )]
     UnknownComponent {
         /// The key.
         key: String,
@@ -185,17 +187,19 @@ pub fn apply(file: &mut TopologyFile, o: &Override) -> Result<(), OverrideError>
             *slot = Node::Raw(o.value.clone());
             let mut text = String::new();
             tree.print(&mut text);
-            let edited = b.with_params_ron(&text).map_err(|e| OverrideError::BadValue {
-                key: o.key.clone(),
-                value: o.value.clone(),
-                message: format!(
-                    "not a value for {}'s field \"{}\": {}{}",
-                    b.type_name(),
-                    fields.join("."),
-                    e.code,
-                    ron_hint(&e.code)
-                ),
-            })?;
+            let edited = b
+                .with_params_ron(&text)
+                .map_err(|e| OverrideError::BadValue {
+                    key: o.key.clone(),
+                    value: o.value.clone(),
+                    message: format!(
+                        "not a value for {}'s field \"{}\": {}{}",
+                        b.type_name(),
+                        fields.join("."),
+                        e.code,
+                        ron_hint(&e.code)
+                    ),
+                })?;
             *b = edited;
             Ok(())
         }
@@ -610,11 +614,7 @@ impl Compound {
             _ => Err(TreeError("internal: element outside a sequence".into())),
         }
     }
-    fn field<T: Serialize + ?Sized>(
-        &mut self,
-        name: &'static str,
-        v: &T,
-    ) -> Result<(), TreeError> {
+    fn field<T: Serialize + ?Sized>(&mut self, name: &'static str, v: &T) -> Result<(), TreeError> {
         let n = to_tree(v)?;
         match self {
             Compound::Struct(fs) | Compound::StructVariant(_, fs) => {
@@ -817,7 +817,10 @@ mod tests {
         assert!(m.contains("\"fuel_tank\""), "{m}");
         let e = apply_overrides(&mut f, &[("edrive.battery.initial_sco", "1.0")]).unwrap_err();
         let m = e.to_string();
-        assert!(m.contains("Battery parameters has no field \"initial_sco\""), "{m}");
+        assert!(
+            m.contains("Battery parameters has no field \"initial_sco\""),
+            "{m}"
+        );
         assert!(m.contains("did you mean \"initial_soc\""), "{m}");
         assert!(m.contains("\"aux_w\""), "{m}");
         let e = apply_overrides(&mut f, &[("edrive.batery.aux_w", "1.0")]).unwrap_err();
@@ -828,8 +831,8 @@ mod tests {
             assert!(matches!(e, OverrideError::BadKey { .. }), "{key}: {e}");
         }
         // An option that is None cannot be entered.
-        let e = apply_overrides(&mut f, &[("edrive.battery.battery.rc.r1_ohm", "1.0")])
-            .unwrap_err();
+        let e =
+            apply_overrides(&mut f, &[("edrive.battery.battery.rc.r1_ohm", "1.0")]).unwrap_err();
         assert!(e.to_string().contains("None"), "{e}");
     }
 
@@ -844,13 +847,15 @@ mod tests {
         // Unknown fields inside the value are refused (deny_unknown_fields holds).
         let e = apply_overrides(
             &mut f,
-            &[("engine.efficiency", "Map(x: [0.0, 1.0], eff: [0.3, 0.3], z: 1.0)")],
+            &[(
+                "engine.efficiency",
+                "Map(x: [0.0, 1.0], eff: [0.3, 0.3], z: 1.0)",
+            )],
         )
         .unwrap_err();
         assert!(e.to_string().contains("`z`"), "{e}");
         // Not one value: it cannot escape its field.
-        let e =
-            apply_overrides(&mut f, &[("engine.max_power_w", "1.0, aux_w: 5.0")]).unwrap_err();
+        let e = apply_overrides(&mut f, &[("engine.max_power_w", "1.0, aux_w: 5.0")]).unwrap_err();
         assert!(e.to_string().contains("not one RON value"), "{e}");
         // Nothing was changed by the failed overrides.
         let e = f.component("engine").unwrap().params::<Engine>().unwrap();

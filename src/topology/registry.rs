@@ -399,7 +399,10 @@ impl BlockSpec {
         self.0.to_tree()
     }
     /// A spec of the same block type with parameters read from RON `text` (`(field: …)`).
-    pub(crate) fn with_params_ron(&self, text: &str) -> Result<BlockSpec, ron::error::SpannedError> {
+    pub(crate) fn with_params_ron(
+        &self,
+        text: &str,
+    ) -> Result<BlockSpec, ron::error::SpannedError> {
         self.0.with_params_ron(text).map(BlockSpec)
     }
     pub(crate) fn build_into(

@@ -393,7 +393,11 @@ fn dot_graph(model: &topology::Model) -> String {
             cluster(dot, c, depth + 1, coupled, model, parent);
             let _ = writeln!(dot, "{pad}}}");
         }
-        for b in model.blocks.iter().filter(|b| parent(&b.path).as_deref() == Some(at)) {
+        for b in model
+            .blocks
+            .iter()
+            .filter(|b| parent(&b.path).as_deref() == Some(at))
+        {
             let label = dot_quote(&format!("{}\n{}", b.name, b.kind));
             let _ = writeln!(dot, "{pad}{} [label={label}];", dot_quote(&b.path));
         }
@@ -465,7 +469,11 @@ fn main() -> ExitCode {
             match tempfile::NamedTempFile::new_in(dir) {
                 Ok(t) => trace_tmp = Some(t),
                 Err(e) => {
-                    let _ = writeln!(std::io::stderr(), "error: {}: cannot write: {e}", p.display());
+                    let _ = writeln!(
+                        std::io::stderr(),
+                        "error: {}: cannot write: {e}",
+                        p.display()
+                    );
                     return ExitCode::FAILURE;
                 }
             }
