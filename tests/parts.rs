@@ -275,3 +275,77 @@ fn flat_and_nested_parallel_hybrid_are_identical() {
     assert_eq!(rows(&a), rows(&b));
     assert_eq!(a.summary.soc_final, b.summary.soc_final);
 }
+
+/// The genset part one level deeper, inside an inline sub-topology `power`, without `set:`.
+fn deep_genset_top() -> String {
+    let top = genset_top()
+        .replace("\"genset.request_w\"", "\"power.request_w\"")
+        .replace("\"genset.on\"", "\"power.on\"")
+        .replace("\"genset.elec_w\"", "\"power.elec_w\"")
+        .replace("\"genset.fuel_w\"", "\"power.fuel_w\"");
+    let a = "        (\"genset\", Sub(File(\n            path: \"genset.ron\",\n            set: {\"engine.max_power_w\": \"60000.0\"},\n        ))),\n";
+    assert!(top.contains(a));
+    let top = top.replace(
+        a,
+        r#"        ("power", Sub(Inline((
+            name: "power",
+            inputs: [(name: "request_w", kind: "power_w"), (name: "on", kind: "flag")],
+            outputs: [(name: "elec_w", kind: "power_w"), (name: "fuel_w", kind: "power_w")],
+            components: [("genset", Sub(File("genset.ron")))],
+            couplings: [
+                ("request_w", "genset.request_w"),
+                ("on", "genset.on"),
+                ("genset.elec_w", "elec_w"),
+                ("genset.fuel_w", "fuel_w"),
+            ],
+        )))),
+"#,
+    );
+    top
+}
+
+/// `apply_overrides` on a parsed file: a key through an inline sub-topology into a file one
+/// (applied when that file is read), and an event three levels down.
+#[test]
+fn overrides_and_events_reach_any_depth() {
+    let (_dir, p) = with_genset("deep.ron", &deep_genset_top());
+    let flat = run_file(&root().join("models/series_hybrid.ron"), None, 700.0);
+    let build = |key: &str, events: Option<EventScript>| {
+        let mut f = topology::parse_file(&p).unwrap();
+        topology::apply_overrides(&mut f, &[(key, "60000.0")])?;
+        let mut model = topology::build(f, &p, &udds(events))?;
+        Ok::<_, Box<dyn std::error::Error>>(
+            run::run(
+                &mut model,
+                &RunOptions {
+                    until_s: Some(700.0),
+                    sample_s: 1.0,
+                },
+            )
+            .unwrap(),
+        )
+    };
+    let deep = build("power.genset.engine.max_power_w", None).unwrap();
+    assert_eq!(rows(&flat), rows(&deep));
+    // Not applied: the part's own 50 kW.
+    let e = build("power.genset.engine.idle_fuel_w", None).unwrap();
+    assert_ne!(rows(&flat), rows(&e));
+    // A bad key deep down is reported when the file is read, with the key as given.
+    let e = build("power.genset.engien.max_power_w", None)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains(
+            "set \"power.genset.engien.max_power_w\": no component \"engien\" in \"genset\""
+        ),
+        "{e}"
+    );
+    assert!(e.starts_with(&p.display().to_string()), "{e}");
+    // Three levels down, by time.
+    let ev = script(
+        "Events([(at: Time(100.0), target: \"power.genset.engine.aux_w\", value: Value(3000.0))])",
+    );
+    let with = build("power.genset.engine.max_power_w", Some(ev)).unwrap();
+    assert!(with.summary.fuel_kg > deep.summary.fuel_kg);
+}
