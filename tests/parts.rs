@@ -285,7 +285,7 @@ fn deep_genset_top() -> String {
         .replace("\"genset.fuel_w\"", "\"power.fuel_w\"");
     let a = "        (\"genset\", Sub(File(\n            path: \"genset.ron\",\n            set: {\"engine.max_power_w\": \"60000.0\"},\n        ))),\n";
     assert!(top.contains(a));
-    let top = top.replace(
+    top.replace(
         a,
         r#"        ("power", Sub(Inline((
             name: "power",
@@ -300,8 +300,7 @@ fn deep_genset_top() -> String {
             ],
         )))),
 "#,
-    );
-    top
+    )
 }
 
 /// `apply_overrides` on a parsed file: a key through an inline sub-topology into a file one
