@@ -1,5 +1,7 @@
 //! Errors of loading a topology or an event script. Each names the file and, where the problem
 //! is in the text, its line and column; cross-reference problems name the component path.
+//! An error quotes the error it wraps in its message and does not also return it from
+//! `source()`, so that a report walking the chain shows each message once.
 
 use std::path::PathBuf;
 
@@ -10,12 +12,12 @@ use crate::devs::BuildError;
 #[non_exhaustive]
 pub enum TopologyError {
     /// The file could not be read.
-    #[error("{}: cannot read: {source}", path.display())]
+    #[error("{}: cannot read: {error}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
+        /// The I/O error (quoted in the message, so not also a `source()`: each message once).
+        error: std::io::Error,
     },
     /// The RON text is malformed, or a field is unknown, missing or of the wrong type.
     #[error("{}:{line}:{col}: {message}", path.display())]
@@ -40,12 +42,13 @@ pub enum TopologyError {
         message: String,
     },
     /// The model tree failed validation (unknown port, wrong direction, kind mismatch, …).
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {error}", path.display())]
     Build {
         /// The top-level file.
         path: PathBuf,
-        /// The kernel's error, naming the model path and coupling.
-        source: Box<BuildError>,
+        /// The kernel's error, naming the model path and coupling (quoted in the message, so
+        /// not also a `source()`).
+        error: Box<BuildError>,
     },
     /// A coupling is not of the form `component.port` or `port`.
     #[error("{}: couplings[{index}]: {message}", path.display())]
@@ -72,6 +75,28 @@ pub enum TopologyError {
     IncludeLoop {
         /// The chain of files.
         chain: Vec<PathBuf>,
+    },
+    /// An event of a script cannot be delivered (or is malformed).
+    #[error("{}: events[{index}] (target \"{target}\"): {message}", path.display())]
+    Event {
+        /// The event script.
+        path: PathBuf,
+        /// The event's index in the script.
+        index: usize,
+        /// Its target as written.
+        target: String,
+        /// What is wrong, with a did-you-mean where one applies.
+        message: String,
+    },
+    /// A parameter override (`set:`) cannot be applied.
+    #[error("{}{}: {error}", path.display(), line_col.map(|(l, c)| format!(":{l}:{c}")).unwrap_or_default())]
+    Override {
+        /// The file the override is written in (or the file it was applied to).
+        path: PathBuf,
+        /// Line and column of the key, when known.
+        line_col: Option<(usize, usize)>,
+        /// What is wrong (quoted here, not returned as the source: each message once).
+        error: Box<super::overrides::OverrideError>,
     },
     /// Something the topology needs is missing (a drive cycle for a Driver, say).
     #[error("{}: {message}", path.display())]
