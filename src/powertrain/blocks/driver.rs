@@ -127,6 +127,63 @@ fn default_power() -> f64 {
 fn default_integral_accel() -> f64 {
     1.0
 }
+fn default_comfort_eco() -> f64 {
+    ComfortDecel::ECO_MPS2
+}
+fn default_comfort_normal() -> f64 {
+    ComfortDecel::NORMAL_MPS2
+}
+fn default_comfort_aggressive() -> f64 {
+    ComfortDecel::AGGRESSIVE_MPS2
+}
+
+/// The comfort deceleration of each driving style [m/s², each > 0]: the most the Driver plans
+/// to brake (module docs, "Braking bound"). RON: `(eco: 2.5, normal: 3.5, aggressive: 5.0)`,
+/// every field optional.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ComfortDecel {
+    /// Eco style [m/s²] (default [`ComfortDecel::ECO_MPS2`]); Eco's 1.5 m/s² cap on the
+    /// commanded acceleration is tighter still.
+    #[serde(default = "default_comfort_eco")]
+    pub eco: f64,
+    /// Normal style [m/s²] (default [`ComfortDecel::NORMAL_MPS2`]).
+    #[serde(default = "default_comfort_normal")]
+    pub normal: f64,
+    /// Aggressive style [m/s²] (default [`ComfortDecel::AGGRESSIVE_MPS2`]).
+    #[serde(default = "default_comfort_aggressive")]
+    pub aggressive: f64,
+}
+
+impl ComfortDecel {
+    /// Default Eco comfort deceleration [m/s²].
+    pub const ECO_MPS2: f64 = 2.5;
+    /// Default Normal comfort deceleration [m/s²] (about what guidelines call a comfortable
+    /// stop; the hardest standard cycle, US06, asks for about 3.1).
+    pub const NORMAL_MPS2: f64 = 3.5;
+    /// Default Aggressive comfort deceleration [m/s²] (hard braking, still short of the
+    /// ~7 m/s² of an emergency stop on dry asphalt).
+    pub const AGGRESSIVE_MPS2: f64 = 5.0;
+
+    /// The comfort deceleration of `style` [m/s²].
+    pub fn of(&self, style: DriverStyle) -> f64 {
+        match style {
+            DriverStyle::Eco => self.eco,
+            DriverStyle::Normal => self.normal,
+            DriverStyle::Aggressive => self.aggressive,
+        }
+    }
+}
+
+impl Default for ComfortDecel {
+    fn default() -> Self {
+        ComfortDecel {
+            eco: Self::ECO_MPS2,
+            normal: Self::NORMAL_MPS2,
+            aggressive: Self::AGGRESSIVE_MPS2,
+        }
+    }
+}
 
 /// Parameters of the [`Driver`] block (RON, `deny_unknown_fields`).
 ///
@@ -174,6 +231,11 @@ pub struct DriverParams {
     /// Anti-windup: cap on `|k_i·I|` [m/s²], ≥ 0 (default 1).
     #[serde(default = "default_integral_accel")]
     pub max_integral_accel_mps2: f64,
+    /// Comfort deceleration per style [m/s²], each > 0 (default Eco 2.5, Normal 3.5,
+    /// Aggressive 5.0): the braking bound of the module docs, together with the tyres'
+    /// adhesion limit when the Wheels describe their traction.
+    #[serde(default)]
+    pub comfort_decel_mps2: ComfortDecel,
 }
 
 impl Default for DriverParams {
@@ -189,6 +251,7 @@ impl Default for DriverParams {
             max_accel_mps2: None,
             max_decel_mps2: None,
             max_integral_accel_mps2: default_integral_accel(),
+            comfort_decel_mps2: ComfortDecel::default(),
         }
     }
 }
@@ -219,6 +282,14 @@ impl DriverParams {
             a >= 0.0,
             "must be finite and ≥ 0",
         )?;
+        let c = &self.comfort_decel_mps2;
+        for (field, a) in [
+            ("comfort_decel_mps2.eco", c.eco),
+            ("comfort_decel_mps2.normal", c.normal),
+            ("comfort_decel_mps2.aggressive", c.aggressive),
+        ] {
+            require(field, a, a > 0.0, "must be finite and > 0")?;
+        }
         Ok(())
     }
 }
@@ -272,6 +343,9 @@ pub struct Driver {
     /// PI state: integral of the error [m] and the last (time [s], error [m/s]) sample.
     integral: f64,
     last_err: Option<(f64, f64)>,
+    /// The start of the current control period: the last speed message on the lookahead grid
+    /// (time, speed [m/s]), for the braking bound.
+    period_start: Option<(Time, f64)>,
     /// Current demand, last emitted demand [W], and whether an emission is due now.
     demand: f64,
     emitted: f64,
@@ -317,6 +391,7 @@ impl Driver {
             over: None,
             integral: 0.0,
             last_err: None,
+            period_start: None,
             demand: 0.0,
             emitted: 0.0,
             pending: false,
@@ -430,7 +505,16 @@ impl Driver {
             return 0.0;
         }
         let (kp, ki) = self.gains();
+        let v_bar = 0.5 * (v + v_next);
+        let rl = &self.vehicle;
+        let road = if v_bar > 0.0 {
+            rl.aero_force_n(v_bar) + rl.rolling_force_n(self.theta) + rl.grade_force_n(self.theta)
+        } else {
+            0.0
+        };
         let (up, down) = self.accel_caps();
+        let brake = self.brake_decel_mps2(road);
+        let down = down.min(self.period_decel_mps2(now, v, look, brake));
         let a_ff = (v_next - v) / look;
         let mut integral = self.integral;
         if sample {
@@ -450,15 +534,39 @@ impl Driver {
             self.last_err = Some((t, err));
         }
         let a = (a_ff + kp * err + ki * integral).clamp(-down, up);
-        let v_bar = 0.5 * (v + v_next);
-        let rl = &self.vehicle;
-        let road = if v_bar > 0.0 {
-            rl.aero_force_n(v_bar) + rl.rolling_force_n(self.theta) + rl.grade_force_n(self.theta)
-        } else {
-            0.0
-        };
         let f = self.m_eff * a + road;
         f * v_bar.max(self.params.v_min_mps)
+    }
+
+    /// The hardest deceleration [m/s², ≥ 0] the Driver plans at once (module docs, "Braking
+    /// bound"): the style's comfort deceleration and, when the Wheels describe their traction,
+    /// the tyres' adhesion limit `(μ·m·g·cos θ + F_road)/m_eff` (every wheel brakes;
+    /// regeneration acts through the same tyres, so it does not add to it). `road` is the road
+    /// load \[N\] at the plan's mean speed.
+    fn brake_decel_mps2(&self, road: f64) -> f64 {
+        let comfort = self.params.comfort_decel_mps2.of(self.style);
+        let rl = &self.vehicle;
+        let adhesion = rl.traction.as_ref().map_or(f64::INFINITY, |tr| {
+            let f_adh = tr.friction_coef * rl.mass_kg * rl.g_mps2 * self.theta.cos();
+            ((f_adh + road) / self.m_eff).max(0.0)
+        });
+        comfort.min(adhesion)
+    }
+
+    /// The braking bound [m/s², ≥ `brake`] of a plan made at `now` for `h` s with the held
+    /// speed `v`: the speed planned for the grid point at `now + h` is at least the speed at
+    /// the start of the control period minus `brake` × the time between them. A plan on the
+    /// grid gets `brake` itself; a re-plan between grid points (a state event) may use what the
+    /// period's plan left unspent, and never less than `brake`.
+    fn period_decel_mps2(&self, now: Time, v: f64, h: f64, brake: f64) -> f64 {
+        let grid = Time::from_ticks(now.ticks() - now.ticks() % self.look_ticks);
+        match self.period_start {
+            Some((t_k, v_k)) if t_k == grid => {
+                let allowed_drop = brake * (now.since(t_k).as_secs() + h) - (v_k - v);
+                (allowed_drop / h).max(brake)
+            }
+            _ => brake,
+        }
     }
 
     /// Time from `now` to the next point of the lookahead grid `k·Δ` \[s\] (module docs): `Δ`
@@ -550,6 +658,9 @@ impl Atomic for Driver {
             .filter(|v| v.is_finite());
         if let Some(v) = speed {
             self.v = v.max(0.0);
+            if now.ticks() % self.look_ticks == 0 {
+                self.period_start = Some((now, self.v));
+            }
         }
         if let Some(o) = self.over {
             // The cycle is ignored: the PI restarts from scratch on release.
@@ -855,6 +966,172 @@ mod tests {
         sim.run_until(at(30.0)).unwrap();
         let p = demands(&mut sim).iter().map(|d| d.1).fold(0.0, f64::max);
         assert_eq!(p, eco);
+    }
+
+    /// The Bolt-like road load with FASTSim's tyre friction 0.7 (front-wheel drive).
+    fn bolt_with_traction(friction_coef: f64) -> RoadLoad {
+        use crate::powertrain::physics::road_load::{DriveType, Traction};
+        RoadLoad {
+            traction: Some(Traction {
+                friction_coef,
+                drive_axle_weight_frac: 0.59,
+                cg_height_m: 0.53,
+                wheelbase_m: 2.6,
+                drive: DriveType::Fwd,
+            }),
+            ..bolt()
+        }
+    }
+
+    /// The demand of a Driver (lookahead 0.1 s, vehicle `rl`, style `style`) fed the speeds
+    /// `speeds` (time, speed) by hand on a standstill trace: the last emitted demand.
+    fn braking_demand(rl: &RoadLoad, style: DriverStyle, speeds: &[(f64, f64)]) -> f64 {
+        let still = DriveCycle::from_points("still", &[(0.0, 0.0), (100.0, 0.0)]).unwrap();
+        let mut top = Coupled::new("top");
+        top.add_input("speed_mps");
+        top.add_output("demand_w");
+        let params = DriverParams {
+            style,
+            ..DriverParams::default()
+        };
+        let mut d = Driver::new(params, still).unwrap();
+        d.set_vehicle(rl.clone());
+        top.add_atomic("d", d);
+        top.connect("speed_mps", "d.speed_mps")
+            .connect("d.demand_w", "demand_w");
+        let mut sim = Simulation::new(top).unwrap();
+        sim.record_outputs(true);
+        for &(t, v) in speeds {
+            sim.inject_named(at(t), "speed_mps", Msg::Value(v)).unwrap();
+        }
+        sim.run_until(at(50.0)).unwrap();
+        demands(&mut sim).last().unwrap().1
+    }
+
+    #[test]
+    fn braking_demand_is_bounded_by_the_comfort_deceleration_and_the_tyres() {
+        // 20 m/s on a trace at standstill, planned on the grid: v_next = 0, v̄ = 10 m/s. The
+        // unbounded command would be −(20/0.1 + k_p·20) m/s² ≈ −220 m/s² (−3.6 MW).
+        let rl = bolt_with_traction(0.7);
+        let (m_eff, v_bar) = (rl.effective_mass_kg(), 10.0);
+        let road = rl.road_load_n(v_bar, 0.0);
+        for (style, a_c) in [
+            (DriverStyle::Normal, ComfortDecel::NORMAL_MPS2),
+            (DriverStyle::Aggressive, ComfortDecel::AGGRESSIVE_MPS2),
+        ] {
+            let d = braking_demand(&rl, style, &[(10.0, 20.0)]);
+            let bound = (-m_eff * a_c + road) * v_bar;
+            assert!(
+                (d - bound).abs() <= 1e-9 * bound.abs(),
+                "{style:?}: {d} vs {bound}"
+            );
+        }
+        // Eco's 1.5 m/s² cap is tighter than its comfort deceleration.
+        let d = braking_demand(&rl, DriverStyle::Eco, &[(10.0, 20.0)]);
+        let bound = (-m_eff * ECO_ACCEL_CAP_MPS2 + road) * v_bar;
+        assert!(
+            (d - bound).abs() <= 1e-9 * bound.abs(),
+            "Eco: {d} vs {bound}"
+        );
+        // On ice (μ = 0.2) the tyres' adhesion limit binds before the comfort deceleration:
+        // the tyre force F = demand / v̄ is −μ·m·g.
+        let ice = bolt_with_traction(0.2);
+        let d = braking_demand(&ice, DriverStyle::Aggressive, &[(10.0, 20.0)]);
+        let f_adh = 0.2 * ice.mass_kg * ice.g_mps2;
+        assert!(f_adh / m_eff < ComfortDecel::AGGRESSIVE_MPS2);
+        assert!((d / v_bar + f_adh).abs() <= 1e-9 * f_adh, "ice: {d}");
+        // Without traction facts only the comfort deceleration bounds it.
+        let d = braking_demand(&bolt(), DriverStyle::Aggressive, &[(10.0, 20.0)]);
+        let bound = (-m_eff * ComfortDecel::AGGRESSIVE_MPS2 + road) * v_bar;
+        assert!(
+            (d - bound).abs() <= 1e-9 * bound.abs(),
+            "no traction: {d} vs {bound}"
+        );
+        // A re-plan between grid points (a state event just before a stop) may spend what the
+        // period's plan left: 1 m/s at 10.0 s, 0.2 m/s at 10.095 s, h = 5 ms. The speed drop
+        // allowed by the grid point 10.1 s is 3.5·0.1 − 0.8 < 0, so the bound is 3.5 m/s²…
+        let d = braking_demand(&rl, DriverStyle::Normal, &[(10.0, 1.0), (10.095, 0.2)]);
+        let floor = (-m_eff * ComfortDecel::NORMAL_MPS2) * 0.1;
+        assert!(d >= floor * (1.0 + 1e-9), "{d} vs {floor}");
+        // …while after a gentle period (1 m/s at 10.0 s, 0.95 at 10.095 s) it may stop the
+        // last 0.95 m/s in 5 ms: 3.5·0.1 − 0.05 = 0.3 m/s of allowance over 5 ms = 60 m/s².
+        let d = braking_demand(&rl, DriverStyle::Normal, &[(10.0, 1.0), (10.095, 0.95)]);
+        let instantaneous =
+            (-m_eff * ComfortDecel::NORMAL_MPS2 + rl.road_load_n(0.475, 0.0)) * 0.475;
+        assert!(d < 10.0 * instantaneous, "{d} vs {instantaneous}");
+        let limit = (-m_eff * 60.0 + rl.road_load_n(0.475, 0.0)) * 0.475;
+        assert!(d >= limit * (1.0 + 1e-9), "{d} vs {limit}");
+        // Bad values name the field.
+        let mut p = DriverParams::default();
+        p.comfort_decel_mps2.aggressive = 0.0;
+        assert!(p
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .starts_with("comfort_decel_mps2.aggressive"));
+        let p: DriverParams = ron::from_str("(comfort_decel_mps2: (normal: 4.0))").unwrap();
+        assert_eq!(
+            p.comfort_decel_mps2,
+            ComfortDecel {
+                normal: 4.0,
+                ..ComfortDecel::default()
+            }
+        );
+    }
+
+    /// Regression: an Aggressive driver releasing a pedal override far above a trace that has
+    /// stopped demanded −1.97 MW (−6.7 MW with a 0.1 s lookahead) for one control period to
+    /// rejoin it at once.
+    #[test]
+    fn aggressive_driver_releasing_a_pedal_override_brakes_within_the_bound() {
+        let cycle = DriveCycle::from_points(
+            "stop",
+            &[
+                (0.0, 0.0),
+                (10.0, 15.0),
+                (20.0, 15.0),
+                (30.0, 0.0),
+                (80.0, 0.0),
+            ],
+        )
+        .unwrap();
+        let rl = bolt_with_traction(0.7);
+        let params = DriverParams {
+            style: DriverStyle::Aggressive,
+            ..DriverParams::default()
+        };
+        let mut sim = rig(params, cycle, rl.clone());
+        sim.inject_named(at(5.0), "pedal", Msg::Value(0.5)).unwrap();
+        sim.inject_named(at(35.0), "pedal", Msg::Release).unwrap();
+        sim.run_until(at(34.95)).unwrap();
+        let v_release = wheels(&sim).speed_mps(at(35.0));
+        assert!(
+            v_release > 20.0,
+            "far above the stopped trace: {v_release} m/s"
+        );
+        sim.take_outputs();
+        sim.run_until(at(80.0)).unwrap();
+        let after = demands(&mut sim);
+        let bound = -rl.effective_mass_kg() * ComfortDecel::AGGRESSIVE_MPS2 * v_release;
+        let lowest = after.iter().map(|d| d.1).fold(f64::INFINITY, f64::min);
+        eprintln!(
+            "after release at {v_release:.2} m/s: lowest demand {lowest:.0} W, bound {bound:.0} W"
+        );
+        assert!(after.iter().all(|&(_, d)| d >= bound), "{lowest} < {bound}");
+        // At the release the plan aims at the stopped trace (v̄ = v/2) and is held to the
+        // comfort deceleration exactly (the unbounded plan: about −2·v/0.1 m/s², −6 MW).
+        let v_bar = 0.5 * v_release;
+        let at_release = (-rl.effective_mass_kg() * ComfortDecel::AGGRESSIVE_MPS2
+            + rl.road_load_n(v_bar, 0.0))
+            * v_bar;
+        assert_eq!(after[0].0, at(35.0));
+        assert!(
+            (after[0].1 - at_release).abs() <= 1e-6 * at_release.abs(),
+            "{} vs {at_release}",
+            after[0].1
+        );
+        // And it does stop.
+        assert!(wheels(&sim).speed_mps(at(80.0)) < 1e-6);
     }
 
     #[test]
