@@ -5,11 +5,20 @@
 //! block's [`probe`](crate::powertrain::Block::probe) gives its series columns and the standard
 //! [`Quantity`]s it knows, which fill the standard columns and the summary. It never looks at a
 //! block's type or at the names of its columns.
+//!
+//! A run whose energy ledger does not close within [`BALANCE_TOL`] fails with
+//! [`RunError::Unbalanced`], unless [`RunOptions::allow_unbalanced`]: a wrong answer is not
+//! returned silently. The error's [`Imbalance`] lists each component's own booking (every
+//! block's [`ledger`](crate::powertrain::Block::ledger) into a fresh [`Ledger`]; their sum is
+//! the run's ledger), largest first, so that the component that lost or created energy can be
+//! found.
 
+use std::fmt;
 use std::time::Instant;
 
 use crate::devs::{Duration, SimulationError, Time, TimeError};
 use crate::powertrain::block::{Probe, Quantities, Quantity};
+use crate::powertrain::ledger::Side;
 use crate::powertrain::Ledger;
 use crate::report::{PlotSpec, Series, Summary, SummaryInputs};
 use crate::topology::Model;
@@ -21,6 +30,10 @@ pub struct RunOptions {
     pub until_s: Option<f64>,
     /// Time-series period \[s\] (default 1 s).
     pub sample_s: f64,
+    /// Return the result even when the energy ledger does not close within [`BALANCE_TOL`]
+    /// (default `false`: the run fails with [`RunError::Unbalanced`]);
+    /// [`RunResult::imbalance`] then says where the energy went.
+    pub allow_unbalanced: bool,
 }
 
 impl Default for RunOptions {
@@ -28,9 +41,14 @@ impl Default for RunOptions {
         RunOptions {
             until_s: None,
             sample_s: 1.0,
+            allow_unbalanced: false,
         }
     }
 }
+
+/// The largest relative ledger balance error [-] ([`Ledger::balance_rel_error`]) of a run
+/// that succeeds; the bundled models close to 1e-8 or better on the standard cycles.
+pub const BALANCE_TOL: f64 = 1e-6;
 
 /// Why a run failed.
 #[derive(Debug, thiserror::Error)]
@@ -56,6 +74,186 @@ pub enum RunError {
     /// Recording the series failed (a block changed its probe columns during the run).
     #[error("recording the time series: {0}")]
     Record(#[from] crate::report::ReportError),
+    /// The energy ledger does not close within [`BALANCE_TOL`]: some component lost or
+    /// created energy, and the figures of the run cannot be trusted.
+    #[error(
+        "{report}\n(RunOptions::allow_unbalanced, `evdevs run --allow-unbalanced`, returns the \
+         result anyway)"
+    )]
+    Unbalanced {
+        /// The relative balance error [-].
+        rel_error: f64,
+        /// Where the energy went: the bookings by component.
+        report: Box<Imbalance>,
+    },
+}
+
+/// One component's own booking in the run's ledger (its [`Block::ledger`] into a fresh
+/// [`Ledger`]).
+///
+/// [`Block::ledger`]: crate::powertrain::Block::ledger
+#[derive(Clone, Debug, PartialEq)]
+pub struct ComponentLedger {
+    /// The component's path (`bev_bolt.battery`).
+    pub component: String,
+    /// Its block type, as written in RON (`Battery`).
+    pub kind: &'static str,
+    /// What it booked \[J\].
+    pub ledger: Ledger,
+}
+
+impl ComponentLedger {
+    /// Sources it booked minus sinks it booked \[J\]: positive for a component through which
+    /// energy enters (a battery, a fuel tank), negative for one where it is spent (the Wheels,
+    /// a motor's loss). The nets of a closed ledger sum to 0.
+    pub fn net_j(&self) -> f64 {
+        self.ledger.sources() - self.ledger.sinks()
+    }
+}
+
+/// Where the energy of a run whose ledger does not close went: the overall sources and sinks
+/// and every component's own booking, the largest `|net|` first. Its `Display` is the
+/// [`RunError::Unbalanced`] message: the error, then the six largest components, each with
+/// its largest terms.
+///
+/// Reading it: every source is booked by one component (the battery's chemical energy by
+/// the Battery) and spent as sinks booked by others (losses by each machine, road work by the
+/// Wheels), so the nets sum to `sources − sinks`, which a closed run has at 0. A component
+/// whose net or terms do not fit its role (a converter with a positive net, a block that books
+/// nothing although energy passes through it, a term of the size of the gap) is where the
+/// energy went missing.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Imbalance {
+    /// The relative balance error [-] ([`Ledger::balance_rel_error`]).
+    pub rel_error: f64,
+    /// The tolerance it exceeds [-].
+    pub tolerance: f64,
+    /// The run's sources \[J\].
+    pub sources_j: f64,
+    /// The run's sinks and store changes \[J\].
+    pub sinks_j: f64,
+    /// The components that booked anything, the largest `|net|` first (ties in model order).
+    pub components: Vec<ComponentLedger>,
+    /// The components that booked nothing (paths, in model order).
+    pub silent: Vec<String>,
+}
+
+/// Components shown by [`Imbalance`]'s `Display`.
+const SHOWN_COMPONENTS: usize = 6;
+/// Terms shown per component by [`Imbalance`]'s `Display`.
+const SHOWN_TERMS: usize = 3;
+
+impl Imbalance {
+    /// The report for the run ledger `total` and the bookings `components` (in model order).
+    pub fn new(total: &Ledger, components: &[ComponentLedger], tolerance: f64) -> Imbalance {
+        let (booked, silent): (Vec<_>, Vec<_>) = components
+            .iter()
+            .cloned()
+            .partition(|c| c.ledger != Ledger::default());
+        let mut booked = booked;
+        booked.sort_by(|a, b| b.net_j().abs().total_cmp(&a.net_j().abs()));
+        Imbalance {
+            rel_error: total.balance_rel_error(),
+            tolerance,
+            sources_j: total.sources(),
+            sinks_j: total.sinks(),
+            components: booked,
+            silent: silent.into_iter().map(|c| c.component).collect(),
+        }
+    }
+
+    /// `sources − sinks` \[J\]: energy created (positive) or lost (negative) by the model.
+    pub fn gap_j(&self) -> f64 {
+        self.sources_j - self.sinks_j
+    }
+}
+
+/// An energy in J with an SI prefix and 4 significant digits (`3.812 MJ`, `-148.2 J`).
+fn energy(j: f64) -> String {
+    let a = j.abs();
+    if a == 0.0 {
+        return "0 J".to_string();
+    }
+    let (scale, unit) = if a >= 1e9 {
+        (1e9, "GJ")
+    } else if a >= 1e6 {
+        (1e6, "MJ")
+    } else if a >= 1e3 {
+        (1e3, "kJ")
+    } else if a >= 1.0 {
+        (1.0, "J")
+    } else {
+        return format!("{j:.3e} J");
+    };
+    let x = j / scale;
+    let decimals = 3usize.saturating_sub(x.abs().log10().floor().max(0.0) as usize);
+    format!("{x:.decimals$} {unit}")
+}
+
+impl fmt::Display for Imbalance {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(
+            f,
+            "the energy ledger does not close: relative error {:.3e} > {:e} (sources {}, sinks \
+             and store changes {}: {} {})",
+            self.rel_error,
+            self.tolerance,
+            energy(self.sources_j),
+            energy(self.sinks_j),
+            energy(self.gap_j().abs()),
+            if self.gap_j() > 0.0 {
+                "created"
+            } else {
+                "lost"
+            },
+        )?;
+        write!(
+            f,
+            "bookings by component, largest net first (net = the sources minus the sinks it \
+             booked; the nets sum to sources − sinks):"
+        )?;
+        for c in self.components.iter().take(SHOWN_COMPONENTS) {
+            let mut terms: Vec<_> = c
+                .ledger
+                .terms()
+                .into_iter()
+                .filter(|t| t.2 != 0.0)
+                .collect();
+            terms.sort_by(|a, b| b.2.abs().total_cmp(&a.2.abs()));
+            let terms: Vec<String> = terms
+                .iter()
+                .take(SHOWN_TERMS)
+                .map(|(name, side, j)| {
+                    let side = match side {
+                        Side::Source => "source",
+                        Side::Sink => "sink",
+                    };
+                    format!("{name} {} ({side})", energy(*j))
+                })
+                .collect();
+            write!(
+                f,
+                "\n  {} [{}]: net {} = sources {} − sinks {}; {}",
+                c.component,
+                c.kind,
+                energy(c.net_j()),
+                energy(c.ledger.sources()),
+                energy(c.ledger.sinks()),
+                terms.join(", ")
+            )?;
+        }
+        if self.components.len() > SHOWN_COMPONENTS {
+            write!(
+                f,
+                "\n  … and {} more",
+                self.components.len() - SHOWN_COMPONENTS
+            )?;
+        }
+        if !self.silent.is_empty() {
+            write!(f, "\n  booked nothing: {}", self.silent.join(", "))?;
+        }
+        Ok(())
+    }
 }
 
 /// How far a run has got, for a progress display.
@@ -75,6 +273,9 @@ pub struct RunResult {
     pub series: Series,
     /// The energy ledger.
     pub ledger: Ledger,
+    /// Each component's own booking, in model order; they sum to [`RunResult::ledger`] (to
+    /// rounding).
+    pub components: Vec<ComponentLedger>,
     /// The standard quantities at the end of the run, and which the model reports.
     pub quantities: Quantities,
 }
@@ -204,8 +405,17 @@ pub fn run_with_progress(
     model.sim.log_counters();
 
     let mut ledger = Ledger::default();
+    let mut components = Vec::with_capacity(model.blocks.len());
     for b in &model.blocks {
-        (b.vtable.ledger)(model.sim.model_dyn(b.id).as_any(), t_end, &mut ledger);
+        let block = model.sim.model_dyn(b.id).as_any();
+        (b.vtable.ledger)(block, t_end, &mut ledger);
+        let mut own = Ledger::default();
+        (b.vtable.ledger)(block, t_end, &mut own);
+        components.push(ComponentLedger {
+            component: b.path.clone(),
+            kind: b.kind.name(),
+            ledger: own,
+        });
     }
     // The quantities of the last sample, at t_end.
     let fuel_kg = quantities.get(Quantity::FuelUsed).unwrap_or(0.0);
@@ -247,15 +457,30 @@ pub fn run_with_progress(
         wall_s: wall.elapsed().as_secs_f64(),
         ledger,
     });
-    Ok(RunResult {
+    let result = RunResult {
         summary,
         series,
         ledger,
+        components,
         quantities,
-    })
+    };
+    match result.imbalance() {
+        Some(report) if !opts.allow_unbalanced => Err(RunError::Unbalanced {
+            rel_error: report.rel_error,
+            report: Box::new(report),
+        }),
+        _ => Ok(result),
+    }
 }
 
 impl RunResult {
+    /// Where the energy went, when the ledger does not close within [`BALANCE_TOL`] (or its
+    /// error is not a number); `None` for a good run.
+    pub fn imbalance(&self) -> Option<Imbalance> {
+        let closed = self.ledger.balance_rel_error() <= BALANCE_TOL;
+        (!closed).then(|| Imbalance::new(&self.ledger, &self.components, BALANCE_TOL))
+    }
+
     /// The run plot titled `title`: speed vs target, SOC, power by source and fuel, without
     /// the panels and lines of quantities the model does not report (they would only show
     /// zeros).

@@ -12,7 +12,7 @@ use evdevs::devs::{Atomic, Bag, Duration, ModelError, Outbox, PortDecl, Time};
 use evdevs::powertrain::block::{Block, BlockError, BlockType, BuildContext, Need, Probe};
 use evdevs::powertrain::signal::POWER_W;
 use evdevs::powertrain::{Battery, Ledger, Msg, ParamError};
-use evdevs::run::{run, RunOptions};
+use evdevs::run::{run, RunError, RunOptions};
 use evdevs::topology::{self, ComponentSpec, LoadOptions, Registry, RegistryError, TopologyError};
 
 /// The ledger must close to this relative error.
@@ -256,4 +256,119 @@ fn parameters_are_read_and_changed_through_the_block_type() {
     )
     .unwrap();
     assert_eq!(back.components[0].1.params::<Solar>().unwrap().power_w, 0.0);
+}
+
+/// A block that books a loss no energy flowed into: 2 kW of `other_loss` from t = 0 with
+/// nothing coupled to it (a converter that books its loss twice, say).
+struct Leaky;
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LeakyParams {}
+
+block_ports!(Leaky {
+    inputs: []
+    outputs: []
+});
+
+/// The loss Leaky books [W].
+const LEAK_W: f64 = 2000.0;
+
+impl Atomic for Leaky {
+    type Msg = Msg;
+    fn input_ports(&self) -> &[PortDecl] {
+        Self::PORTS.inputs
+    }
+    fn output_ports(&self) -> &[PortDecl] {
+        Self::PORTS.outputs
+    }
+    fn ta(&self) -> Duration {
+        Duration::INFINITY
+    }
+    fn delta_int(&mut self) -> Result<(), ModelError> {
+        Ok(())
+    }
+    fn delta_ext(&mut self, _e: Duration, _bag: Bag<'_, Msg>) -> Result<(), ModelError> {
+        Ok(())
+    }
+    fn lambda(&self, _out: &mut Outbox<'_, Msg>) {}
+}
+
+impl Block for Leaky {
+    fn input_needs(&self) -> &[Need] {
+        Self::PORTS.needs
+    }
+    fn ledger(&self, t: Time, ledger: &mut Ledger) {
+        ledger.other_loss += LEAK_W * t.as_secs();
+    }
+}
+
+impl BlockType for Leaky {
+    const NAME: &'static str = "Leaky";
+    type Params = LeakyParams;
+    fn build(_p: &LeakyParams, _ctx: &BuildContext<'_>) -> Result<Leaky, BlockError> {
+        Ok(Leaky)
+    }
+}
+
+fn leaky_bolt() -> topology::Model {
+    let mut r = Registry::builtin();
+    r.register::<Leaky>().expect("a new name");
+    let bolt = std::fs::read_to_string(bolt_path()).unwrap();
+    let text = bolt.replacen(
+        "components: [",
+        "components: [\n        (\"dcdc\", Leaky(())),",
+        1,
+    );
+    load(&text, r).expect("loads")
+}
+
+#[test]
+fn a_block_booking_energy_that_never_flowed_fails_the_run_naming_it() {
+    let mut model = leaky_bolt();
+    let e = run(&mut model, &RunOptions::default())
+        .err()
+        .expect("the ledger does not close");
+    let RunError::Unbalanced { rel_error, report } = &e else {
+        panic!("not an imbalance: {e}");
+    };
+    assert!(*rel_error > BALANCE_TOL && *rel_error == report.rel_error);
+    // 2 kW over the whole UDDS went missing, and the leaky block's own net says so.
+    let leak = LEAK_W * DriveCycle::bundled("udds").unwrap().duration_s();
+    assert!((report.gap_j() + leak).abs() < 1e-3 * leak, "{}", report.gap_j());
+    let dcdc = report
+        .components
+        .iter()
+        .find(|c| c.component == "bev_bolt.dcdc")
+        .expect("the leaky block is listed");
+    assert_eq!(dcdc.kind, "Leaky");
+    assert_eq!(dcdc.net_j(), -dcdc.ledger.other_loss);
+    assert!((dcdc.ledger.other_loss - leak).abs() < 1e-9 * leak);
+    // Listed among the largest, with its term; the silent blocks are named too.
+    let msg = e.to_string();
+    assert!(msg.contains("bev_bolt.dcdc [Leaky]"), "{msg}");
+    assert!(msg.contains("other_loss"), "{msg}");
+    assert!(msg.contains("booked nothing: bev_bolt.driver"), "{msg}");
+    assert!(msg.contains("allow_unbalanced"), "{msg}");
+    // The bookings by component sum to the run's ledger.
+    let sum: f64 = report.components.iter().map(|c| c.net_j()).sum();
+    assert!((sum - report.gap_j()).abs() < 1e-6 * report.sources_j);
+}
+
+#[test]
+fn allow_unbalanced_returns_the_result_with_its_imbalance() {
+    let mut model = leaky_bolt();
+    let allow = RunOptions {
+        allow_unbalanced: true,
+        ..RunOptions::default()
+    };
+    let r = run(&mut model, &allow).expect("runs when allowed");
+    assert!(r.summary.energy_balance_rel_error > BALANCE_TOL);
+    let i = r.imbalance().expect("still reported");
+    assert_eq!(i.rel_error, r.summary.energy_balance_rel_error);
+    assert_eq!(r.components.len(), model.blocks.len());
+    // A good run has none.
+    let mut plain = topology::load(&bolt_path(), &opts(Registry::builtin())).unwrap();
+    let p = run(&mut plain, &RunOptions::default()).unwrap();
+    assert!(p.imbalance().is_none());
 }

@@ -528,6 +528,7 @@ pub fn fig2_run(file: &str, patch: &dyn Fn(String) -> String, until_s: f64) -> (
         &RunOptions {
             until_s: Some(until_s),
             sample_s: 0.5,
+            ..RunOptions::default()
         },
     )
     .expect("run");

@@ -71,7 +71,43 @@ pub struct Ledger {
     pub other_loss: f64,
 }
 
+/// Which side of the balance a [`Ledger`] entry is on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    /// Energy entering the vehicle (fuel, battery chemical, …).
+    Source,
+    /// Losses, road work, aux and store changes.
+    Sink,
+}
+
 impl Ledger {
+    /// Every entry as (field name, side, value \[J\]), sources first, in the order of the
+    /// balance in the [module docs](self).
+    pub fn terms(&self) -> [(&'static str, Side, f64); 20] {
+        use Side::{Sink, Source};
+        [
+            ("fuel", Source, self.fuel),
+            ("battery_chemical_out", Source, self.battery_chemical_out),
+            ("unserved", Source, self.unserved),
+            ("regen_shortfall", Source, self.regen_shortfall),
+            ("other_source", Source, self.other_source),
+            ("engine_loss", Sink, self.engine_loss),
+            ("generator_loss", Sink, self.generator_loss),
+            ("inverter_loss", Sink, self.inverter_loss),
+            ("motor_loss", Sink, self.motor_loss),
+            ("battery_loss", Sink, self.battery_loss),
+            ("driveline_loss", Sink, self.driveline_loss),
+            ("aero", Sink, self.aero),
+            ("rolling", Sink, self.rolling),
+            ("grade", Sink, self.grade),
+            ("brakes", Sink, self.brakes),
+            ("aux", Sink, self.aux),
+            ("slip", Sink, self.slip),
+            ("kinetic_change", Sink, self.kinetic_change),
+            ("rc_storage_change", Sink, self.rc_storage_change),
+            ("other_loss", Sink, self.other_loss),
+        ]
+    }
     /// Sources: fuel and battery chemical energy, and what else entered \[J\].
     pub fn sources(&self) -> f64 {
         self.fuel
@@ -136,5 +172,12 @@ mod tests {
         l.other_source = 8.0;
         l.other_loss = 3.0;
         assert_eq!(l.balance_rel_error(), 0.0);
+        // The terms are the balance, side by side.
+        let side = |s: Side| -> f64 { l.terms().iter().filter(|t| t.1 == s).map(|t| t.2).sum() };
+        assert_eq!((side(Side::Source), side(Side::Sink)), (l.sources(), l.sinks()));
+        let names: Vec<_> = l.terms().iter().map(|t| t.0).collect();
+        let json = serde_json::to_value(l).unwrap();
+        assert_eq!(names.len(), json.as_object().unwrap().len(), "every field is a term");
+        assert!(names.iter().all(|n| json.get(n).is_some()));
     }
 }

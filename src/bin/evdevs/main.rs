@@ -115,6 +115,10 @@ struct RunArgs {
     /// Write every kernel message and transition as JSON lines.
     #[arg(long)]
     trace_json: Option<PathBuf>,
+    /// Run and write the outputs even if the energy ledger does not close within 1e-6
+    /// (relative); the imbalance is then a warning on stderr instead of an error.
+    #[arg(long)]
+    allow_unbalanced: bool,
 }
 
 fn parse_kind(s: &str) -> Result<devstone::Kind, String> {
@@ -178,6 +182,7 @@ fn run_cmd(a: RunArgs, trace_tmp: Option<tempfile::NamedTempFile>) -> Result<()>
     let run_opts = RunOptions {
         until_s: a.until,
         sample_s: a.sample,
+        allow_unbalanced: a.allow_unbalanced,
     };
     let bar = progress_bar();
     let res = runner::run_with_progress(&mut model, &run_opts, |p| {
@@ -190,6 +195,9 @@ fn run_cmd(a: RunArgs, trace_tmp: Option<tempfile::NamedTempFile>) -> Result<()>
         b.finish_and_clear();
     }
     let res = res.with_context(|| format!("running {}", a.topology.display()))?;
+    if let Some(imbalance) = res.imbalance() {
+        eprintln!("warning: {}: {imbalance}", a.topology.display());
+    }
     if let Some(p) = &a.out {
         res.series.write_csv_file(p)?;
     }
