@@ -377,3 +377,76 @@ fn impossible_tolerances_are_refused_at_load_and_integration_failures_name_model
         assert_eq!(first_line.matches(cause).count(), 1, "{what}: {first_line}");
     }
 }
+
+/// The Bolt with its Wheels integrated by explicit Euler steps of 1 s: the kinetic energy no
+/// longer follows the booked flows and the ledger misses by ~1e-4 on UDDS.
+fn unbalanced_bolt(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(repo("models/bev_bolt.ron")).unwrap();
+    let euler = text.replace("method: Rk45(rtol: 1e-6, atol: 1e-6),", "method: Euler,");
+    assert_ne!(euler, text);
+    let p = dir.join("bolt_euler.ron");
+    std::fs::write(&p, euler).unwrap();
+    p
+}
+
+#[test]
+fn an_unbalanced_run_fails_naming_the_components_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = unbalanced_bolt(dir.path());
+    let (s, c) = (dir.path().join("s.json"), dir.path().join("s.csv"));
+    let o = evdevs(&[
+        "run",
+        model.to_str().unwrap(),
+        "--cycle",
+        "udds",
+        "--summary",
+        s.to_str().unwrap(),
+        "--out",
+        c.to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert!(!o.status.success(), "{err}");
+    assert!(err.contains("the energy ledger does not close"), "{err}");
+    assert!(err.contains("bev_bolt.wheels [Wheels]"), "{err}");
+    assert!(err.contains("bev_bolt.battery [Battery]"), "{err}");
+    assert!(err.contains("--allow-unbalanced"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!s.exists() && !c.exists(), "a failed run writes no output");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "no temporary files");
+}
+
+#[test]
+fn allow_unbalanced_runs_writes_the_outputs_and_warns() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = unbalanced_bolt(dir.path());
+    let (s, c) = (dir.path().join("s.json"), dir.path().join("s.csv"));
+    let o = evdevs(&[
+        "run",
+        model.to_str().unwrap(),
+        "--cycle",
+        "udds",
+        "--allow-unbalanced",
+        "--summary",
+        s.to_str().unwrap(),
+        "--out",
+        c.to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(err.starts_with("warning: "), "{err}");
+    assert!(err.contains("bev_bolt.wheels [Wheels]"), "{err}");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&s).unwrap()).unwrap();
+    assert!(v["energy_balance_rel_error"].as_f64().unwrap() > BALANCE_TOL);
+    assert!(c.is_file());
+    // A balanced run prints no warning with or without the flag.
+    let o = evdevs(&[
+        "run",
+        repo("models/bev_bolt.ron").to_str().unwrap(),
+        "--cycle",
+        "hwfet",
+        "--allow-unbalanced",
+        "--summary",
+        s.to_str().unwrap(),
+    ]);
+    assert!(o.status.success() && stderr(&o).is_empty(), "{}", stderr(&o));
+}
