@@ -412,7 +412,11 @@ fn an_unbalanced_run_fails_naming_the_components_and_writes_nothing() {
     assert!(err.contains("--allow-unbalanced"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
     assert!(!s.exists() && !c.exists(), "a failed run writes no output");
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "no temporary files");
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        1,
+        "no temporary files"
+    );
 }
 
 #[test]
@@ -448,5 +452,9 @@ fn allow_unbalanced_runs_writes_the_outputs_and_warns() {
         "--summary",
         s.to_str().unwrap(),
     ]);
-    assert!(o.status.success() && stderr(&o).is_empty(), "{}", stderr(&o));
+    assert!(
+        o.status.success() && stderr(&o).is_empty(),
+        "{}",
+        stderr(&o)
+    );
 }

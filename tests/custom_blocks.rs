@@ -335,7 +335,11 @@ fn a_block_booking_energy_that_never_flowed_fails_the_run_naming_it() {
     assert!(*rel_error > BALANCE_TOL && *rel_error == report.rel_error);
     // 2 kW over the whole UDDS went missing, and the leaky block's own net says so.
     let leak = LEAK_W * DriveCycle::bundled("udds").unwrap().duration_s();
-    assert!((report.gap_j() + leak).abs() < 1e-3 * leak, "{}", report.gap_j());
+    assert!(
+        (report.gap_j() + leak).abs() < 1e-3 * leak,
+        "{}",
+        report.gap_j()
+    );
     let dcdc = report
         .components
         .iter()

@@ -174,10 +174,17 @@ mod tests {
         assert_eq!(l.balance_rel_error(), 0.0);
         // The terms are the balance, side by side.
         let side = |s: Side| -> f64 { l.terms().iter().filter(|t| t.1 == s).map(|t| t.2).sum() };
-        assert_eq!((side(Side::Source), side(Side::Sink)), (l.sources(), l.sinks()));
+        assert_eq!(
+            (side(Side::Source), side(Side::Sink)),
+            (l.sources(), l.sinks())
+        );
         let names: Vec<_> = l.terms().iter().map(|t| t.0).collect();
         let json = serde_json::to_value(l).unwrap();
-        assert_eq!(names.len(), json.as_object().unwrap().len(), "every field is a term");
+        assert_eq!(
+            names.len(),
+            json.as_object().unwrap().len(),
+            "every field is a term"
+        );
         assert!(names.iter().all(|n| json.get(n).is_some()));
     }
 }

@@ -48,6 +48,20 @@
 //! rotating mass, aerodynamic drag or rolling resistance (grade force only); the PI terms then
 //! have to make up the difference.
 //!
+//! # Braking bound
+//!
+//! The commanded deceleration is also bounded by `a_max`, the smaller of the style's comfort
+//! deceleration ([`DriverParams::comfort_decel_mps2`], default Eco 2.5, Normal 3.5,
+//! Aggressive 5.0 m/s²) and, when the Wheels describe their traction, the tyres' adhesion
+//! limit `(μ·m·g·cos θ + F_road)/m_eff` (every wheel brakes; regeneration acts through the
+//! same tyres and does not add to it): `demand_w ≥ (−m_eff·a_max + F_road)·max(v̄, v_min)`.
+//! The bound is per control period: the speed planned for the next grid point is at least the
+//! speed at the last grid point minus `a_max` × the time between them. A plan on the grid is
+//! held to `a_max` itself; a re-plan between grid points (a state event just before a stop)
+//! may spend what the period's plan left unspent, in a brief harder pulse, and is never held
+//! to less than `a_max`. The bound takes part in the anti-windup like the caps. Overrides are
+//! not bounded (their bound is `max_brake_power_w`).
+//!
 //! # Overrides, style and events
 //!
 //! * `pedal` `Value(f)` (f clamped to 0..1) sets `demand_w = f·max_drive_power_w`, `brake`
