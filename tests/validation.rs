@@ -167,8 +167,15 @@ fn aggressive_cycle_limits_bite_and_are_reported() {
             "{model}: trace miss {}",
             run.summary.max_trace_miss_mps
         );
-        // ...and the shortfall is in the report, not hidden.
-        assert!(run.summary.distance_km < run.cycle_distance_km);
+        // ...and the distance missed is in the report, not hidden: short after the launches,
+        // or (the Bolt) a few metres long after stops braked at the Normal driver's comfort
+        // deceleration (3.5 m/s², the legs' own).
+        assert!(
+            (run.summary.distance_km - run.cycle_distance_km).abs() > 1e-3,
+            "{model}: {} km vs {} km",
+            run.summary.distance_km,
+            run.cycle_distance_km
+        );
         // No verdict on a cycle FASTSim has no figure for.
         assert!(run.checks.iter().all(|c| c.pass().is_none()));
     }
