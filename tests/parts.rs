@@ -27,6 +27,7 @@ fn run_file(path: &Path, events: Option<EventScript>, until_s: f64) -> RunResult
         &RunOptions {
             until_s: Some(until_s),
             sample_s: 1.0,
+            ..RunOptions::default()
         },
     )
     .unwrap_or_else(|e| panic!("{e}"))
@@ -319,6 +320,7 @@ fn overrides_and_events_reach_any_depth() {
                 &RunOptions {
                     until_s: Some(700.0),
                     sample_s: 1.0,
+                    ..RunOptions::default()
                 },
             )
             .unwrap(),
