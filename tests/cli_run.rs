@@ -639,3 +639,21 @@ fn allow_unbalanced_runs_writes_the_outputs_and_warns() {
         stderr(&o)
     );
 }
+
+/// `evdevs graph` marks the summing inputs (a DcBus's `load_w` takes both inverters) and
+/// draws no other input as summing.
+#[test]
+fn graph_marks_summing_inputs() {
+    let o = evdevs(&["graph", repo("models/bev_awd.ron").to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let dot = String::from_utf8_lossy(&o.stdout);
+    let summed: Vec<&str> = dot.lines().filter(|l| l.contains('Σ')).collect();
+    assert_eq!(summed.len(), 2, "{dot}");
+    for l in &summed {
+        assert!(l.contains("-> Σ load_w") && l.contains("style=bold"), "{l}");
+        assert!(
+            l.contains("inverter_front") || l.contains("inverter_rear"),
+            "{l}"
+        );
+    }
+}

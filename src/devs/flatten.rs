@@ -755,14 +755,15 @@ fn lanes_and_arity<M: Message>(
     routes: &mut RouteTable,
     root_in_routes: &mut RouteTable,
 ) -> Result<(), BuildError> {
+    // One flat slot per atomic input: its arity, lanes so far and atomic sources so far.
     let mut in_base = Vec::with_capacity(models.len() + 1);
-    let mut n = 0u32;
+    let mut arity: Vec<Arity> = Vec::new();
     for m in models {
-        in_base.push(n);
-        n += m.input_ports().len() as u32;
+        in_base.push(arity.len() as u32);
+        arity.extend(m.input_ports().iter().map(|d| d.arity));
     }
     let slot = |d: &Dest| (in_base[d.model as usize] + d.port) as usize;
-    let mut lanes = vec![0u32; n as usize];
+    let mut lanes = vec![0u32; arity.len()];
     for p in 0..root_in_routes.len() {
         for d in root_in_routes.dests_mut(p) {
             let s = slot(d);
@@ -770,7 +771,7 @@ fn lanes_and_arity<M: Message>(
             lanes[s] += 1;
         }
     }
-    let mut atomic_sources = vec![0u32; n as usize];
+    let mut atomic_sources = vec![0u32; arity.len()];
     for (m, model) in models.iter().enumerate() {
         for (q, decl) in model.output_ports().iter().enumerate() {
             let p = (out_base[m] + q as u32) as usize;
@@ -783,8 +784,7 @@ fn lanes_and_arity<M: Message>(
                 d.lane = lanes[s];
                 lanes[s] += 1;
                 atomic_sources[s] += 1;
-                let input = &models[d.model as usize].input_ports()[d.port as usize];
-                if input.arity == Arity::One && atomic_sources[s] > 1 {
+                if arity[s] == Arity::One && atomic_sources[s] > 1 {
                     let (dm, dp) = (d.model, d.port);
                     return Err(many_sources(models, tree, out_base, routes, dm, dp));
                 }
@@ -851,5 +851,130 @@ fn many_sources<M: Message>(
     BuildError::ManySources {
         port: port_label(tree, dm, name),
         sources,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::atomic::{Bag, ModelError, Outbox};
+    use super::super::port::{InPort, OutPort};
+    use super::super::simulation::Simulation;
+    use super::super::time::{Duration, Time};
+    use super::*;
+
+    /// Sends 1.0 on `out` at t = 0; records the `(port, lane, value)` it receives.
+    struct Node {
+        ins: Vec<PortDecl>,
+        outs: Vec<PortDecl>,
+        fired: bool,
+        got: Vec<(u32, u32, f64)>,
+    }
+
+    fn node(ins: &[(&'static str, Arity)], outs: &[(&'static str, Arity)]) -> Node {
+        let decl = |(n, a): &(&'static str, Arity)| PortDecl::with_arity(n, "x", *a);
+        Node {
+            ins: ins.iter().map(decl).collect(),
+            outs: outs.iter().map(decl).collect(),
+            fired: false,
+            got: Vec::new(),
+        }
+    }
+
+    impl Atomic for Node {
+        type Msg = f64;
+        fn input_ports(&self) -> &[PortDecl] {
+            &self.ins
+        }
+        fn output_ports(&self) -> &[PortDecl] {
+            &self.outs
+        }
+        fn ta(&self) -> Duration {
+            if self.fired || self.outs.is_empty() {
+                Duration::INFINITY
+            } else {
+                Duration::ZERO
+            }
+        }
+        fn delta_int(&mut self) -> Result<(), ModelError> {
+            self.fired = true;
+            Ok(())
+        }
+        fn delta_ext(&mut self, _e: Duration, bag: Bag<'_, f64>) -> Result<(), ModelError> {
+            for (InPort(p), lane, v) in bag.iter_lanes() {
+                self.got.push((p, lane, *v));
+            }
+            Ok(())
+        }
+        fn lambda(&self, out: &mut Outbox<'_, f64>) {
+            out.send(OutPort(0), 1.0);
+        }
+    }
+
+    fn two_sources_into(arity: Arity) -> Coupled<f64> {
+        let mut top = Coupled::new("top");
+        top.add_input("ev");
+        top.add_atomic("a", node(&[], &[("out", Arity::Any)]));
+        top.add_atomic("b", node(&[], &[("out", Arity::Any)]));
+        top.add_atomic("sink", node(&[("in", arity)], &[]));
+        top.connect("a.out", "sink.in")
+            .connect("b.out", "sink.in")
+            .connect("ev", "sink.in");
+        top
+    }
+
+    #[test]
+    fn a_one_source_input_fed_twice_is_refused_naming_both_sources() {
+        let e = Simulation::new(two_sources_into(Arity::One)).err().unwrap();
+        assert_eq!(
+            e,
+            BuildError::ManySources {
+                port: "sink.in".into(),
+                sources: vec!["a.out".into(), "b.out".into()],
+            }
+        );
+        assert!(
+            e.to_string()
+                .contains("`a.out -> sink.in` and `b.out -> sink.in`"),
+            "{e}"
+        );
+        // Any (the kernel's default) takes them.
+        assert!(Simulation::new(two_sources_into(Arity::Any)).is_ok());
+    }
+
+    #[test]
+    fn a_summing_input_gets_one_lane_per_source_root_inputs_first() {
+        let mut sim = Simulation::new(two_sources_into(Arity::Sum)).unwrap();
+        sim.inject_named(Time::ZERO, "ev", 5.0).unwrap();
+        sim.run_until(Time::ZERO).unwrap();
+        let id = sim.find_model("top.sink").unwrap();
+        let mut got = sim.model::<Node>(id).unwrap().got.clone();
+        got.sort_by(|x, y| x.1.cmp(&y.1));
+        assert_eq!(got, [(0, 0, 5.0), (0, 1, 1.0), (0, 2, 1.0)]);
+    }
+
+    #[test]
+    fn a_flow_fanned_out_through_a_coupled_port_is_refused_and_root_outputs_do_not_count() {
+        let mut inner = Coupled::new("inner");
+        inner.add_input("in");
+        inner.add_atomic("x", node(&[("in", Arity::One)], &[]));
+        inner.add_atomic("y", node(&[("in", Arity::One)], &[]));
+        inner.connect("in", "x.in").connect("in", "y.in");
+        let mut top = Coupled::new("top");
+        top.add_output("seen");
+        top.add_atomic("src", node(&[], &[("flow", Arity::One)]));
+        top.add_coupled(inner);
+        top.connect("src.flow", "inner.in");
+        let e = Simulation::new(top).err().unwrap();
+        assert!(
+            matches!(&e, BuildError::FanOut { port, receivers }
+                if port == "src.flow" && receivers == &["inner.x.in", "inner.y.in"]),
+            "{e}"
+        );
+        let mut top = Coupled::new("top");
+        top.add_output("seen");
+        top.add_atomic("src", node(&[], &[("flow", Arity::One)]));
+        top.add_atomic("x", node(&[("in", Arity::One)], &[]));
+        top.connect("src.flow", "x.in").connect("src.flow", "seen");
+        assert!(Simulation::new(top).is_ok());
     }
 }

@@ -413,16 +413,36 @@ fn dot_graph(model: &topology::Model) -> String {
     if let Some(root) = coupled.first() {
         cluster(&mut dot, root, 0, &coupled, model, &parent);
     }
+    // A summing input (it adds its sources, a DcBus's load_w) is marked Σ and drawn bold.
+    let summing = |node: &str, in_port: &str| {
+        model
+            .blocks
+            .iter()
+            .find(|b| b.path == node)
+            .and_then(|b| {
+                sim.model_dyn(b.id)
+                    .input_ports()
+                    .iter()
+                    .find(|d| d.name == in_port)
+                    .map(|d| d.arity == evdevs::devs::Arity::Sum)
+            })
+            .unwrap_or(false)
+    };
     for b in &model.blocks {
         for (port, to) in sim.routes_of(b.id) {
             for dest in to {
                 let (node, in_port) = dest.rsplit_once('.').unwrap_or((dest.as_str(), ""));
+                let (mark, style) = if summing(node, in_port) {
+                    ("Σ ", ", style=bold")
+                } else {
+                    ("", "")
+                };
                 let _ = writeln!(
                     dot,
-                    "  {} -> {} [label={}];",
+                    "  {} -> {} [label={}{style}];",
                     dot_quote(&b.path),
                     dot_quote(node),
-                    dot_quote(&format!("{port} -> {in_port}"))
+                    dot_quote(&format!("{port} -> {mark}{in_port}"))
                 );
             }
         }
