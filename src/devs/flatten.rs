@@ -948,7 +948,7 @@ mod tests {
         sim.run_until(Time::ZERO).unwrap();
         let id = sim.find_model("top.sink").unwrap();
         let mut got = sim.model::<Node>(id).unwrap().got.clone();
-        got.sort_by(|x, y| x.1.cmp(&y.1));
+        got.sort_by_key(|x| x.1);
         assert_eq!(got, [(0, 0, 5.0), (0, 1, 1.0), (0, 2, 1.0)]);
     }
 
