@@ -1015,3 +1015,41 @@ fn a_bus_sums_three_loads_on_load_w() {
         assert!(rel(with.ledger.other_loss, heater_j) <= SUM_REL_TOL);
     }
 }
+
+const SERIES_HYBRID: &str = include_str!("../models/series_hybrid.ron");
+
+/// The series hybrid with its generator and inverter on a DcBus (the paper's Figure 1 drawn
+/// literally) gives the same series, bit for bit, as the bundled model wired straight into
+/// the battery's `load_w` and `source_w`: the bus adds zero-time messages, not arithmetic.
+#[test]
+fn the_series_hybrid_through_a_dc_bus_keeps_its_results_bit_for_bit() {
+    let mut bus = replace(
+        SERIES_HYBRID,
+        "        (\"inverter\", Inverter((efficiency: 0.97))),",
+        "        (\"inverter\", Inverter((efficiency: 0.97))),\n        (\"bus\", DcBus((packs: [\"battery\"]))),",
+    );
+    bus = replace(
+        &bus,
+        "        (\"inverter.dc_w\", \"battery.load_w\"),\n        (\"battery.soc\", \"controller.soc\"),\n        (\"battery.max_discharge_w\", \"controller.max_discharge_w\"),\n        (\"battery.max_charge_w\", \"controller.max_charge_w\"),",
+        "        (\"inverter.dc_w\", \"bus.load_w\"),\n        (\"bus.battery_w\", \"battery.load_w\"),\n        (\"battery.soc\", \"bus.battery_soc\"),\n        (\"battery.max_discharge_w\", \"bus.battery_max_discharge_w\"),\n        (\"battery.max_charge_w\", \"bus.battery_max_charge_w\"),\n        (\"bus.soc\", \"controller.soc\"),\n        (\"bus.max_discharge_w\", \"controller.max_discharge_w\"),\n        (\"bus.max_charge_w\", \"controller.max_charge_w\"),",
+    );
+    bus = replace(
+        &bus,
+        "(\"generator.elec_w\", \"battery.source_w\"),",
+        "(\"generator.elec_w\", \"bus.source_w\"),",
+    );
+    for cycle in CYCLES {
+        let direct = run_text(SERIES_HYBRID, "series_hybrid", cycle);
+        let via_bus = run_text(&bus, "series_bus", cycle);
+        assert!(direct.summary.fuel_kg > 0.0, "the engine ran");
+        for name in &direct.series.columns {
+            let (Some(a), Some(b)) = (direct.series.column(name), via_bus.series.column(name))
+            else {
+                panic!("{cycle}: column {name} missing");
+            };
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&a), bits(&b), "{cycle}: column {name} differs");
+        }
+        assert!(via_bus.ledger.bus_residual.abs() < BUS_RESIDUAL_TOL_J);
+    }
+}

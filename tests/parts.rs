@@ -350,3 +350,47 @@ fn overrides_and_events_reach_any_depth() {
     let with = build("power.genset.engine.max_power_w", Some(ev)).unwrap();
     assert!(with.summary.fuel_kg > deep.summary.fuel_kg);
 }
+
+/// The bundled part `models/parts/genset.ron` included by two vehicles with different engine
+/// powers: two different vehicles, each bit-identical to the flat series hybrid with that
+/// engine power (the Controller plans with each one's own engine).
+#[test]
+fn one_genset_file_included_with_two_powers_gives_two_correct_vehicles() {
+    let flat_text = std::fs::read_to_string(root().join("models/series_hybrid.ron")).unwrap();
+    let mut runs = Vec::new();
+    for power in ["40000.0", "90000.0"] {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::create_dir(dir.path().join("parts")).unwrap();
+        std::fs::copy(
+            root().join("models/parts/genset.ron"),
+            dir.path().join("parts/genset.ron"),
+        )
+        .unwrap();
+        let flat = dir.path().join("flat.ron");
+        assert_eq!(flat_text.matches("max_power_w: 60000.0").count(), 1);
+        std::fs::write(
+            &flat,
+            flat_text.replace("max_power_w: 60000.0", &format!("max_power_w: {power}")),
+        )
+        .unwrap();
+        let part = dir.path().join("part.ron");
+        let text = genset_top().replace(
+            "path: \"genset.ron\",\n            set: {\"engine.max_power_w\": \"60000.0\"},",
+            &format!(
+                "path: \"parts/genset.ron\",\n            set: {{\"engine.max_power_w\": \"{power}\"}},"
+            ),
+        );
+        assert!(text.contains("parts/genset.ron"), "the replacement took");
+        std::fs::write(&part, text).unwrap();
+        let (a, b) = (run_file(&flat, None, 1369.0), run_file(&part, None, 1369.0));
+        assert!(b.summary.fuel_kg > 0.0, "the engine ran");
+        assert_eq!(
+            rows(&a),
+            rows(&b),
+            "{power} W: the part differs from the flat model"
+        );
+        runs.push(b);
+    }
+    assert_ne!(rows(&runs[0]), rows(&runs[1]));
+    assert_ne!(runs[0].summary.fuel_kg, runs[1].summary.fuel_kg);
+}
