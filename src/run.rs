@@ -175,6 +175,9 @@ fn energy(j: f64) -> String {
     if a == 0.0 {
         return "0 J".to_string();
     }
+    if a >= 1e12 || !a.is_finite() {
+        return format!("{j:.3e} J");
+    }
     let (scale, unit) = if a >= 1e9 {
         (1e9, "GJ")
     } else if a >= 1e6 {
@@ -439,10 +442,14 @@ pub fn run_with_progress(
             ledger: own,
         });
     }
+    // Paired by block: a block that reports a SOC at only one end has no pack entry.
     let packs = pack_socs(model, t_end)
         .into_iter()
-        .zip(pack_soc_initial)
-        .map(|((i, soc_final), (_, soc_initial))| {
+        .filter_map(|(i, soc_final)| {
+            let (_, soc_initial) = *pack_soc_initial.iter().find(|(j, _)| *j == i)?;
+            Some((i, soc_final, soc_initial))
+        })
+        .map(|(i, soc_final, soc_initial)| {
             let b = &model.blocks[i];
             let mut l = Ledger::default();
             (b.vtable.ledger)(model.sim.model_dyn(b.id).as_any(), t_end, &mut l);

@@ -111,6 +111,15 @@ impl Vehicle {
         }
     }
 
+    /// The components that offered the facts of `list`, for messages: `a, b`, or `none`.
+    pub fn components<T>(list: &[Named<T>]) -> String {
+        if list.is_empty() {
+            return "none".into();
+        }
+        let names: Vec<&str> = list.iter().map(|n| n.component.as_str()).collect();
+        names.join(", ")
+    }
+
     /// The machine offered by `component`.
     pub fn machine(&self, component: &str) -> Option<&ElectricMachine> {
         find(&self.machines, component)

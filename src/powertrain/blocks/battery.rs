@@ -141,6 +141,13 @@ impl BatteryParams {
     pub fn validate(&self) -> Result<(), BatteryError> {
         self.battery.validate()?;
         let b = &self.battery;
+        let e_j = b.energy_capacity_j();
+        require(
+            "battery.capacity",
+            e_j,
+            e_j.is_finite(),
+            "the energy capacity [J] must be finite",
+        )?;
         require(
             "initial_soc",
             self.initial_soc,

@@ -19,7 +19,8 @@
 //! * → `source_w` (power_w, sums its sources): power fed into the bus (generators' `elec_w`);
 //! * `aux_w` (parameter): a constant aux load on the bus \[W\];
 //! * ← `soc` (energy-weighted SOC `Σ SOCᵢ·Eᵢ / Σ Eᵢ`), `max_discharge_w`, `max_charge_w`
-//!   (the terminals' limits summed): what a Controller reads from a single battery.
+//!   (the terminals' limits summed, net of the bus's `aux_w`: what the loads may still draw
+//!   and give): what a Controller reads from a single battery.
 //!
 //! **Balance.** The net demand `D = Σ load + aux − Σ source` is shared by the [`Sharing`] rule
 //! ([`share`]): each terminal within its limit while the total allows, the shares summing to
@@ -187,16 +188,16 @@ impl DcBus {
         self.shares[i]
     }
 
-    /// The energy-weighted SOC of the terminals [-].
+    /// The energy-weighted SOC of the terminals [-] (the plain mean if the capacities give no
+    /// finite weights).
     pub fn soc(&self) -> f64 {
         let total: f64 = self.terminals.iter().map(|t| t.capacity_j).sum();
-        if total > 0.0 {
+        if total > 0.0 && total.is_finite() {
             self.terminals
                 .iter()
                 .zip(&self.soc)
-                .map(|(t, s)| t.capacity_j * s)
+                .map(|(t, s)| (t.capacity_j / total) * s)
                 .sum::<f64>()
-                / total
         } else {
             self.soc.iter().sum::<f64>() / self.soc.len().max(1) as f64
         }
@@ -211,8 +212,11 @@ impl DcBus {
         );
         let soc = self.soc();
         self.now[0] = soc;
-        self.now[1] = self.terminals.iter().map(|t| t.max_discharge_w).sum();
-        self.now[2] = self.terminals.iter().map(|t| t.max_charge_w).sum();
+        // What the loads may still draw (take): the terminals' limits net of the bus's aux.
+        let dis: f64 = self.terminals.iter().map(|t| t.max_discharge_w).sum();
+        let chg: f64 = self.terminals.iter().map(|t| t.max_charge_w).sum();
+        self.now[1] = (dis - self.aux_w).max(0.0);
+        self.now[2] = chg + self.aux_w;
         self.now[COMBINED..].copy_from_slice(&self.shares);
         let load: f64 = self.loads.iter().sum();
         let source: f64 = self.sources.iter().sum();
@@ -242,6 +246,16 @@ fn check(params: &DcBusParams) -> Result<(), DcBusError> {
     Ok(())
 }
 
+/// Indices where `now` differs from `emitted`, bit for bit (a NaN equals itself here, so it
+/// cannot keep the bus firing).
+fn changed<'a>(now: &'a [f64], emitted: &'a [f64]) -> impl Iterator<Item = usize> + 'a {
+    now.iter()
+        .zip(emitted)
+        .enumerate()
+        .filter(|(_, (a, b))| a.to_bits() != b.to_bits())
+        .map(|(i, _)| i)
+}
+
 /// Sets `lanes[lane]` to `v`, growing the list the first time a lane appears.
 fn hold(lanes: &mut Vec<f64>, lane: u32, v: f64) {
     let i = lane as usize;
@@ -260,7 +274,7 @@ impl Atomic for DcBus {
         &self.outputs
     }
     fn ta(&self) -> Duration {
-        if self.now != self.emitted {
+        if changed(&self.now, &self.emitted).next().is_some() {
             Duration::ZERO
         } else {
             Duration::INFINITY
@@ -294,10 +308,8 @@ impl Atomic for DcBus {
         Ok(())
     }
     fn lambda(&self, out: &mut Outbox<'_, Msg>) {
-        for (i, (now, was)) in self.now.iter().zip(&self.emitted).enumerate() {
-            if now != was {
-                out.send(OutPort(i as u32), Msg::Value(*now));
-            }
+        for i in changed(&self.now, &self.emitted) {
+            out.send(OutPort(i as u32), Msg::Value(self.now[i]));
         }
     }
 }
@@ -343,22 +355,13 @@ impl BlockType for DcBus {
             .packs
             .iter()
             .map(|p| {
-                ctx.vehicle.pack(p).map(|f| f.capacity_j).ok_or_else(|| {
-                    let known: Vec<&str> = ctx
-                        .vehicle
-                        .packs
-                        .iter()
-                        .map(|n| n.component.as_str())
-                        .collect();
-                    DcBusError::UnknownPack {
+                ctx.vehicle
+                    .pack(p)
+                    .map(|f| f.capacity_j)
+                    .ok_or_else(|| DcBusError::UnknownPack {
                         name: p.clone(),
-                        known: if known.is_empty() {
-                            "none".into()
-                        } else {
-                            known.join(", ")
-                        },
-                    }
-                })
+                        known: Vehicle::components(&ctx.vehicle.packs),
+                    })
             })
             .collect::<Result<Vec<f64>, DcBusError>>()
             .map_err(BlockError::invalid)?;
@@ -415,7 +418,9 @@ mod tests {
         // SOC weighted by capacity: (3·0.5 + 0.9)/4.
         let soc = on(&outs, "soc");
         assert!(rel(soc.last().unwrap().1, 0.6) < 1e-12);
-        assert_eq!(on(&outs, "max_discharge_w").last().unwrap().1, 2e6);
+        // The limits summed, net of the bus's 100 W aux.
+        assert_eq!(on(&outs, "max_discharge_w").last().unwrap().1, 2e6 - 100.0);
+        assert_eq!(on(&outs, "max_charge_w").last().unwrap().1, 2e6 + 100.0);
         // Lossless: the residual is 0, the aux booked.
         let l = r.ledger::<DcBus>(10.0);
         assert!(l.bus_residual.abs() < LEDGER_TOL, "{}", l.bus_residual);

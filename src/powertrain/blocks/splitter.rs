@@ -274,23 +274,14 @@ impl BlockType for Splitter {
     }
     fn build(params: &SplitterParams, ctx: &BuildContext<'_>) -> Result<Self, BlockError> {
         let find = |field: &'static str, name: &str| {
-            ctx.vehicle.machine(name).cloned().ok_or_else(|| {
-                let known: Vec<&str> = ctx
-                    .vehicle
-                    .machines
-                    .iter()
-                    .map(|n| n.component.as_str())
-                    .collect();
-                SplitterError::UnknownMotor {
+            ctx.vehicle
+                .machine(name)
+                .cloned()
+                .ok_or_else(|| SplitterError::UnknownMotor {
                     field,
                     name: name.to_string(),
-                    known: if known.is_empty() {
-                        "none".into()
-                    } else {
-                        known.join(", ")
-                    },
-                }
-            })
+                    known: Vehicle::components(&ctx.vehicle.machines),
+                })
         };
         let front = find("front", &params.front).map_err(BlockError::invalid)?;
         let rear = find("rear", &params.rear).map_err(BlockError::invalid)?;

@@ -363,7 +363,9 @@ impl DcDcConverter {
         self.largest(|p| -self.pack_power_for_bus(-p) <= pack_max_w)
     }
 
-    /// The largest `p` in `[0, P_max]` with `ok(p)` (`ok` monotone: true up to a point).
+    /// The largest `p` in `[0, P_max]` with `ok(p)`, by bisection: exact where the pack power
+    /// grows with the bus power (`P/η(P)` increasing — every map whose efficiency does not
+    /// jump up faster than the load), conservative otherwise (a smaller feasible limit).
     fn largest(&self, ok: impl Fn(f64) -> bool) -> f64 {
         let max = self.max_power_w;
         if ok(max) {

@@ -80,7 +80,7 @@ pub struct Traction {
     /// Static fraction of the weight on the front axle [-], in (0, 1): with it, the limit is
     /// per axle for the division of the force between the axles (two machines,
     /// [`RoadLoad::axle_traction_limit_n`]). Default: none (the single limit above).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default)]
     pub front_weight_frac: Option<f64>,
 }
 
@@ -321,7 +321,11 @@ impl RoadLoad {
     pub fn axle_traction_limit_n(&self, front_share: f64, braking: bool) -> Option<f64> {
         let t = self.traction.as_ref()?;
         let phi = t.front_weight_frac?;
-        let r = front_share.clamp(0.0, 1.0);
+        let r = if front_share.is_nan() {
+            phi
+        } else {
+            front_share.clamp(0.0, 1.0)
+        };
         let mg = self.mass_kg * self.g_mps2;
         let k = t.friction_coef * t.cg_height_m / t.wheelbase_m;
         let mu = t.friction_coef;

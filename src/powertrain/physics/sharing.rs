@@ -128,7 +128,7 @@ fn water_fill(
     let n = terminals.len();
     // `out[i]` < 0 marks "still active" during the loop.
     for (o, t) in out.iter_mut().zip(terminals) {
-        *o = if limit(t) > 0.0 && weight(t) > 0.0 {
+        *o = if limit(t) > 0.0 && weight(t) > 0.0 && weight(t).is_finite() {
             -1.0
         } else {
             0.0
@@ -143,13 +143,13 @@ fn water_fill(
             .filter(|(_, o)| **o < 0.0)
             .map(|(t, _)| weight(t))
             .sum();
-        if w <= 0.0 || rest <= 0.0 {
+        if !(w > 0.0 && w.is_finite()) || rest <= 0.0 {
             break;
         }
         // Saturate every active terminal whose share exceeds its limit, then share again.
         let mut saturated = false;
         for (o, t) in out.iter_mut().zip(terminals) {
-            if *o < 0.0 && rest * weight(t) / w > limit(t) {
+            if *o < 0.0 && rest * (weight(t) / w) > limit(t) {
                 *o = limit(t);
                 saturated = true;
             }
@@ -162,7 +162,7 @@ fn water_fill(
                     let x = if Some(i) == last {
                         rest - given
                     } else {
-                        rest * weight(t) / w
+                        (rest * (weight(t) / w)).min(rest - given)
                     };
                     *o = x;
                     given += x;
@@ -176,7 +176,7 @@ fn water_fill(
             *o = 0.0;
         }
     }
-    out.iter().sum::<f64>().min(d)
+    out.iter().sum::<f64>()
 }
 
 #[cfg(test)]
@@ -239,6 +239,25 @@ mod tests {
         share(Sharing::Capacity, 30_000.0, &ts, &mut p);
         assert_eq!(p[0], 0.0);
         assert!((p[1] - 15_000.0).abs() < 1e-9);
+    }
+
+    /// Regression (review of issue 10): a huge weight overflowed `rest·w/W` to ∞, saturated
+    /// the terminal and returned shares that did not sum to the demand.
+    #[test]
+    fn huge_weights_still_share_exactly_the_demand() {
+        let ts = [t(1.0, 3e4, 3e4), t(1.0, 1e305, 1e305)];
+        let mut p = [0.0; 2];
+        for rule in [Sharing::PowerLimit, Sharing::Capacity] {
+            share(rule, 1e4, &ts, &mut p);
+            assert!((p[0] + p[1] - 1e4).abs() < 1e-9, "{rule:?}: {p:?}");
+            assert!(p.iter().all(|x| x.is_finite() && *x >= 0.0), "{p:?}");
+        }
+        let big = [t(1e300, 1e4, 1e4), t(1e300, 1e4, 1e4)];
+        share(Sharing::Capacity, 1e4, &big, &mut p);
+        assert!(
+            (p[0] - 5e3).abs() < 1e-9 && (p[1] - 5e3).abs() < 1e-9,
+            "{p:?}"
+        );
     }
 
     #[test]

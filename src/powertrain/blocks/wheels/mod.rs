@@ -26,7 +26,8 @@
 //!   `traction.front_weight_frac` the limit is per axle instead: for the held division of the
 //!   shaft powers between the axles (`front_w`, `rear_w`, and `motor_w + engine_w` on the
 //!   `drive` axle), each axle at most `μ·N` with static load transfer
-//!   ([`RoadLoad::axle_traction_limit_n`]), re-evaluated at every input.
+//!   ([`RoadLoad::axle_traction_limit_n`]), re-evaluated at every input. Without it,
+//!   `front_w` and `rear_w` drive the wheels under the single limit of `traction`.
 //! * The residual `P_wheel − F_trac·v` is **slip** when positive: power the tyres cannot pass
 //!   on (launch below `v_min`, traction limit, a stalled vehicle pushing against a hill).
 //! * When the residual is negative the shaft takes more regenerative power than the wheels

@@ -79,6 +79,9 @@ pub struct WheelsSystem {
     /// Front- and rear-axle shaft powers \[W\] (two machines).
     pub(super) front_w: f64,
     pub(super) rear_w: f64,
+    /// Whether `front_w` or `rear_w` has been received (they join the shaft power from then
+    /// on; before, the shaft power is `motor_w + engine_w` exactly as without them).
+    pub(super) axle_inputs: bool,
     /// Per-axle traction (`traction.front_weight_frac` set): the road load for the limit, and
     /// the front share of `motor_w + engine_w` (1 FWD, 0 RWD, the static front weight AWD).
     pub(super) axles: Option<(RoadLoad, f64)>,
@@ -111,6 +114,7 @@ impl WheelsSystem {
             engine_w: 0.0,
             front_w: 0.0,
             rear_w: 0.0,
+            axle_inputs: false,
             axles: rl
                 .traction
                 .as_ref()
@@ -198,7 +202,7 @@ impl WheelsSystem {
 
     pub(super) fn shaft_w(&self) -> f64 {
         let p = self.motor_w + self.engine_w;
-        if self.axles.is_some() {
+        if self.axle_inputs {
             p + self.front_w + self.rear_w
         } else {
             p
@@ -214,7 +218,7 @@ impl WheelsSystem {
         let common = self.motor_w + self.engine_w;
         let front = (self.front_w + share * common).abs();
         let rear = (self.rear_w + (1.0 - share) * common).abs();
-        let r = if front + rear > 0.0 {
+        let r = if front + rear > 0.0 && (front + rear).is_finite() {
             front / (front + rear)
         } else {
             *share
@@ -398,9 +402,11 @@ impl ContinuousSystem<N, G> for WheelsSystem {
         }
         if let Some(p) = finite(Wheels::FRONT_W) {
             self.front_w = p;
+            self.axle_inputs = true;
         }
         if let Some(p) = finite(Wheels::REAR_W) {
             self.rear_w = p;
+            self.axle_inputs = true;
         }
         self.update_axle_limit();
         if let Some(p) = finite(Wheels::BRAKE_W) {
