@@ -479,14 +479,16 @@ fn graph_draws_one_cluster_per_sub_topology_and_escapes_names() {
         dir.path(),
         "nest.ron",
         r#"(name: "n", components: [
-            ("outer", Sub(Inline((name: "o", inputs: [(name: "x", kind: "power_w")], components: [
+            ("outer", Sub(Inline((name: "o", inputs: [(name: "x", kind: "power_w")],
+                outputs: [(name: "d", kind: "power_w")], components: [
                 ("inner", Sub(Inline((name: "i", inputs: [(name: "x", kind: "power_w")],
+                    outputs: [(name: "d", kind: "power_w")],
                     components: [("inv", Inverter((efficiency: 0.9)))],
-                    couplings: [("x", "inv.ac_w")])))),
-            ], couplings: [("x", "inner.x")])))),
+                    couplings: [("x", "inv.ac_w"), ("inv.dc_w", "d")])))),
+            ], couplings: [("x", "inner.x"), ("inner.d", "d")])))),
             ("q\"uo\\te", Inverter((efficiency: 0.9))),
-        ], inputs: [(name: "y", kind: "power_w")],
-        couplings: [("y", "q\"uo\\te.ac_w"), ("q\"uo\\te.dc_w", "outer.x")])"#,
+        ], inputs: [(name: "y", kind: "power_w")], outputs: [(name: "d", kind: "power_w")],
+        couplings: [("y", "q\"uo\\te.ac_w"), ("q\"uo\\te.dc_w", "outer.x"), ("outer.d", "d")])"#,
     );
     let o = evdevs(&["graph", p.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));

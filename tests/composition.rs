@@ -1053,3 +1053,83 @@ fn the_series_hybrid_through_a_dc_bus_keeps_its_results_bit_for_bit() {
         assert!(via_bus.ledger.bus_residual.abs() < BUS_RESIDUAL_TOL_J);
     }
 }
+
+/// Wrong wirings that type-check and used to run with exit 0 and a wrong answer (issue 10's
+/// adversarial test): each is refused at load time, saying what is wrong.
+#[test]
+fn wirings_that_type_check_but_make_no_sense_are_refused() {
+    let cases: [(&str, &str, &[&str]); 6] = [
+        (
+            "splitter_swapped",
+            include_str!("data/composition/wiring/splitter_swapped.ron"),
+            &[
+                "front_w must be coupled to motor_front.request_w",
+                "motor_rear.request_w",
+            ],
+        ),
+        (
+            "bus_terminal_swapped",
+            include_str!("data/composition/wiring/bus_terminal_swapped.ron"),
+            &["main_w must reach main.load_w", "boost.load_w"],
+        ),
+        (
+            "bus_terminal_other_pack",
+            include_str!("data/composition/wiring/bus_terminal_other_pack.ron"),
+            &["battery_w must reach battery.load_w", "other.load_w"],
+        ),
+        (
+            "dcdc_limits_other_pack",
+            include_str!("data/composition/wiring/dcdc_limits_other_pack.ron"),
+            &[
+                "pack_max_discharge_w comes from main.max_discharge_w",
+                "pack_w goes to boost",
+            ],
+        ),
+        (
+            "controller_reads_pack",
+            include_str!("data/composition/wiring/controller_reads_pack.ron"),
+            &[
+                "main.max_discharge_w also goes to controller.max_discharge_w",
+                "bus.max_discharge_w",
+            ],
+        ),
+        (
+            "any_kind_bypass",
+            include_str!("data/composition/wiring/any_kind_bypass.ron"),
+            &["`battery.soc -> battery.aux_w` joins a soc output to a power_w input"],
+        ),
+    ];
+    for (name, text, fragments) in cases {
+        let e = match load(text, name, "udds") {
+            Ok(_) => panic!("{name}: loaded"),
+            Err(e) => e.to_string(),
+        };
+        for f in fragments {
+            assert!(e.contains(f), "{name}: {e}");
+        }
+        assert!(
+            e.contains(&format!("{name}.ron")),
+            "{name}: names the file: {e}"
+        );
+    }
+}
+
+/// A power flow coupled to nothing is refused: the inverter's DC power would vanish (the
+/// battery's `load_w` is optional, so no required input catches it).
+#[test]
+fn a_flow_coupled_to_nothing_is_refused() {
+    let text = replace(
+        BEV_BOLT,
+        "        (\"inverter.dc_w\", \"battery.load_w\"),\n",
+        "",
+    );
+    let e = match load(&text, "no_dc", "udds") {
+        Ok(_) => panic!("loaded"),
+        Err(e) => e.to_string(),
+    };
+    assert!(
+        e.contains("output dc_w") && e.contains("coupled to nothing"),
+        "{e}"
+    );
+    assert!(e.contains("bev_bolt.inverter"), "{e}");
+}

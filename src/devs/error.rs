@@ -163,6 +163,21 @@ pub enum BuildError {
         /// Its receivers, as `component.port`.
         receivers: Vec<String>,
     },
+    /// A route joins model ports of different kinds through coupled-model ports of kind
+    /// `any`.
+    #[error(
+        "`{src} -> {dst}` joins a {src_kind} output to a {dst_kind} input (through ports of kind any)"
+    )]
+    RouteKindMismatch {
+        /// The output, as `component.port` from the root model.
+        src: String,
+        /// The input.
+        dst: String,
+        /// The output's kind.
+        src_kind: String,
+        /// The input's kind.
+        dst_kind: String,
+    },
     /// Couplings through coupled-model ports form a cycle with no atomic model on it.
     #[error("couplings form a loop with no atomic model on it: {}", ports.join(" -> "))]
     CouplingLoop {

@@ -758,9 +758,11 @@ fn lanes_and_arity<M: Message>(
     // One flat slot per atomic input: its arity, lanes so far and atomic sources so far.
     let mut in_base = Vec::with_capacity(models.len() + 1);
     let mut arity: Vec<Arity> = Vec::new();
+    let mut kinds: Vec<&PortDecl> = Vec::new();
     for m in models {
         in_base.push(arity.len() as u32);
         arity.extend(m.input_ports().iter().map(|d| d.arity));
+        kinds.extend(m.input_ports().iter());
     }
     let slot = |d: &Dest| (in_base[d.model as usize] + d.port) as usize;
     let mut lanes = vec![0u32; arity.len()];
@@ -781,6 +783,16 @@ fn lanes_and_arity<M: Message>(
             }
             for d in routes.dests_mut(p) {
                 let s = slot(d);
+                // Kinds are checked per coupling; through root ports of kind `any` the two
+                // model ports at the ends of the route must still agree.
+                if !decl.kind_compatible(kinds[s]) {
+                    return Err(BuildError::RouteKindMismatch {
+                        src: port_label(tree, m as u32, &decl.name),
+                        dst: port_label(tree, d.model, &kinds[s].name),
+                        src_kind: decl.kind.to_string(),
+                        dst_kind: kinds[s].kind.to_string(),
+                    });
+                }
                 d.lane = lanes[s];
                 lanes[s] += 1;
                 atomic_sources[s] += 1;
@@ -920,6 +932,40 @@ mod tests {
             .connect("b.out", "sink.in")
             .connect("ev", "sink.in");
         top
+    }
+
+    /// Regression (issue 10's adversarial test): a pass-through coupled model with ports of
+    /// kind `any` joined a SOC output to a power input.
+    #[test]
+    fn kinds_are_checked_between_the_models_at_the_two_ends_of_a_route() {
+        let typed = |n: &'static str, kind: &'static str, input: bool| Node {
+            ins: if input {
+                vec![PortDecl::new(n, kind)]
+            } else {
+                vec![]
+            },
+            outs: if input {
+                vec![]
+            } else {
+                vec![PortDecl::new(n, kind)]
+            },
+            fired: false,
+            got: Vec::new(),
+        };
+        let mut pt = Coupled::new("pt");
+        pt.add_input("i").add_output("o");
+        pt.connect("i", "o");
+        let mut top = Coupled::new("top");
+        top.add_atomic("soc", typed("out", "soc", false));
+        top.add_atomic("aux", typed("in", "power_w", true));
+        top.add_coupled(pt);
+        top.connect("soc.out", "pt.i").connect("pt.o", "aux.in");
+        let e = Simulation::new(top).err().unwrap();
+        assert!(
+            matches!(&e, BuildError::RouteKindMismatch { src, dst, .. }
+                if src == "soc.out" && dst == "aux.in"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -379,6 +379,57 @@ pub trait Block: Atomic<Msg = Msg> {
     fn ledger(&self, t: Time, ledger: &mut Ledger);
     /// Write the block's series columns and standard quantities at `t`.
     fn probe(&self, _t: Time, _out: &mut Probe<'_>) {}
+    /// Checks how the built model couples this block, beyond kinds and arities: a power flow
+    /// that must reach a receiver, a Splitter's outputs reaching the machines it names, a bus
+    /// terminal reaching its pack. The error says what is wrong (the loader adds the file and
+    /// the component). Default: nothing to check.
+    fn check_wiring(&self, _wiring: &Wiring<'_>) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+/// A port of the built model: `(component, port)`.
+pub type PortRef = (String, String);
+
+/// Looks up the ports coupled to `(component, port)`.
+pub type PortLookup<'a> = &'a dyn Fn(&str, &str) -> Vec<PortRef>;
+
+/// How a built model couples one block, for [`Block::check_wiring`]: the receivers and
+/// sources of any block's ports, through any number of coupled-model boundaries. Components
+/// are named relative to the coupled model the block is in (`motor_front`, or `edrive.motor`
+/// inside a sub-topology of it); one outside it is named by its full path.
+pub struct Wiring<'a> {
+    /// The block's own component name.
+    pub component: &'a str,
+    /// `(component, port) → its receivers as (component, port)`.
+    pub receivers: PortLookup<'a>,
+    /// `(component, port) → its sources as (component, port)` (models only, not injected
+    /// events).
+    pub sources: PortLookup<'a>,
+    /// `component → the receivers of all its outputs` as (component, port).
+    pub downstream: &'a dyn Fn(&str) -> Vec<PortRef>,
+}
+
+impl Wiring<'_> {
+    /// Receivers of this block's output `port`.
+    pub fn my_receivers(&self, port: &str) -> Vec<(String, String)> {
+        (self.receivers)(self.component, port)
+    }
+    /// Sources of this block's input `port`.
+    pub fn my_sources(&self, port: &str) -> Vec<(String, String)> {
+        (self.sources)(self.component, port)
+    }
+    /// An error unless output `port` — a power flow — reaches a receiver (`what` names the
+    /// flow: "the motor's electrical power").
+    pub fn require_receiver(&self, port: &str, what: &str) -> Result<(), String> {
+        if self.my_receivers(port).is_empty() {
+            return Err(format!(
+                "output {port} ({what}) is coupled to nothing: the energy would vanish from the \
+                 ledger; couple it"
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// What a block is, for display and type tests: its RON name and its Rust type.
@@ -419,6 +470,8 @@ pub struct BlockVtable {
     pub ledger: fn(&dyn Any, Time, &mut Ledger),
     /// Calls [`Block::probe`].
     pub probe: fn(&dyn Any, Time, &mut Probe<'_>),
+    /// Calls [`Block::check_wiring`].
+    pub check_wiring: fn(&dyn Any, &Wiring<'_>) -> Result<(), String>,
 }
 
 impl BlockVtable {
@@ -434,6 +487,10 @@ impl BlockVtable {
                 if let Some(b) = a.downcast_ref::<B>() {
                     b.probe(t, o)
                 }
+            },
+            check_wiring: |a, w| match a.downcast_ref::<B>() {
+                Some(b) => b.check_wiring(w),
+                None => Ok(()),
             },
         }
     }

@@ -40,7 +40,8 @@ pub(super) fn build(
         return Err(e);
     }
     let mut blocks = Vec::with_capacity(b.blocks.len());
-    for (cpath, kind, vtable) in b.blocks {
+    super::wiring::check(&sim, &b.blocks)?;
+    for (cpath, kind, vtable, _) in b.blocks {
         let id = sim
             .find_model(&cpath)
             .ok_or_else(|| TopologyError::Missing {
@@ -73,8 +74,8 @@ pub(super) fn build(
 
 struct Builder<'a> {
     opts: &'a LoadOptions,
-    /// Every block built so far: path, kind, vtable.
-    blocks: Vec<(String, BlockKind, BlockVtable)>,
+    /// Every block built so far: path, kind, vtable and the file it is written in.
+    blocks: Vec<(String, BlockKind, BlockVtable, PathBuf)>,
     /// The files being built, outermost first (include loops).
     chain: Vec<Include>,
     /// The first unconnected required input, reported after the kernel's own checks.
@@ -266,7 +267,8 @@ impl Builder<'_> {
                         position_source = Some((name.as_str(), built.outputs.clone()));
                     }
                     needs.push((name, built.needs));
-                    self.blocks.push((cpath, built.kind, built.vtable));
+                    self.blocks
+                        .push((cpath, built.kind, built.vtable, path.to_path_buf()));
                 }
                 ComponentSpec::Sub(sub) => {
                     let (mut sub_file, sub_path) = match sub {
@@ -488,6 +490,7 @@ impl Builder<'_> {
             format!("{model_path}.{}", events::SCRIPT_COMPONENT),
             BlockKind::of::<DistanceScript>("EventScript"),
             BlockVtable::of::<DistanceScript>(),
+            path.to_path_buf(),
         ));
         c.add_atomic(events::SCRIPT_COMPONENT, script.clone());
         c.connect(

@@ -17,6 +17,7 @@ pub mod events;
 pub mod overrides;
 mod parse;
 mod registry;
+mod wiring;
 
 use std::path::{Path, PathBuf};
 

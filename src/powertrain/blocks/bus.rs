@@ -35,7 +35,7 @@ use serde::{Deserialize, Serialize};
 use crate::devs::{
     Arity, Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Time,
 };
-use crate::powertrain::block::{Block, BlockError, BlockType, BuildContext, Need, Probe};
+use crate::powertrain::block::{Block, BlockError, BlockType, BuildContext, Need, Probe, Wiring};
 use crate::powertrain::ledger::Ledger;
 use crate::powertrain::physics::sharing::{share, Sharing, Terminal};
 use crate::powertrain::signal::{Msg, POWER_W, SOC};
@@ -246,6 +246,60 @@ fn check(params: &DcBusParams) -> Result<(), DcBusError> {
     Ok(())
 }
 
+/// Checks terminal `pack` (see [`DcBus::check_wiring`](Block::check_wiring)).
+fn terminal(w: &Wiring<'_>, pack: &str) -> Result<(), String> {
+    let load = (pack.to_string(), "load_w".to_string());
+    let out = format!("{pack}_w");
+    let to = w.my_receivers(&out);
+    // The block between the bus and the pack, if any.
+    let between: Option<String> = match to.as_slice() {
+        [r] if *r == load => None,
+        [(c, _)] if (w.downstream)(c).contains(&load) => Some(c.clone()),
+        _ => {
+            let got: Vec<String> = to.iter().map(|(c, p)| format!("{c}.{p}")).collect();
+            return Err(format!(
+                "{out} must reach {pack}.load_w (directly or through a DcDc), but goes to {}",
+                if got.is_empty() {
+                    "nothing".into()
+                } else {
+                    got.join(", ")
+                }
+            ));
+        }
+    };
+    let allowed = |c: &str| c == w.component || Some(c) == between.as_deref();
+    for (input, from_pack_only) in [
+        (format!("{pack}_soc"), true),
+        (format!("{pack}_max_discharge_w"), false),
+        (format!("{pack}_max_charge_w"), false),
+    ] {
+        for (c, p) in w.my_sources(&input) {
+            if c != pack && (from_pack_only || Some(c.as_str()) != between.as_deref()) {
+                return Err(format!(
+                    "{input} comes from {c}.{p}: it must come from the pack {pack}{}",
+                    if from_pack_only {
+                        ""
+                    } else {
+                        " (or the DcDc in front of it)"
+                    }
+                ));
+            }
+        }
+    }
+    for port in ["max_discharge_w", "max_charge_w"] {
+        for (c, p) in (w.receivers)(pack, port) {
+            if !allowed(&c) {
+                return Err(format!(
+                    "{pack}.{port} also goes to {c}.{p}: {pack} is a terminal of this bus; read \
+                     the bus's combined limits instead ({}.{port})",
+                    w.component
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Indices where `now` differs from `emitted`, bit for bit (a NaN equals itself here, so it
 /// cannot keep the bus firing).
 fn changed<'a>(now: &'a [f64], emitted: &'a [f64]) -> impl Iterator<Item = usize> + 'a {
@@ -331,6 +385,16 @@ impl Block for DcBus {
         for (name, share) in TERMINAL_COLUMNS.iter().zip(&self.shares) {
             out.column(name, *share);
         }
+    }
+    /// Each terminal reaches its own pack: `{pack}_w` goes to the pack's `load_w`, directly
+    /// or through one block (a DcDc); `{pack}_soc` comes from the pack; the limits from the
+    /// pack or that block; and the pack's limits reach nothing but the bus or that block (a
+    /// Controller reading one pack of a bus would plan with a part of it).
+    fn check_wiring(&self, w: &Wiring<'_>) -> Result<(), String> {
+        for pack in &self.names {
+            terminal(w, pack)?;
+        }
+        Ok(())
     }
 }
 

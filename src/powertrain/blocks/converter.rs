@@ -19,7 +19,9 @@ use std::marker::PhantomData;
 
 use crate::block_ports;
 use crate::devs::{Atomic, Bag, Duration, InPort, ModelError, OutPort, Outbox, PortDecl, Time};
-use crate::powertrain::block::{Block, BlockError, BlockType, BuildContext, Need, Ports, Probe};
+use crate::powertrain::block::{
+    Block, BlockError, BlockType, BuildContext, Need, Ports, Probe, Wiring,
+};
 use crate::powertrain::ledger::Ledger;
 use crate::powertrain::physics::machine::{Converter, MachineError};
 use crate::powertrain::signal::{Msg, POWER_W};
@@ -245,6 +247,11 @@ impl<R: Role> Block for ConverterBlock<R> {
     fn probe(&self, _t: Time, out: &mut Probe<'_>) {
         out.column(R::COLUMNS[0], self.input_w());
         out.column(R::COLUMNS[1], self.output_w());
+    }
+    /// The converted power is a flow: it must reach a receiver.
+    fn check_wiring(&self, w: &Wiring<'_>) -> Result<(), String> {
+        let out = &R::ports().outputs[0].name;
+        w.require_receiver(out, "the converted power")
     }
 }
 

@@ -18,7 +18,7 @@
 
 use crate::block_ports;
 use crate::devs::{Arity, Atomic, Bag, Duration, ModelError, Outbox, PortDecl, Time};
-use crate::powertrain::block::{Block, BlockError, BlockType, BuildContext, Need, Probe};
+use crate::powertrain::block::{Block, BlockError, BlockType, BuildContext, Need, Probe, Wiring};
 use crate::powertrain::ledger::Ledger;
 use crate::powertrain::physics::machine::{DcDcConverter, MachineError};
 use crate::powertrain::signal::{Msg, POWER_W};
@@ -136,6 +136,23 @@ impl Block for DcDc {
         let [_, bus, pack] = self.flows.power_w();
         out.column("bus_w", bus);
         out.column("pack_w", pack);
+    }
+    /// `pack_w` must reach a pack, and the pack limits come from that same pack.
+    fn check_wiring(&self, w: &Wiring<'_>) -> Result<(), String> {
+        w.require_receiver("pack_w", "the pack-side power")?;
+        let packs: Vec<String> = w.my_receivers("pack_w").into_iter().map(|r| r.0).collect();
+        for input in ["pack_max_discharge_w", "pack_max_charge_w"] {
+            for (c, p) in w.my_sources(input) {
+                if !packs.contains(&c) {
+                    return Err(format!(
+                        "{input} comes from {c}.{p}, but pack_w goes to {}: the limits must be \
+                         those of the pack it feeds",
+                        packs.join(", ")
+                    ));
+                }
+            }
+        }
+        Ok(())
     }
 }
 

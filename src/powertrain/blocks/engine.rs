@@ -21,7 +21,9 @@ use crate::block_ports;
 use crate::devs::{Atomic, Bag, Duration, ModelError, Outbox, PortDecl, Time};
 
 use super::held::{Emitted, HeldFlows};
-use crate::powertrain::block::{Block, BlockError, BlockType, BuildContext, Need, Probe, Quantity};
+use crate::powertrain::block::{
+    Block, BlockError, BlockType, BuildContext, Need, Probe, Quantity, Wiring,
+};
 use crate::powertrain::ledger::Ledger;
 use crate::powertrain::physics::machine::{self, MachineError};
 use crate::powertrain::physics::map::EfficiencyMap;
@@ -212,6 +214,11 @@ impl Block for Engine {
         out.quantity(Quantity::EnginePower, self.shaft_w());
         out.column("fuel_w", self.fuel_w());
         out.column("aux_w", self.aux_served_w());
+    }
+    /// The shaft power must drive something and the fuel power reach a tank.
+    fn check_wiring(&self, w: &Wiring<'_>) -> Result<(), String> {
+        w.require_receiver("shaft_w", "the shaft power")?;
+        w.require_receiver("fuel_w", "the fuel power burnt")
     }
 }
 

@@ -20,7 +20,9 @@ use crate::block_ports;
 use crate::devs::{Atomic, Bag, Duration, ModelError, Outbox, PortDecl, Time};
 
 use super::held::{Emitted, HeldFlows};
-use crate::powertrain::block::{Block, BlockError, BlockType, BuildContext, Need, Probe, Quantity};
+use crate::powertrain::block::{
+    Block, BlockError, BlockType, BuildContext, Need, Probe, Quantity, Wiring,
+};
 use crate::powertrain::ledger::Ledger;
 use crate::powertrain::physics::machine::{ElectricMachine, MachineError, TorqueLimit};
 use crate::powertrain::physics::map::EfficiencyMap;
@@ -192,6 +194,12 @@ impl Block for Motor {
         out.column("shaft_w", self.shaft_w());
         out.quantity(Quantity::MotorPower, self.shaft_w());
         out.column("elec_w", self.elec_w());
+    }
+    /// Both powers are flows: the shaft power must drive something, the electrical power
+    /// come from somewhere.
+    fn check_wiring(&self, w: &Wiring<'_>) -> Result<(), String> {
+        w.require_receiver("shaft_w", "the shaft power")?;
+        w.require_receiver("elec_w", "the electrical power drawn")
     }
 }
 

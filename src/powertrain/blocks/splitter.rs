@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::block_ports;
 use crate::devs::{Arity, Atomic, Bag, Duration, ModelError, Outbox, PortDecl, Time};
-use crate::powertrain::block::{Block, BlockError, BlockType, BuildContext, Need, Probe};
+use crate::powertrain::block::{Block, BlockError, BlockType, BuildContext, Need, Probe, Wiring};
 use crate::powertrain::ledger::Ledger;
 use crate::powertrain::physics::machine::ElectricMachine;
 use crate::powertrain::physics::split::optimal_front_w;
@@ -138,6 +138,8 @@ fn check(p: &SplitterParams) -> Result<(), SplitterError> {
 /// The Splitter block; see the module docs.
 #[derive(Clone, Debug)]
 pub struct Splitter {
+    /// The machines' component names (checked against the wiring).
+    names: [String; 2],
     front: ElectricMachine,
     rear: ElectricMachine,
     rule: SplitRule,
@@ -172,6 +174,7 @@ impl Splitter {
     ) -> Result<Splitter, SplitterError> {
         check(params)?;
         Ok(Splitter {
+            names: [params.front.clone(), params.rear.clone()],
             front,
             rear,
             rule: params.rule.clone(),
@@ -255,6 +258,29 @@ impl Block for Splitter {
     fn probe(&self, _t: Time, out: &mut Probe<'_>) {
         out.column("front_w", self.shares[0]);
         out.column("rear_w", self.shares[1]);
+    }
+    /// `front_w` must reach the `front` machine's `request_w`, and `rear_w` the `rear` one's:
+    /// the division is planned with those machines' maps and limits.
+    fn check_wiring(&self, w: &Wiring<'_>) -> Result<(), String> {
+        for (port, (field, name)) in ["front_w", "rear_w"]
+            .iter()
+            .zip(["front", "rear"].iter().zip(&self.names))
+        {
+            let to = w.my_receivers(port);
+            if to != [(name.clone(), "request_w".to_string())] {
+                let got: Vec<String> = to.iter().map(|(c, p)| format!("{c}.{p}")).collect();
+                return Err(format!(
+                    "{port} must be coupled to {name}.request_w (the {field} machine it names), \
+                     but goes to {}",
+                    if got.is_empty() {
+                        "nothing".to_string()
+                    } else {
+                        got.join(", ")
+                    }
+                ));
+            }
+        }
+        Ok(())
     }
 }
 
