@@ -394,3 +394,24 @@ fn one_genset_file_included_with_two_powers_gives_two_correct_vehicles() {
     assert_ne!(rows(&runs[0]), rows(&runs[1]));
     assert_ne!(runs[0].summary.fuel_kg, runs[1].summary.fuel_kg);
 }
+
+/// Regression (issue 10's adversarial test): a `set:` value of the right type but out of
+/// range was reported against the part's file, which holds another value; it is reported
+/// against the key, in the including file, with its line and column.
+#[test]
+fn an_out_of_range_set_value_is_reported_against_the_key() {
+    let (_dir, p) = with_genset(
+        "t.ron",
+        &genset_top().replace(
+            "set: {\"engine.max_power_w\": \"60000.0\"},",
+            "set: {\"engine.max_power_w\": \"60000.0\", \"generator.efficiency\": \"1.5\"},",
+        ),
+    );
+    let e = load_err(&p, None);
+    assert!(e.contains("t.ron:"), "names the including file: {e}");
+    assert!(
+        e.contains("set \"generator.efficiency\" = \"1.5\"") && e.contains("(0, 1]"),
+        "{e}"
+    );
+    assert!(!e.contains("genset.ron"), "not the part's file: {e}");
+}

@@ -10,7 +10,7 @@ use crate::powertrain::blocks::fuel_tank::DEFAULT_FUEL_ENERGY_DENSITY_J_PER_L;
 use crate::powertrain::{Msg, Vehicle};
 
 use super::events::{self, DistanceScript, EventRoute};
-use super::overrides::{self, Override};
+use super::overrides::{self, Override, OverrideError};
 use super::{
     parse_file_with, BuiltBlock, ComponentSpec, LoadOptions, Model, SubSpec, TopologyError,
     TopologyFile,
@@ -444,18 +444,39 @@ impl Builder<'_> {
         set: &[Override],
     ) -> Result<TopologyFile, TopologyError> {
         let mut f = parse_file_with(p, &self.opts.registry)?;
+        let located = |o: &Override, error: OverrideError| {
+            let (path, line_col) = match &o.origin {
+                Some(origin) => (origin.path.clone(), origin.line_col),
+                None => (including.to_path_buf(), None),
+            };
+            TopologyError::Override {
+                path,
+                line_col,
+                error: Box::new(error),
+            }
+        };
         for o in set {
-            overrides::apply(&mut f, o).map_err(|error| {
-                let (path, line_col) = match &o.origin {
-                    Some(origin) => (origin.path.clone(), origin.line_col),
-                    None => (including.to_path_buf(), None),
-                };
-                TopologyError::Override {
-                    path,
-                    line_col,
-                    error: Box::new(error),
-                }
-            })?;
+            overrides::apply(&mut f, o).map_err(|error| located(o, error))?;
+        }
+        // A value of the right type may still be out of range: say so against the key (the
+        // last one setting that block), not against the part's file, which holds another value.
+        for (i, o) in set.iter().enumerate() {
+            let name = o.key.split('.').nth(o.skip).unwrap_or_default();
+            let last = set[i + 1..]
+                .iter()
+                .all(|later| later.key.split('.').nth(later.skip) != Some(name));
+            if let (true, Some(ComponentSpec::Block(b))) = (last, f.component(name)) {
+                b.validate().map_err(|e| {
+                    located(
+                        o,
+                        OverrideError::BadValue {
+                            key: o.key.clone(),
+                            value: o.value.clone(),
+                            message: e.to_string(),
+                        },
+                    )
+                })?;
+            }
         }
         Ok(f)
     }
