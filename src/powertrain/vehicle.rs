@@ -82,6 +82,8 @@ pub struct Vehicle {
     pub packs: Vec<Named<PackFacts>>,
     /// The division of the traction request between two machines (a Splitter).
     pub split: Option<AxleSplit>,
+    /// How many `machines` and `packs` [`Vehicle::name_offers`] has named.
+    named: (usize, usize),
 }
 
 impl Vehicle {
@@ -103,12 +105,13 @@ impl Vehicle {
     /// Names the facts offered since the last call after `component` (the loader calls it
     /// after each component's `describe`).
     pub fn name_offers(&mut self, component: &str) {
-        for n in self.machines.iter_mut().filter(|n| n.component.is_empty()) {
+        for n in &mut self.machines[self.named.0..] {
             n.component = component.to_string();
         }
-        for n in self.packs.iter_mut().filter(|n| n.component.is_empty()) {
+        for n in &mut self.packs[self.named.1..] {
             n.component = component.to_string();
         }
+        self.named = (self.machines.len(), self.packs.len());
     }
 
     /// The components that offered the facts of `list`, for messages: `a, b`, or `none`.
