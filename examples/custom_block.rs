@@ -3,7 +3,7 @@
 //! loader, named in RON like any built-in block, and run over UDDS.
 //!
 //! ```text
-//!   motor ──elec_w──► inverter ──dc_w──► dcdc ──battery_w──► battery
+//!   motor ──elec_w──► inverter ──dc_w──► chopper ──battery_w──► battery
 //!                                 [W]   bus_w            [W]  load_w
 //! ```
 //!
@@ -149,7 +149,7 @@ fn bolt_with_dcdc(bolt: &str) -> Option<String> {
     Some(
         bolt.replacen(
             COMPONENTS,
-            "components: [\n        (\"dcdc\", Chopper((efficiency: 0.98))),",
+            "components: [\n        (\"chopper\", Chopper((efficiency: 0.98))),",
             1,
         )
         .replacen(
