@@ -393,6 +393,9 @@ pub fn run_with_progress(
 
     let mut soc_initial = None;
     let mut pack_soc_initial = Vec::new();
+    // First sample at which a pack sat at its floor / a fuel store was empty.
+    let mut floor_at: Option<f64> = None;
+    let mut fuel_empty_at: Option<f64> = None;
     let mut row = Vec::new();
     let mut k: u64 = 0;
     loop {
@@ -410,6 +413,13 @@ pub fn run_with_progress(
                 .map(|&(_, q)| quantities.get(q).unwrap_or(0.0)),
         );
         row.extend(cols.iter().map(|(_, v)| *v));
+        if floor_at.is_none() && quantities.get(Quantity::AtFloor).is_some_and(|x| x > 0.0) {
+            floor_at = Some(t.as_secs());
+        }
+        if fuel_empty_at.is_none() && quantities.get(Quantity::FuelEmpty).is_some_and(|x| x > 0.0)
+        {
+            fuel_empty_at = Some(t.as_secs());
+        }
         if k == 0 {
             soc_initial = quantities.get(Quantity::Soc);
             pack_soc_initial = pack_socs(model, t);
@@ -475,7 +485,7 @@ pub fn run_with_progress(
         series.map_column(c, |kg| kg / fuel_density);
     }
     let stats = model.sim.stats();
-    let summary = Summary::new(SummaryInputs {
+    let mut summary = Summary::new(SummaryInputs {
         topology: model.name.clone(),
         cycle: model
             .cycle
@@ -498,6 +508,7 @@ pub fn run_with_progress(
         ledger,
         packs,
     });
+    summary.warnings = warnings(&summary, floor_at, fuel_empty_at);
     let result = RunResult {
         summary,
         series,
@@ -512,6 +523,56 @@ pub fn run_with_progress(
         }),
         _ => Ok(result),
     }
+}
+
+/// Energy requested from a store but not delivered above which a run warns \[J\] (1 Wh):
+/// the bundled models book none on the standard cycles.
+pub const UNSERVED_WARN_J: f64 = 3600.0;
+
+/// The warnings of a run, from what every model reports (never from block types): a pack at
+/// its SOC floor (first seen at `floor_at`), energy requested but not delivered
+/// ([`Ledger::unserved`] above [`UNSERVED_WARN_J`]), a fuel store empty (first seen at
+/// `fuel_empty_at`); each says how far the vehicle then missed the trace.
+fn warnings(
+    s: &Summary,
+    floor_at: Option<f64>,
+    fuel_empty_at: Option<f64>,
+) -> Vec<crate::report::Warning> {
+    use crate::report::Warning;
+    let mut out = Vec::new();
+    let miss = if s.max_trace_miss_mps > 0.5 {
+        format!(
+            "; the vehicle missed the trace by up to {:.2} m/s",
+            s.max_trace_miss_mps
+        )
+    } else {
+        String::new()
+    };
+    let unserved_kwh = s.ledger.unserved / J_PER_KWH;
+    if let Some(t) = floor_at {
+        out.push(Warning {
+            code: "battery_depleted",
+            message: format!("a battery reached its SOC floor (soc_min) at t = {t} s{miss}"),
+            time_s: Some(t),
+        });
+    }
+    if s.ledger.unserved > UNSERVED_WARN_J {
+        out.push(Warning {
+            code: "unserved_energy",
+            message: format!(
+                "{unserved_kwh:.4} kWh of demand could not be delivered (ledger `unserved`){miss}"
+            ),
+            time_s: None,
+        });
+    }
+    if let Some(t) = fuel_empty_at {
+        out.push(Warning {
+            code: "fuel_exhausted",
+            message: format!("the fuel tank ran empty at t = {t} s{miss}"),
+            time_s: Some(t),
+        });
+    }
+    out
 }
 
 impl RunResult {

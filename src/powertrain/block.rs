@@ -229,6 +229,13 @@ pub enum Quantity {
     FuelUsed,
     /// Largest trace miss so far \[m/s\] (the summary's `max_trace_miss_mps`).
     TraceMiss,
+    /// 1 while an energy store is at its floor (a pack blocked from discharging at its
+    /// `soc_min`), else 0; several blocks: the largest. Not a series column: the run's
+    /// depletion warnings read it.
+    AtFloor,
+    /// 1 once a fuel store is empty, else 0; several blocks: the largest. Not a series
+    /// column: the run's fuel-exhaustion warning reads it.
+    FuelEmpty,
 }
 
 /// How the values of several blocks reporting one [`Quantity`] combine.
@@ -248,8 +255,9 @@ pub enum Combine {
 }
 
 impl Quantity {
-    /// Every quantity, in the order of the standard series columns.
-    pub const ALL: [Quantity; 9] = [
+    /// Every quantity, in the order of the standard series columns (then those that are no
+    /// column).
+    pub const ALL: [Quantity; 11] = [
         Quantity::TargetSpeed,
         Quantity::Speed,
         Quantity::Position,
@@ -259,13 +267,15 @@ impl Quantity {
         Quantity::EnginePower,
         Quantity::FuelUsed,
         Quantity::TraceMiss,
+        Quantity::AtFloor,
+        Quantity::FuelEmpty,
     ];
 
     /// How values of several blocks combine.
     pub fn combine(self) -> Combine {
         match self {
             Quantity::MotorPower | Quantity::EnginePower | Quantity::FuelUsed => Combine::Sum,
-            Quantity::TraceMiss => Combine::Max,
+            Quantity::TraceMiss | Quantity::AtFloor | Quantity::FuelEmpty => Combine::Max,
             Quantity::BatteryPower => Combine::Total,
             Quantity::Soc => Combine::Weighted,
             _ => Combine::Last,

@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 pub use output::{check_writable, write_atomic, write_string_atomic};
 pub use plot::{render_svg, render_svg_string, PlotSpec};
 pub use series::Series;
-pub use summary::{PackSummary, Summary, SummaryInputs};
+pub use summary::{PackSummary, Summary, SummaryInputs, Warning};
 
 /// An error of the report layer. Every variant concerning a file names it.
 #[derive(Debug, thiserror::Error)]

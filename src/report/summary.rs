@@ -77,6 +77,25 @@ pub struct PackSummary {
     pub dc_energy_kwh: f64,
 }
 
+/// Something about a run that its figures alone do not say: an energy store emptied, demand
+/// went unserved (the summary's `warnings: [...]`, a line each on stderr and in the human
+/// table; `evdevs run --strict` makes any an error).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Warning {
+    /// A stable identifier: `battery_depleted`, `unserved_energy`, `fuel_exhausted`.
+    pub code: &'static str,
+    /// What happened, for a reader.
+    pub message: String,
+    /// When it happened \[s\] (the first sample at which it was seen), when known.
+    pub time_s: Option<f64>,
+}
+
+impl std::fmt::Display for Warning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
 /// The run summary. Serialized as one JSON object ([`Summary::to_json_pretty`]); the field
 /// order is the key order.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -125,6 +144,8 @@ pub struct Summary {
     pub wall_s: f64,
     /// Every battery pack: SOC, chemical energy, losses, DC energy.
     pub packs: Vec<PackSummary>,
+    /// What the run warns about (empty for a run that went as the cycle asked).
+    pub warnings: Vec<Warning>,
     /// The ledger in joules, for [`Summary::human_table`] (not serialized; see `energy_kwh`).
     #[serde(skip)]
     pub ledger: Ledger,
@@ -208,6 +229,7 @@ impl Summary {
             steps: i.steps,
             wall_s: i.wall_s,
             packs: i.packs,
+            warnings: Vec::new(),
             ledger: i.ledger,
         }
     }
@@ -231,6 +253,9 @@ impl Summary {
         const VALUE: usize = 14;
         let mut out = String::new();
         let _ = writeln!(out, "evdevs run: {} on {}", self.topology, self.cycle);
+        for w in &self.warnings {
+            let _ = writeln!(out, "warning: {w}");
+        }
         let section = |out: &mut String, name: &str| {
             let _ = writeln!(out, "\n{name}");
             let _ = writeln!(out, "  {}", "-".repeat(LABEL + VALUE + 8));

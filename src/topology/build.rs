@@ -4,12 +4,13 @@
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
-use crate::devs::{Coupled, Endpoint, PortDecl, Simulation};
+use crate::devs::{BuildError, Coupled, Endpoint, PortDecl, Simulation};
 use crate::powertrain::block::{BlockError, BlockKind, BlockVtable, BuildContext, Need, Quantity};
 use crate::powertrain::blocks::fuel_tank::DEFAULT_FUEL_ENERGY_DENSITY_J_PER_L;
 use crate::powertrain::{Msg, Vehicle};
 
-use super::events::{self, DistanceScript, EventRoute};
+use super::events::{self, DistanceScript, EventRoute, EventScript};
+use super::registry::Built;
 use super::overrides::{self, Override};
 use super::{
     parse_file_with, BuiltBlock, ComponentSpec, LoadOptions, Model, SubSpec, TopologyError,
@@ -32,10 +33,7 @@ pub(super) fn build(
         unconnected: None,
     };
     let (root, vehicle) = b.coupled(&file, path, &name)?;
-    let sim = Simulation::new(root).map_err(|e| TopologyError::Build {
-        path: path.to_path_buf(),
-        error: Box::new(e),
-    })?;
+    let sim = Simulation::new(root).map_err(|e| sim_error(path, opts.events.as_ref(), e))?;
     if let Some(e) = b.unconnected.take() {
         return Err(e);
     }
@@ -102,24 +100,30 @@ fn block_error(path: &Path, cpath: &str, kind: &str, e: BlockError) -> TopologyE
     }
 }
 
-/// Checks that the block `component`, reached by scripted event route `r`, has input `port`.
+/// Checks that the block `component`, reached by scripted event route `r`, has input `port`,
+/// and that the messages of the events with this target fit the port's kind.
 fn check_event_port(
-    script: &Path,
+    script: Option<&EventScript>,
     r: &EventRoute,
     target: String,
     component: &str,
     port: &str,
-    inputs: &[String],
+    built: &Built,
 ) -> Result<(), TopologyError> {
-    if inputs.iter().any(|p| p == port) {
-        return Ok(());
+    let inputs = &built.inputs;
+    if let Some(k) = inputs.iter().position(|p| p == port) {
+        return match (script, built.input_kinds.get(k)) {
+            (Some(s), Some(kind)) => s.check_kind(&target, kind),
+            _ => Ok(()),
+        };
     }
     let hint = crate::devs::did_you_mean(port, inputs.iter().map(String::as_str))
         .map(|s| format!(" (did you mean \"{s}\"?)"))
         .unwrap_or_default();
     let known: Vec<String> = inputs.iter().map(|n| format!("\"{n}\"")).collect();
     Err(TopologyError::Event {
-        path: script.to_path_buf(),
+        path: script.map_or_else(|| PathBuf::from("(events)"), |s| s.path.clone()),
+        line_col: script.and_then(|s| s.position(r.event)),
         index: r.event,
         target,
         message: format!(
@@ -127,6 +131,43 @@ fn check_event_port(
             known.join(", ")
         ),
     })
+}
+
+/// A kernel error about the way in of a distance-triggered event (an input that takes one
+/// source, already fed by a coupling), said against the event in the script; other errors
+/// against the topology file.
+fn sim_error(path: &Path, script: Option<&EventScript>, e: BuildError) -> TopologyError {
+    if let (Some(s), BuildError::ManySources { port, sources }) = (script, &e) {
+        let prefix = format!("{}.", events::SCRIPT_COMPONENT);
+        let fed: Vec<&String> = sources.iter().filter(|x| !x.starts_with(&prefix)).collect();
+        let event = sources.iter().find_map(|x| {
+            let out = x.strip_prefix(&prefix)?;
+            s.events.iter().position(|ev| {
+                matches!(ev.at, events::EventTrigger::Distance(_))
+                    && events::root_port_name(&ev.target) == out
+            })
+        });
+        if let Some(i) = event {
+            let by: Vec<String> = fed.iter().map(|f| format!("`{f}`")).collect();
+            return TopologyError::Event {
+                path: s.path.clone(),
+                line_col: s.position(i),
+                index: i,
+                target: s.events[i].target.clone(),
+                message: format!(
+                    "the input takes one source and is already fed by {} in {}: a \
+                     distance-triggered event cannot also feed it",
+                    by.join(", "),
+                    path.display()
+                ),
+            };
+        }
+        let _ = port;
+    }
+    TopologyError::Build {
+        path: path.to_path_buf(),
+        error: Box::new(e),
+    }
 }
 
 /// The file a sub-topology comes from, relative to the including file.
@@ -254,12 +295,12 @@ impl Builder<'_> {
                         .map_err(|e| block_error(path, &cpath, b.type_name(), e))?;
                     for (_, port, r) in event_ports.iter().filter(|(c, _, _)| c == name) {
                         check_event_port(
-                            self.script_path(),
+                            self.opts.events.as_ref(),
                             r,
                             self.event_target(r),
                             name,
                             port,
-                            &built.inputs,
+                            &built,
                         )?;
                     }
                     if position_source.is_none() && built.quantities.has(Quantity::Position) {
@@ -363,6 +404,7 @@ impl Builder<'_> {
             done.push(r);
             let bad = |message: String| TopologyError::Event {
                 path: script.to_path_buf(),
+                line_col: self.opts.events.as_ref().and_then(|s| s.position(r.event)),
                 index: r.event,
                 target: self.event_target(r),
                 message,

@@ -77,10 +77,12 @@ pub enum TopologyError {
         chain: Vec<PathBuf>,
     },
     /// An event of a script cannot be delivered (or is malformed).
-    #[error("{}: events[{index}] (target \"{target}\"): {message}", path.display())]
+    #[error("{}{}: events[{index}] (target \"{target}\"): {message}", path.display(), line_col.map(|(l, c)| format!(":{l}:{c}")).unwrap_or_default())]
     Event {
         /// The event script.
         path: PathBuf,
+        /// Line and column of the event in the script, when known.
+        line_col: Option<(usize, usize)>,
         /// The event's index in the script.
         index: usize,
         /// Its target as written.

@@ -55,12 +55,105 @@ pub struct EventScript {
     pub events: Vec<ScriptedEvent>,
     /// The script file (`events[3]` errors name it).
     pub path: PathBuf,
+    /// The 1-based line and column of each event in the file, in script order (errors name
+    /// them; empty for a script built in code).
+    pub positions: Vec<(usize, usize)>,
 }
 
-/// The file format: `Events([ … ])`.
+/// The file format: `Events([ … ])`, each event kept as its text so that its place in the
+/// file is known.
 #[derive(Deserialize)]
 #[serde(rename = "Events")]
-struct RawScript(Vec<ScriptedEvent>);
+struct RawScript<'a>(#[serde(borrow)] Vec<&'a ron::value::RawValue>);
+
+/// The largest |grade| an event may set (rise over run), as for a drive cycle's grade.
+pub const MAX_EVENT_GRADE: f64 = 1.0;
+
+/// Checks the message `value` of a scripted event against the kind of the input port it
+/// goes to: `Flag(b)` for `flag` ports, `Style(..)` for `style`, `Value(x)` for quantities
+/// (in range: fractions and SOC in \[0, 1\], |grade| ≤ 1, speeds and fuel ≥ 0, all finite),
+/// `Release` only for `fraction` overrides (pedal, brake). Ports of kind `any` or of a kind
+/// of another crate's blocks take any message but `Release`, values finite.
+pub fn check_value(kind: &str, value: &Msg) -> Result<(), String> {
+    let takes = |what: &str| {
+        Err(format!(
+            "port kind \"{kind}\" takes {what}, got `{}`",
+            describe(value)
+        ))
+    };
+    let range = |x: f64, lo: f64, hi: f64, what: &str| {
+        if x.is_finite() && x >= lo && x <= hi {
+            Ok(())
+        } else {
+            Err(format!("{what} must be in [{lo}, {hi}], got {x}"))
+        }
+    };
+    match (kind, value) {
+        (signal::FLAG, Msg::Flag(_)) | (signal::STYLE, Msg::Style(_)) => Ok(()),
+        (signal::FLAG, _) => takes("`Flag(true)` or `Flag(false)`"),
+        (signal::STYLE, _) => takes("`Style(Eco)`, `Style(Normal)` or `Style(Aggressive)`"),
+        (signal::FRACTION, Msg::Release) => Ok(()),
+        (signal::FRACTION, Msg::Value(x)) => range(*x, 0.0, 1.0, "a fraction (pedal, brake)"),
+        (signal::FRACTION, _) => takes("`Value(x)` with x in [0, 1], or `Release`"),
+        (_, Msg::Release) => takes(
+            "no `Release`: `Release` ends a pedal or brake override (ports of kind \"fraction\")",
+        ),
+        (signal::GRADE, Msg::Value(g)) => {
+            range(*g, -MAX_EVENT_GRADE, MAX_EVENT_GRADE, "a grade (rise over run)")
+        }
+        (signal::SOC, Msg::Value(x)) => range(*x, 0.0, 1.0, "a state of charge"),
+        (signal::SPEED_MPS, Msg::Value(x)) => range(*x, 0.0, f64::MAX, "a speed [m/s]"),
+        (signal::FUEL_KG, Msg::Value(x)) => range(*x, 0.0, f64::MAX, "a fuel mass [kg]"),
+        (signal::TEMPERATURE_C, Msg::Value(x)) => {
+            range(*x, -273.15, f64::MAX, "a temperature [°C]")
+        }
+        (_, Msg::Value(x)) if !x.is_finite() => Err(format!("value must be finite, got {x}")),
+        (
+            signal::POWER_W | signal::POSITION_M | signal::VOLTAGE_V | signal::CURRENT_A,
+            Msg::Value(_),
+        ) => Ok(()),
+        (
+            signal::POWER_W
+            | signal::GRADE
+            | signal::SOC
+            | signal::SPEED_MPS
+            | signal::FUEL_KG
+            | signal::TEMPERATURE_C
+            | signal::POSITION_M
+            | signal::VOLTAGE_V
+            | signal::CURRENT_A,
+            _,
+        ) => takes("`Value(x)` (a quantity in SI units)"),
+        // `any`, or a kind of blocks from elsewhere: the block decides.
+        _ => Ok(()),
+    }
+}
+
+/// A message as written in a script (`Value(0.5)`, `Flag(true)`, `Style(Eco)`, `Release`).
+fn describe(m: &Msg) -> String {
+    match m {
+        Msg::Value(x) => format!("Value({x})"),
+        Msg::Flag(b) => format!("Flag({b})"),
+        Msg::Style(s) => format!("Style({s:?})"),
+        Msg::Release => "Release".to_string(),
+    }
+}
+
+/// 1-based line and column (in characters) of the slice `part` of `text`.
+fn position_in(text: &str, part: &str) -> (usize, usize) {
+    let offset = (part.as_ptr() as usize)
+        .checked_sub(text.as_ptr() as usize)
+        .filter(|&o| o <= text.len())
+        .unwrap_or(0);
+    let mut offset = offset.min(text.len());
+    while !text.is_char_boundary(offset) {
+        offset -= 1;
+    }
+    let before = &text[..offset];
+    let line = before.matches('\n').count() + 1;
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    (line, before[line_start..].chars().count() + 1)
+}
 
 /// Name of the port that carries the events for `target` (`genset.engine.aux_w` →
 /// `genset:engine:aux_w`): the root input port of timed events, the script block's output of
@@ -97,26 +190,66 @@ impl EventScript {
         EventScript::parse(&text, path)
     }
 
-    /// Parse and check event-script text; `path` names it in errors.
+    /// Parse and check event-script text; `path` names it in errors. Each event's trigger
+    /// and form are checked here (`at` finite and ≥ 0, a time within the scheduler's horizon,
+    /// values finite); its value against the kind of the port it reaches when the topology is
+    /// built ([`check_value`]).
     pub fn parse(text: &str, path: &Path) -> Result<EventScript, TopologyError> {
-        let RawScript(events) = ron::Options::default()
+        let RawScript(raw) = ron::Options::default()
             .from_str(text)
             .map_err(|e| super::error::syntax(path, e))?;
-        for (i, ev) in events.iter().enumerate() {
+        let options =
+            ron::Options::default().with_default_extension(super::parse::extensions(text));
+        let mut events = Vec::with_capacity(raw.len());
+        let mut positions = Vec::with_capacity(raw.len());
+        for (i, r) in raw.iter().enumerate() {
+            let spec = r.get_ron();
+            // The event starts after its leading whitespace and comments.
+            let lead = super::parse::trivia(spec);
+            let (line0, col0) = position_in(text, &spec[lead..]);
+            let ev: ScriptedEvent = options.from_str(spec).map_err(|e| {
+                let p = e.span.start;
+                let (line1, col1) = position_in(text, spec);
+                let (line, col) = if p.line <= 1 {
+                    (line1, col1 + p.col.saturating_sub(1))
+                } else {
+                    (line1 + p.line - 1, p.col)
+                };
+                match super::error::syntax(path, e) {
+                    TopologyError::Syntax { path, message, .. } => TopologyError::Syntax {
+                        path,
+                        line,
+                        col,
+                        message: format!("events[{i}]: {message}"),
+                    },
+                    other => other,
+                }
+            })?;
             let bad = |m: String| TopologyError::Event {
                 path: path.to_path_buf(),
+                line_col: Some((line0, col0)),
                 index: i,
                 target: ev.target.clone(),
                 message: m,
             };
-            let x = match ev.at {
-                EventTrigger::Time(t) => t,
-                EventTrigger::Distance(d) => d,
-            };
-            if !x.is_finite() || x < 0.0 {
-                return Err(bad(format!(
-                    "`at` must be a finite, non-negative time or distance, got {x}"
-                )));
+            match ev.at {
+                EventTrigger::Time(t) => {
+                    if !t.is_finite() || t < 0.0 {
+                        return Err(bad(format!(
+                            "`at: Time(s)` must be a finite, non-negative time, got {t}"
+                        )));
+                    }
+                    if let Err(e) = Time::from_secs(t) {
+                        return Err(bad(format!("`at: Time(s)`: {e}")));
+                    }
+                }
+                EventTrigger::Distance(d) => {
+                    if !d.is_finite() || d < 0.0 {
+                        return Err(bad(format!(
+                            "`at: Distance(m)` must be a finite, non-negative distance, got {d}"
+                        )));
+                    }
+                }
             }
             let parts: Vec<&str> = ev.target.split('.').collect();
             if parts.len() < 2 || parts.iter().any(|p| p.is_empty()) {
@@ -131,11 +264,39 @@ impl EventScript {
                     return Err(bad(format!("value must be finite, got {v}")));
                 }
             }
+            events.push(ev);
+            positions.push((line0, col0));
         }
         Ok(EventScript {
             events,
             path: path.to_path_buf(),
+            positions,
         })
+    }
+
+    /// The line and column of event `index` in the script file, when known.
+    pub fn position(&self, index: usize) -> Option<(usize, usize)> {
+        self.positions.get(index).copied()
+    }
+
+    /// Checks every event with the target `target` (as written) against the kind of the input
+    /// port it reaches ([`check_value`]); the error names the first that does not fit.
+    pub(crate) fn check_kind(&self, target: &str, kind: &str) -> Result<(), TopologyError> {
+        for (i, ev) in self.events.iter().enumerate() {
+            if ev.target != target {
+                continue;
+            }
+            if let Err(message) = check_value(kind, &ev.value) {
+                return Err(TopologyError::Event {
+                    path: self.path.clone(),
+                    line_col: self.position(i),
+                    index: i,
+                    target: ev.target.clone(),
+                    message,
+                });
+            }
+        }
+        Ok(())
     }
 
     /// Timed events as `(time, root port name, message)`, in script order.

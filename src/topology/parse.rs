@@ -136,7 +136,7 @@ pub(crate) fn parse(
 }
 
 /// Length of the whitespace and comments (`// …`, `/* … */`, nested) at the start of `s`.
-fn trivia(s: &str) -> usize {
+pub(crate) fn trivia(s: &str) -> usize {
     let b = s.as_bytes();
     let mut i = 0;
     loop {
@@ -169,7 +169,7 @@ fn trivia(s: &str) -> usize {
 }
 
 /// The extensions a file enables in its `#![enable(…)]` attributes (pass 1 has checked them).
-fn extensions(text: &str) -> ron::extensions::Extensions {
+pub(crate) fn extensions(text: &str) -> ron::extensions::Extensions {
     let mut ext = ron::extensions::Extensions::empty();
     let mut rest = text;
     loop {

@@ -238,6 +238,9 @@ pub(crate) struct Built {
     pub outputs: Vec<String>,
     /// Its input port names.
     pub inputs: Vec<String>,
+    /// The message kind of each input, in the order of `inputs` (scripted events are checked
+    /// against it).
+    pub input_kinds: Vec<String>,
 }
 
 /// The type-erased operations of a [`BlockSpec`].
@@ -309,6 +312,11 @@ impl<B: BlockType> ErasedSpec for Typed<B> {
             .iter()
             .map(|p| p.name.to_string())
             .collect();
+        let input_kinds = block
+            .input_ports()
+            .iter()
+            .map(|p| p.kind.to_string())
+            .collect();
         let mut quantities = Quantities::default();
         block.probe(
             Time::ZERO,
@@ -322,6 +330,7 @@ impl<B: BlockType> ErasedSpec for Typed<B> {
             quantities,
             outputs,
             inputs,
+            input_kinds,
         })
     }
     fn to_ron(&self) -> Result<String, ron::Error> {

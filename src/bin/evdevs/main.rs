@@ -119,6 +119,10 @@ struct RunArgs {
     /// (relative); the imbalance is then a warning on stderr instead of an error.
     #[arg(long)]
     allow_unbalanced: bool,
+    /// Make any warning (a battery at its SOC floor, demand left unserved, an empty fuel tank,
+    /// an energy imbalance allowed by --allow-unbalanced) an error: exit 1, no outputs written.
+    #[arg(long)]
+    strict: bool,
 }
 
 /// Standard output was closed by its reader (`evdevs check x.ron | head -1`): not an error,
@@ -227,8 +231,25 @@ fn run_cmd(a: RunArgs, trace_tmp: Option<tempfile::NamedTempFile>) -> Result<()>
         b.finish_and_clear();
     }
     let res = res.with_context(|| format!("running {}", a.topology.display()))?;
+    let mut warnings: Vec<String> = res
+        .summary
+        .warnings
+        .iter()
+        .map(|w| w.message.clone())
+        .collect();
     if let Some(imbalance) = res.imbalance() {
-        eprintln!("warning: {}: {imbalance}", a.topology.display());
+        warnings.push(imbalance.to_string());
+    }
+    for w in &warnings {
+        let _ = writeln!(std::io::stderr(), "warning: {}: {w}", a.topology.display());
+    }
+    if a.strict && !warnings.is_empty() {
+        bail!(
+            "{}: --strict: the run has {} warning{} (see above); no outputs written",
+            a.topology.display(),
+            warnings.len(),
+            if warnings.len() == 1 { "" } else { "s" }
+        );
     }
     if let Some(p) = &a.out {
         res.series.write_csv_file(p)?;

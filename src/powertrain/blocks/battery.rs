@@ -546,6 +546,7 @@ impl Block for Battery {
         out.column("max_discharge_w", s.max_discharge_w(&x, lo));
         out.column("max_charge_w", s.max_charge_w(&x, hi));
         out.column("unserved_j", x[X_REQ] - x[X_TERM]);
+        out.quantity(Quantity::AtFloor, if lo { 1.0 } else { 0.0 });
     }
 }
 

@@ -237,6 +237,7 @@ impl Block for FuelTank {
         out.quantity(Quantity::FuelUsed, used_kg);
         out.column("fuel_remaining_kg", self.remaining_kg(t));
         out.column("empty", if self.empty { 1.0 } else { 0.0 });
+        out.quantity(Quantity::FuelEmpty, if self.empty { 1.0 } else { 0.0 });
     }
 }
 
