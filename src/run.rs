@@ -552,7 +552,7 @@ fn warnings(
     if let Some(t) = floor_at {
         out.push(Warning {
             code: "battery_depleted",
-            message: format!("a battery reached its SOC floor (soc_min) at t = {t} s{miss}"),
+            message: format!("a battery reached its SOC floor (soc_min) at t = {t} s"),
             time_s: Some(t),
         });
     }
@@ -560,7 +560,7 @@ fn warnings(
         out.push(Warning {
             code: "unserved_energy",
             message: format!(
-                "{unserved_kwh:.4} kWh of demand could not be delivered (ledger `unserved`){miss}"
+                "{unserved_kwh:.4} kWh of demand could not be delivered (ledger `unserved`)"
             ),
             time_s: None,
         });
@@ -568,9 +568,13 @@ fn warnings(
     if let Some(t) = fuel_empty_at {
         out.push(Warning {
             code: "fuel_exhausted",
-            message: format!("the fuel tank ran empty at t = {t} s{miss}"),
+            message: format!("the fuel tank ran empty at t = {t} s"),
             time_s: Some(t),
         });
+    }
+    // How far the vehicle then fell behind, said once.
+    if let Some(first) = out.first_mut() {
+        first.message.push_str(&miss);
     }
     out
 }
