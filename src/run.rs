@@ -72,9 +72,10 @@ pub enum RunError {
     /// The simulation failed.
     #[error(transparent)]
     Sim(#[from] SimulationError),
-    /// Recording the series failed (a block changed its probe columns during the run).
+    /// Recording the series failed (a block changed its probe columns during the run; quoted
+    /// in the message, so not also a `source()`: each message once).
     #[error("recording the time series: {0}")]
-    Record(#[from] crate::report::ReportError),
+    Record(crate::report::ReportError),
     /// The energy ledger does not close within [`BALANCE_TOL`]: some component lost or
     /// created energy, and the figures of the run cannot be trusted.
     #[error(
@@ -577,6 +578,12 @@ fn warnings(
         first.message.push_str(&miss);
     }
     out
+}
+
+impl From<crate::report::ReportError> for RunError {
+    fn from(e: crate::report::ReportError) -> Self {
+        RunError::Record(e)
+    }
 }
 
 impl RunResult {

@@ -409,3 +409,72 @@ fn fuel_exhaustion_warns() {
     let o = evdevs(&["run", model.to_str().unwrap(), "--cycle", "udds", "--strict"]);
     assert!(!o.status.success());
 }
+
+/// Walks `e`'s `source()` chain: no error's message contains its source's (the report would
+/// print it twice).
+fn assert_chain_says_each_once(e: &(dyn std::error::Error + 'static)) {
+    let mut cur = e;
+    while let Some(inner) = cur.source() {
+        assert!(
+            !cur.to_string().contains(&inner.to_string()),
+            "{cur} quotes and returns its source {inner}"
+        );
+        cur = inner;
+    }
+}
+
+/// The library's errors that quote the error they wrap do not also return it from `source()`
+/// (the remaining cases of reproduction 9: a battery's `battery.…` and `method: …`, the
+/// Wheels' `road_load.…` and `wheels integration: …`, a run's `recording the time series: …`,
+/// a battery table's `efficiency: …`).
+#[test]
+fn library_errors_quote_their_cause_once() {
+    use evdevs::ode::HybridError;
+    use evdevs::powertrain::{BatteryError, BatteryParams, WheelsError};
+    let errors: Vec<Box<dyn std::error::Error>> = vec![
+        Box::new(BatteryError::from(HybridError::Step(0.0))),
+        Box::new(WheelsError::from(HybridError::Horizon)),
+        Box::new(evdevs::run::RunError::from(evdevs::report::ReportError::Csv(
+            "bad".into(),
+        ))),
+    ];
+    for e in &errors {
+        assert!(e.source().is_none(), "{e} returns its source");
+        assert_chain_says_each_once(e.as_ref());
+    }
+    // Parameter errors of every bundled model's battery and wheels, mutated.
+    let text = std::fs::read_to_string(repo("models/bev_bolt.ron")).unwrap();
+    let mut seen = 0;
+    for (from, to) in [
+        ("soc_min: 0.", "soc_min: -1."),
+        ("efficiency: ", "efficiency: Map(x: [0.0, 0.0], eff: [0.5, 0.5]), e: "),
+        ("mass_kg: ", "mass_kg: -1.0, m: "),
+    ] {
+        let Some(m) = mutate(&text, from, to) else {
+            continue;
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let p = file(dir.path(), "m.ron", &m);
+        let opts = evdevs::topology::LoadOptions {
+            cycle: Some(evdevs::cycle::DriveCycle::bundled("udds").unwrap()),
+            ..Default::default()
+        };
+        if let Err(e) = evdevs::topology::load(&p, &opts) {
+            seen += 1;
+            assert_chain_says_each_once(&e);
+        }
+    }
+    assert!(seen > 0);
+    let p: BatteryParams = ron::from_str(
+        "(initial_soc: 0.5, battery: (capacity: EnergyWh(1000.0), ocv: Constant(300.0), efficiency: Map(x: [0.0, 0.0], eff: [0.5, 0.5])))",
+    )
+    .or_else(|_| {
+        ron::from_str::<BatteryParams>(
+            "(initial_soc: 0.5, battery: (capacity: EnergyWh(1000.0), ocv: Constant(300.0), soc_min: -1.0))",
+        )
+    })
+    .expect("battery params");
+    let e = p.validate().expect_err("invalid battery");
+    assert_chain_says_each_once(&e);
+    assert!(std::error::Error::source(&e).is_none(), "{e}");
+}

@@ -111,15 +111,29 @@ pub struct BatteryParams {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum BatteryError {
-    /// A parameter of `battery` (the field path is inside `battery.`).
+    /// A parameter of `battery` (the field path is inside `battery.`; quoted in the message,
+    /// so not also a `source()`: each message once).
     #[error("battery.{0}")]
-    Battery(#[from] BatteryModelError),
+    Battery(BatteryModelError),
     /// A block-level parameter violates its requirement.
     #[error(transparent)]
     Invalid(#[from] ParamError),
-    /// The hybrid model could not be built (e.g. invalid RK45 tolerances in `method`).
+    /// The hybrid model could not be built (e.g. invalid RK45 tolerances in `method`; quoted
+    /// in the message, so not also a `source()`).
     #[error("method: {0}")]
-    Hybrid(#[from] HybridError),
+    Hybrid(HybridError),
+}
+
+impl From<BatteryModelError> for BatteryError {
+    fn from(e: BatteryModelError) -> Self {
+        BatteryError::Battery(e)
+    }
+}
+
+impl From<HybridError> for BatteryError {
+    fn from(e: HybridError) -> Self {
+        BatteryError::Hybrid(e)
+    }
 }
 
 impl BatteryError {

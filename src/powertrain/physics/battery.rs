@@ -52,12 +52,13 @@ pub enum BatteryModelError {
     #[error(transparent)]
     Invalid(#[from] ParamError),
     /// A table parameter is invalid.
-    #[error("{field}: {source}")]
+    #[error("{field}: {error}")]
     Table {
         /// The parameter's field path.
         field: &'static str,
-        /// What is wrong with the table.
-        source: MapError,
+        /// What is wrong with the table (quoted in the message, so not also a `source()`:
+        /// each message once).
+        error: MapError,
     },
 }
 
@@ -348,9 +349,9 @@ impl BatteryModel {
             }
             ChargeEfficiency::CRateTemperature(t) => {
                 t.check_efficiency()
-                    .map_err(|source| BatteryModelError::Table {
+                    .map_err(|error| BatteryModelError::Table {
                         field: "efficiency",
-                        source,
+                        error,
                     })?
             }
         }

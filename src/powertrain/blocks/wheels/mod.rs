@@ -153,12 +153,25 @@ pub enum WheelsError {
     /// A parameter violates its requirement; `field` is the RON field path.
     #[error(transparent)]
     Invalid(ParamError),
-    /// An invalid `road_load` parameter.
+    /// An invalid `road_load` parameter (quoted in the message, so not also a `source()`:
+    /// each message once).
     #[error("road_load.{0}")]
-    RoadLoad(#[from] RoadLoadError),
-    /// The hybrid layer refused the configuration.
+    RoadLoad(RoadLoadError),
+    /// The hybrid layer refused the configuration (quoted, so not also a `source()`).
     #[error("wheels integration: {0}")]
-    Hybrid(#[from] HybridError),
+    Hybrid(HybridError),
+}
+
+impl From<RoadLoadError> for WheelsError {
+    fn from(e: RoadLoadError) -> Self {
+        WheelsError::RoadLoad(e)
+    }
+}
+
+impl From<HybridError> for WheelsError {
+    fn from(e: HybridError) -> Self {
+        WheelsError::Hybrid(e)
+    }
 }
 
 /// [`param::require`] for the Wheels' own fields.
