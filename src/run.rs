@@ -417,8 +417,7 @@ pub fn run_with_progress(
         if floor_at.is_none() && quantities.get(Quantity::AtFloor).is_some_and(|x| x > 0.0) {
             floor_at = Some(t.as_secs());
         }
-        if fuel_empty_at.is_none() && quantities.get(Quantity::FuelEmpty).is_some_and(|x| x > 0.0)
-        {
+        if fuel_empty_at.is_none() && quantities.get(Quantity::FuelEmpty).is_some_and(|x| x > 0.0) {
             fuel_empty_at = Some(t.as_secs());
         }
         if k == 0 {

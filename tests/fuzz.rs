@@ -184,7 +184,11 @@ fn no_panic<T>(what: &str, input: &str, f: impl FnOnce() -> T) -> Result<T, Test
 }
 
 /// A load error: non-empty, naming one of `files`.
-fn check_error(e: &dyn std::error::Error, files: &[&Path], input: &str) -> Result<(), TestCaseError> {
+fn check_error(
+    e: &dyn std::error::Error,
+    files: &[&Path],
+    input: &str,
+) -> Result<(), TestCaseError> {
     let msg = e.to_string();
     let names = files.iter().any(|f| {
         msg.contains(&f.display().to_string())
@@ -294,7 +298,12 @@ fn fuzz_topology_loader() {
             },
         )
         .unwrap();
-    eprintln!("topology loader: {} cases in {:?}; {}", cases(0.4), started.elapsed(), stats());
+    eprintln!(
+        "topology loader: {} cases in {:?}; {}",
+        cases(0.4),
+        started.elapsed(),
+        stats()
+    );
 }
 
 #[test]
@@ -327,7 +336,12 @@ fn fuzz_event_script_parser() {
             }
         })
         .unwrap();
-    eprintln!("event scripts: {} cases in {:?}; {}", cases(0.3), started.elapsed(), stats());
+    eprintln!(
+        "event scripts: {} cases in {:?}; {}",
+        cases(0.3),
+        started.elapsed(),
+        stats()
+    );
 }
 
 #[test]
@@ -379,5 +393,10 @@ fn fuzz_cycle_parser() {
             },
         )
         .unwrap();
-    eprintln!("drive cycles: {} cases in {:?}; {}", cases(0.3), started.elapsed(), stats());
+    eprintln!(
+        "drive cycles: {} cases in {:?}; {}",
+        cases(0.3),
+        started.elapsed(),
+        stats()
+    );
 }

@@ -10,8 +10,8 @@ use crate::powertrain::blocks::fuel_tank::DEFAULT_FUEL_ENERGY_DENSITY_J_PER_L;
 use crate::powertrain::{Msg, Vehicle};
 
 use super::events::{self, DistanceScript, EventRoute, EventScript};
-use super::registry::Built;
 use super::overrides::{self, Override};
+use super::registry::Built;
 use super::{
     parse_file_with, BuiltBlock, ComponentSpec, LoadOptions, Model, SubSpec, TopologyError,
     TopologyFile,

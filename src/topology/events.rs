@@ -98,9 +98,12 @@ pub fn check_value(kind: &str, value: &Msg) -> Result<(), String> {
         (_, Msg::Release) => takes(
             "no `Release`: `Release` ends a pedal or brake override (ports of kind \"fraction\")",
         ),
-        (signal::GRADE, Msg::Value(g)) => {
-            range(*g, -MAX_EVENT_GRADE, MAX_EVENT_GRADE, "a grade (rise over run)")
-        }
+        (signal::GRADE, Msg::Value(g)) => range(
+            *g,
+            -MAX_EVENT_GRADE,
+            MAX_EVENT_GRADE,
+            "a grade (rise over run)",
+        ),
         (signal::SOC, Msg::Value(x)) => range(*x, 0.0, 1.0, "a state of charge"),
         (signal::SPEED_MPS, Msg::Value(x)) => range(*x, 0.0, f64::MAX, "a speed [m/s]"),
         (signal::FUEL_KG, Msg::Value(x)) => range(*x, 0.0, f64::MAX, "a fuel mass [kg]"),

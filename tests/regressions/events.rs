@@ -194,7 +194,11 @@ fn no_load_error_repeats_a_clause() {
     let mut cases = 0;
     let mut failures = 0;
     let bad_csv = file(dir.path(), "bad.csv", "time_s,speed_mps\n0,0\n1,-3\n");
-    let bad_grade = file(dir.path(), "grade.csv", "time_s,speed_mps,grade\n0,0,0\n1,1,5\n");
+    let bad_grade = file(
+        dir.path(),
+        "grade.csv",
+        "time_s,speed_mps,grade\n0,0,0\n1,1,5\n",
+    );
     let bad_events = [
         "Events([(at: Time(1.0), target: \"drivr.pedal\", value: Value(0.5))])",
         "Events([(at: Time(1.0), target: \"driver.pedl\", value: Value(0.5))])",
@@ -247,11 +251,20 @@ fn no_load_error_repeats_a_clause() {
             (".speed_mps\"", ".soc\""),
             ("\"wheels.", "\"wheelz."),
             ("couplings: [", "couplings: [(\"a.b.c\", \"d\"), "),
-            ("couplings: [", "couplings: [(\"battery.soc\", \"controller.demand_w\"), "),
+            (
+                "couplings: [",
+                "couplings: [(\"battery.soc\", \"controller.demand_w\"), ",
+            ),
             ("),", ")"),
             ("name:", "nam:"),
-            ("components: [", "components: [(\"x\", Sub(File(\"missing.ron\"))), "),
-            ("components: [", "components: [(\"x.y\", Inverter((efficiency: 0.9))), "),
+            (
+                "components: [",
+                "components: [(\"x\", Sub(File(\"missing.ron\"))), ",
+            ),
+            (
+                "components: [",
+                "components: [(\"x.y\", Inverter((efficiency: 0.9))), ",
+            ),
         ] {
             mutants.extend(mutate(&text, from, to));
         }
@@ -268,7 +281,14 @@ fn no_load_error_repeats_a_clause() {
             let p = file(dir.path(), &format!("{stem}_{k}.ron"), m);
             for args in [
                 vec!["check", p.to_str().unwrap()],
-                vec!["run", p.to_str().unwrap(), "--cycle", "udds", "--until", "2"],
+                vec![
+                    "run",
+                    p.to_str().unwrap(),
+                    "--cycle",
+                    "udds",
+                    "--until",
+                    "2",
+                ],
             ] {
                 let o = evdevs(&args);
                 cases += 1;
@@ -285,7 +305,9 @@ fn no_load_error_repeats_a_clause() {
             vec!["run", model, "--cycle", bad_grade.to_str().unwrap()],
             vec!["run", model, "--cycle", "uds"],
             vec!["run", model, "--cycle", "udds", "--until", "-1"],
-            vec!["run", model, "--cycle", "udds", "--until", "1", "--sample", "0"],
+            vec![
+                "run", model, "--cycle", "udds", "--until", "1", "--sample", "0",
+            ],
         ];
         for e in &bad_event_files {
             runs.push(vec![
@@ -309,14 +331,21 @@ fn no_load_error_repeats_a_clause() {
         }
     }
     // The mutations do break the models (else this test checks nothing).
-    assert!(cases > 200 && failures * 10 > cases * 8, "{failures}/{cases}");
+    assert!(
+        cases > 200 && failures * 10 > cases * 8,
+        "{failures}/{cases}"
+    );
 }
 
 /// A Bolt with a 200 Wh pack empties on UDDS.
 fn tiny_bolt(dir: &Path) -> PathBuf {
     let text = std::fs::read_to_string(repo("models/bev_bolt.ron")).unwrap();
-    let m = mutate(&text, "capacity: EnergyWh(66000.0)", "capacity: EnergyWh(200.0)")
-        .expect("the Bolt's capacity");
+    let m = mutate(
+        &text,
+        "capacity: EnergyWh(66000.0)",
+        "capacity: EnergyWh(200.0)",
+    )
+    .expect("the Bolt's capacity");
     file(dir, "bolt_tiny.ron", &m)
 }
 
@@ -335,7 +364,10 @@ fn battery_depletion_warns_and_strict_fails() {
     ]);
     let err = stderr(&o);
     assert!(o.status.success(), "{err}");
-    assert!(err.contains("warning: ") && err.contains("SOC floor"), "{err}");
+    assert!(
+        err.contains("warning: ") && err.contains("SOC floor"),
+        "{err}"
+    );
     assert!(err.contains("could not be delivered"), "{err}");
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
@@ -348,7 +380,10 @@ fn battery_depletion_warns_and_strict_fails() {
     // The human table says it too.
     let o = evdevs(&["run", model.to_str().unwrap(), "--cycle", "udds"]);
     let table = String::from_utf8_lossy(&o.stdout);
-    assert!(table.contains("warning: a battery reached its SOC floor"), "{table}");
+    assert!(
+        table.contains("warning: a battery reached its SOC floor"),
+        "{table}"
+    );
     // --strict: an error, no outputs.
     let out = dir.path().join("strict.csv");
     let strict_summary = dir.path().join("strict.json");
@@ -387,8 +422,12 @@ fn battery_depletion_warns_and_strict_fails() {
 fn fuel_exhaustion_warns() {
     let dir = tempfile::tempdir().unwrap();
     let text = std::fs::read_to_string(repo("models/series_hybrid.ron")).unwrap();
-    let m = mutate(&text, "initial_fuel_kg: Some(30.0)", "initial_fuel_kg: Some(0.05)")
-        .expect("the tank");
+    let m = mutate(
+        &text,
+        "initial_fuel_kg: Some(30.0)",
+        "initial_fuel_kg: Some(0.05)",
+    )
+    .expect("the tank");
     let model = file(dir.path(), "sh.ron", &m);
     let summary = dir.path().join("s.json");
     let o = evdevs(&[
@@ -406,7 +445,13 @@ fn fuel_exhaustion_warns() {
     let w = &s["warnings"][0];
     assert_eq!(w["code"], "fuel_exhausted", "{s}");
     assert!(w["time_s"].as_f64().is_some_and(|t| t > 0.0), "{w}");
-    let o = evdevs(&["run", model.to_str().unwrap(), "--cycle", "udds", "--strict"]);
+    let o = evdevs(&[
+        "run",
+        model.to_str().unwrap(),
+        "--cycle",
+        "udds",
+        "--strict",
+    ]);
     assert!(!o.status.success());
 }
 
@@ -434,9 +479,9 @@ fn library_errors_quote_their_cause_once() {
     let errors: Vec<Box<dyn std::error::Error>> = vec![
         Box::new(BatteryError::from(HybridError::Step(0.0))),
         Box::new(WheelsError::from(HybridError::Horizon)),
-        Box::new(evdevs::run::RunError::from(evdevs::report::ReportError::Csv(
-            "bad".into(),
-        ))),
+        Box::new(evdevs::run::RunError::from(
+            evdevs::report::ReportError::Csv("bad".into()),
+        )),
     ];
     for e in &errors {
         assert!(e.source().is_none(), "{e} returns its source");
@@ -447,7 +492,10 @@ fn library_errors_quote_their_cause_once() {
     let mut seen = 0;
     for (from, to) in [
         ("soc_min: 0.", "soc_min: -1."),
-        ("efficiency: ", "efficiency: Map(x: [0.0, 0.0], eff: [0.5, 0.5]), e: "),
+        (
+            "efficiency: ",
+            "efficiency: Map(x: [0.0, 0.0], eff: [0.5, 0.5]), e: ",
+        ),
         ("mass_kg: ", "mass_kg: -1.0, m: "),
     ] {
         let Some(m) = mutate(&text, from, to) else {
