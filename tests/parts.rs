@@ -213,7 +213,8 @@ fn bad_event_targets_name_the_script_and_the_event() {
         ));
         let m = load_err(&top, Some(ev));
         assert!(
-            m.starts_with(&format!("ev.ron: events[1] (target \"{target}\"): ")),
+            // The event's line and column in the script (issue 11, reproduction 8).
+            m.starts_with(&format!("ev.ron:2:22: events[1] (target \"{target}\"): ")),
             "{m}"
         );
         assert!(m.contains(want), "{target}: {m}");
@@ -223,7 +224,7 @@ fn bad_event_targets_name_the_script_and_the_event() {
         Path::new("ev.ron"),
     ) {
         Err(e @ TopologyError::Event { .. }) => {
-            assert!(e.to_string().starts_with("ev.ron: events[0]"), "{e}")
+            assert!(e.to_string().starts_with("ev.ron:1:9: events[0]"), "{e}")
         }
         other => panic!("{other:?}"),
     }
