@@ -536,10 +536,16 @@ pub fn run_with_progress(
 /// the bundled models book none on the standard cycles.
 pub const UNSERVED_WARN_J: f64 = 3600.0;
 
+/// Trace miss above which a run warns that the vehicle did not follow its cycle \[m/s\]
+/// (FASTSim's `trace_miss_speed_mps_tol`, 1 m/s): the bundled models stay under 0.25 m/s on
+/// the standard cycles.
+pub const TRACE_MISS_WARN_MPS: f64 = 1.0;
+
 /// The warnings of a run, from what every model reports (never from block types): a pack at
 /// its SOC floor (first seen at `floor_at`), energy requested but not delivered
 /// ([`Ledger::unserved`] above [`UNSERVED_WARN_J`]), a fuel store empty (first seen at
-/// `fuel_empty_at`); each says how far the vehicle then missed the trace.
+/// `fuel_empty_at`); each says how far the vehicle then missed the trace; with none of these,
+/// a trace miss above [`TRACE_MISS_WARN_MPS`] on its own (`trace_missed`).
 fn warnings(
     s: &Summary,
     floor_at: Option<f64>,
@@ -547,9 +553,14 @@ fn warnings(
 ) -> Vec<crate::report::Warning> {
     use crate::report::Warning;
     let mut out = Vec::new();
+    let still = if s.distance_km < 1e-3 && s.duration_s > 0.0 {
+        "; it hardly moved, so the per-distance figures mean nothing"
+    } else {
+        ""
+    };
     let miss = if s.max_trace_miss_mps > 0.5 {
         format!(
-            "; the vehicle missed the trace by up to {:.2} m/s",
+            "; the vehicle missed the trace by up to {:.2} m/s{still}",
             s.max_trace_miss_mps
         )
     } else {
@@ -579,9 +590,19 @@ fn warnings(
             time_s: Some(t),
         });
     }
-    // How far the vehicle then fell behind, said once.
+    // How far the vehicle then fell behind, said once; with no cause above, on its own (a
+    // car short of grip or power, a pedal override of a script).
     if let Some(first) = out.first_mut() {
         first.message.push_str(&miss);
+    } else if s.max_trace_miss_mps > TRACE_MISS_WARN_MPS {
+        out.push(Warning {
+            code: "trace_missed",
+            message: format!(
+                "the vehicle missed the drive cycle's speed by up to {:.2} m/s (over {} m/s){still}",
+                s.max_trace_miss_mps, TRACE_MISS_WARN_MPS,
+            ),
+            time_s: None,
+        });
     }
     out
 }

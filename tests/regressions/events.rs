@@ -526,3 +526,63 @@ fn library_errors_quote_their_cause_once() {
     assert_chain_says_each_once(&e);
     assert!(std::error::Error::source(&e).is_none(), "{e}");
 }
+
+/// Regression (issue 10's adversarial test): a car stuck in wheelspin (grip set absurdly
+/// low) reported 0 Wh/km over 0 km with no word; it now warns that it missed the trace and
+/// hardly moved, and `--strict` fails it.
+#[test]
+fn a_car_that_misses_its_trace_warns_and_strict_fails() {
+    let dir = tempfile::tempdir().unwrap();
+    let bolt = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/bev_bolt.ron"),
+    )
+    .unwrap();
+    assert_eq!(bolt.matches("friction_coef: 0.7,").count(), 1);
+    let stuck = dir.path().join("stuck.ron");
+    std::fs::write(
+        &stuck,
+        bolt.replace("friction_coef: 0.7,", "friction_coef: 0.001,"),
+    )
+    .unwrap();
+    let summary = dir.path().join("s.json");
+    let bin = env!("CARGO_BIN_EXE_evdevs");
+    let args = |strict: bool| {
+        let mut a = vec![
+            "run".to_string(),
+            stuck.display().to_string(),
+            "--cycle".into(),
+            "udds".into(),
+            "--until".into(),
+            "200".into(),
+            "--summary".into(),
+            summary.display().to_string(),
+        ];
+        if strict {
+            a.push("--strict".into());
+        }
+        a
+    };
+    let o = std::process::Command::new(bin)
+        .args(args(false))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("missed"), "{err}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    let codes: Vec<&str> = json["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|w| w["code"].as_str())
+        .collect();
+    assert!(!codes.is_empty(), "{json}");
+    std::fs::remove_file(&summary).unwrap();
+    let o = std::process::Command::new(bin)
+        .args(args(true))
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(!summary.exists(), "--strict writes nothing");
+}
