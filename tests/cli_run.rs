@@ -659,3 +659,35 @@ fn graph_marks_summing_inputs() {
         );
     }
 }
+
+/// `evdevs check --events` checks an event script against the topology (it was run-only).
+#[test]
+fn check_takes_an_event_script_and_refuses_a_wrong_value_type() {
+    let dir = tempfile::tempdir().unwrap();
+    let ev = file(
+        dir.path(),
+        "ev.ron",
+        "Events([(at: Time(10.0), target: \"battery.aux_w\", value: Flag(true))])\n",
+    );
+    let model = repo("models/series_hybrid.ron");
+    let o = evdevs(&[
+        "check",
+        model.to_str().unwrap(),
+        "--events",
+        ev.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(
+        err.contains("ev.ron:1:") && err.contains("Flag(true)"),
+        "{err}"
+    );
+    let good = repo("models/events/example.ron");
+    let o = evdevs(&[
+        "check",
+        model.to_str().unwrap(),
+        "--events",
+        good.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}

@@ -35,6 +35,9 @@ enum Command {
         /// Drive cycle used to build Driver blocks (default: udds).
         #[arg(long)]
         cycle: Option<String>,
+        /// Event script (RON) to check against the topology: targets, value types, ranges.
+        #[arg(long)]
+        events: Option<PathBuf>,
     },
     /// Run the bundled FASTSim vehicles and regenerate docs/VALIDATION.md (exit 1 if a check fails).
     Validate {
@@ -332,20 +335,26 @@ fn bench_cmd(topology: &Path, cycle: &str, runs: usize, sample: f64) -> Result<(
 
 /// A topology loaded to be inspected (`check`, `graph`): its Driver needs a cycle, `udds`
 /// unless another is given.
-fn load_for_inspection(path: &Path, cycle: Option<&str>) -> Result<topology::Model> {
+fn load_for_inspection(
+    path: &Path,
+    cycle: Option<&str>,
+    events: Option<&Path>,
+) -> Result<topology::Model> {
     let cycle = match cycle {
         Some(c) => resolve_cycle(c, path)?,
         None => DriveCycle::bundled("udds")?,
     };
+    let events = events.map(EventScript::load).transpose()?;
     let opts = LoadOptions {
         cycle: Some(cycle),
+        events,
         ..LoadOptions::default()
     };
     Ok(topology::load(path, &opts)?)
 }
 
-fn check_cmd(path: &Path, cycle: Option<&str>) -> Result<()> {
-    let model = load_for_inspection(path, cycle)?;
+fn check_cmd(path: &Path, cycle: Option<&str>, events: Option<&Path>) -> Result<()> {
+    let model = load_for_inspection(path, cycle, events)?;
     let sim = &model.sim;
     outln!("{}: ok, {} blocks", path.display(), model.blocks.len())?;
     for c in sim.coupled_paths() {
@@ -365,7 +374,7 @@ fn check_cmd(path: &Path, cycle: Option<&str>) -> Result<()> {
 }
 
 fn graph_cmd(path: &Path, out: Option<&Path>) -> Result<()> {
-    let model = load_for_inspection(path, None)?;
+    let model = load_for_inspection(path, None, None)?;
     let dot = dot_graph(&model);
     match out {
         Some(p) => report::write_string_atomic(p, &dot)?,
@@ -531,7 +540,11 @@ fn main() -> ExitCode {
     init_tracing(trace_tmp.as_ref().and_then(|t| t.reopen().ok()));
     let res = match cli.command {
         Command::Run(a) => run_cmd(a, trace_tmp),
-        Command::Check { topology, cycle } => check_cmd(&topology, cycle.as_deref()),
+        Command::Check {
+            topology,
+            cycle,
+            events,
+        } => check_cmd(&topology, cycle.as_deref(), events.as_deref()),
         Command::Validate { models, data, out } => validate_cmd(&models, &data, &out),
         Command::Bench {
             topology,
