@@ -74,6 +74,18 @@ pub enum DevstoneError {
         /// Requested depth.
         depth: usize,
     },
+    /// Deeper than [`MAX_DEPTH`] or more than [`MAX_ATOMICS`] atomic models.
+    #[error("DEVStone {width}x{depth} is too large: depth must be at most {max_depth} and width x depth (width² x depth for HOmod) at most {max_atomics} atomic models")]
+    TooLarge {
+        /// Requested width.
+        width: usize,
+        /// Requested depth.
+        depth: usize,
+        /// [`MAX_DEPTH`].
+        max_depth: usize,
+        /// [`MAX_ATOMICS`].
+        max_atomics: usize,
+    },
     /// The model failed to build (a bug in this module).
     #[error(transparent)]
     Build(Box<BuildError>),
@@ -135,9 +147,30 @@ impl Atomic for DevstoneAtomic {
     }
 }
 
-fn check(width: usize, depth: usize) -> Result<(), DevstoneError> {
+/// Deepest DEVStone model built: the levels are nested coupled models, built and flattened
+/// one stack frame per level.
+pub const MAX_DEPTH: usize = 1_000;
+
+/// Most atomic models of a DEVStone model (bounded as `width · depth`, `width² · depth` for
+/// HOmod): about 2 GB of models, routes and schedule.
+pub const MAX_ATOMICS: usize = 10_000_000;
+
+fn check(kind: Kind, width: usize, depth: usize) -> Result<(), DevstoneError> {
     if width < 2 || depth < 1 {
         return Err(DevstoneError::BadShape { width, depth });
+    }
+    let per_level = match kind {
+        Kind::HoMod => width.checked_mul(width),
+        _ => Some(width),
+    };
+    let atomics = per_level.and_then(|w| w.checked_mul(depth));
+    if depth > MAX_DEPTH || !matches!(atomics, Some(a) if a <= MAX_ATOMICS) {
+        return Err(DevstoneError::TooLarge {
+            width,
+            depth,
+            max_depth: MAX_DEPTH,
+            max_atomics: MAX_ATOMICS,
+        });
     }
     Ok(())
 }
@@ -235,7 +268,7 @@ fn level(kind: Kind, width: usize, depth: usize) -> Coupled<u64> {
 
 /// Build the DEVStone model tree of `kind`, width `w` and depth `d`.
 pub fn build(kind: Kind, width: usize, depth: usize) -> Result<Coupled<u64>, DevstoneError> {
-    check(width, depth)?;
+    check(kind, width, depth)?;
     Ok(level(kind, width, depth))
 }
 

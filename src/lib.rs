@@ -127,4 +127,5 @@ pub mod powertrain;
 pub mod report;
 pub mod run;
 pub mod table;
+pub mod text;
 pub mod topology;

@@ -47,6 +47,14 @@ impl Default for RunOptions {
     }
 }
 
+/// The latest stop time a run accepts \[s\] (about 208 days, inside the scheduler's horizon
+/// of 2⁶⁴ ps ≈ 213 days); `--until inf` is refused.
+pub const MAX_UNTIL_S: f64 = 1.8e7;
+
+/// The most samples (rows of the series) a run records: beyond it the series would exhaust
+/// memory (`--until` far beyond the cycle with a fine `--sample`).
+pub const MAX_SAMPLES: u64 = 10_000_000;
+
 /// The largest relative ledger balance error [-] ([`Ledger::balance_rel_error`]) of a run
 /// that succeeds; the bundled models close to 1e-8 or better on the standard cycles.
 pub const BALANCE_TOL: f64 = 1e-6;
@@ -65,6 +73,30 @@ pub enum RunError {
         what: &'static str,
         /// Why.
         error: TimeError,
+    },
+    /// `--until` is not a finite time within the scheduler's horizon.
+    #[error("--until {0} s: the stop time must be finite, ≥ 0 and at most {max:e} s (about 208 days, within the scheduler's horizon)", max = MAX_UNTIL_S)]
+    Until(f64),
+    /// The run would record more than [`MAX_SAMPLES`] samples.
+    #[error("the run would record {samples} samples (duration {end_s} s / --sample {sample_s} s), more than the limit of {max}; give a shorter --until or a longer --sample", max = MAX_SAMPLES)]
+    TooManySamples {
+        /// Samples the run would record.
+        samples: f64,
+        /// Stop time \[s\].
+        end_s: f64,
+        /// Sample period \[s\].
+        sample_s: f64,
+    },
+    /// A recorded value is NaN or infinite: the model's physics degenerated (the run stops
+    /// rather than write it to the CSV and the summary).
+    #[error("column {column} is {value} at t = {time_s} s: a non-finite value (the model's physics degenerated)")]
+    NonFinite {
+        /// The series column (`soc`, `battery.current_a`: component.column).
+        column: String,
+        /// The value.
+        value: f64,
+        /// The sample time \[s\].
+        time_s: f64,
     },
     /// The sample period is not a positive number of seconds of at least 1 ps.
     #[error("--sample: {0} s is not a positive number of seconds (at least 1e-12)")]
@@ -361,6 +393,9 @@ pub fn run_with_progress(
         (None, Some(c)) => c.duration_s(),
         (None, None) => return Err(RunError::NoEnd),
     };
+    if !(end_s.is_finite() && (0.0..=MAX_UNTIL_S).contains(&end_s)) {
+        return Err(RunError::Until(end_s));
+    }
     let t_end = Time::from_secs(end_s).map_err(|error| RunError::Time {
         what: "--until",
         error,
@@ -370,6 +405,14 @@ pub fn run_with_progress(
         .ok()
         .filter(|d| d.ticks() > 0)
         .ok_or(RunError::Sample(opts.sample_s))?;
+    let samples = (end_s / dt.as_secs()).ceil() + 1.0;
+    if samples > MAX_SAMPLES as f64 {
+        return Err(RunError::TooManySamples {
+            samples,
+            end_s,
+            sample_s: opts.sample_s,
+        });
+    }
     if let Some(script) = &model.events {
         for (t, port, msg) in script.timed() {
             model.sim.inject_named(t, &port, msg)?;
@@ -389,6 +432,7 @@ pub fn run_with_progress(
         );
         columns.extend(cols.iter().map(|(n, _)| format!("{}.{n}", b.name)));
     }
+    let names = columns.clone();
     let mut series = Series::new(columns);
 
     let mut soc_initial = None;
@@ -413,6 +457,13 @@ pub fn run_with_progress(
         if k == 0 {
             soc_initial = quantities.get(Quantity::Soc);
             pack_soc_initial = pack_socs(model, t);
+        }
+        if let Some(i) = row.iter().position(|v| !v.is_finite()) {
+            return Err(RunError::NonFinite {
+                column: names.get(i).cloned().unwrap_or_default(),
+                value: row[i],
+                time_s: t.as_secs(),
+            });
         }
         series.push_row(&row)?;
         progress(Progress {

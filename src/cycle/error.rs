@@ -116,6 +116,31 @@ pub enum CycleError {
         /// The limit [-].
         max: f64,
     },
+    /// A speed exceeds [`MAX_SPEED_MPS`](super::MAX_SPEED_MPS).
+    #[error("{file}:{line}: speed_mps {value:e} is beyond the ceiling of {max} m/s (540 km/h)")]
+    SpeedTooHigh {
+        /// The source.
+        file: String,
+        /// Line of the row.
+        line: usize,
+        /// The speed [m/s].
+        value: f64,
+        /// The ceiling [m/s].
+        max: f64,
+    },
+    /// The file is not valid UTF-8; `line` and `column` (1-based, column in characters) are
+    /// those of the first invalid byte, `offset` its 0-based byte offset.
+    #[error("{file}:{line}:{column}: invalid UTF-8 (byte offset {offset})")]
+    InvalidUtf8 {
+        /// The source.
+        file: String,
+        /// Line of the first invalid byte.
+        line: usize,
+        /// Column of the first invalid byte.
+        column: usize,
+        /// Its byte offset.
+        offset: usize,
+    },
     /// Fewer than two points.
     #[error("{file}: a drive cycle needs at least 2 points, found {count}")]
     TooFewPoints {

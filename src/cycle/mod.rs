@@ -14,7 +14,7 @@
 //!   with spaces, blank lines are skipped, lines starting with `#` are comments, CRLF is fine.
 //! * The first time must be exactly 0 s: a cycle is a trace from the start of the run, so
 //!   [`DriveCycle::duration_s`] is the last time and the Driver needs no offset. Times must
-//!   strictly increase; speeds must be ≥ 0; every value finite; `|grade| ≤` [`MAX_GRADE`]
+//!   strictly increase; speeds must be in [0, [`MAX_SPEED_MPS`]]; every value finite; `|grade| ≤` [`MAX_GRADE`]
 //!   (which catches a percentage written where a fraction belongs); at least 2 points.
 //!
 //! Each violation is a [`CycleError`] naming the file and the 1-based line.
@@ -51,6 +51,10 @@ use std::path::{Path, PathBuf};
 
 /// Largest accepted |grade| [-] (rise/run; 1.0 = 45°).
 pub const MAX_GRADE: f64 = 1.0;
+
+/// Largest accepted cycle speed [m/s] (540 km/h): beyond it a road-load demand (∝ v³) is no
+/// longer a vehicle's, and at 1e300 m/s it overflows to ∞ and NaN.
+pub const MAX_SPEED_MPS: f64 = 150.0;
 
 /// Two adjacent segment slopes closer than this are "the same" for
 /// [`DriveCycle::breakpoints`] [m/s² for speed, 1/s for grade]: CSV decimals make exact
@@ -132,6 +136,14 @@ impl<'a> Builder<'a> {
                 file: file(),
                 line,
                 value: v,
+            });
+        }
+        if v > MAX_SPEED_MPS {
+            return Err(SpeedTooHigh {
+                file: file(),
+                line,
+                value: v,
+                max: MAX_SPEED_MPS,
             });
         }
         if g.abs() > MAX_GRADE {
@@ -286,6 +298,14 @@ impl DriveCycle {
             file: file.clone(),
             error,
         })?;
+        if let Err((offset, line, column)) = crate::text::utf8(&bytes) {
+            return Err(CycleError::InvalidUtf8 {
+                file,
+                line,
+                column,
+                offset,
+            });
+        }
         let name = path
             .file_stem()
             .map_or(file.clone(), |s| s.to_string_lossy().into_owned());

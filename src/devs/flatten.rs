@@ -244,8 +244,34 @@ fn find(decls: &[PortDecl], name: &str) -> Option<usize> {
     decls.iter().position(|d| same_str(&d.name, name))
 }
 
+/// Deepest nesting of coupled models a simulation accepts (the root is level 1): flattening
+/// takes one stack frame per level, so a deeper tree is refused with
+/// [`BuildError::TooDeep`] rather than overflowing the stack.
+pub const MAX_NESTING: usize = 1_024;
+
+/// Drops a model tree without recursion (a deep tree's recursive drop would overflow the
+/// stack).
+fn dismantle<M>(root: Coupled<M>) {
+    let mut stack = vec![root];
+    while let Some(mut c) = stack.pop() {
+        for (_, comp) in c.children.drain(..) {
+            if let Component::Coupled(sub) = comp {
+                stack.push(*sub);
+            }
+        }
+    }
+}
+
 impl<M: Message> Flattener<M> {
-    fn visit(&mut self, c: Coupled<M>, parent: u32) -> Result<u32, BuildError> {
+    fn visit(&mut self, c: Coupled<M>, parent: u32, level: usize) -> Result<u32, BuildError> {
+        if level > MAX_NESTING {
+            let model = format!("{}.{}", self.tree.coupled_path(parent), c.name);
+            dismantle(c);
+            return Err(BuildError::TooDeep {
+                model,
+                max: MAX_NESTING,
+            });
+        }
         let Coupled {
             name,
             inputs,
@@ -319,7 +345,7 @@ impl<M: Message> Flattener<M> {
                     }
                 }
                 Component::Coupled(sub) => {
-                    let sidx = self.visit(*sub, cidx)?;
+                    let sidx = self.visit(*sub, cidx, level + 1)?;
                     let info = &self.coupled[sidx as usize];
                     ChildPorts {
                         in_base: info.in_base,
@@ -558,7 +584,7 @@ pub(crate) fn flatten<M: Message>(root: Coupled<M>) -> Result<Flat<M>, BuildErro
         edges: Vec::new(),
         edge_owner: Vec::new(),
     };
-    f.visit(root, u32::MAX)?;
+    f.visit(root, u32::MAX, 1)?;
 
     // Atomic input nodes carry their port index; map node -> model through the bases.
     let n_nodes = f.nodes.len();

@@ -487,6 +487,12 @@ pub trait BlockType: Block + Sized {
     }
     /// Offers facts about the vehicle to the other blocks of the topology. Default: none.
     fn describe(_params: &Self::Params, _vehicle: &mut Vehicle) {}
+    /// The block's time-step parameters \[s\] by field name (`h_max_s`, `sample_period_s`):
+    /// the loader refuses one below 3.6e-5 s (more than 10⁸ steps per simulated hour) unless
+    /// told to allow slow runs. Default: none.
+    fn time_steps(_params: &Self::Params) -> Vec<(&'static str, f64)> {
+        Vec::new()
+    }
     /// Builds the block at t = 0.
     fn build(params: &Self::Params, ctx: &BuildContext<'_>) -> Result<Self, BlockError>;
 }

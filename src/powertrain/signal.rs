@@ -76,6 +76,24 @@ pub const TEMPERATURE_C: &str = "temperature_c";
 /// Fuel mass \[kg\].
 pub const FUEL_KG: &str = "fuel_kg";
 
+/// Every signal kind above, plus `any` (matches all): the kinds a topology's own ports may
+/// declare.
+pub const KINDS: [&str; 13] = [
+    POWER_W,
+    SPEED_MPS,
+    POSITION_M,
+    GRADE,
+    SOC,
+    VOLTAGE_V,
+    CURRENT_A,
+    FRACTION,
+    FLAG,
+    STYLE,
+    TEMPERATURE_C,
+    FUEL_KG,
+    crate::devs::ANY_KIND,
+];
+
 /// Shorthand for a port declaration of a kind.
 pub const fn port(name: &'static str, kind: &'static str) -> PortDecl {
     PortDecl::new(name, kind)

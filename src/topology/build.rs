@@ -39,10 +39,19 @@ pub(super) fn build(
     if let Some(e) = b.unconnected.take() {
         return Err(e);
     }
+    // Every atomic path once (a lookup per block by `find_model` scanned all models with the
+    // same leaf name: quadratic in repeated sub-topologies).
+    let index: std::collections::HashMap<String, crate::devs::ModelId> = sim
+        .model_paths()
+        .into_iter()
+        .enumerate()
+        .map(|(i, p)| (p, crate::devs::ModelId(i as u32)))
+        .collect();
     let mut blocks = Vec::with_capacity(b.blocks.len());
     for (cpath, kind, vtable) in b.blocks {
-        let id = sim
-            .find_model(&cpath)
+        let id = index
+            .get(&cpath)
+            .copied()
             .ok_or_else(|| TopologyError::Missing {
                 path: path.to_path_buf(),
                 message: format!("internal: block {cpath} not found after build"),
@@ -186,6 +195,19 @@ impl Builder<'_> {
                 let cpath = format!("{model_path}.{name}");
                 b.validate()
                     .map_err(|e| block_error(path, &cpath, b.type_name(), e))?;
+                if !self.opts.allow_slow {
+                    for (field, value) in b.time_steps() {
+                        if value < super::MIN_TIME_STEP_S {
+                            return Err(TopologyError::TooSlow {
+                                path: path.to_path_buf(),
+                                component: cpath,
+                                field,
+                                value,
+                                min: super::MIN_TIME_STEP_S,
+                            });
+                        }
+                    }
+                }
                 b.describe(v);
                 v.name_offers(&relative(name));
             }
@@ -200,7 +222,7 @@ impl Builder<'_> {
                 SubSpec::File { path: rel, set } => {
                     let p = sub_path(path, rel);
                     let next = Include::of(&p);
-                    if loops(chain, &next) || chain.len() > 64 {
+                    if loops(chain, &next) || chain.len() >= super::MAX_INCLUDE_DEPTH {
                         continue;
                     }
                     if let Ok(f) = self.read_sub(&p, path, set) {
@@ -269,6 +291,17 @@ impl Builder<'_> {
                     self.blocks.push((cpath, built.kind, built.vtable));
                 }
                 ComponentSpec::Sub(sub) => {
+                    if self.chain.len() >= super::MAX_INCLUDE_DEPTH {
+                        let mut chain: Vec<PathBuf> =
+                            self.chain.iter().map(|i| i.path.clone()).collect();
+                        if let SubSpec::File { path: rel, .. } = sub {
+                            chain.push(sub_path(path, rel));
+                        }
+                        return Err(TopologyError::IncludeTooDeep {
+                            max: super::MAX_INCLUDE_DEPTH,
+                            chain,
+                        });
+                    }
                     let (mut sub_file, sub_path) = match sub {
                         SubSpec::Inline(f) => ((**f).clone(), path.to_path_buf()),
                         SubSpec::File { path: rel, set } => {

@@ -70,6 +70,44 @@ pub enum TopologyError {
         /// The port.
         port: String,
     },
+    /// A topology's own port declares a kind that is not a signal kind.
+    #[error("{}: port \"{port}\": kind \"{kind}\" is not a signal kind{}; the kinds are {kinds}", path.display(), suggestion.as_ref().map(|s| format!(" (did you mean \"{s}\"?)")).unwrap_or_default())]
+    PortKind {
+        /// The file.
+        path: PathBuf,
+        /// The port.
+        port: String,
+        /// Its kind as written.
+        kind: String,
+        /// The nearest known kind.
+        suggestion: Option<String>,
+        /// The known kinds, comma-separated.
+        kinds: String,
+    },
+    /// Sub-topology files nest deeper than [`MAX_INCLUDE_DEPTH`](super::MAX_INCLUDE_DEPTH).
+    #[error("sub-topology files nest deeper than {max} levels: {}", chain.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(" -> "))]
+    IncludeTooDeep {
+        /// The limit.
+        max: usize,
+        /// The chain of files, outermost first.
+        chain: Vec<PathBuf>,
+    },
+    /// A parameter makes the run absurdly slow (more than 10⁸ steps or samples per simulated
+    /// hour); [`LoadOptions::allow_slow`](super::LoadOptions::allow_slow) (`--allow-slow`)
+    /// accepts it.
+    #[error("{}: component \"{component}\": {field} = {value:e} s means more than 1e8 steps per simulated hour (minimum {min:e} s); pass --allow-slow to run it anyway", path.display())]
+    TooSlow {
+        /// The file.
+        path: PathBuf,
+        /// Component path.
+        component: String,
+        /// The field (`h_max_s`, `sample_period_s`).
+        field: &'static str,
+        /// Its value \[s\].
+        value: f64,
+        /// The smallest value accepted without `allow_slow` \[s\].
+        min: f64,
+    },
     /// Sub-topology files include each other.
     #[error("sub-topologies include each other: {}", chain.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(" -> "))]
     IncludeLoop {

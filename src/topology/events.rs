@@ -90,10 +90,7 @@ pub(crate) struct EventRoute {
 impl EventScript {
     /// Parse and check an event script file.
     pub fn load(path: &Path) -> Result<EventScript, TopologyError> {
-        let text = std::fs::read_to_string(path).map_err(|error| TopologyError::Io {
-            path: path.to_path_buf(),
-            error,
-        })?;
+        let text = super::read_text(path)?;
         EventScript::parse(&text, path)
     }
 

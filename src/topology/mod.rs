@@ -208,7 +208,18 @@ pub struct LoadOptions {
     pub events: Option<EventScript>,
     /// The block types the topology may name (default: the built-in ones).
     pub registry: Registry,
+    /// Accept time-step parameters below [`MIN_TIME_STEP_S`] (default `false`: the load fails
+    /// with [`TopologyError::TooSlow`]); the CLI's `--allow-slow`.
+    pub allow_slow: bool,
 }
+
+/// Deepest nesting of sub-topologies (files or inline) a topology may have: deeper chains are
+/// refused with [`TopologyError::IncludeTooDeep`], printing the chain.
+pub const MAX_INCLUDE_DEPTH: usize = 64;
+
+/// Smallest `h_max_s` / `sample_period_s` \[s\] a block may have without
+/// [`LoadOptions::allow_slow`]: 3.6e-5 s is 10⁸ steps per simulated hour.
+pub const MIN_TIME_STEP_S: f64 = 3.6e-5;
 
 /// Parse a topology file with the built-in block types (its sub-topology files are read when
 /// it is built).
@@ -218,11 +229,26 @@ pub fn parse_file(path: &Path) -> Result<TopologyFile, TopologyError> {
 
 /// Parse a topology file with the block types of `registry`.
 pub fn parse_file_with(path: &Path, registry: &Registry) -> Result<TopologyFile, TopologyError> {
-    let text = std::fs::read_to_string(path).map_err(|error| TopologyError::Io {
+    let text = read_text(path)?;
+    parse_str_with(&text, path, registry)
+}
+
+/// The text of `path`; invalid UTF-8 is a [`TopologyError::Syntax`] at the line and column of
+/// the first invalid byte, naming its byte offset.
+pub(crate) fn read_text(path: &Path) -> Result<String, TopologyError> {
+    let bytes = std::fs::read(path).map_err(|error| TopologyError::Io {
         path: path.to_path_buf(),
         error,
     })?;
-    parse_str_with(&text, path, registry)
+    match crate::text::utf8(&bytes) {
+        Ok(_) => Ok(String::from_utf8(bytes).unwrap_or_default()),
+        Err((offset, line, col)) => Err(TopologyError::Syntax {
+            path: path.to_path_buf(),
+            line,
+            col,
+            message: format!("invalid UTF-8 (byte offset {offset})"),
+        }),
+    }
 }
 
 /// Parse topology text with the built-in block types; `path` is used in error messages.

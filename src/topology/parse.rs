@@ -198,6 +198,18 @@ struct Source<'a> {
 
 impl Source<'_> {
     fn file(&self, raw: RawFile<'_>, registry: &Registry) -> Result<TopologyFile, TopologyError> {
+        for p in raw.inputs.iter().chain(&raw.outputs) {
+            if !crate::powertrain::signal::KINDS.contains(&p.kind.as_str()) {
+                let kinds = crate::powertrain::signal::KINDS;
+                return Err(TopologyError::PortKind {
+                    path: self.path.to_path_buf(),
+                    port: p.name.clone(),
+                    kind: p.kind.clone(),
+                    suggestion: crate::devs::did_you_mean(&p.kind, kinds.iter().copied()),
+                    kinds: kinds.join(", "),
+                });
+            }
+        }
         let mut components = Vec::with_capacity(raw.components.len());
         for (name, spec) in raw.components {
             components.push((name, self.component(spec.get_ron(), registry)?));

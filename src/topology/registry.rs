@@ -246,6 +246,7 @@ trait ErasedSpec: fmt::Debug + Send + Sync {
     fn block_type(&self) -> TypeId;
     fn validate(&self) -> Result<(), BlockError>;
     fn describe(&self, vehicle: &mut Vehicle);
+    fn time_steps(&self) -> Vec<(&'static str, f64)>;
     fn build_into(
         &self,
         name: &str,
@@ -284,6 +285,9 @@ impl<B: BlockType> ErasedSpec for Typed<B> {
     }
     fn describe(&self, vehicle: &mut Vehicle) {
         B::describe(&self.params, vehicle)
+    }
+    fn time_steps(&self) -> Vec<(&'static str, f64)> {
+        B::time_steps(&self.params)
     }
     fn build_into(
         &self,
@@ -395,6 +399,10 @@ impl BlockSpec {
     /// Offers the component's facts.
     pub fn describe(&self, vehicle: &mut Vehicle) {
         self.0.describe(vehicle)
+    }
+    /// The component's time-step parameters \[s\] by field ([`BlockType::time_steps`]).
+    pub fn time_steps(&self) -> Vec<(&'static str, f64)> {
+        self.0.time_steps()
     }
     /// The component as RON, `Name((…))`.
     pub fn to_ron(&self) -> Result<String, ron::Error> {

@@ -119,6 +119,10 @@ struct RunArgs {
     /// (relative); the imbalance is then a warning on stderr instead of an error.
     #[arg(long)]
     allow_unbalanced: bool,
+    /// Accept a block's `h_max_s` or `sample_period_s` below 3.6e-5 s (more than 1e8 steps
+    /// per simulated hour), which is otherwise refused at load.
+    #[arg(long)]
+    allow_slow: bool,
 }
 
 /// Standard output was closed by its reader (`evdevs check x.ron | head -1`): not an error,
@@ -208,6 +212,7 @@ fn run_cmd(a: RunArgs, trace_tmp: Option<tempfile::NamedTempFile>) -> Result<()>
     let opts = LoadOptions {
         cycle,
         events,
+        allow_slow: a.allow_slow,
         ..LoadOptions::default()
     };
     let mut model = topology::load(&a.topology, &opts)?;

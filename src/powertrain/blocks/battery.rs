@@ -564,6 +564,12 @@ impl BlockType for Battery {
             },
         );
     }
+    fn time_steps(params: &BatteryParams) -> Vec<(&'static str, f64)> {
+        vec![
+            ("h_max_s", params.h_max_s),
+            ("sample_period_s", params.sample_period_s),
+        ]
+    }
     fn build(params: &BatteryParams, _ctx: &BuildContext<'_>) -> Result<Self, BlockError> {
         Battery::new(params.clone()).map_err(BlockError::invalid)
     }

@@ -63,9 +63,12 @@ pub(crate) fn check_numerics(
 /// at the same place).
 pub const MIN_RTOL: f64 = 100.0 * f64::EPSILON;
 
+/// Smallest absolute tolerance a block's RK45 accepts (in the units of each state: J, m, m/s).
+pub const MIN_ATOL: f64 = 1e-15;
+
 /// RK45 tolerances of a block's `method` field: `rtol` in [[`MIN_RTOL`], 1) (a block's states
 /// span many magnitudes, from metres to joules, so its step control must be relative), `atol`
-/// finite and > 0 (its ledger states start at 0 J) — nothing to check for Euler and RK4.
+/// finite and ≥ [`MIN_ATOL`] (its ledger states start at 0 J) — nothing to check for Euler and RK4.
 /// Errors name `method.rtol` / `method.atol`.
 fn check_method(m: &Method) -> Result<(), ParamError> {
     if let Method::Rk45 { rtol, atol } = *m {
@@ -78,9 +81,10 @@ fn check_method(m: &Method) -> Result<(), ParamError> {
         require(
             "method.atol",
             atol,
-            atol > 0.0,
-            "must be finite and > 0: a block's energy states start at 0, where a relative \
-             tolerance alone accepts no error",
+            atol >= MIN_ATOL,
+            "must be finite and ≥ 1e-15: a block's energy states start at 0, where a \
+             relative tolerance alone accepts no error, and a smaller one asks for steps \
+             below what f64 can resolve",
         )?;
     }
     Ok(())
@@ -99,7 +103,8 @@ mod tests {
             Err(ParamError::Invalid { field, .. }) => field,
         };
         assert_eq!(field(1e-6, 1e-6), "ok");
-        assert_eq!(field(MIN_RTOL, 1e-300), "ok");
+        assert_eq!(field(MIN_RTOL, MIN_ATOL), "ok");
+        assert_eq!(field(MIN_RTOL, 1e-300), "method.atol");
         for rtol in [0.0, -1e-6, 1e-20, 1.0, f64::NAN, f64::INFINITY] {
             assert_eq!(field(rtol, 1e-6), "method.rtol", "rtol {rtol}");
         }

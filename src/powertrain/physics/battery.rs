@@ -35,7 +35,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::map::{MapError, Table1D, Table2D};
-use crate::powertrain::param::{non_negative, positive, require, ParamError};
+use crate::powertrain::param::{positive, require, ParamError};
 
 /// Seconds per hour [s/h]: converts A·h to coulombs and W·h to joules.
 pub const SECONDS_PER_HOUR: f64 = 3600.0;
@@ -303,33 +303,87 @@ pub struct PowerBalance {
     pub rc_storage_rate_w: f64,
 }
 
+/// Smallest accepted capacity \[Wh\]: below it a second of driving empties the pack many
+/// times over and the SOC leaves any meaningful range.
+pub const MIN_CAPACITY_WH: f64 = 0.1;
+/// Largest accepted capacity \[Wh\] (100 MWh).
+pub const MAX_CAPACITY_WH: f64 = 1e8;
+/// Smallest accepted open-circuit voltage \[V\] (an OCV of 5e-324 V made the current
+/// infinite).
+pub const MIN_OCV_V: f64 = 1.0;
+/// Largest accepted open-circuit voltage \[V\].
+pub const MAX_OCV_V: f64 = 1e4;
+/// Largest accepted `r0_ohm` and `rc.r1_ohm` \[Ω\].
+pub const MAX_RESISTANCE_OHM: f64 = 100.0;
+/// Smallest accepted RC time constant `r1_ohm · c1_f` \[s\] (`c1_f: 1e-300` made the RC
+/// branch infinitely stiff: NaN states).
+pub const MIN_RC_TAU_S: f64 = 1e-3;
+
 impl BatteryModel {
     /// Checks every parameter, naming the field: capacity, OCV values and RC/thermal
     /// constants > 0; `R₀ ≥ 0`; efficiencies in (0, 1]; `0 ≤ soc_min < soc_max ≤ 1`; power
     /// limits > 0; all finite.
     pub fn validate(&self) -> Result<(), BatteryModelError> {
         match self.capacity {
-            Capacity::EnergyWh(e) => positive("capacity", e)?,
+            Capacity::EnergyWh(e) => require(
+                "capacity",
+                e,
+                (MIN_CAPACITY_WH..=MAX_CAPACITY_WH).contains(&e),
+                "must be in [0.1, 1e8] Wh",
+            )?,
             Capacity::ChargeAh {
                 charge_ah,
                 nominal_voltage_v,
             } => {
-                positive("capacity.charge_ah", charge_ah)?;
-                positive("capacity.nominal_voltage_v", nominal_voltage_v)?;
+                require(
+                    "capacity.charge_ah",
+                    charge_ah,
+                    (1e-3..=1e6).contains(&charge_ah),
+                    "must be in [1e-3, 1e6] Ah",
+                )?;
+                require(
+                    "capacity.nominal_voltage_v",
+                    nominal_voltage_v,
+                    (MIN_OCV_V..=MAX_OCV_V).contains(&nominal_voltage_v),
+                    "must be in [1, 1e4] V",
+                )?;
             }
         }
+        let ocv_ok = |v: f64| (MIN_OCV_V..=MAX_OCV_V).contains(&v);
         match &self.ocv {
-            Ocv::Constant(v) => positive("ocv", *v)?,
+            Ocv::Constant(v) => require("ocv", *v, ocv_ok(*v), "must be in [1, 1e4] V")?,
             Ocv::Table(t) => {
                 for &v in t.y() {
-                    positive("ocv.y", v)?;
+                    require("ocv.y", v, ocv_ok(v), "must be in [1, 1e4] V")?;
                 }
             }
         }
-        non_negative("r0_ohm", self.r0_ohm)?;
+        require(
+            "r0_ohm",
+            self.r0_ohm,
+            (0.0..=MAX_RESISTANCE_OHM).contains(&self.r0_ohm),
+            "must be in [0, 100] Ω",
+        )?;
         if let Some(rc) = &self.rc {
-            positive("rc.r1_ohm", rc.r1_ohm)?;
-            positive("rc.c1_f", rc.c1_f)?;
+            require(
+                "rc.r1_ohm",
+                rc.r1_ohm,
+                (1e-6..=MAX_RESISTANCE_OHM).contains(&rc.r1_ohm),
+                "must be in [1e-6, 100] Ω",
+            )?;
+            require(
+                "rc.c1_f",
+                rc.c1_f,
+                (1e-3..=1e9).contains(&rc.c1_f),
+                "must be in [1e-3, 1e9] F",
+            )?;
+            let tau = rc.r1_ohm * rc.c1_f;
+            require(
+                "rc",
+                tau,
+                tau >= MIN_RC_TAU_S,
+                "r1_ohm·c1_f, the RC time constant [s], must be ≥ 1e-3 s",
+            )?;
         }
         if let Some(th) = &self.thermal {
             positive("thermal.heat_capacity_j_per_k", th.heat_capacity_j_per_k)?;

@@ -222,6 +222,10 @@ pub struct WheelsParams {
     pub sample_period_s: f64,
 }
 
+/// Largest accepted speed parameter \[m/s\] (`initial_speed_mps`, `v_min_mps`): 540 km/h,
+/// the drive cycles' ceiling ([`MAX_SPEED_MPS`](crate::cycle::MAX_SPEED_MPS)).
+pub const MAX_SPEED_MPS: f64 = crate::cycle::MAX_SPEED_MPS;
+
 impl WheelsParams {
     /// Default parameters around a road load.
     pub fn new(road_load: RoadLoad) -> Self {
@@ -242,9 +246,19 @@ impl WheelsParams {
         let e = self.driveline_eff;
         require("driveline_eff", e, e > 0.0 && e <= 1.0, "must be in (0, 1]")?;
         let v = self.v_min_mps;
-        require("v_min_mps", v, v > 0.0, "must be finite and > 0")?;
+        require(
+            "v_min_mps",
+            v,
+            v > 0.0 && v <= MAX_SPEED_MPS,
+            "must be in (0, 150] m/s",
+        )?;
         let v0 = self.initial_speed_mps;
-        require("initial_speed_mps", v0, v0 >= 0.0, "must be finite and ≥ 0")?;
+        require(
+            "initial_speed_mps",
+            v0,
+            (0.0..=MAX_SPEED_MPS).contains(&v0),
+            "must be in [0, 150] m/s",
+        )?;
         super::check_numerics(&self.method, self.h_max_s, self.sample_period_s)
             .map_err(WheelsError::Invalid)?;
         Ok(())
@@ -372,6 +386,12 @@ impl BlockType for Wheels {
             driveline_eff: params.driveline_eff,
             v_min_mps: params.v_min_mps,
         });
+    }
+    fn time_steps(params: &WheelsParams) -> Vec<(&'static str, f64)> {
+        vec![
+            ("h_max_s", params.h_max_s),
+            ("sample_period_s", params.sample_period_s),
+        ]
     }
     fn build(params: &WheelsParams, _ctx: &BuildContext<'_>) -> Result<Self, BlockError> {
         Wheels::new(params).map_err(BlockError::invalid)
