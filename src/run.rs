@@ -87,11 +87,13 @@ pub enum RunError {
         /// Sample period \[s\].
         sample_s: f64,
     },
-    /// A recorded value is NaN or infinite: the model's physics degenerated (the run stops
-    /// rather than write it to the CSV and the summary).
-    #[error("column {column} is {value} at t = {time_s} s: a non-finite value (the model's physics degenerated)")]
+    /// A recorded value (a series column or a component's ledger term) is NaN or infinite:
+    /// the model's physics degenerated, and the run stops rather than write it to the CSV and
+    /// the summary.
+    #[error("{column} is {value} at t = {time_s} s: a non-finite value (the model's physics degenerated)")]
     NonFinite {
-        /// The series column (`soc`, `battery.current_a`: component.column).
+        /// What: `column soc`, `column battery.current_a` (component.column) or
+        /// `bev_bolt.battery ledger battery_loss` (component path, ledger term).
         column: String,
         /// The value.
         value: f64,
@@ -460,7 +462,7 @@ pub fn run_with_progress(
         }
         if let Some(i) = row.iter().position(|v| !v.is_finite()) {
             return Err(RunError::NonFinite {
-                column: names.get(i).cloned().unwrap_or_default(),
+                column: format!("column {}", names.get(i).map_or("?", String::as_str)),
                 value: row[i],
                 time_s: t.as_secs(),
             });
@@ -489,6 +491,18 @@ pub fn run_with_progress(
             kind: b.kind.name(),
             ledger: own,
         });
+    }
+    // The ledger is the summary's energy figures: none may be NaN or infinite either.
+    for b in &components {
+        if let Some((term, _, value)) =
+            b.ledger.terms().into_iter().find(|(_, _, v)| !v.is_finite())
+        {
+            return Err(RunError::NonFinite {
+                column: format!("{} ledger {term}", b.component),
+                value,
+                time_s: t_end.as_secs(),
+            });
+        }
     }
     let packs = pack_socs(model, t_end)
         .into_iter()

@@ -154,6 +154,27 @@ impl BatteryParams {
             "must be finite and ≥ 0",
         )?;
         super::check_numerics(&self.method, self.h_max_s, self.sample_period_s)?;
+        // A fixed step longer than about twice a time constant makes RK4 (and Euler) unstable:
+        // the state oscillates and grows until it is NaN.
+        if matches!(self.method, Method::Euler | Method::Rk4) {
+            let taus = [
+                b.rc.as_ref().map(|rc| rc.r1_ohm * rc.c1_f),
+                b.thermal
+                    .as_ref()
+                    .map(|th| th.heat_capacity_j_per_k * th.thermal_resistance_k_per_w),
+            ];
+            if let Some(tau) = taus.into_iter().flatten().reduce(f64::min) {
+                require(
+                    "h_max_s",
+                    self.h_max_s,
+                    self.h_max_s <= 2.0 * tau,
+                    "must be ≤ 2 × the shortest time constant (battery.rc r1_ohm·c1_f, \
+                     battery.thermal heat_capacity·thermal_resistance) with a fixed-step \
+                     method (Euler, Rk4), which is unstable beyond; use Rk45 or a smaller \
+                     h_max_s",
+                )?;
+            }
+        }
         Ok(())
     }
 }
