@@ -147,9 +147,9 @@ impl Atomic for DevstoneAtomic {
     }
 }
 
-/// Deepest DEVStone model built: the levels are nested coupled models, built and flattened
-/// one stack frame per level.
-pub const MAX_DEPTH: usize = 1_000;
+/// Deepest DEVStone model built. Building and flattening take no stack per level; the bound
+/// keeps a typo (`--depth 18446744073709551615`) from exhausting memory.
+pub const MAX_DEPTH: usize = 100_000;
 
 /// Most atomic models of a DEVStone model (bounded as `width · depth`, `width² · depth` for
 /// HOmod): about 2 GB of models, routes and schedule.
@@ -179,7 +179,8 @@ fn atom(c: &mut Coupled<u64>, name: String) -> ChildId {
     c.add_atomic(name, DevstoneAtomic::default())
 }
 
-fn level(kind: Kind, width: usize, depth: usize) -> Coupled<u64> {
+/// Level `depth` of the model, around `inner` (level `depth - 1`; `None` at depth 1).
+fn level(kind: Kind, width: usize, depth: usize, inner: Option<Coupled<u64>>) -> Coupled<u64> {
     let w = width;
     let (children, couplings) = match kind {
         _ if depth == 1 => (1, 2),
@@ -204,7 +205,10 @@ fn level(kind: Kind, width: usize, depth: usize) -> Coupled<u64> {
         c.connect((a, "out"), "out");
         return c;
     }
-    let inner = c.add_coupled(level(kind, width, depth - 1));
+    let Some(inner) = inner else {
+        return c;
+    };
+    let inner = c.add_coupled(inner);
     c.connect("in", (inner, "in"));
     c.connect((inner, "out"), "out");
     match kind {
@@ -269,7 +273,12 @@ fn level(kind: Kind, width: usize, depth: usize) -> Coupled<u64> {
 /// Build the DEVStone model tree of `kind`, width `w` and depth `d`.
 pub fn build(kind: Kind, width: usize, depth: usize) -> Result<Coupled<u64>, DevstoneError> {
     check(kind, width, depth)?;
-    Ok(level(kind, width, depth))
+    // Innermost first: one loop iteration per level, not one stack frame.
+    let mut model = level(kind, width, 1, None);
+    for d in 2..=depth {
+        model = level(kind, width, d, Some(model));
+    }
+    Ok(model)
 }
 
 /// Closed-form counts for a DEVStone model.

@@ -169,14 +169,6 @@ pub enum BuildError {
         /// The ports on the loop, as `path.port`.
         ports: Vec<String>,
     },
-    /// Coupled models nest deeper than [`MAX_NESTING`](super::MAX_NESTING) levels.
-    #[error("{model}: coupled models nest deeper than {max} levels")]
-    TooDeep {
-        /// Path of the first coupled model beyond the limit.
-        model: String,
-        /// The limit.
-        max: usize,
-    },
 }
 
 /// `` `a -> port` and `b -> port` `` (or `port -> a` when `into` is false).

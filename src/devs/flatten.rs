@@ -244,11 +244,6 @@ fn find(decls: &[PortDecl], name: &str) -> Option<usize> {
     decls.iter().position(|d| same_str(&d.name, name))
 }
 
-/// Deepest nesting of coupled models a simulation accepts (the root is level 1): flattening
-/// takes one stack frame per level, so a deeper tree is refused with
-/// [`BuildError::TooDeep`] rather than overflowing the stack.
-pub const MAX_NESTING: usize = 1_024;
-
 /// Drops a model tree without recursion (a deep tree's recursive drop would overflow the
 /// stack).
 fn dismantle<M>(root: Coupled<M>) {
@@ -262,16 +257,74 @@ fn dismantle<M>(root: Coupled<M>) {
     }
 }
 
+/// A coupled model being visited: its children still to visit, the port nodes of those
+/// visited, and what resolving its couplings needs once they all are.
+struct Frame<M> {
+    cidx: u32,
+    names: Vec<String>,
+    comps: std::vec::IntoIter<Component<M>>,
+    child_ports: Vec<ChildPorts>,
+    couplings: Vec<RawCoupling>,
+    strings: Vec<Cow<'static, str>>,
+}
+
 impl<M: Message> Flattener<M> {
-    fn visit(&mut self, c: Coupled<M>, parent: u32, level: usize) -> Result<u32, BuildError> {
-        if level > MAX_NESTING {
-            let model = format!("{}.{}", self.tree.coupled_path(parent), c.name);
-            dismantle(c);
-            return Err(BuildError::TooDeep {
-                model,
-                max: MAX_NESTING,
-            });
+    /// Visits the tree under `root` depth first, with an explicit stack rather than one call
+    /// per level (DEVStone's depth, and so the tree's, is the user's choice): coupled and
+    /// atomic models are numbered in pre-order, each coupled model's couplings are resolved
+    /// once all its children are visited. A tree left unvisited by an error is dropped without
+    /// recursion.
+    fn visit(&mut self, root: Coupled<M>) -> Result<(), BuildError> {
+        let mut stack: Vec<Frame<M>> = Vec::new();
+        let result = self.walk(root, &mut stack);
+        if result.is_err() {
+            for f in stack.drain(..) {
+                for comp in f.comps {
+                    if let Component::Coupled(sub) = comp {
+                        dismantle(*sub);
+                    }
+                }
+            }
         }
+        result
+    }
+
+    fn walk(&mut self, root: Coupled<M>, stack: &mut Vec<Frame<M>>) -> Result<(), BuildError> {
+        let frame = self.enter(root, u32::MAX)?;
+        stack.push(frame);
+        while let Some(top) = stack.last_mut() {
+            match top.comps.next() {
+                Some(Component::Atomic(model)) => {
+                    let i = top.child_ports.len();
+                    let ports = self.atomic(top.cidx, &top.names[i], model)?;
+                    top.child_ports.push(ports);
+                }
+                Some(Component::Coupled(sub)) => {
+                    let parent = top.cidx;
+                    let frame = self.enter(*sub, parent)?;
+                    stack.push(frame);
+                }
+                None => {
+                    let Some(frame) = stack.pop() else { break };
+                    let cidx = frame.cidx;
+                    self.leave(frame)?;
+                    if let Some(parent) = stack.last_mut() {
+                        let info = &self.coupled[cidx as usize];
+                        parent.child_ports.push(ChildPorts {
+                            in_base: info.in_base,
+                            out_base: info.out_base,
+                            which: Which::Coupled(cidx),
+                        });
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Numbers coupled model `c` (child of `parent`) and its ports, checks its port and child
+    /// names; returns its frame. On error `c`'s children are dropped without recursion.
+    fn enter(&mut self, c: Coupled<M>, parent: u32) -> Result<Frame<M>, BuildError> {
         let Coupled {
             name,
             inputs,
@@ -280,12 +333,24 @@ impl<M: Message> Flattener<M> {
             couplings,
             strings,
         } = c;
+        let (names, comps): (Vec<String>, Vec<Component<M>>) = children.into_iter().unzip();
+        let drop_children = |comps: Vec<Component<M>>| {
+            for comp in comps {
+                if let Component::Coupled(sub) = comp {
+                    dismantle(*sub);
+                }
+            }
+        };
         let cidx = self.coupled.len() as u32;
         self.tree.coupled_name.push(name);
         self.tree.coupled_parent.push(parent);
         let path = || self.tree.coupled_path(cidx);
-        check_ports(&path, &inputs, PortDirection::Input)?;
-        check_ports(&path, &outputs, PortDirection::Output)?;
+        if let Err(e) = check_ports(&path, &inputs, PortDirection::Input)
+            .and_then(|()| check_ports(&path, &outputs, PortDirection::Output))
+        {
+            drop_children(comps);
+            return Err(e);
+        }
         let in_base = self.nodes.len() as u32;
         self.nodes
             .extend((0..inputs.len() as u32).map(|_| Node::CoupledIn));
@@ -298,10 +363,23 @@ impl<M: Message> Flattener<M> {
             in_base,
             out_base,
         });
+        if let Err(e) = self.check_children(cidx, &names) {
+            drop_children(comps);
+            return Err(e);
+        }
+        Ok(Frame {
+            cidx,
+            child_ports: Vec::with_capacity(comps.len()),
+            names,
+            comps: comps.into_iter(),
+            couplings,
+            strings,
+        })
+    }
 
-        // Children by name, for duplicates and for couplings that name them.
-        let (names, comps): (Vec<String>, Vec<Component<M>>) = children.into_iter().unzip();
-        for n in &names {
+    /// Child names of coupled model `cidx`: valid, and no two alike.
+    fn check_children(&self, cidx: u32, names: &[String]) -> Result<(), BuildError> {
+        for n in names {
             check_name(n).map_err(|name| BuildError::InvalidName {
                 model: self.tree.coupled_path(cidx),
                 name,
@@ -317,44 +395,54 @@ impl<M: Message> Flattener<M> {
                 });
             }
         }
+        Ok(())
+    }
 
-        let mut child_ports = Vec::with_capacity(comps.len());
-        for (i, comp) in comps.into_iter().enumerate() {
-            let ports = match comp {
-                Component::Atomic(model) => {
-                    let child_path = || format!("{}.{}", self.tree.coupled_path(cidx), names[i]);
-                    check_ports(&child_path, model.input_ports(), PortDirection::Input)?;
-                    check_ports(&child_path, model.output_ports(), PortDirection::Output)?;
-                    let idx = self.models.len() as u32;
-                    let in_base = self.nodes.len() as u32;
-                    // Input nodes carry their port index; the model is found through `atomic_in_base`.
-                    self.nodes
-                        .extend((0..model.input_ports().len() as u32).map(Node::AtomicIn));
-                    let out_base = self.nodes.len() as u32;
-                    self.nodes
-                        .extend((0..model.output_ports().len()).map(|_| Node::AtomicOut));
-                    self.atomic_in_base.push(in_base);
-                    self.atomic_out_base.push(out_base);
-                    self.models.push(model);
-                    self.tree.atomic_name.push(String::new());
-                    self.tree.atomic_parent.push(cidx);
-                    ChildPorts {
-                        in_base,
-                        out_base,
-                        which: Which::Atomic(idx),
-                    }
-                }
-                Component::Coupled(sub) => {
-                    let sidx = self.visit(*sub, cidx, level + 1)?;
-                    let info = &self.coupled[sidx as usize];
-                    ChildPorts {
-                        in_base: info.in_base,
-                        out_base: info.out_base,
-                        which: Which::Coupled(sidx),
-                    }
-                }
-            };
-            child_ports.push(ports);
+    /// Numbers atomic child `name` of coupled model `cidx` and its ports.
+    fn atomic(
+        &mut self,
+        cidx: u32,
+        name: &str,
+        model: Box<dyn Atomic<Msg = M>>,
+    ) -> Result<ChildPorts, BuildError> {
+        let child_path = || format!("{}.{}", self.tree.coupled_path(cidx), name);
+        check_ports(&child_path, model.input_ports(), PortDirection::Input)?;
+        check_ports(&child_path, model.output_ports(), PortDirection::Output)?;
+        let idx = self.models.len() as u32;
+        let in_base = self.nodes.len() as u32;
+        // Input nodes carry their port index; the model is found through `atomic_in_base`.
+        self.nodes
+            .extend((0..model.input_ports().len() as u32).map(Node::AtomicIn));
+        let out_base = self.nodes.len() as u32;
+        self.nodes
+            .extend((0..model.output_ports().len()).map(|_| Node::AtomicOut));
+        self.atomic_in_base.push(in_base);
+        self.atomic_out_base.push(out_base);
+        self.models.push(model);
+        self.tree.atomic_name.push(String::new());
+        self.tree.atomic_parent.push(cidx);
+        Ok(ChildPorts {
+            in_base,
+            out_base,
+            which: Which::Atomic(idx),
+        })
+    }
+
+    /// Resolves the couplings of a coupled model whose children are all visited, and names
+    /// its atomic children.
+    fn leave(&mut self, frame: Frame<M>) -> Result<(), BuildError> {
+        let Frame {
+            cidx,
+            names,
+            child_ports,
+            couplings,
+            strings,
+            ..
+        } = frame;
+        let mut index: NameIndex<'_> =
+            HashMap::with_capacity_and_hasher(names.len(), Default::default());
+        for (i, n) in names.iter().enumerate() {
+            index.insert(n.as_str(), i as u32);
         }
         let scope = Scope {
             cidx,
@@ -385,12 +473,14 @@ impl<M: Message> Flattener<M> {
             self.edge_owner.push(cidx);
         }
         // The coupled children's names were set by their own visits; give atomics theirs.
+        drop(scope);
+        drop(index);
         for (name, ch) in names.into_iter().zip(&child_ports) {
             if let Which::Atomic(m) = ch.which {
                 self.tree.atomic_name[m as usize] = name;
             }
         }
-        Ok(cidx)
+        Ok(())
     }
 
     /// Resolve an endpoint to (node, port declaration, child index or `u32::MAX` for own ports).
@@ -584,7 +674,7 @@ pub(crate) fn flatten<M: Message>(root: Coupled<M>) -> Result<Flat<M>, BuildErro
         edges: Vec::new(),
         edge_owner: Vec::new(),
     };
-    f.visit(root, u32::MAX, 1)?;
+    f.visit(root)?;
 
     // Atomic input nodes carry their port index; map node -> model through the bases.
     let n_nodes = f.nodes.len();

@@ -55,7 +55,6 @@ mod time;
 
 pub use atomic::{AsAny, Atomic, Bag, Delivery, Message, ModelError, Outbox};
 pub use coupled::{ChildId, ChildRef, Component, Coupled, Coupling, Endpoint};
-pub use flatten::MAX_NESTING;
 pub use error::{did_you_mean, BuildError, Fault, PortDirection, SimulationError};
 pub use observer::{ModelId, Observer, ObserverId, Receiver, Sender, Transition};
 pub use port::{Arity, InPort, OutPort, PortDecl, ANY_KIND};

@@ -1,1 +1,414 @@
-//! Regressions: numerics.
+//! Regressions: numerics (issue 11, reproductions 5, 6, 7, 10 and 11). Each test feeds the
+//! input of the report to the binary (or the library) and asserts a clear, typed refusal: no
+//! panic, no stack overflow, no run that never ends, no NaN written with exit 0.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use evdevs::devs::{Coupled, Simulation};
+use evdevs::devstone::{self, DevstoneError, Kind};
+
+const BIN: &str = env!("CARGO_BIN_EXE_evdevs");
+
+fn repo(p: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
+}
+
+fn evdevs(args: &[&str]) -> Output {
+    Command::new(BIN)
+        .args(args)
+        .env_remove("RUST_LOG")
+        .output()
+        .expect("binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// `evdevs args…` fails cleanly (exit 1, not a signal or a panic) with an error containing
+/// every one of `needles`; returns stderr.
+fn refused(args: &[&str], needles: &[&str]) -> String {
+    let o = evdevs(args);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+    assert!(!err.contains("panicked"), "{args:?}: {err}");
+    for n in needles {
+        assert!(err.contains(n), "{args:?}: expected {n:?} in: {err}");
+    }
+    err
+}
+
+/// A copy of the bundled model `name` with `from` replaced by `to` (which must occur), in `dir`.
+fn patched(dir: &Path, name: &str, from: &str, to: &str) -> PathBuf {
+    let text = std::fs::read_to_string(repo(&format!("models/{name}"))).unwrap();
+    assert!(text.contains(from), "{name} has no {from:?}");
+    let p = dir.join(name);
+    std::fs::write(&p, text.replacen(from, to, 1)).unwrap();
+    p
+}
+
+fn run_udds(model: &Path, extra: &[&str]) -> Vec<String> {
+    let mut args: Vec<String> = ["run", model.to_str().unwrap(), "--cycle", "udds"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    args.extend(extra.iter().map(|s| s.to_string()));
+    args
+}
+
+fn refused_run(model: &Path, extra: &[&str], needles: &[&str]) -> String {
+    let args = run_udds(model, extra);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    refused(&args, needles)
+}
+
+// ---- 5. Panics ---------------------------------------------------------------------------
+
+/// Repro 5: `Rk45(rtol: 1e-6, atol: 0.0)` (and `atol: 1e-300`) in `bev_bolt`'s Wheels panicked
+/// with a step-size underflow at t = 0.
+#[test]
+fn wheels_atol_0_and_1e_300_are_refused_at_load() {
+    let dir = tempfile::tempdir().unwrap();
+    for atol in ["0.0", "1e-300"] {
+        let m = patched(
+            dir.path(),
+            "bev_bolt.ron",
+            "Rk45(rtol: 1e-6, atol: 1e-6)",
+            &format!("Rk45(rtol: 1e-6, atol: {atol})"),
+        );
+        refused_run(&m, &[], &["bev_bolt.wheels", "method.atol", "≥ 1e-15"]);
+    }
+}
+
+/// Repro 5: `initial_speed_mps: 1e6` in the Wheels was accepted.
+#[test]
+fn wheels_initial_speed_1e6_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = patched(
+        dir.path(),
+        "bev_bolt.ron",
+        "(\"wheels\", Wheels((",
+        "(\"wheels\", Wheels((initial_speed_mps: 1e6,",
+    );
+    refused_run(&m, &[], &["initial_speed_mps = 1000000", "[0, 150] m/s"]);
+}
+
+/// Repro 5: a chain of 900 nested sub-topology files overflowed the stack (SIGABRT).
+#[test]
+fn a_900_deep_include_chain_is_refused_with_the_chain() {
+    let dir = tempfile::tempdir().unwrap();
+    for i in 0..900 {
+        let body = if i < 899 {
+            format!("(name: \"c{i}\", components: [(\"n\", Sub(File(\"c{}.ron\")))])", i + 1)
+        } else {
+            format!("(name: \"c{i}\", components: [])")
+        };
+        std::fs::write(dir.path().join(format!("c{i}.ron")), body).unwrap();
+    }
+    let top = dir.path().join("c0.ron");
+    let err = refused(
+        &["run", top.to_str().unwrap(), "--until", "1"],
+        &["nest deeper than 64 levels", "c0.ron -> ", "c63.ron -> ", "c64.ron"],
+    );
+    assert!(!err.contains("c65.ron"), "{err}");
+}
+
+/// Repro 5: `evdevs devstone --depth 30000 --width 2` overflowed the stack: DEVStone is now
+/// built and flattened without a stack frame per level, so it runs.
+#[test]
+fn devstone_depth_30000_is_refused_or_runs_without_stack_overflow() {
+    let o = evdevs(&["devstone", "--kind", "li", "--depth", "30000", "--width", "2"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("depth=30000"));
+    // And in the library, on a test thread's (2 MB) stack, with the closed-form counts.
+    let r = devstone::run(Kind::Ho, 2, 30_000).expect("depth 30000 runs");
+    assert_eq!(r.depth, 30_000);
+    let expected = devstone::expected(Kind::Ho, 2, 30_000);
+    assert_eq!(r.atomics, expected.atomics);
+    assert_eq!(r.events, expected.events);
+    // Beyond the documented maximum: refused, naming it.
+    refused(
+        &["devstone", "--kind", "li", "--depth", "100001", "--width", "2"],
+        &["too large", "depth must be at most 100000"],
+    );
+}
+
+/// Repro 5: `--depth 18446744073709551615` aborted with `capacity overflow`.
+#[test]
+fn devstone_huge_depth_is_refused() {
+    refused(
+        &["devstone", "--kind", "ho", "--depth", "18446744073709551615", "--width", "3"],
+        &["too large"],
+    );
+    // Width × depth overflowing usize, and HOmod's width² × depth beyond the atomic limit.
+    assert!(matches!(
+        devstone::build(Kind::Li, usize::MAX, 2),
+        Err(DevstoneError::TooLarge { .. })
+    ));
+    assert!(matches!(
+        devstone::build(Kind::HoMod, 5_000, 10),
+        Err(DevstoneError::TooLarge { .. })
+    ));
+    assert!(matches!(
+        devstone::build(Kind::Li, 1, 1),
+        Err(DevstoneError::BadShape { .. })
+    ));
+}
+
+/// The kernel's flattening is iterative: a hand-built tree 20 000 levels deep builds on a test
+/// thread's stack (it overflowed at a few thousand levels when flattening recursed per level).
+#[test]
+fn a_coupled_tree_20000_deep_builds_without_stack_overflow() {
+    let mut c: Coupled<u64> = Coupled::new("L0");
+    for i in 1..=20_000 {
+        let mut outer = Coupled::new(format!("L{i}"));
+        outer.add_coupled(c);
+        c = outer;
+    }
+    let sim = Simulation::new(c).expect("a deep tree builds");
+    let paths = sim.coupled_paths();
+    assert_eq!(paths.len(), 20_001);
+    assert!(paths[20_000].starts_with("L20000.L19999.") && paths[20_000].ends_with(".L1.L0"));
+}
+
+// ---- 6. Never ends -----------------------------------------------------------------------
+
+/// Repro 6: `--until inf` was accepted and ran until memory was exhausted.
+#[test]
+fn until_inf_is_refused() {
+    let bolt = repo("models/bev_bolt.ron");
+    for until in ["inf", "1e300", "-1"] {
+        let arg = format!("--until={until}");
+        refused_run(&bolt, &[&arg], &["--until", "at most 1.8e7 s"]);
+    }
+    // Within the horizon but more samples than memory holds.
+    refused_run(
+        &bolt,
+        &["--until", "1e7", "--sample", "0.01"],
+        &["samples", "limit of 10000000"],
+    );
+}
+
+/// Repro 6: Wheels `h_max_s: 1e-9` (132 s of wall time per simulated second) and Battery
+/// `h_max_s: 1e-12` were accepted without a word; now refused unless `--allow-slow`.
+#[test]
+fn a_tiny_h_max_is_refused_or_warned() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(repo("models/bev_bolt.ron")).unwrap();
+    // The Battery's h_max_s comes first in the file, the Wheels' second.
+    let (battery_at, wheels_at) = {
+        let mut it = text.match_indices("h_max_s: 1.0,").map(|(i, _)| i);
+        (it.next().unwrap(), it.next().unwrap())
+    };
+    for (at, value, component) in [
+        (wheels_at, "1e-9", "bev_bolt.wheels"),
+        (battery_at, "1e-12", "bev_bolt.battery"),
+    ] {
+        let mut t = text.clone();
+        t.replace_range(at..at + "h_max_s: 1.0,".len(), &format!("h_max_s: {value},"));
+        let m = dir.path().join("bev_bolt.ron");
+        std::fs::write(&m, t).unwrap();
+        refused_run(
+            &m,
+            &[],
+            &[component, &format!("h_max_s = {value} s"), "--allow-slow", "3.6e-5"],
+        );
+    }
+    // The sample period too.
+    let m = patched(
+        dir.path(),
+        "bev_bolt.ron",
+        "sample_period_s: 1.0,",
+        "sample_period_s: 1e-6,",
+    );
+    refused_run(&m, &[], &["sample_period_s = 1e-6 s", "--allow-slow"]);
+    // --allow-slow lets a slow-but-finite choice run (1e-5 s: 10× below the bound, 1 s).
+    let m = patched(dir.path(), "bev_bolt.ron", "h_max_s: 1.0,", "h_max_s: 1e-5,");
+    let args = run_udds(&m, &["--until", "1", "--allow-slow"]);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = evdevs(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+// ---- 7. Silent NaN / impossible states -----------------------------------------------------
+
+/// Repro 7: `c1_f: 1e-300` in series_hybrid ran to exit 0 with `"soc_final": null`.
+#[test]
+fn c1_1e_300_is_refused_at_load() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = patched(dir.path(), "series_hybrid.ron", "c1_f: 600.0", "c1_f: 1e-300");
+    refused_run(&m, &[], &["battery.rc.c1_f = 1e-300", "[1e-3, 1e9] F"]);
+    // In range but a time constant an RK4 step of 0.1 s cannot follow.
+    let m = patched(
+        dir.path(),
+        "series_hybrid.ron",
+        "rc: Some((r1_ohm: 0.05, c1_f: 600.0))",
+        "rc: Some((r1_ohm: 1.0, c1_f: 1e-2))",
+    );
+    refused_run(&m, &[], &["h_max_s = 0.1", "time constant"]);
+}
+
+/// Repro 7: `capacity: EnergyWh(1e-300)` gave `"soc_final": -4.03e+289`.
+#[test]
+fn capacity_1e_300_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = patched(dir.path(), "bev_bolt.ron", "EnergyWh(66000.0)", "EnergyWh(1e-300)");
+    refused_run(&m, &[], &["battery.capacity = 1e-300", "[0.1, 1e8] Wh"]);
+}
+
+/// Repro 7: a cycle speed of 1e300 m/s gave a NaN demand.
+#[test]
+fn cycle_speed_1e300_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("fast.csv");
+    std::fs::write(&csv, "time_s,speed_mps\n0,0\n1,1e300\n2,0\n").unwrap();
+    refused(
+        &[
+            "run",
+            repo("models/bev_bolt.ron").to_str().unwrap(),
+            "--cycle",
+            csv.to_str().unwrap(),
+        ],
+        &["fast.csv:3", "1e300", "ceiling of 150 m/s"],
+    );
+}
+
+/// Repro 7: `ocv: Constant(5e-324)` gave an infinite current.
+#[test]
+fn ocv_5e_324_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = patched(dir.path(), "bev_bolt.ron", "ocv: Constant(350.0)", "ocv: Constant(5e-324)");
+    refused_run(&m, &[], &["battery.ocv = 5e-324", "[1, 1e4] V"]);
+}
+
+// ---- 10. Includes, port kinds, encodings ---------------------------------------------------
+
+/// Repro 10: `Sub(File("../t/self.ron"))` in `t/self.ron` recursed 817 levels.
+#[test]
+fn self_include_through_dotdot_is_a_loop() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("t")).unwrap();
+    let me = dir.path().join("t/self.ron");
+    std::fs::write(
+        &me,
+        "(name: \"self\", components: [(\"me\", Sub(File(\"../t/self.ron\")))])",
+    )
+    .unwrap();
+    refused(
+        &["run", me.to_str().unwrap(), "--until", "1"],
+        &["include each other", "self.ron -> ", "../t/self.ron"],
+    );
+    // Also through a `set:` inclusion.
+    std::fs::write(
+        &me,
+        "(name: \"self\", components: [(\"me\", Sub(File(path: \"../t/./self.ron\", set: {})))])",
+    )
+    .unwrap();
+    refused(
+        &["run", me.to_str().unwrap(), "--until", "1"],
+        &["include each other"],
+    );
+}
+
+/// Repro 10: a root port of kind `"bananas"` was accepted.
+#[test]
+fn root_port_kind_bananas_is_refused_with_did_you_mean() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("k.ron");
+    std::fs::write(
+        &p,
+        "(name: \"k\", inputs: [(name: \"x\", kind: \"bananas\")], components: [])",
+    )
+    .unwrap();
+    refused(
+        &["check", p.to_str().unwrap()],
+        &["port \"x\": kind \"bananas\" is not a signal kind", "power_w", "any"],
+    );
+    std::fs::write(
+        &p,
+        "(name: \"k\", outputs: [(name: \"y\", kind: \"speed\")], components: [])",
+    )
+    .unwrap();
+    refused(
+        &["check", p.to_str().unwrap()],
+        &["kind \"speed\"", "did you mean \"speed_mps\"?"],
+    );
+}
+
+/// Repro 10: invalid UTF-8 in a topology, event or cycle file was reported without a
+/// position.
+#[test]
+fn invalid_utf8_reports_line_and_column() {
+    let dir = tempfile::tempdir().unwrap();
+    let topo = dir.path().join("u.ron");
+    std::fs::write(&topo, b"(\n    name: \"u\",\n    description: \"caf\xe9\",\n)\n").unwrap();
+    refused(
+        &["check", topo.to_str().unwrap()],
+        &["u.ron:3:22: invalid UTF-8 (byte offset 38)"],
+    );
+    let csv = dir.path().join("u.csv");
+    std::fs::write(&csv, b"time_s,speed_mps\n0,0\n1,\xff\n").unwrap();
+    let bolt = repo("models/bev_bolt.ron");
+    refused(
+        &["run", bolt.to_str().unwrap(), "--cycle", csv.to_str().unwrap()],
+        &["u.csv:3:3: invalid UTF-8 (byte offset 23)"],
+    );
+    let ev = dir.path().join("ev.ron");
+    std::fs::write(&ev, b"(events: [\n  (at_s: 1.0, target: \"x\xc3\"),\n])").unwrap();
+    refused(
+        &[
+            "run",
+            bolt.to_str().unwrap(),
+            "--cycle",
+            "udds",
+            "--events",
+            ev.to_str().unwrap(),
+        ],
+        &["ev.ron:2:25: invalid UTF-8 (byte offset 35)"],
+    );
+}
+
+// ---- 11. Loading is linear ---------------------------------------------------------------
+
+/// Repro 11 (a correctness check, not a timing: `scripts/load-scaling` prints the timings):
+/// blocks under repeated names in repeated sub-topologies each get their own model.
+#[test]
+fn repeated_sub_topology_names_resolve_to_distinct_models() {
+    let dir = tempfile::tempdir().unwrap();
+    let dcdc = "DcDc((max_power_w: 60000.0, efficiency: Constant(0.95)))";
+    std::fs::write(
+        dir.path().join("part.ron"),
+        format!(
+            "(name: \"part\", inputs: [(name: \"x\", kind: \"power_w\")], components: \
+             [(\"a\", {dcdc}), (\"b\", {dcdc})], couplings: [(\"x\", \"a.request_w\"), \
+             (\"x\", \"b.request_w\")])"
+        ),
+    )
+    .unwrap();
+    let n = 64;
+    let comps: Vec<String> = (0..n)
+        .map(|i| format!("(\"p{i}\", Sub(File(\"part.ron\")))"))
+        .collect();
+    let coups: Vec<String> = (0..n).map(|i| format!("(\"x\", \"p{i}.x\")")).collect();
+    let top = dir.path().join("top.ron");
+    std::fs::write(
+        &top,
+        format!(
+            "(name: \"top\", inputs: [(name: \"x\", kind: \"power_w\")], components: [{}], \
+             couplings: [{}])",
+            comps.join(", "),
+            coups.join(", ")
+        ),
+    )
+    .unwrap();
+    let model = evdevs::topology::load(&top, &Default::default()).expect("loads");
+    assert_eq!(model.blocks.len(), 2 * n);
+    let mut ids: Vec<usize> = model.blocks.iter().map(|b| b.id.index()).collect();
+    ids.sort_unstable();
+    ids.dedup();
+    assert_eq!(ids.len(), 2 * n, "two blocks share a model");
+    for b in &model.blocks {
+        assert_eq!(model.sim.model_path(b.id), b.path);
+    }
+}
