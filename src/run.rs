@@ -89,7 +89,8 @@ pub enum RunError {
     },
     /// A recorded value (a series column or a component's ledger term) is NaN or infinite:
     /// the model's physics degenerated, and the run stops rather than write it to the CSV and
-    /// the summary.
+    /// the summary. (A block's probe column that is already infinite at t = 0 reports an
+    /// unbounded quantity, such as an unlimited tank's remaining fuel, and may stay so.)
     #[error("{column} is {value} at t = {time_s} s: a non-finite value (the model's physics degenerated)")]
     NonFinite {
         /// What: `column soc`, `column battery.current_a` (component.column) or
@@ -440,6 +441,7 @@ pub fn run_with_progress(
     let mut soc_initial = None;
     let mut pack_soc_initial = Vec::new();
     let mut row = Vec::new();
+    let mut unbounded: Vec<bool> = Vec::new();
     let mut k: u64 = 0;
     loop {
         let t = match Time::ZERO.checked_add(Duration::from_ticks(dt.ticks().saturating_mul(k))) {
@@ -460,7 +462,21 @@ pub fn run_with_progress(
             soc_initial = quantities.get(Quantity::Soc);
             pack_soc_initial = pack_socs(model, t);
         }
-        if let Some(i) = row.iter().position(|v| !v.is_finite()) {
+        if k == 0 {
+            // A probe that starts infinite reports an unbounded quantity (an unlimited tank's
+            // remaining fuel) and may stay so; the standard columns and every other value
+            // must stay finite.
+            unbounded = row
+                .iter()
+                .enumerate()
+                .map(|(i, v)| i > STANDARD.len() && v.is_infinite())
+                .collect();
+        }
+        if let Some(i) = row
+            .iter()
+            .zip(&unbounded)
+            .position(|(v, &unbounded)| v.is_nan() || (v.is_infinite() && !unbounded))
+        {
             return Err(RunError::NonFinite {
                 column: format!("column {}", names.get(i).map_or("?", String::as_str)),
                 value: row[i],
