@@ -412,3 +412,119 @@ fn repeated_sub_topology_names_resolve_to_distinct_models() {
         assert_eq!(model.sim.model_path(b.id), b.path);
     }
 }
+
+// ---- 7. The run loop's last line of defence ----------------------------------------------
+
+mod glitch {
+    use evdevs::block_ports;
+    use evdevs::devs::{Atomic, Bag, Duration, ModelError, Outbox, PortDecl, Time};
+    use evdevs::powertrain::block::{Block, BlockError, BlockType, BuildContext, Need, Probe};
+    use evdevs::powertrain::signal::POWER_W;
+    use evdevs::powertrain::{Ledger, Msg};
+    use serde::{Deserialize, Serialize};
+
+    /// `value` is what the probe reports from `after_s` on (1.0 before).
+    #[derive(Clone, Debug, Serialize, Deserialize)]
+    pub struct GlitchParams {
+        pub value: f64,
+        pub after_s: f64,
+    }
+
+    /// A passive block whose probe column `x` turns into `value` after `after_s` [s].
+    pub struct Glitch(GlitchParams);
+
+    block_ports!(Glitch {
+        inputs: [
+            /// Unused.
+            IN: "in", POWER_W, Need::Optional;
+        ]
+        outputs: []
+    });
+
+    impl Atomic for Glitch {
+        type Msg = Msg;
+        fn input_ports(&self) -> &[PortDecl] {
+            Self::PORTS.inputs
+        }
+        fn output_ports(&self) -> &[PortDecl] {
+            Self::PORTS.outputs
+        }
+        fn ta(&self) -> Duration {
+            Duration::INFINITY
+        }
+        fn delta_int(&mut self) -> Result<(), ModelError> {
+            Ok(())
+        }
+        fn delta_ext(&mut self, _e: Duration, _bag: Bag<'_, Msg>) -> Result<(), ModelError> {
+            Ok(())
+        }
+        fn lambda(&self, _out: &mut Outbox<'_, Msg>) {}
+    }
+
+    impl Block for Glitch {
+        fn input_needs(&self) -> &[Need] {
+            Self::PORTS.needs
+        }
+        fn ledger(&self, _t: Time, _ledger: &mut Ledger) {}
+        fn probe(&self, t: Time, out: &mut Probe<'_>) {
+            let v = if t.as_secs() >= self.0.after_s {
+                self.0.value
+            } else {
+                1.0
+            };
+            out.column("x", v);
+        }
+    }
+
+    impl BlockType for Glitch {
+        const NAME: &'static str = "Glitch";
+        type Params = GlitchParams;
+        fn build(p: &GlitchParams, _ctx: &BuildContext<'_>) -> Result<Glitch, BlockError> {
+            Ok(Glitch(p.clone()))
+        }
+    }
+}
+
+/// Runs a topology of one Glitch block for 10 s.
+fn run_glitch(value: &str, after_s: f64) -> Result<evdevs::run::RunResult, evdevs::run::RunError> {
+    let mut registry = evdevs::topology::Registry::builtin();
+    registry.register::<glitch::Glitch>().expect("a new name");
+    let text = format!(
+        "(name: \"g\", components: [(\"glitch\", Glitch((value: {value}, after_s: {after_s})))])"
+    );
+    let path = Path::new("g.ron");
+    let file = evdevs::topology::parse_str_with(&text, path, &registry).expect("parses");
+    let opts = evdevs::topology::LoadOptions {
+        registry,
+        ..Default::default()
+    };
+    let mut model = evdevs::topology::build(file, path, &opts).expect("builds");
+    let run_opts = evdevs::run::RunOptions {
+        until_s: Some(10.0),
+        ..Default::default()
+    };
+    evdevs::run::run(&mut model, &run_opts)
+}
+
+/// Repro 7's last line of defence: whatever a block's physics does, a NaN (or a value turning
+/// infinite) never reaches the CSV or the summary: the run fails naming the column and time.
+#[test]
+fn a_probe_turning_nan_or_infinite_fails_the_run_naming_column_and_time() {
+    for value in ["NaN", "inf", "-inf"] {
+        match run_glitch(value, 3.0) {
+            Err(evdevs::run::RunError::NonFinite {
+                column, time_s, ..
+            }) => {
+                assert_eq!(column, "column glitch.x", "{value}");
+                assert_eq!(time_s, 3.0, "{value}");
+            }
+            Err(e) => panic!("{value}: unexpected error {e}"),
+            Ok(_) => panic!("{value}: a non-finite probe ran to the end"),
+        }
+    }
+    // Infinite from t = 0 (an unlimited quantity, as a FuelTank without a capacity reports)
+    // is allowed; a finite probe runs.
+    let r = run_glitch("inf", 0.0).expect("infinite from the start is allowed");
+    assert_eq!(r.series.len(), 11);
+    assert!(run_glitch("2.0", 3.0).is_ok());
+}
