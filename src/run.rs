@@ -510,8 +510,11 @@ pub fn run_with_progress(
     }
     // The ledger is the summary's energy figures: none may be NaN or infinite either.
     for b in &components {
-        if let Some((term, _, value)) =
-            b.ledger.terms().into_iter().find(|(_, _, v)| !v.is_finite())
+        if let Some((term, _, value)) = b
+            .ledger
+            .terms()
+            .into_iter()
+            .find(|(_, _, v)| !v.is_finite())
         {
             return Err(RunError::NonFinite {
                 column: format!("{} ledger {term}", b.component),

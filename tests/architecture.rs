@@ -91,10 +91,11 @@ fn only(dir: &str, allowed: &[&str]) {
 }
 
 /// The layers, lowest first.
-const LAYERS: [&str; 8] = [
+const LAYERS: [&str; 9] = [
     "devs",
     "ode",
     "table",
+    "text",
     "cycle",
     "powertrain",
     "topology",

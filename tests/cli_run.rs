@@ -315,8 +315,10 @@ fn malformed_inputs_fail_cleanly_with_a_precise_message() {
 
 /// Regression: `Rk45(rtol: 0.0, atol: 1e-300)` passed validation and panicked at run time in
 /// the hybrid layer; a model whose integration fails at run time panicked too. Now the first is
-/// rejected at load naming the component and the field, the second stops with the model path
-/// and the time; neither panics, and no message is printed twice.
+/// rejected at load naming the component and the field; the second (a thermal time constant
+/// far below the RK4 step, which blew up) stopped with the model path and the time, and since
+/// issue 11 is refused at load, naming the step and the time constant (the run-time failure
+/// path is tested in `tests/ode_hybrid.rs`); neither panics, and no message is printed twice.
 #[test]
 fn impossible_tolerances_are_refused_at_load_and_integration_failures_name_model_and_time() {
     let dir = tempfile::tempdir().unwrap();
@@ -351,7 +353,7 @@ fn impossible_tolerances_are_refused_at_load_and_integration_failures_name_model
         (
             "stiff battery",
             file(d, "s.ron", &stiff).display().to_string(),
-            &["series_hybrid.battery", "failed at t = ", "non-finite"],
+            &["series_hybrid.battery", "h_max_s = 0.1", "time constant"],
         ),
     ];
     for (what, path, needles) in cases {

@@ -100,7 +100,10 @@ fn a_900_deep_include_chain_is_refused_with_the_chain() {
     let dir = tempfile::tempdir().unwrap();
     for i in 0..900 {
         let body = if i < 899 {
-            format!("(name: \"c{i}\", components: [(\"n\", Sub(File(\"c{}.ron\")))])", i + 1)
+            format!(
+                "(name: \"c{i}\", components: [(\"n\", Sub(File(\"c{}.ron\")))])",
+                i + 1
+            )
         } else {
             format!("(name: \"c{i}\", components: [])")
         };
@@ -109,7 +112,12 @@ fn a_900_deep_include_chain_is_refused_with_the_chain() {
     let top = dir.path().join("c0.ron");
     let err = refused(
         &["run", top.to_str().unwrap(), "--until", "1"],
-        &["nest deeper than 64 levels", "c0.ron -> ", "c63.ron -> ", "c64.ron"],
+        &[
+            "nest deeper than 64 levels",
+            "c0.ron -> ",
+            "c63.ron -> ",
+            "c64.ron",
+        ],
     );
     assert!(!err.contains("c65.ron"), "{err}");
 }
@@ -118,7 +126,9 @@ fn a_900_deep_include_chain_is_refused_with_the_chain() {
 /// built and flattened without a stack frame per level, so it runs.
 #[test]
 fn devstone_depth_30000_is_refused_or_runs_without_stack_overflow() {
-    let o = evdevs(&["devstone", "--kind", "li", "--depth", "30000", "--width", "2"]);
+    let o = evdevs(&[
+        "devstone", "--kind", "li", "--depth", "30000", "--width", "2",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(String::from_utf8_lossy(&o.stdout).contains("depth=30000"));
     // And in the library, on a test thread's (2 MB) stack, with the closed-form counts.
@@ -129,7 +139,9 @@ fn devstone_depth_30000_is_refused_or_runs_without_stack_overflow() {
     assert_eq!(r.events, expected.events);
     // Beyond the documented maximum: refused, naming it.
     refused(
-        &["devstone", "--kind", "li", "--depth", "100001", "--width", "2"],
+        &[
+            "devstone", "--kind", "li", "--depth", "100001", "--width", "2",
+        ],
         &["too large", "depth must be at most 100000"],
     );
 }
@@ -138,7 +150,15 @@ fn devstone_depth_30000_is_refused_or_runs_without_stack_overflow() {
 #[test]
 fn devstone_huge_depth_is_refused() {
     refused(
-        &["devstone", "--kind", "ho", "--depth", "18446744073709551615", "--width", "3"],
+        &[
+            "devstone",
+            "--kind",
+            "ho",
+            "--depth",
+            "18446744073709551615",
+            "--width",
+            "3",
+        ],
         &["too large"],
     );
     // Width × depth overflowing usize, and HOmod's width² × depth beyond the atomic limit.
@@ -206,13 +226,21 @@ fn a_tiny_h_max_is_refused_or_warned() {
         (battery_at, "1e-12", "bev_bolt.battery"),
     ] {
         let mut t = text.clone();
-        t.replace_range(at..at + "h_max_s: 1.0,".len(), &format!("h_max_s: {value},"));
+        t.replace_range(
+            at..at + "h_max_s: 1.0,".len(),
+            &format!("h_max_s: {value},"),
+        );
         let m = dir.path().join("bev_bolt.ron");
         std::fs::write(&m, t).unwrap();
         refused_run(
             &m,
             &[],
-            &[component, &format!("h_max_s = {value} s"), "--allow-slow", "3.6e-5"],
+            &[
+                component,
+                &format!("h_max_s = {value} s"),
+                "--allow-slow",
+                "3.6e-5",
+            ],
         );
     }
     // The sample period too.
@@ -224,7 +252,12 @@ fn a_tiny_h_max_is_refused_or_warned() {
     );
     refused_run(&m, &[], &["sample_period_s = 1e-6 s", "--allow-slow"]);
     // --allow-slow lets a slow-but-finite choice run (1e-5 s: 10× below the bound, 1 s).
-    let m = patched(dir.path(), "bev_bolt.ron", "h_max_s: 1.0,", "h_max_s: 1e-5,");
+    let m = patched(
+        dir.path(),
+        "bev_bolt.ron",
+        "h_max_s: 1.0,",
+        "h_max_s: 1e-5,",
+    );
     let args = run_udds(&m, &["--until", "1", "--allow-slow"]);
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let o = evdevs(&args);
@@ -237,7 +270,12 @@ fn a_tiny_h_max_is_refused_or_warned() {
 #[test]
 fn c1_1e_300_is_refused_at_load() {
     let dir = tempfile::tempdir().unwrap();
-    let m = patched(dir.path(), "series_hybrid.ron", "c1_f: 600.0", "c1_f: 1e-300");
+    let m = patched(
+        dir.path(),
+        "series_hybrid.ron",
+        "c1_f: 600.0",
+        "c1_f: 1e-300",
+    );
     refused_run(&m, &[], &["battery.rc.c1_f = 1e-300", "[1e-3, 1e9] F"]);
     // In range but a time constant an RK4 step of 0.1 s cannot follow.
     let m = patched(
@@ -253,7 +291,12 @@ fn c1_1e_300_is_refused_at_load() {
 #[test]
 fn capacity_1e_300_is_refused() {
     let dir = tempfile::tempdir().unwrap();
-    let m = patched(dir.path(), "bev_bolt.ron", "EnergyWh(66000.0)", "EnergyWh(1e-300)");
+    let m = patched(
+        dir.path(),
+        "bev_bolt.ron",
+        "EnergyWh(66000.0)",
+        "EnergyWh(1e-300)",
+    );
     refused_run(&m, &[], &["battery.capacity = 1e-300", "[0.1, 1e8] Wh"]);
 }
 
@@ -278,7 +321,12 @@ fn cycle_speed_1e300_is_refused() {
 #[test]
 fn ocv_5e_324_is_refused() {
     let dir = tempfile::tempdir().unwrap();
-    let m = patched(dir.path(), "bev_bolt.ron", "ocv: Constant(350.0)", "ocv: Constant(5e-324)");
+    let m = patched(
+        dir.path(),
+        "bev_bolt.ron",
+        "ocv: Constant(350.0)",
+        "ocv: Constant(5e-324)",
+    );
     refused_run(&m, &[], &["battery.ocv = 5e-324", "[1, 1e4] V"]);
 }
 
@@ -323,7 +371,11 @@ fn root_port_kind_bananas_is_refused_with_did_you_mean() {
     .unwrap();
     refused(
         &["check", p.to_str().unwrap()],
-        &["port \"x\": kind \"bananas\" is not a signal kind", "power_w", "any"],
+        &[
+            "port \"x\": kind \"bananas\" is not a signal kind",
+            "power_w",
+            "any",
+        ],
     );
     std::fs::write(
         &p,
@@ -342,7 +394,11 @@ fn root_port_kind_bananas_is_refused_with_did_you_mean() {
 fn invalid_utf8_reports_line_and_column() {
     let dir = tempfile::tempdir().unwrap();
     let topo = dir.path().join("u.ron");
-    std::fs::write(&topo, b"(\n    name: \"u\",\n    description: \"caf\xe9\",\n)\n").unwrap();
+    std::fs::write(
+        &topo,
+        b"(\n    name: \"u\",\n    description: \"caf\xe9\",\n)\n",
+    )
+    .unwrap();
     refused(
         &["check", topo.to_str().unwrap()],
         &["u.ron:3:22: invalid UTF-8 (byte offset 38)"],
@@ -351,7 +407,12 @@ fn invalid_utf8_reports_line_and_column() {
     std::fs::write(&csv, b"time_s,speed_mps\n0,0\n1,\xff\n").unwrap();
     let bolt = repo("models/bev_bolt.ron");
     refused(
-        &["run", bolt.to_str().unwrap(), "--cycle", csv.to_str().unwrap()],
+        &[
+            "run",
+            bolt.to_str().unwrap(),
+            "--cycle",
+            csv.to_str().unwrap(),
+        ],
         &["u.csv:3:3: invalid UTF-8 (byte offset 23)"],
     );
     let ev = dir.path().join("ev.ron");
@@ -512,9 +573,7 @@ fn run_glitch(value: &str, after_s: f64) -> Result<evdevs::run::RunResult, evdev
 fn a_probe_turning_nan_or_infinite_fails_the_run_naming_column_and_time() {
     for value in ["NaN", "inf", "-inf"] {
         match run_glitch(value, 3.0) {
-            Err(evdevs::run::RunError::NonFinite {
-                column, time_s, ..
-            }) => {
+            Err(evdevs::run::RunError::NonFinite { column, time_s, .. }) => {
                 assert_eq!(column, "column glitch.x", "{value}");
                 assert_eq!(time_s, 3.0, "{value}");
             }
