@@ -473,7 +473,6 @@ impl<M: Message> Flattener<M> {
             self.edge_owner.push(cidx);
         }
         // The coupled children's names were set by their own visits; give atomics theirs.
-        drop(scope);
         drop(index);
         for (name, ch) in names.into_iter().zip(&child_ports) {
             if let Which::Atomic(m) = ch.which {
