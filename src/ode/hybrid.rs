@@ -150,6 +150,12 @@ pub trait ContinuousSystem<const N: usize, const G: usize>: 'static {
     /// surface): reverse a velocity, switch a mode, … `fired[i]` tells which functions crossed.
     fn on_state_event(&mut self, _t: f64, _x: &mut SVector<f64, N>, _fired: &[bool; G]) {}
 
+    /// The name of state `i` (with its unit), for the error of a run whose state turned
+    /// NaN or infinite (default: empty, the error gives the index alone).
+    fn state_name(&self, _i: usize) -> &'static str {
+        ""
+    }
+
     /// Emits outputs for state `x` at `t` \[s\]; see [`OutputReason`]. When one instant is both a
     /// state event and a sample, this is called for the event first, then for the sample.
     fn output(
@@ -216,12 +222,15 @@ pub enum HybridError {
     Ode(OdeError),
     /// Integration failed during the run (a step-size underflow, a non-finite state): the
     /// error a [`Hybrid`] transition returns to the kernel.
-    #[error("integration from t = {from} failed: {error}")]
+    #[error("integration from t = {from} failed: {error}{}", state.map(|(i, name)| if name.is_empty() { format!(" (state {i})") } else { format!(" (state {i}, {name})") }).unwrap_or_default())]
     Integration {
         /// The last transition, where the failed integration started.
         from: Time,
         /// What went wrong (times in seconds since t = 0).
         error: OdeError,
+        /// The index and [name](ContinuousSystem::state_name) of the first non-finite state,
+        /// when the failure is a non-finite state.
+        state: Option<(usize, &'static str)>,
     },
 }
 
@@ -711,9 +720,17 @@ where
     /// The run-time error for `error`, met integrating from the last transition.
     #[cold]
     fn failure(&self, error: OdeError) -> HybridError {
+        let bad = |x: &SVector<f64, N>| x.iter().position(|v| !v.is_finite());
+        let state = match error {
+            OdeError::NonFinite { .. } => bad(&self.next.x)
+                .or_else(|| bad(&self.x))
+                .map(|i| (i, self.sys.state_name(i))),
+            _ => None,
+        };
         HybridError::Integration {
             from: self.t_last,
             error: error.shifted(self.t_last_s),
+            state,
         }
     }
 }

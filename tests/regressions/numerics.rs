@@ -587,3 +587,48 @@ fn a_probe_turning_nan_or_infinite_fails_the_run_naming_column_and_time() {
     assert_eq!(r.series.len(), 11);
     assert!(run_glitch("2.0", 3.0).is_ok());
 }
+
+/// Repro 7, the hybrid layer: a state turning NaN stops the run with a typed error naming the
+/// model path, the time and the state (by index and by the system's name for it).
+#[test]
+fn a_state_turning_nan_names_model_time_and_state() {
+    use evdevs::devs::{Outbox, PortDecl, SimulationError, Time};
+    use evdevs::ode::{ContinuousSystem, Hybrid, HybridConfig, Method, OutputReason};
+    use nalgebra::SVector;
+
+    struct Falls;
+    impl ContinuousSystem<2, 0> for Falls {
+        type Msg = f64;
+        fn output_ports(&self) -> &[PortDecl] {
+            &[]
+        }
+        fn derivative(&self, t: f64, _x: &SVector<f64, 2>, dx: &mut SVector<f64, 2>) {
+            dx[0] = 1.0;
+            dx[1] = if t > 0.55 { f64::NAN } else { -1.0 };
+        }
+        fn state_name(&self, i: usize) -> &'static str {
+            ["time_s", "height_m"][i]
+        }
+        fn output(&self, _: f64, _: &SVector<f64, 2>, _: OutputReason<0>, _: &mut Outbox<'_, f64>) {
+        }
+    }
+    let cfg = HybridConfig {
+        method: Method::Rk4,
+        h_max_s: 0.01,
+        sample_period_s: Some(0.1),
+        ..HybridConfig::default()
+    };
+    let model = Hybrid::new(Falls, SVector::from([0.0, 10.0]), cfg).expect("builds");
+    let mut top = Coupled::new("top");
+    top.add_atomic("ball", model);
+    let mut sim = Simulation::new(top).expect("builds");
+    let err = sim.run_until(Time::from_secs(2.0).unwrap()).unwrap_err();
+    assert!(
+        matches!(err, SimulationError::ModelFailed { .. }),
+        "{err:?}"
+    );
+    let msg = format!("{err}");
+    for n in ["top.ball", "0.5s", "(state 1, height_m)"] {
+        assert!(msg.contains(n), "expected {n:?} in {msg}");
+    }
+}

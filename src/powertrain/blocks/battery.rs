@@ -368,8 +368,25 @@ impl BatterySystem {
     }
 }
 
+/// Names of the states, by index (errors).
+const STATE_NAMES: [&str; N] = [
+    "soc",
+    "v1_v (RC voltage)",
+    "temperature_c",
+    "chemical_j",
+    "loss_j",
+    "rc_storage_j",
+    "terminal_j",
+    "aux_j",
+    "requested_j",
+];
+
 impl ContinuousSystem<N, G> for BatterySystem {
     type Msg = Msg;
+
+    fn state_name(&self, i: usize) -> &'static str {
+        STATE_NAMES.get(i).copied().unwrap_or("?")
+    }
 
     fn input_ports(&self) -> &[PortDecl] {
         Battery::PORTS.inputs

@@ -341,8 +341,26 @@ impl WheelsSystem {
     }
 }
 
+/// Names of the states, by index (errors).
+const STATE_NAMES: [&str; N] = [
+    "speed_mps (or kinetic energy J)",
+    "position_m",
+    "aero_j",
+    "rolling_j",
+    "grade_j",
+    "brake_j",
+    "slip_j",
+    "driveline_j",
+    "shaft_j",
+    "regen_shortfall_j",
+];
+
 impl ContinuousSystem<N, G> for WheelsSystem {
     type Msg = Msg;
+
+    fn state_name(&self, i: usize) -> &'static str {
+        STATE_NAMES.get(i).copied().unwrap_or("?")
+    }
 
     fn input_ports(&self) -> &[PortDecl] {
         Wheels::PORTS.inputs
