@@ -74,6 +74,18 @@ pub enum DevstoneError {
         /// Requested depth.
         depth: usize,
     },
+    /// Deeper than [`MAX_DEPTH`] or more than [`MAX_ATOMICS`] atomic models.
+    #[error("DEVStone {width}x{depth} is too large: depth must be at most {max_depth} and width x depth (width² x depth for HOmod) at most {max_atomics} atomic models")]
+    TooLarge {
+        /// Requested width.
+        width: usize,
+        /// Requested depth.
+        depth: usize,
+        /// [`MAX_DEPTH`].
+        max_depth: usize,
+        /// [`MAX_ATOMICS`].
+        max_atomics: usize,
+    },
     /// The model failed to build (a bug in this module).
     #[error(transparent)]
     Build(Box<BuildError>),
@@ -135,9 +147,30 @@ impl Atomic for DevstoneAtomic {
     }
 }
 
-fn check(width: usize, depth: usize) -> Result<(), DevstoneError> {
+/// Deepest DEVStone model built. Building and flattening take no stack per level; the bound
+/// keeps a typo (`--depth 18446744073709551615`) from exhausting memory.
+pub const MAX_DEPTH: usize = 100_000;
+
+/// Most atomic models of a DEVStone model (bounded as `width · depth`, `width² · depth` for
+/// HOmod): about 2 GB of models, routes and schedule.
+pub const MAX_ATOMICS: usize = 10_000_000;
+
+fn check(kind: Kind, width: usize, depth: usize) -> Result<(), DevstoneError> {
     if width < 2 || depth < 1 {
         return Err(DevstoneError::BadShape { width, depth });
+    }
+    let per_level = match kind {
+        Kind::HoMod => width.checked_mul(width),
+        _ => Some(width),
+    };
+    let atomics = per_level.and_then(|w| w.checked_mul(depth));
+    if depth > MAX_DEPTH || !matches!(atomics, Some(a) if a <= MAX_ATOMICS) {
+        return Err(DevstoneError::TooLarge {
+            width,
+            depth,
+            max_depth: MAX_DEPTH,
+            max_atomics: MAX_ATOMICS,
+        });
     }
     Ok(())
 }
@@ -146,7 +179,8 @@ fn atom(c: &mut Coupled<u64>, name: String) -> ChildId {
     c.add_atomic(name, DevstoneAtomic::default())
 }
 
-fn level(kind: Kind, width: usize, depth: usize) -> Coupled<u64> {
+/// Level `depth` of the model, around `inner` (level `depth - 1`; `None` at depth 1).
+fn level(kind: Kind, width: usize, depth: usize, inner: Option<Coupled<u64>>) -> Coupled<u64> {
     let w = width;
     let (children, couplings) = match kind {
         _ if depth == 1 => (1, 2),
@@ -171,7 +205,10 @@ fn level(kind: Kind, width: usize, depth: usize) -> Coupled<u64> {
         c.connect((a, "out"), "out");
         return c;
     }
-    let inner = c.add_coupled(level(kind, width, depth - 1));
+    let Some(inner) = inner else {
+        return c;
+    };
+    let inner = c.add_coupled(inner);
     c.connect("in", (inner, "in"));
     c.connect((inner, "out"), "out");
     match kind {
@@ -235,8 +272,13 @@ fn level(kind: Kind, width: usize, depth: usize) -> Coupled<u64> {
 
 /// Build the DEVStone model tree of `kind`, width `w` and depth `d`.
 pub fn build(kind: Kind, width: usize, depth: usize) -> Result<Coupled<u64>, DevstoneError> {
-    check(width, depth)?;
-    Ok(level(kind, width, depth))
+    check(kind, width, depth)?;
+    // Innermost first: one loop iteration per level, not one stack frame.
+    let mut model = level(kind, width, 1, None);
+    for d in 2..=depth {
+        model = level(kind, width, d, Some(model));
+    }
+    Ok(model)
 }
 
 /// Closed-form counts for a DEVStone model.

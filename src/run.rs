@@ -47,6 +47,14 @@ impl Default for RunOptions {
     }
 }
 
+/// The latest stop time a run accepts \[s\] (about 208 days, inside the scheduler's horizon
+/// of 2⁶⁴ ps ≈ 213 days); `--until inf` is refused.
+pub const MAX_UNTIL_S: f64 = 1.8e7;
+
+/// The most samples (rows of the series) a run records: beyond it the series would exhaust
+/// memory (`--until` far beyond the cycle with a fine `--sample`).
+pub const MAX_SAMPLES: u64 = 10_000_000;
+
 /// The largest relative ledger balance error [-] ([`Ledger::balance_rel_error`]) of a run
 /// that succeeds; the bundled models close to 1e-8 or better on the standard cycles.
 pub const BALANCE_TOL: f64 = 1e-6;
@@ -65,6 +73,33 @@ pub enum RunError {
         what: &'static str,
         /// Why.
         error: TimeError,
+    },
+    /// `--until` is not a finite time within the scheduler's horizon.
+    #[error("--until {0} s: the stop time must be finite, ≥ 0 and at most {max:e} s (about 208 days, within the scheduler's horizon)", max = MAX_UNTIL_S)]
+    Until(f64),
+    /// The run would record more than [`MAX_SAMPLES`] samples.
+    #[error("the run would record {samples} samples (duration {end_s} s / --sample {sample_s} s), more than the limit of {max}; give a shorter --until or a longer --sample", max = MAX_SAMPLES)]
+    TooManySamples {
+        /// Samples the run would record.
+        samples: f64,
+        /// Stop time \[s\].
+        end_s: f64,
+        /// Sample period \[s\].
+        sample_s: f64,
+    },
+    /// A recorded value (a series column or a component's ledger term) is NaN or infinite:
+    /// the model's physics degenerated, and the run stops rather than write it to the CSV and
+    /// the summary. (A block's probe column that is already infinite at t = 0 reports an
+    /// unbounded quantity, such as an unlimited tank's remaining fuel, and may stay so.)
+    #[error("{column} is {value} at t = {time_s} s: a non-finite value (the model's physics degenerated)")]
+    NonFinite {
+        /// What: `column soc`, `column battery.current_a` (component.column) or
+        /// `bev_bolt.battery ledger battery_loss` (component path, ledger term).
+        column: String,
+        /// The value.
+        value: f64,
+        /// The sample time \[s\].
+        time_s: f64,
     },
     /// The sample period is not a positive number of seconds of at least 1 ps.
     #[error("--sample: {0} s is not a positive number of seconds (at least 1e-12)")]
@@ -365,6 +400,9 @@ pub fn run_with_progress(
         (None, Some(c)) => c.duration_s(),
         (None, None) => return Err(RunError::NoEnd),
     };
+    if !(end_s.is_finite() && (0.0..=MAX_UNTIL_S).contains(&end_s)) {
+        return Err(RunError::Until(end_s));
+    }
     let t_end = Time::from_secs(end_s).map_err(|error| RunError::Time {
         what: "--until",
         error,
@@ -374,6 +412,14 @@ pub fn run_with_progress(
         .ok()
         .filter(|d| d.ticks() > 0)
         .ok_or(RunError::Sample(opts.sample_s))?;
+    let samples = (end_s / dt.as_secs()).ceil() + 1.0;
+    if samples > MAX_SAMPLES as f64 {
+        return Err(RunError::TooManySamples {
+            samples,
+            end_s,
+            sample_s: opts.sample_s,
+        });
+    }
     if let Some(script) = &model.events {
         for (t, port, msg) in script.timed() {
             model.sim.inject_named(t, &port, msg)?;
@@ -393,6 +439,7 @@ pub fn run_with_progress(
         );
         columns.extend(cols.iter().map(|(n, _)| format!("{}.{n}", b.name)));
     }
+    let names = columns.clone();
     let mut series = Series::new(columns);
 
     let mut soc_initial = None;
@@ -401,6 +448,7 @@ pub fn run_with_progress(
     let mut floor_at: Option<f64> = None;
     let mut fuel_empty_at: Option<f64> = None;
     let mut row = Vec::new();
+    let mut unbounded: Vec<bool> = Vec::new();
     let mut k: u64 = 0;
     loop {
         let t = match Time::ZERO.checked_add(Duration::from_ticks(dt.ticks().saturating_mul(k))) {
@@ -427,6 +475,27 @@ pub fn run_with_progress(
             soc_initial = quantities.get(Quantity::Soc);
             pack_soc_initial = pack_socs(model, t);
         }
+        if k == 0 {
+            // A probe that starts infinite reports an unbounded quantity (an unlimited tank's
+            // remaining fuel) and may stay so; the standard columns and every other value
+            // must stay finite.
+            unbounded = row
+                .iter()
+                .enumerate()
+                .map(|(i, v)| i > STANDARD.len() && v.is_infinite())
+                .collect();
+        }
+        if let Some(i) = row
+            .iter()
+            .zip(&unbounded)
+            .position(|(v, &unbounded)| v.is_nan() || (v.is_infinite() && !unbounded))
+        {
+            return Err(RunError::NonFinite {
+                column: format!("column {}", names.get(i).map_or("?", String::as_str)),
+                value: row[i],
+                time_s: t.as_secs(),
+            });
+        }
         series.push_row(&row)?;
         progress(Progress {
             simulated_s: t.as_secs(),
@@ -451,6 +520,21 @@ pub fn run_with_progress(
             kind: b.kind.name(),
             ledger: own,
         });
+    }
+    // The ledger is the summary's energy figures: none may be NaN or infinite either.
+    for b in &components {
+        if let Some((term, _, value)) = b
+            .ledger
+            .terms()
+            .into_iter()
+            .find(|(_, _, v)| !v.is_finite())
+        {
+            return Err(RunError::NonFinite {
+                column: format!("{} ledger {term}", b.component),
+                value,
+                time_s: t_end.as_secs(),
+            });
+        }
     }
     // Paired by block: a block that reports a SOC at only one end has no pack entry.
     let packs = pack_socs(model, t_end)

@@ -8,7 +8,7 @@
 use std::collections::HashMap;
 use std::path::PathBuf;
 
-use crate::devs::Simulation;
+use crate::devs::{ModelId, Simulation};
 use crate::powertrain::block::{BlockKind, BlockVtable, Wiring};
 use crate::powertrain::Msg;
 
@@ -22,13 +22,14 @@ fn split(full: &str) -> (&str, &str) {
 /// Runs every block's check; the first failure is an error naming the block's file and path.
 pub(super) fn check(
     sim: &Simulation<Msg>,
+    index: &HashMap<String, ModelId>,
     blocks: &[(String, BlockKind, BlockVtable, PathBuf)],
 ) -> Result<(), TopologyError> {
     // Receivers and sources of every block output, by full "path.port".
     let mut receivers: HashMap<String, Vec<String>> = HashMap::new();
     let mut sources: HashMap<String, Vec<String>> = HashMap::new();
     for (cpath, ..) in blocks {
-        let Some(id) = sim.find_model(cpath) else {
+        let Some(&id) = index.get(cpath) else {
             continue;
         };
         for (port, to) in sim.routes_of(id) {
@@ -40,7 +41,7 @@ pub(super) fn check(
         }
     }
     for (cpath, _, vtable, file) in blocks {
-        let Some(id) = sim.find_model(cpath) else {
+        let Some(&id) = index.get(cpath) else {
             continue;
         };
         let (parent, component) = split(cpath);

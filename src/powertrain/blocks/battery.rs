@@ -175,6 +175,27 @@ impl BatteryParams {
             "must be finite and ≥ 0",
         )?;
         super::check_numerics(&self.method, self.h_max_s, self.sample_period_s)?;
+        // A fixed step longer than about twice a time constant makes RK4 (and Euler) unstable:
+        // the state oscillates and grows until it is NaN.
+        if matches!(self.method, Method::Euler | Method::Rk4) {
+            let taus = [
+                b.rc.as_ref().map(|rc| rc.r1_ohm * rc.c1_f),
+                b.thermal
+                    .as_ref()
+                    .map(|th| th.heat_capacity_j_per_k * th.thermal_resistance_k_per_w),
+            ];
+            if let Some(tau) = taus.into_iter().flatten().reduce(f64::min) {
+                require(
+                    "h_max_s",
+                    self.h_max_s,
+                    self.h_max_s <= 2.0 * tau,
+                    "must be ≤ 2 × the shortest time constant (battery.rc r1_ohm·c1_f, \
+                     battery.thermal heat_capacity·thermal_resistance) with a fixed-step \
+                     method (Euler, Rk4), which is unstable beyond; use Rk45 or a smaller \
+                     h_max_s",
+                )?;
+            }
+        }
         Ok(())
     }
 }
@@ -368,8 +389,25 @@ impl BatterySystem {
     }
 }
 
+/// Names of the states, by index (errors).
+const STATE_NAMES: [&str; N] = [
+    "soc",
+    "v1_v (RC voltage)",
+    "temperature_c",
+    "chemical_j",
+    "loss_j",
+    "rc_storage_j",
+    "terminal_j",
+    "aux_j",
+    "requested_j",
+];
+
 impl ContinuousSystem<N, G> for BatterySystem {
     type Msg = Msg;
+
+    fn state_name(&self, i: usize) -> &'static str {
+        STATE_NAMES.get(i).copied().unwrap_or("?")
+    }
 
     fn input_ports(&self) -> &[PortDecl] {
         Battery::PORTS.inputs
@@ -585,6 +623,12 @@ impl BlockType for Battery {
                 capacity_j: params.battery.energy_capacity_j(),
             },
         );
+    }
+    fn time_steps(params: &BatteryParams) -> Vec<(&'static str, f64)> {
+        vec![
+            ("h_max_s", params.h_max_s),
+            ("sample_period_s", params.sample_period_s),
+        ]
     }
     fn build(params: &BatteryParams, _ctx: &BuildContext<'_>) -> Result<Self, BlockError> {
         Battery::new(params.clone()).map_err(BlockError::invalid)
