@@ -12,6 +12,10 @@
 //! block's [`ledger`](crate::powertrain::Block::ledger) into a fresh [`Ledger`]; their sum is
 //! the run's ledger), largest first, so that the component that lost or created energy can be
 //! found.
+//!
+//! The series goes to a [`SeriesSink`] as it is produced ([`run_with_sink`]): the run itself
+//! keeps only what the summary needs, so its memory does not grow with its length. [`run`]
+//! and [`run_with_progress`] collect it in memory ([`RunResult::series`]).
 
 use std::fmt;
 use std::time::Instant;
@@ -21,7 +25,7 @@ use crate::powertrain::block::{Probe, Quantities, Quantity};
 use crate::powertrain::ledger::Side;
 use crate::powertrain::Ledger;
 use crate::report::summary::{PackSummary, J_PER_KWH};
-use crate::report::{PlotSpec, Series, Summary, SummaryInputs};
+use crate::report::{PlotSpec, ReportError, Rescale, Series, SeriesSink, Summary, SummaryInputs};
 use crate::topology::Model;
 
 /// How to run a model.
@@ -51,6 +55,15 @@ impl Default for RunOptions {
 /// that succeeds; the bundled models close to 1e-8 or better on the standard cycles.
 pub const BALANCE_TOL: f64 = 1e-6;
 
+impl From<ReportError> for RunError {
+    fn from(e: ReportError) -> Self {
+        match e {
+            ReportError::Interrupted => RunError::Interrupted,
+            e => RunError::Record(e),
+        }
+    }
+}
+
 /// Why a run failed.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -72,9 +85,13 @@ pub enum RunError {
     /// The simulation failed.
     #[error(transparent)]
     Sim(#[from] SimulationError),
-    /// Recording the series failed (a block changed its probe columns during the run).
+    /// Recording the series failed (a block changed its probe columns during the run, or
+    /// the sink could not write).
     #[error("recording the time series: {0}")]
-    Record(#[from] crate::report::ReportError),
+    Record(ReportError),
+    /// The series sink stopped the run ([`ReportError::Interrupted`]: a signal, in the CLI).
+    #[error("interrupted")]
+    Interrupted,
     /// The energy ledger does not close within [`BALANCE_TOL`]: some component lost or
     /// created energy, and the figures of the run cannot be trusted.
     #[error(
@@ -266,6 +283,19 @@ pub struct Progress {
     pub end_s: f64,
 }
 
+/// What a run leaves besides its series ([`run_with_sink`]).
+pub struct RunTotals {
+    /// The summary (DESIGN §6 keys and more).
+    pub summary: Summary,
+    /// The energy ledger.
+    pub ledger: Ledger,
+    /// Each component's own booking, in model order; they sum to [`RunTotals::ledger`] (to
+    /// rounding).
+    pub components: Vec<ComponentLedger>,
+    /// The standard quantities at the end of the run, and which the model reports.
+    pub quantities: Quantities,
+}
+
 /// The result of a run.
 pub struct RunResult {
     /// The summary (DESIGN §6 keys and more).
@@ -353,8 +383,31 @@ pub fn run(model: &mut Model, opts: &RunOptions) -> Result<RunResult, RunError> 
 pub fn run_with_progress(
     model: &mut Model,
     opts: &RunOptions,
-    mut progress: impl FnMut(Progress),
+    progress: impl FnMut(Progress),
 ) -> Result<RunResult, RunError> {
+    let mut series = Series::default();
+    let t = run_with_sink(model, opts, &mut series, progress)?;
+    Ok(RunResult {
+        summary: t.summary,
+        series,
+        ledger: t.ledger,
+        components: t.components,
+        quantities: t.quantities,
+    })
+}
+
+/// [`run_with_progress`] with the series handed to `sink` row by row as it is produced
+/// (see [`SeriesSink`]) instead of being kept: the memory of the run is flat in its length.
+/// The fuel column (`fuel_l`) is pushed in kg and converted to litres by the
+/// [`Rescale`] given to [`SeriesSink::finish`] (the density is known only at the end).
+/// An error of the sink stops the run; [`ReportError::Interrupted`] is
+/// [`RunError::Interrupted`].
+pub fn run_with_sink(
+    model: &mut Model,
+    opts: &RunOptions,
+    sink: &mut dyn SeriesSink,
+    mut progress: impl FnMut(Progress),
+) -> Result<RunTotals, RunError> {
     let wall = Instant::now();
     let end_s = match (opts.until_s, &model.cycle) {
         (Some(u), _) => u,
@@ -389,7 +442,8 @@ pub fn run_with_progress(
         );
         columns.extend(cols.iter().map(|(n, _)| format!("{}.{n}", b.name)));
     }
-    let mut series = Series::new(columns);
+    sink.begin(&columns)?;
+    drop(columns);
 
     let mut soc_initial = None;
     let mut pack_soc_initial = Vec::new();
@@ -414,7 +468,7 @@ pub fn run_with_progress(
             soc_initial = quantities.get(Quantity::Soc);
             pack_soc_initial = pack_socs(model, t);
         }
-        series.push_row(&row)?;
+        sink.push_row(&row)?;
         progress(Progress {
             simulated_s: t.as_secs(),
             end_s,
@@ -471,9 +525,14 @@ pub fn run_with_progress(
         .iter()
         .position(|&(_, q)| q == Quantity::FuelUsed)
         .map(|i| i + 1);
-    if let (Some(c), true) = (fuel_column, fuel_density > 0.0) {
-        series.map_column(c, |kg| kg / fuel_density);
-    }
+    let rescale = match (fuel_column, fuel_density > 0.0) {
+        (Some(column), true) => Some(Rescale {
+            column,
+            divisor: fuel_density,
+        }),
+        _ => None,
+    };
+    sink.finish(rescale)?;
     let stats = model.sim.stats();
     let summary = Summary::new(SummaryInputs {
         topology: model.name.clone(),
@@ -498,9 +557,8 @@ pub fn run_with_progress(
         ledger,
         packs,
     });
-    let result = RunResult {
+    let result = RunTotals {
         summary,
-        series,
         ledger,
         components,
         quantities,
@@ -514,34 +572,55 @@ pub fn run_with_progress(
     }
 }
 
+/// Where the energy went, when `ledger` does not close within [`BALANCE_TOL`] (or its
+/// error is not a number); `None` for a good run.
+fn imbalance(ledger: &Ledger, components: &[ComponentLedger]) -> Option<Imbalance> {
+    let closed = ledger.balance_rel_error() <= BALANCE_TOL;
+    (!closed).then(|| Imbalance::new(ledger, components, BALANCE_TOL))
+}
+
+impl RunTotals {
+    /// Where the energy went, when the ledger does not close within [`BALANCE_TOL`] (or its
+    /// error is not a number); `None` for a good run.
+    pub fn imbalance(&self) -> Option<Imbalance> {
+        imbalance(&self.ledger, &self.components)
+    }
+}
+
 impl RunResult {
     /// Where the energy went, when the ledger does not close within [`BALANCE_TOL`] (or its
     /// error is not a number); `None` for a good run.
     pub fn imbalance(&self) -> Option<Imbalance> {
-        let closed = self.ledger.balance_rel_error() <= BALANCE_TOL;
-        (!closed).then(|| Imbalance::new(&self.ledger, &self.components, BALANCE_TOL))
+        imbalance(&self.ledger, &self.components)
     }
 
     /// The run plot titled `title`: speed vs target, SOC, power by source and fuel, without
     /// the panels and lines of quantities the model does not report (they would only show
     /// zeros).
     pub fn plot_spec(&self, title: &str) -> PlotSpec {
-        let mut spec = PlotSpec::from_series(title, &self.series);
-        let q = &self.quantities;
-        if !q.has(Quantity::FuelUsed) {
-            spec.fuel_l = None;
-        }
-        if !q.has(Quantity::Soc) {
-            spec.soc = None;
-        }
-        // The power lines are the standard `*_power_w` columns, named by their prefix.
-        let unreported: Vec<&str> = STANDARD
-            .iter()
-            .filter(|(_, quantity)| !q.has(*quantity))
-            .filter_map(|(column, _)| column.strip_suffix("_power_w"))
-            .collect();
-        spec.powers_w
-            .retain(|(name, _)| !unreported.contains(&name.as_str()));
-        spec
+        plot_spec(&self.series, &self.quantities, title)
     }
+}
+
+/// The run plot titled `title` of `series` (all of a run's columns, or only those
+/// [`PlotSpec::uses_column`] keeps), without the panels and lines of the quantities that
+/// `quantities` (a run's [`RunTotals::quantities`]) says the model does not report.
+pub fn plot_spec(series: &Series, quantities: &Quantities, title: &str) -> PlotSpec {
+    let mut spec = PlotSpec::from_series(title, series);
+    let q = quantities;
+    if !q.has(Quantity::FuelUsed) {
+        spec.fuel_l = None;
+    }
+    if !q.has(Quantity::Soc) {
+        spec.soc = None;
+    }
+    // The power lines are the standard `*_power_w` columns, named by their prefix.
+    let unreported: Vec<&str> = STANDARD
+        .iter()
+        .filter(|(_, quantity)| !q.has(*quantity))
+        .filter_map(|(column, _)| column.strip_suffix("_power_w"))
+        .collect();
+    spec.powers_w
+        .retain(|(name, _)| !unreported.contains(&name.as_str()));
+    spec
 }

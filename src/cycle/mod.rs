@@ -334,6 +334,19 @@ impl DriveCycle {
         Err(Self::unknown(name_or_path, &on_disk))
     }
 
+    /// The file [`DriveCycle::resolve`] reads for `name_or_path`: `None` for an embedded
+    /// bundled cycle (or a name that resolves to nothing).
+    pub fn resolve_path(name_or_path: &str, models_dir: Option<&Path>) -> Option<PathBuf> {
+        if is_path_like(name_or_path) {
+            return Some(PathBuf::from(name_or_path));
+        }
+        let lower = name_or_path.to_ascii_lowercase();
+        models_cycles(models_dir)
+            .into_iter()
+            .find(|(stem, _)| *stem == lower)
+            .map(|(_, path)| path)
+    }
+
     fn unknown(name: &str, on_disk: &[(String, PathBuf)]) -> CycleError {
         let mut available: Vec<String> = BUNDLED_CYCLES.iter().map(|s| s.to_string()).collect();
         available.extend(on_disk.iter().map(|(s, _)| s.clone()));

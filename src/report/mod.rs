@@ -1,10 +1,13 @@
 //! Run outputs: the CSV time [`Series`], the JSON/human [`Summary`], the SVG plot
 //! ([`PlotSpec`], [`render_svg`]) and the atomic file writer they share ([`write_atomic`]).
 //!
-//! Every file is written through [`write_atomic`]: the content goes to a temporary file in the
-//! destination's directory, which is renamed over the destination only once it is complete,
-//! so a failed run never leaves a half-written output. [`check_writable`] lets the CLI reject
-//! an unusable `--out`/`--summary`/`--plot` path before it simulates.
+//! Every file is written through an [`OutputBatch`] ([`write_atomic`] is a batch of one): the
+//! content goes to a temporary file in the directory of the file the destination resolves to
+//! (a symlink's target), which is renamed over it only once every output of the batch is
+//! complete, so a failed run leaves no output at all; devices and FIFOs are written in place
+//! ([`OutputTarget`]). [`check_distinct`] refuses an output that is an input of the run or
+//! another of its outputs. The series can be streamed while the run goes on
+//! ([`SeriesSink`], [`CsvSink`]) instead of being kept in memory.
 //!
 //! All errors are [`ReportError`]s and name the file concerned.
 
@@ -16,9 +19,12 @@ pub mod summary;
 use std::io;
 use std::path::{Path, PathBuf};
 
-pub use output::{check_writable, write_atomic, write_string_atomic};
+pub use output::{
+    check_distinct, check_writable, copy_spool, write_atomic, write_string_atomic, OutputBatch,
+    OutputTarget, WriteMode,
+};
 pub use plot::{render_svg, render_svg_string, PlotSpec};
-pub use series::Series;
+pub use series::{CsvSink, NullSink, Rescale, Series, SeriesSink};
 pub use summary::{PackSummary, Summary, SummaryInputs};
 
 /// An error of the report layer. Every variant concerning a file names it.
@@ -47,6 +53,47 @@ pub enum ReportError {
         /// The destination.
         path: PathBuf,
     },
+    /// An output path that is one of the run's input files.
+    #[error(
+        "{option} {} is {input_role} {} ({}): refusing to overwrite an input",
+        output.display(),
+        input.display(),
+        resolved.display()
+    )]
+    OutputIsInput {
+        /// The option that names the output (`--out`).
+        option: String,
+        /// The output path as given.
+        output: PathBuf,
+        /// What the input is (`the topology`, `the drive cycle`, …).
+        input_role: String,
+        /// The input path as given.
+        input: PathBuf,
+        /// The file both resolve to.
+        resolved: PathBuf,
+    },
+    /// Two outputs of one run that are the same file.
+    #[error(
+        "{first} {} and {second} {} are the same file ({}): give each output its own path",
+        first_path.display(),
+        second_path.display(),
+        resolved.display()
+    )]
+    OutputsAlias {
+        /// The first option (`--out`).
+        first: String,
+        /// Its path as given.
+        first_path: PathBuf,
+        /// The second option (`--summary`).
+        second: String,
+        /// Its path as given.
+        second_path: PathBuf,
+        /// The file both resolve to.
+        resolved: PathBuf,
+    },
+    /// The run was interrupted (a signal): nothing was written.
+    #[error("interrupted")]
+    Interrupted,
     /// A series row of the wrong width.
     #[error("series row has {got} values but the series has {expected} columns")]
     RowLength {

@@ -1,18 +1,56 @@
-//! Atomic file output.
+//! Output files: where an output really goes, whether it may go there, and writing a run's
+//! outputs all together or not at all.
 //!
-//! [`write_atomic`] writes into a [`tempfile::NamedTempFile`] created in the destination's own
-//! directory (so the final rename stays on one file system and is atomic) and renames it over
-//! the destination only when the writer closure, the flush and the sync all succeeded. On any
-//! failure the temporary file is removed and the destination is left untouched: a failed run
-//! never leaves a half-written output, and no temporary files stay behind.
+//! - [`OutputTarget::resolve`] follows the path to the file it names: through symlinks (an
+//!   output path that is a symlink writes its target, the link stays), and for a file that
+//!   does not exist yet, the canonical parent directory plus the file name. A regular (or not
+//!   yet existing) file is *replaced*: written to a temporary file `.name.XXXXXX.tmp` in the
+//!   resolved file's directory and renamed over it (atomic, on one file system). A device, a
+//!   FIFO or a socket is written *in place* (renaming a temporary file onto `/dev/null` would
+//!   replace the device with a regular file).
+//! - [`check_distinct`] refuses an output that is one of the run's input files or another
+//!   output of the same run (same resolved path, or the same file through a hard link),
+//!   naming both.
+//! - [`OutputBatch`] stages every output first (each into its temporary file, or for an
+//!   in-place target an anonymous spool file) and [`OutputBatch::commit`] then writes the
+//!   in-place targets and renames every temporary file: a failure while staging leaves no
+//!   output at all and every existing destination untouched. Dropping a batch (an error, an
+//!   interrupted run unwinding) removes its temporary files.
+//!
+//! [`write_atomic`] is a batch of one.
 
-use std::fs;
-use std::io::{self, BufWriter, Write};
-use std::path::{Path, PathBuf};
+use std::fs::{self, File};
+use std::io::{self, BufWriter, Read, Seek, Write};
+use std::path::{Component, Path, PathBuf};
 
 use super::ReportError;
 
-/// The directory a destination file lives in (`.` for a bare file name).
+/// How an output is written.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WriteMode {
+    /// A regular file, or a file that does not exist yet: written to a temporary file in its
+    /// directory, renamed over it when complete.
+    Replace,
+    /// A device, FIFO or socket: opened and written in place (there is nothing to rename onto).
+    InPlace,
+}
+
+/// An output path, resolved to the file it writes.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct OutputTarget {
+    /// The path as given (for messages).
+    pub given: PathBuf,
+    /// The file written: canonical, symlinks followed; for a file that does not exist yet,
+    /// the canonical parent directory joined with the file name.
+    pub resolved: PathBuf,
+    /// How it is written.
+    pub mode: WriteMode,
+}
+
+/// Symlinks followed at most while resolving a path (as Linux's `ELOOP` limit).
+const MAX_LINKS: usize = 40;
+
+/// The directory a file lives in (`.` for a bare file name).
 fn parent_dir(path: &Path) -> PathBuf {
     match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
@@ -20,47 +58,174 @@ fn parent_dir(path: &Path) -> PathBuf {
     }
 }
 
-/// Checks that `path` can be an output file: it must have a file name, must not be an
-/// existing directory, its parent directory must exist, and a file must be creatable there
-/// (checked by creating and removing a temporary file). Meant for the CLI to fail before it
-/// simulates rather than after.
-pub fn check_writable(path: impl AsRef<Path>) -> Result<(), ReportError> {
-    let path = path.as_ref();
-    let dir = preflight(path)?;
-    let tmp = temp_file(path, &dir)?;
-    tmp.close().map_err(|e| ReportError::io(path, e))
-}
-
-/// The checks shared by [`check_writable`] and [`write_atomic`]; returns the parent directory.
-fn preflight(path: &Path) -> Result<PathBuf, ReportError> {
-    if path.is_dir() {
-        return Err(ReportError::IsDir {
-            path: path.to_path_buf(),
-        });
-    }
-    if path.file_name().is_none() {
-        return Err(ReportError::io(
-            path,
-            io::Error::new(io::ErrorKind::InvalidInput, "the path has no file name"),
-        ));
-    }
+/// `path`'s canonical form when it does not exist: canonical parent + file name.
+fn canonical_new(given: &Path, path: &Path) -> Result<PathBuf, ReportError> {
+    let name = match path.components().next_back() {
+        Some(Component::Normal(n)) => n.to_os_string(),
+        _ => {
+            return Err(ReportError::io(
+                given,
+                io::Error::new(io::ErrorKind::InvalidInput, "the path has no file name"),
+            ))
+        }
+    };
     let dir = parent_dir(path);
-    if !dir.is_dir() {
-        return Err(ReportError::MissingDir {
-            path: path.to_path_buf(),
+    match fs::canonicalize(&dir) {
+        Ok(d) if d.is_dir() => Ok(d.join(name)),
+        _ => Err(ReportError::MissingDir {
+            path: given.to_path_buf(),
             dir,
-        });
+        }),
     }
-    Ok(dir)
 }
 
-/// Creates the temporary file for `path` in `dir`, named after the destination
-/// (`.name.XXXXXX.tmp`), with the ordinary `0666 & !umask` permissions rather than
+impl OutputTarget {
+    /// Resolves `path` (see the [module docs](self)). Errors: a directory, a path without a
+    /// file name, a missing parent directory, a symlink loop; each names `path`.
+    pub fn resolve(path: impl AsRef<Path>) -> Result<OutputTarget, ReportError> {
+        let given = path.as_ref();
+        let mut at = given.to_path_buf();
+        for _ in 0..MAX_LINKS {
+            let meta = match fs::symlink_metadata(&at) {
+                Err(e) if e.kind() == io::ErrorKind::NotFound => {
+                    return Ok(OutputTarget {
+                        given: given.to_path_buf(),
+                        resolved: canonical_new(given, &at)?,
+                        mode: WriteMode::Replace,
+                    })
+                }
+                Err(e) => return Err(ReportError::io(given, e)),
+                Ok(m) => m,
+            };
+            if meta.file_type().is_symlink() {
+                // Follow one link; a relative target is relative to the link's directory.
+                let target = fs::read_link(&at).map_err(|e| ReportError::io(given, e))?;
+                at = parent_dir(&at).join(target);
+                continue;
+            }
+            if meta.is_dir() {
+                return Err(ReportError::IsDir {
+                    path: given.to_path_buf(),
+                });
+            }
+            // `at` exists and is no symlink, but its directories may be: canonicalize.
+            let resolved = fs::canonicalize(&at).map_err(|e| ReportError::io(given, e))?;
+            let mode = if meta.is_file() {
+                WriteMode::Replace
+            } else {
+                WriteMode::InPlace
+            };
+            return Ok(OutputTarget {
+                given: given.to_path_buf(),
+                resolved,
+                mode,
+            });
+        }
+        Err(ReportError::io(
+            given,
+            io::Error::other("too many levels of symbolic links"),
+        ))
+    }
+
+    /// The directory the temporary file goes to: the resolved file's (for a symlink, its
+    /// target's).
+    pub fn temp_dir(&self) -> PathBuf {
+        parent_dir(&self.resolved)
+    }
+
+    /// Checks that the output can be created: for a replaced file, by creating and removing a
+    /// temporary file next to it. An in-place target is not opened (a FIFO would block until
+    /// it has a reader).
+    pub fn check_writable(&self) -> Result<(), ReportError> {
+        match self.mode {
+            WriteMode::Replace => temp_file(self)?
+                .close()
+                .map_err(|e| ReportError::io(&self.given, e)),
+            WriteMode::InPlace => Ok(()),
+        }
+    }
+
+    /// An anonymous spool file (already unlinked, so it can never be left behind) near the
+    /// output: in its directory for a replaced file, in the system's temporary directory for an
+    /// in-place target. For content produced while the run goes on (the CSV, the trace) and
+    /// copied into the output when it is committed.
+    pub fn spool(&self) -> Result<File, ReportError> {
+        match self.mode {
+            WriteMode::Replace => tempfile::tempfile_in(self.temp_dir()),
+            WriteMode::InPlace => tempfile::tempfile(),
+        }
+        .map_err(|e| ReportError::io(&self.given, e))
+    }
+}
+
+/// `(device, inode)` of an existing file, to catch hard links.
+#[cfg(unix)]
+fn file_id(p: &Path) -> Option<(u64, u64)> {
+    use std::os::unix::fs::MetadataExt;
+    fs::metadata(p).ok().map(|m| (m.dev(), m.ino()))
+}
+#[cfg(not(unix))]
+fn file_id(_: &Path) -> Option<(u64, u64)> {
+    None
+}
+
+fn same_file(a: &Path, b: &Path) -> bool {
+    a == b || matches!((file_id(a), file_id(b)), (Some(x), Some(y)) if x == y)
+}
+
+/// Refuses outputs that would overwrite an input or each other. `inputs` are `(what, path)`
+/// (`"the topology"`, `"the cycle"`, …) of files that exist; `outputs` are `(option, target)`
+/// (`"--out"`, …). The first conflict is [`ReportError::OutputIsInput`] or
+/// [`ReportError::OutputsAlias`], naming both files.
+pub fn check_distinct(
+    inputs: &[(&str, &Path)],
+    outputs: &[(&str, &OutputTarget)],
+) -> Result<(), ReportError> {
+    let inputs: Vec<(&str, &Path, PathBuf)> = inputs
+        .iter()
+        .map(|&(what, p)| {
+            (
+                what,
+                p,
+                fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf()),
+            )
+        })
+        .collect();
+    for (i, &(option, out)) in outputs.iter().enumerate() {
+        if let Some((what, p, _)) = inputs.iter().find(|(_, _, c)| same_file(&out.resolved, c)) {
+            return Err(ReportError::OutputIsInput {
+                option: option.to_string(),
+                output: out.given.clone(),
+                input_role: what.to_string(),
+                input: p.to_path_buf(),
+                resolved: out.resolved.clone(),
+            });
+        }
+        if let Some(&(first, other)) = outputs[..i]
+            .iter()
+            .find(|(_, o)| same_file(&out.resolved, &o.resolved))
+        {
+            return Err(ReportError::OutputsAlias {
+                first: first.to_string(),
+                first_path: other.given.clone(),
+                second: option.to_string(),
+                second_path: out.given.clone(),
+                resolved: out.resolved.clone(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Creates the temporary file for `target` in [`OutputTarget::temp_dir`], named after the
+/// destination (`.name.XXXXXX.tmp`), with the ordinary `0666 & !umask` permissions rather than
 /// tempfile's private `0600`.
-fn temp_file(path: &Path, dir: &Path) -> Result<tempfile::NamedTempFile, ReportError> {
+fn temp_file(target: &OutputTarget) -> Result<tempfile::NamedTempFile, ReportError> {
     let prefix = format!(
         ".{}.",
-        path.file_name()
+        target
+            .resolved
+            .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default()
     );
@@ -71,36 +236,145 @@ fn temp_file(path: &Path, dir: &Path) -> Result<tempfile::NamedTempFile, ReportE
         use std::os::unix::fs::PermissionsExt;
         b.permissions(fs::Permissions::from_mode(0o666));
     }
-    b.tempfile_in(dir).map_err(|e| ReportError::io(path, e))
+    b.tempfile_in(target.temp_dir())
+        .map_err(|e| ReportError::io(&target.given, e))
 }
 
-/// Writes a file atomically: `write` gets a buffered writer onto a temporary file next to
-/// `path`; the temporary file is synced and renamed to `path` only if `write` returns `Ok`.
+/// One staged output.
+enum Staged {
+    /// A complete temporary file, renamed over `resolved` on commit (removed when dropped).
+    Rename(OutputTarget, tempfile::TempPath),
+    /// The complete content in an anonymous spool, copied into the in-place target on commit.
+    Copy(OutputTarget, File),
+}
+
+/// A run's outputs, written all together or not at all (see the [module docs](self)).
+#[derive(Default)]
+pub struct OutputBatch {
+    staged: Vec<Staged>,
+}
+
+impl std::fmt::Debug for OutputBatch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("OutputBatch")
+            .field("staged", &self.staged.len())
+            .finish()
+    }
+}
+
+impl OutputBatch {
+    /// An empty batch.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Stages `target` with the content `write` produces: into a synced temporary file next
+    /// to it (replace), or an anonymous spool (in place). Nothing is visible at the
+    /// destination until [`OutputBatch::commit`]. Errors name the output; on error nothing of
+    /// this output is left behind.
+    pub fn stage<F>(&mut self, target: &OutputTarget, write: F) -> Result<(), ReportError>
+    where
+        F: FnOnce(&mut dyn Write) -> io::Result<()>,
+    {
+        let err = |e| ReportError::io(&target.given, e);
+        match target.mode {
+            WriteMode::Replace => {
+                let mut tmp = temp_file(target)?;
+                fill(tmp.as_file_mut(), write).map_err(err)?;
+                tmp.as_file().sync_all().map_err(err)?;
+                self.staged
+                    .push(Staged::Rename(target.clone(), tmp.into_temp_path()));
+            }
+            WriteMode::InPlace => {
+                let mut spool = target.spool()?;
+                fill(&mut spool, write).map_err(err)?;
+                spool.rewind().map_err(err)?;
+                self.staged.push(Staged::Copy(target.clone(), spool));
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes every in-place target, then renames every temporary file over its destination.
+    /// Staging already did all the work that can fail for a reason of the run; what is left
+    /// can fail only for a reason of the file system (a device refusing data, a rename in
+    /// one directory failing), and the error names the output concerned.
+    pub fn commit(self) -> Result<(), ReportError> {
+        let (copies, renames): (Vec<_>, Vec<_>) = self
+            .staged
+            .into_iter()
+            .partition(|s| matches!(s, Staged::Copy(..)));
+        for s in copies {
+            if let Staged::Copy(target, mut spool) = s {
+                let err = |e| ReportError::io(&target.given, e);
+                let mut out = fs::OpenOptions::new()
+                    .write(true)
+                    .open(&target.resolved)
+                    .map_err(err)?;
+                io::copy(&mut spool, &mut out).map_err(err)?;
+                out.flush().map_err(err)?;
+            }
+        }
+        for s in renames {
+            if let Staged::Rename(target, tmp) = s {
+                tmp.persist(&target.resolved)
+                    .map_err(|e| ReportError::io(&target.given, e.error))?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Runs `write` on a buffered writer onto `file`, then flushes.
+fn fill<F>(file: &mut File, write: F) -> io::Result<()>
+where
+    F: FnOnce(&mut dyn Write) -> io::Result<()>,
+{
+    let mut w = BufWriter::with_capacity(1 << 16, file);
+    write(&mut w)?;
+    w.flush()
+}
+
+/// Copies a spool file (as written by the run) from its start into `w`.
+pub fn copy_spool(spool: &mut File, w: &mut dyn Write) -> io::Result<()> {
+    spool.rewind()?;
+    let mut buf = vec![0u8; 1 << 16];
+    loop {
+        match spool.read(&mut buf) {
+            Ok(0) => return Ok(()),
+            Ok(n) => w.write_all(&buf[..n])?,
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+}
+
+/// Checks that `path` can be an output file: it must resolve ([`OutputTarget::resolve`]:
+/// not a directory, its directory must exist) and, unless it is written in place, a file must
+/// be creatable next to it. Meant for the CLI to fail before it simulates rather than after.
+pub fn check_writable(path: impl AsRef<Path>) -> Result<(), ReportError> {
+    OutputTarget::resolve(path)?.check_writable()
+}
+
+/// Writes one file through an [`OutputBatch`]: `write` gets a buffered writer onto a
+/// temporary file next to the file `path` resolves to (a symlink's target), which is synced
+/// and renamed over it only if `write` returns `Ok`; a device or FIFO is written in place.
 /// Otherwise (or if flushing, syncing or renaming fails) the temporary file is deleted and an
-/// existing `path` keeps its old content. Errors name `path`.
+/// existing file keeps its old content. Errors name `path`.
 pub fn write_atomic<F>(path: impl AsRef<Path>, write: F) -> Result<(), ReportError>
 where
     F: FnOnce(&mut dyn Write) -> io::Result<()>,
 {
-    let path = path.as_ref();
-    let dir = preflight(path)?;
-    let err = |e| ReportError::io(path, e);
-    let mut tmp = temp_file(path, &dir)?;
-    {
-        let mut w = BufWriter::with_capacity(1 << 16, tmp.as_file_mut());
-        write(&mut w).map_err(err)?;
-        w.flush().map_err(err)?;
-    }
-    tmp.as_file().sync_all().map_err(err)?;
-    tmp.persist(path).map_err(|e| err(e.error))?;
-    Ok(())
+    let target = OutputTarget::resolve(path)?;
+    let mut batch = OutputBatch::new();
+    batch.stage(&target, write)?;
+    batch.commit()
 }
 
 /// [`write_atomic`] of a whole string.
 pub fn write_string_atomic(path: impl AsRef<Path>, content: &str) -> Result<(), ReportError> {
     write_atomic(path, |w| w.write_all(content.as_bytes()))
 }
-
 #[cfg(test)]
 mod tests {
     use super::*;

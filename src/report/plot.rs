@@ -57,6 +57,12 @@ pub struct PlotSpec {
 }
 
 impl PlotSpec {
+    /// Whether [`PlotSpec::from_series`] reads the column called `name` (besides the first
+    /// column, time): a series kept only to be plotted needs no other.
+    pub fn uses_column(name: &str) -> bool {
+        matches!(name, "speed_mps" | "target_mps" | "soc" | "fuel_l") || name.ends_with("_power_w")
+    }
+
     /// A spec from a recorded [`Series`] by its column-name convention: time from the first
     /// column, `speed_mps`, `target_mps`, `soc`, `fuel_l`, and every column ending in
     /// `_power_w` as a power trace named by the prefix (`battery_power_w` → `battery`).

@@ -5,8 +5,13 @@
 //! line per row; numbers use Rust's `Display` for `f64`, the shortest text that parses back to
 //! the identical value, so the output is deterministic and round-trips exactly
 //! ([`Series::from_csv`]).
+//!
+//! A run hands its rows to a [`SeriesSink`] as it produces them: a [`Series`] keeps them in
+//! memory, a [`CsvSink`] streams them into a spool file (memory flat in the length of the
+//! run), a [`NullSink`] drops them.
 
-use std::io::{self, Read, Write};
+use std::fs::File;
+use std::io::{self, BufRead, BufReader, BufWriter, Read, Seek, Write};
 use std::path::Path;
 
 use super::{write_atomic, ReportError};
@@ -112,26 +117,10 @@ impl Series {
     /// Writes the CSV: header, then one line per row, `\n`-terminated. Column names that need
     /// it are quoted (RFC 4180); numbers never need quoting.
     pub fn to_csv<W: Write>(&self, mut w: W) -> io::Result<()> {
-        {
-            let mut header = csv::WriterBuilder::new()
-                .terminator(csv::Terminator::Any(b'\n'))
-                .from_writer(&mut w);
-            header
-                .write_record(&self.columns)
-                .map_err(io::Error::from)?;
-            header.flush()?;
-        }
+        w.write_all(&csv_header(&self.columns)?)?;
         let mut line = String::with_capacity(16 * self.width());
         for row in self.iter_rows() {
-            use std::fmt::Write as _;
-            line.clear();
-            for (k, v) in row.iter().enumerate() {
-                if k > 0 {
-                    line.push(',');
-                }
-                let _ = write!(line, "{v}");
-            }
-            line.push('\n');
+            csv_line(&mut line, row);
             w.write_all(line.as_bytes())?;
         }
         Ok(())
@@ -165,6 +154,195 @@ impl Series {
             s.push_row(&row)?;
         }
         Ok(s)
+    }
+}
+
+/// The CSV header line of `columns` (RFC 4180 quoting where needed), `\n`-terminated.
+fn csv_header(columns: &[String]) -> io::Result<Vec<u8>> {
+    let mut buf = Vec::new();
+    {
+        let mut header = csv::WriterBuilder::new()
+            .terminator(csv::Terminator::Any(b'\n'))
+            .from_writer(&mut buf);
+        header.write_record(columns).map_err(io::Error::from)?;
+        header.flush()?;
+    }
+    Ok(buf)
+}
+
+/// `row` as one CSV line into `line` (cleared first), `\n`-terminated.
+fn csv_line(line: &mut String, row: &[f64]) {
+    use std::fmt::Write as _;
+    line.clear();
+    for (k, v) in row.iter().enumerate() {
+        if k > 0 {
+            line.push(',');
+        }
+        let _ = write!(line, "{v}");
+    }
+    line.push('\n');
+}
+
+/// A column whose unit is known only once the run is over: every value becomes
+/// `value / divisor` (the fuel column, kg → L with the run's fuel density \[kg/L\]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rescale {
+    /// The column's index.
+    pub column: usize,
+    /// What every value is divided by.
+    pub divisor: f64,
+}
+
+/// Where a run's time series goes, row by row, as the run produces it.
+///
+/// The run calls [`begin`](SeriesSink::begin) once, [`push_row`](SeriesSink::push_row) once
+/// per sample, and, if it succeeds, [`finish`](SeriesSink::finish) once. An error from the
+/// sink stops the run (and is its error): a sink can also cancel a run, by returning
+/// [`ReportError::Interrupted`].
+pub trait SeriesSink {
+    /// The column names, before the first row.
+    fn begin(&mut self, columns: &[String]) -> Result<(), ReportError>;
+    /// One row: one value per column, in column order.
+    fn push_row(&mut self, row: &[f64]) -> Result<(), ReportError>;
+    /// The run is over; `rescale` is applied to every row already pushed.
+    fn finish(&mut self, rescale: Option<Rescale>) -> Result<(), ReportError>;
+}
+
+/// The in-memory sink: the series a [`run`](crate::run::run) returns.
+impl SeriesSink for Series {
+    fn begin(&mut self, columns: &[String]) -> Result<(), ReportError> {
+        self.columns = columns.to_vec();
+        self.rows.clear();
+        Ok(())
+    }
+    fn push_row(&mut self, row: &[f64]) -> Result<(), ReportError> {
+        Series::push_row(self, row)
+    }
+    fn finish(&mut self, rescale: Option<Rescale>) -> Result<(), ReportError> {
+        if let Some(r) = rescale {
+            self.map_column(r.column, |v| v / r.divisor);
+        }
+        Ok(())
+    }
+}
+
+/// A sink that keeps nothing (a run for its summary only).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NullSink;
+
+impl SeriesSink for NullSink {
+    fn begin(&mut self, _: &[String]) -> Result<(), ReportError> {
+        Ok(())
+    }
+    fn push_row(&mut self, _: &[f64]) -> Result<(), ReportError> {
+        Ok(())
+    }
+    fn finish(&mut self, _: Option<Rescale>) -> Result<(), ReportError> {
+        Ok(())
+    }
+}
+
+/// Streams the series as CSV (the format of [`Series::to_csv`]) into a spool file while the
+/// run goes on, so the memory of a run does not grow with its length; once it is over,
+/// [`CsvSink::write_to`] copies the CSV into the real output with the [`Rescale`] applied
+/// (the only value that is not final when its row is written). The output is byte for byte
+/// what [`Series::to_csv`] of the in-memory series writes.
+pub struct CsvSink {
+    out: BufWriter<File>,
+    width: usize,
+    header_len: u64,
+    rescale: Option<Rescale>,
+    line: String,
+}
+
+impl std::fmt::Debug for CsvSink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CsvSink")
+            .field("width", &self.width)
+            .field("rescale", &self.rescale)
+            .finish()
+    }
+}
+
+impl CsvSink {
+    /// A sink writing into `spool`, a read-write file (e.g. [`tempfile::tempfile`], or
+    /// [`OutputTarget::spool`](super::OutputTarget::spool)), written from its current
+    /// position, which should be its start.
+    pub fn new(spool: File) -> CsvSink {
+        CsvSink {
+            out: BufWriter::with_capacity(1 << 16, spool),
+            width: 0,
+            header_len: 0,
+            rescale: None,
+            line: String::new(),
+        }
+    }
+
+    /// Copies the CSV written so far into `w`, with the rescale given to
+    /// [`finish`](SeriesSink::finish) applied to its column.
+    pub fn write_to(self, w: &mut dyn Write) -> io::Result<()> {
+        let mut spool = self.out.into_inner().map_err(|e| e.into_error())?;
+        let Some(r) = self.rescale else {
+            return super::copy_spool(&mut spool, w);
+        };
+        spool.rewind()?;
+        let mut rd = BufReader::with_capacity(1 << 16, spool);
+        let mut header = vec![0u8; self.header_len as usize];
+        rd.read_exact(&mut header)?;
+        w.write_all(&header)?;
+        let mut src = String::new();
+        let mut row = Vec::with_capacity(self.width);
+        let mut line = String::new();
+        loop {
+            src.clear();
+            if rd.read_line(&mut src)? == 0 {
+                return Ok(());
+            }
+            row.clear();
+            for field in src.trim_end_matches('\n').split(',') {
+                row.push(field.parse::<f64>().map_err(|_| {
+                    io::Error::new(
+                        io::ErrorKind::InvalidData,
+                        format!("series spool: {field:?} is not a number"),
+                    )
+                })?);
+            }
+            if let Some(v) = row.get_mut(r.column) {
+                *v /= r.divisor;
+            }
+            csv_line(&mut line, &row);
+            w.write_all(line.as_bytes())?;
+        }
+    }
+}
+
+impl SeriesSink for CsvSink {
+    fn begin(&mut self, columns: &[String]) -> Result<(), ReportError> {
+        let header = csv_header(columns).map_err(|e| ReportError::Csv(e.to_string()))?;
+        self.out
+            .write_all(&header)
+            .map_err(|e| ReportError::Csv(format!("cannot write the spool file: {e}")))?;
+        self.width = columns.len();
+        self.header_len = header.len() as u64;
+        Ok(())
+    }
+    fn push_row(&mut self, row: &[f64]) -> Result<(), ReportError> {
+        if row.len() != self.width || row.is_empty() {
+            return Err(ReportError::RowLength {
+                expected: self.width,
+                got: row.len(),
+            });
+        }
+        csv_line(&mut self.line, row);
+        self.out
+            .write_all(self.line.as_bytes())
+            .map_err(|e| ReportError::Csv(format!("cannot write the spool file: {e}")))
+    }
+    fn finish(&mut self, rescale: Option<Rescale>) -> Result<(), ReportError> {
+        self.rescale = rescale;
+        self.out
+            .flush()
+            .map_err(|e| ReportError::Csv(format!("cannot write the spool file: {e}")))
     }
 }
 
@@ -248,6 +426,45 @@ mod tests {
 
         let e = Series::from_csv("time_s,x\n0,abc\n".as_bytes()).unwrap_err();
         assert!(e.to_string().contains("abc"), "{e}");
+    }
+
+    #[test]
+    fn csv_sink_streams_the_same_bytes_as_to_csv_with_the_rescale_applied() {
+        let s = sample();
+        for rescale in [
+            None,
+            Some(Rescale {
+                column: 3,
+                divisor: 0.745,
+            }),
+        ] {
+            let mut sink = CsvSink::new(tempfile::tempfile().unwrap());
+            let mut mem = Series::default();
+            for k in [&mut sink as &mut dyn SeriesSink, &mut mem] {
+                k.begin(&s.columns).unwrap();
+                for r in s.iter_rows() {
+                    k.push_row(r).unwrap();
+                }
+                k.finish(rescale).unwrap();
+            }
+            let mut streamed = Vec::new();
+            sink.write_to(&mut streamed).unwrap();
+            let mut expected = Vec::new();
+            mem.to_csv(&mut expected).unwrap();
+            assert_eq!(
+                String::from_utf8(streamed).unwrap(),
+                String::from_utf8(expected).unwrap()
+            );
+            if rescale.is_some() {
+                assert_eq!(mem.row(1).unwrap()[3], -1234.5e3 / 0.745);
+            }
+        }
+        let mut sink = CsvSink::new(tempfile::tempfile().unwrap());
+        sink.begin(&sample().columns).unwrap();
+        assert!(matches!(
+            sink.push_row(&[1.0]),
+            Err(ReportError::RowLength { expected: 4, .. })
+        ));
     }
 
     #[test]

@@ -30,6 +30,7 @@ pub(super) fn build(
         blocks: Vec::new(),
         chain: vec![Include::of(path)],
         unconnected: None,
+        files: std::cell::RefCell::new(vec![path.to_path_buf()]),
     };
     let (root, vehicle) = b.coupled(&file, path, &name)?;
     let sim = Simulation::new(root).map_err(|e| TopologyError::Build {
@@ -60,6 +61,12 @@ pub(super) fn build(
         sim,
         blocks,
         path: path.to_path_buf(),
+        files: {
+            let mut files = b.files.into_inner();
+            let mut seen = std::collections::HashSet::new();
+            files.retain(|f| seen.insert(f.clone()));
+            files
+        },
         name,
         cycle: opts.cycle.clone(),
         events: opts.events.clone(),
@@ -79,6 +86,8 @@ struct Builder<'a> {
     chain: Vec<Include>,
     /// The first unconnected required input, reported after the kernel's own checks.
     unconnected: Option<TopologyError>,
+    /// Every topology file read ([`Model::files`]).
+    files: std::cell::RefCell<Vec<PathBuf>>,
 }
 
 fn invalid(path: &Path, component: &str, message: impl std::fmt::Display) -> TopologyError {
@@ -441,6 +450,7 @@ impl Builder<'_> {
         including: &Path,
         set: &[Override],
     ) -> Result<TopologyFile, TopologyError> {
+        self.files.borrow_mut().push(p.to_path_buf());
         let mut f = parse_file_with(p, &self.opts.registry)?;
         for o in set {
             overrides::apply(&mut f, o).map_err(|error| {

@@ -187,6 +187,9 @@ pub struct Model {
     pub blocks: Vec<BuiltBlock>,
     /// The top-level file.
     pub path: PathBuf,
+    /// Every topology file read to build the model: the top-level file first, then each
+    /// sub-topology file in the order it was first read (each path once).
+    pub files: Vec<PathBuf>,
     /// The topology's name.
     pub name: String,
     /// The drive cycle given to the Driver, if any.

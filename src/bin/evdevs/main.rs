@@ -8,6 +8,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 
 mod bench;
+mod signals;
 mod validate;
 
 use evdevs::cycle::DriveCycle;
@@ -191,13 +192,114 @@ fn resolve_cycle(name: &str, topology: &Path) -> Result<DriveCycle> {
     Ok(DriveCycle::resolve(name, Some(&models_dir(topology)))?)
 }
 
-fn run_cmd(a: RunArgs, trace_tmp: Option<tempfile::NamedTempFile>) -> Result<()> {
-    // Validate every output location before simulating, so a bad path fails fast.
-    for p in [&a.out, &a.summary, &a.plot, &a.trace_json]
-        .into_iter()
-        .flatten()
-    {
-        report::check_writable(p)?;
+/// The series sink of `evdevs run`: the CSV streamed into a spool file (with `--out`), the
+/// columns the plot reads kept in memory (with `--plot`; 8 bytes per kept column per sample),
+/// and a check of the signal flag at every sample, which stops the run when one arrived.
+struct CliSink {
+    csv: Option<report::CsvSink>,
+    plot: Option<PlotKeep>,
+}
+
+/// The plot's columns of the series: their indices in the run's row, and the copy.
+struct PlotKeep {
+    keep: Vec<usize>,
+    series: report::Series,
+    row: Vec<f64>,
+}
+
+impl report::SeriesSink for CliSink {
+    fn begin(&mut self, columns: &[String]) -> Result<(), report::ReportError> {
+        if let Some(csv) = &mut self.csv {
+            csv.begin(columns)?;
+        }
+        if let Some(p) = &mut self.plot {
+            p.keep = (0..columns.len())
+                .filter(|&i| i == 0 || report::PlotSpec::uses_column(&columns[i]))
+                .collect();
+            let names: Vec<String> = p.keep.iter().map(|&i| columns[i].clone()).collect();
+            p.series.begin(&names)?;
+        }
+        Ok(())
+    }
+
+    fn push_row(&mut self, row: &[f64]) -> Result<(), report::ReportError> {
+        if signals::caught().is_some() {
+            return Err(report::ReportError::Interrupted);
+        }
+        if let Some(csv) = &mut self.csv {
+            csv.push_row(row)?;
+        }
+        if let Some(p) = &mut self.plot {
+            p.row.clear();
+            p.row.extend(
+                p.keep
+                    .iter()
+                    .map(|&i| row.get(i).copied().unwrap_or(f64::NAN)),
+            );
+            p.series.push_row(&p.row)?;
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self, rescale: Option<report::Rescale>) -> Result<(), report::ReportError> {
+        if let Some(csv) = &mut self.csv {
+            csv.finish(rescale)?;
+        }
+        if let Some(p) = &mut self.plot {
+            let kept = rescale.and_then(|r| {
+                p.keep
+                    .iter()
+                    .position(|&i| i == r.column)
+                    .map(|column| report::Rescale { column, ..r })
+            });
+            p.series.finish(kept)?;
+        }
+        Ok(())
+    }
+}
+
+/// A writer that fails once a signal has arrived, so that staging a large output stops too.
+struct Cancellable<'a>(&'a mut dyn std::io::Write);
+
+impl std::io::Write for Cancellable<'_> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        if signals::caught().is_some() {
+            // Not ErrorKind::Interrupted: write_all would retry it.
+            return Err(std::io::Error::other("interrupted"));
+        }
+        self.0.write(buf)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.0.flush()
+    }
+}
+
+/// The trace of `--trace-json`: its resolved destination and the unlinked spool the tracing
+/// layer writes into while the run goes on.
+struct TraceSpool {
+    target: report::OutputTarget,
+    spool: std::fs::File,
+}
+
+fn run_cmd(a: RunArgs, trace: Option<TraceSpool>) -> Result<()> {
+    signals::install();
+    // Every output resolved (symlinks followed) and checked before simulating, so a bad path
+    // fails fast.
+    let mut outputs: Vec<(&str, report::OutputTarget)> = Vec::new();
+    for (option, p) in [
+        ("--out", &a.out),
+        ("--summary", &a.summary),
+        ("--plot", &a.plot),
+    ] {
+        if let Some(p) = p {
+            let t = report::OutputTarget::resolve(p)?;
+            t.check_writable()?;
+            outputs.push((option, t));
+        }
+    }
+    if let Some(t) = &trace {
+        t.target.check_writable()?;
+        outputs.push(("--trace-json", t.target.clone()));
     }
     let cycle = a
         .cycle
@@ -211,13 +313,50 @@ fn run_cmd(a: RunArgs, trace_tmp: Option<tempfile::NamedTempFile>) -> Result<()>
         ..LoadOptions::default()
     };
     let mut model = topology::load(&a.topology, &opts)?;
+    // No output may be an input of the run (the topology and every file it includes, the
+    // event script, the cycle file) or another output.
+    let mut inputs: Vec<(&str, PathBuf)> = vec![("the topology file", a.topology.clone())];
+    inputs.extend(
+        model
+            .files
+            .iter()
+            .skip(1)
+            .map(|f| ("a sub-topology file it includes", f.clone())),
+    );
+    if let Some(e) = &a.events {
+        inputs.push(("the event script", e.clone()));
+    }
+    if let Some(p) = a
+        .cycle
+        .as_deref()
+        .and_then(|c| DriveCycle::resolve_path(c, Some(&models_dir(&a.topology))))
+    {
+        inputs.push(("the drive cycle file", p));
+    }
+    let inputs: Vec<(&str, &Path)> = inputs.iter().map(|(w, p)| (*w, p.as_path())).collect();
+    let targets: Vec<(&str, &report::OutputTarget)> =
+        outputs.iter().map(|(o, t)| (*o, t)).collect();
+    report::check_distinct(&inputs, &targets)?;
+    let target_of = |option: &str| outputs.iter().find(|(o, _)| *o == option).map(|(_, t)| t);
+
+    let mut sink = CliSink {
+        csv: match target_of("--out") {
+            Some(t) => Some(report::CsvSink::new(t.spool()?)),
+            None => None,
+        },
+        plot: a.plot.as_ref().map(|_| PlotKeep {
+            keep: Vec::new(),
+            series: report::Series::default(),
+            row: Vec::new(),
+        }),
+    };
     let run_opts = RunOptions {
         until_s: a.until,
         sample_s: a.sample,
         allow_unbalanced: a.allow_unbalanced,
     };
     let bar = progress_bar();
-    let res = runner::run_with_progress(&mut model, &run_opts, |p| {
+    let res = runner::run_with_sink(&mut model, &run_opts, &mut sink, |p| {
         if let Some(b) = &bar {
             b.set_length((p.end_s * 10.0) as u64);
             b.set_position((p.simulated_s * 10.0) as u64);
@@ -230,20 +369,39 @@ fn run_cmd(a: RunArgs, trace_tmp: Option<tempfile::NamedTempFile>) -> Result<()>
     if let Some(imbalance) = res.imbalance() {
         eprintln!("warning: {}: {imbalance}", a.topology.display());
     }
-    if let Some(p) = &a.out {
-        res.series.write_csv_file(p)?;
+    // Every output is staged first; only when all are complete are they committed.
+    let mut batch = report::OutputBatch::new();
+    if let (Some(t), Some(csv)) = (target_of("--out"), sink.csv.take()) {
+        batch.stage(t, |w| csv.write_to(&mut Cancellable(w)))?;
     }
-    if let Some(p) = &a.plot {
+    if let (Some(t), Some(p)) = (target_of("--plot"), &sink.plot) {
         let title = format!("{} on {}", res.summary.topology, res.summary.cycle);
-        report::render_svg(&res.plot_spec(&title), p)?;
+        let svg = report::render_svg_string(&runner::plot_spec(&p.series, &res.quantities, &title))
+            .map_err(|e| match e {
+                report::ReportError::Plot { msg, .. } => report::ReportError::Plot {
+                    path: Some(t.given.clone()),
+                    msg,
+                },
+                e => e,
+            })?;
+        batch.stage(t, |w| Cancellable(w).write_all(svg.as_bytes()))?;
     }
-    if let (Some(tmp), Some(p)) = (trace_tmp, &a.trace_json) {
-        tmp.persist(p)
-            .map_err(|e| anyhow::anyhow!("{}: cannot write: {}", p.display(), e.error))?;
+    if let Some(mut t) = trace {
+        batch.stage(&t.target, |w| {
+            report::copy_spool(&mut t.spool, &mut Cancellable(w))
+        })?;
     }
-    match &a.summary {
-        Some(p) => res.summary.write_json_file(p)?,
-        None => emit(format_args!("{}", res.summary.human_table()))?,
+    if let Some(t) = target_of("--summary") {
+        let mut json = res.summary.to_json_pretty()?;
+        json.push('\n');
+        batch.stage(t, |w| Cancellable(w).write_all(json.as_bytes()))?;
+    }
+    if signals::caught().is_some() {
+        return Err(report::ReportError::Interrupted.into());
+    }
+    batch.commit()?;
+    if a.summary.is_none() {
+        emit(format_args!("{}", res.summary.human_table()))?;
     }
     Ok(())
 }
@@ -486,30 +644,27 @@ fn error_chain(e: &anyhow::Error) -> String {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    // The JSON trace goes to a temporary file next to its destination, renamed after the run.
-    let mut trace_tmp = None;
+    // The JSON trace goes to an unlinked spool file while the run goes on, copied into its
+    // destination with the other outputs when the run succeeded.
+    let mut trace = None;
     if let Command::Run(a) = &cli.command {
         if let Some(p) = &a.trace_json {
-            let dir = p
-                .parent()
-                .filter(|d| !d.as_os_str().is_empty())
-                .unwrap_or(Path::new("."));
-            match tempfile::NamedTempFile::new_in(dir) {
-                Ok(t) => trace_tmp = Some(t),
+            let spool = report::OutputTarget::resolve(p).and_then(|target| {
+                let spool = target.spool()?;
+                Ok(TraceSpool { target, spool })
+            });
+            match spool {
+                Ok(t) => trace = Some(t),
                 Err(e) => {
-                    let _ = writeln!(
-                        std::io::stderr(),
-                        "error: {}: cannot write: {e}",
-                        p.display()
-                    );
+                    let _ = writeln!(std::io::stderr(), "error: {e}");
                     return ExitCode::FAILURE;
                 }
             }
         }
     }
-    init_tracing(trace_tmp.as_ref().and_then(|t| t.reopen().ok()));
+    init_tracing(trace.as_ref().and_then(|t| t.spool.try_clone().ok()));
     let res = match cli.command {
-        Command::Run(a) => run_cmd(a, trace_tmp),
+        Command::Run(a) => run_cmd(a, trace),
         Command::Check { topology, cycle } => check_cmd(&topology, cycle.as_deref()),
         Command::Validate { models, data, out } => validate_cmd(&models, &data, &out),
         Command::Bench {
@@ -529,6 +684,15 @@ fn main() -> ExitCode {
     match res {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if e.is::<StdoutClosed>() => ExitCode::SUCCESS,
+        Err(_) if signals::caught().is_some() => {
+            let sig = signals::caught().unwrap_or(0);
+            let _ = writeln!(
+                std::io::stderr(),
+                "error: interrupted by {}: no output written",
+                signals::name(sig)
+            );
+            ExitCode::from(u8::try_from(128 + sig).unwrap_or(1))
+        }
         Err(e) => {
             // Not eprintln!: a closed stderr must not turn an error into a panic.
             let _ = writeln!(std::io::stderr(), "error: {}", error_chain(&e));

@@ -1,0 +1,63 @@
+//! SIGINT, SIGTERM and SIGHUP stop `evdevs run` cleanly: the handler only records the signal;
+//! the run loop (through its series sink) and the writing of the outputs check it and unwind
+//! normally, so every temporary file is removed by its guard and no output is written. A
+//! second signal ends the process at once (`_exit`): the first one has already stopped the
+//! run, and while it runs nothing is in a named temporary file (the series and the trace
+//! spool into unlinked files), so only one landing while the outputs are renamed could leave
+//! one behind.
+//!
+//! Built on `libc` (already compiled for other dependencies, so it adds no build time);
+//! `ctrlc` or `signal-hook` would have done the same with one more crate.
+
+use std::sync::atomic::{AtomicI32, Ordering};
+
+/// The signal received, 0 for none.
+static CAUGHT: AtomicI32 = AtomicI32::new(0);
+
+#[cfg(unix)]
+extern "C" fn on_signal(sig: libc::c_int) {
+    // Only async-signal-safe operations: an atomic swap and `_exit`.
+    if CAUGHT.swap(sig, Ordering::SeqCst) != 0 {
+        // SAFETY: `_exit` is async-signal-safe.
+        unsafe { libc::_exit(128 + sig) };
+    }
+}
+
+/// Installs the handler for SIGINT, SIGTERM and SIGHUP (once is enough; again is harmless).
+pub fn install() {
+    #[cfg(unix)]
+    for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
+        // SAFETY: a zeroed `sigaction` is a valid value; the handler only touches an atomic
+        // and calls `_exit`, both async-signal-safe; SA_RESTART keeps interrupted system
+        // calls going, the flag is polled instead.
+        unsafe {
+            let mut sa: libc::sigaction = std::mem::zeroed();
+            sa.sa_sigaction = on_signal as extern "C" fn(libc::c_int) as libc::sighandler_t;
+            libc::sigemptyset(&mut sa.sa_mask);
+            sa.sa_flags = libc::SA_RESTART;
+            libc::sigaction(sig, &sa, std::ptr::null_mut());
+        }
+    }
+}
+
+/// The signal received so far, if any.
+pub fn caught() -> Option<i32> {
+    match CAUGHT.load(Ordering::SeqCst) {
+        0 => None,
+        s => Some(s),
+    }
+}
+
+/// The name of signal `sig`, for messages.
+pub fn name(sig: i32) -> String {
+    #[cfg(unix)]
+    {
+        match sig {
+            libc::SIGINT => return "SIGINT".into(),
+            libc::SIGTERM => return "SIGTERM".into(),
+            libc::SIGHUP => return "SIGHUP".into(),
+            _ => {}
+        }
+    }
+    format!("signal {sig}")
+}
