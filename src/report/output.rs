@@ -84,9 +84,45 @@ impl OutputTarget {
     /// file name, a missing parent directory, a symlink loop; each names `path`.
     pub fn resolve(path: impl AsRef<Path>) -> Result<OutputTarget, ReportError> {
         let given = path.as_ref();
+        match fs::metadata(given) {
+            Ok(m) if m.is_dir() => Err(ReportError::IsDir {
+                path: given.to_path_buf(),
+            }),
+            Ok(m) if m.is_file() => Ok(OutputTarget {
+                given: given.to_path_buf(),
+                resolved: fs::canonicalize(given).map_err(|e| ReportError::io(given, e))?,
+                mode: WriteMode::Replace,
+            }),
+            // A device, FIFO or socket; `/dev/stdout` onto a pipe has no canonical path
+            // (its link names `pipe:[…]`), but opening the path as given works.
+            Ok(_) => Ok(OutputTarget {
+                given: given.to_path_buf(),
+                resolved: fs::canonicalize(given).unwrap_or_else(|_| given.to_path_buf()),
+                mode: WriteMode::InPlace,
+            }),
+            Err(e) if e.kind() == io::ErrorKind::NotFound => Self::resolve_new(given),
+            Err(e) => Err(ReportError::io(given, e)),
+        }
+    }
+
+    /// [`OutputTarget::resolve`] of a path that names no existing file: a new file, or a
+    /// (chain of) dangling symlink(s), whose final target is created.
+    fn resolve_new(given: &Path) -> Result<OutputTarget, ReportError> {
         let mut at = given.to_path_buf();
         for _ in 0..MAX_LINKS {
-            let meta = match fs::symlink_metadata(&at) {
+            match fs::symlink_metadata(&at) {
+                Ok(m) if m.file_type().is_symlink() => {
+                    // Follow one link; a relative target is relative to the link's directory.
+                    let target = fs::read_link(&at).map_err(|e| ReportError::io(given, e))?;
+                    at = parent_dir(&at).join(target);
+                }
+                Ok(_) => {
+                    // It appeared meanwhile: resolve it as an existing file.
+                    return Self::resolve(&at).map(|t| OutputTarget {
+                        given: given.to_path_buf(),
+                        ..t
+                    });
+                }
                 Err(e) if e.kind() == io::ErrorKind::NotFound => {
                     return Ok(OutputTarget {
                         given: given.to_path_buf(),
@@ -95,31 +131,7 @@ impl OutputTarget {
                     })
                 }
                 Err(e) => return Err(ReportError::io(given, e)),
-                Ok(m) => m,
-            };
-            if meta.file_type().is_symlink() {
-                // Follow one link; a relative target is relative to the link's directory.
-                let target = fs::read_link(&at).map_err(|e| ReportError::io(given, e))?;
-                at = parent_dir(&at).join(target);
-                continue;
             }
-            if meta.is_dir() {
-                return Err(ReportError::IsDir {
-                    path: given.to_path_buf(),
-                });
-            }
-            // `at` exists and is no symlink, but its directories may be: canonicalize.
-            let resolved = fs::canonicalize(&at).map_err(|e| ReportError::io(given, e))?;
-            let mode = if meta.is_file() {
-                WriteMode::Replace
-            } else {
-                WriteMode::InPlace
-            };
-            return Ok(OutputTarget {
-                given: given.to_path_buf(),
-                resolved,
-                mode,
-            });
         }
         Err(ReportError::io(
             given,
@@ -462,5 +474,96 @@ mod tests {
         check_writable(&ok).unwrap();
         assert!(!ok.exists());
         assert!(entries(dir.path()).is_empty());
+    }
+
+    #[test]
+    fn targets_resolve_through_symlinks_and_devices_are_written_in_place() {
+        let dir = tempfile::tempdir().unwrap();
+        let canon = fs::canonicalize(dir.path()).unwrap();
+        let t = OutputTarget::resolve(dir.path().join("new.csv")).unwrap();
+        assert_eq!(t.resolved, canon.join("new.csv"));
+        assert_eq!(t.mode, WriteMode::Replace);
+        #[cfg(unix)]
+        {
+            let sub = dir.path().join("sub");
+            fs::create_dir(&sub).unwrap();
+            std::os::unix::fs::symlink("sub/real.csv", dir.path().join("link.csv")).unwrap();
+            let t = OutputTarget::resolve(dir.path().join("link.csv")).unwrap();
+            assert_eq!(t.resolved, canon.join("sub").join("real.csv"));
+            assert_eq!(t.temp_dir(), canon.join("sub"));
+            write_string_atomic(dir.path().join("link.csv"), "x").unwrap();
+            assert_eq!(fs::read_to_string(sub.join("real.csv")).unwrap(), "x");
+            assert!(fs::symlink_metadata(dir.path().join("link.csv"))
+                .unwrap()
+                .file_type()
+                .is_symlink());
+            assert_eq!(entries(&sub), vec!["real.csv".to_string()]);
+            if Path::new("/dev/null").exists() {
+                let t = OutputTarget::resolve("/dev/null").unwrap();
+                assert_eq!(t.mode, WriteMode::InPlace);
+            }
+        }
+    }
+
+    #[test]
+    fn outputs_onto_inputs_or_each_other_are_refused_naming_both() {
+        let dir = tempfile::tempdir().unwrap();
+        let input = dir.path().join("t.ron");
+        fs::write(&input, "keep").unwrap();
+        let over = OutputTarget::resolve(dir.path().join(".").join("t.ron")).unwrap();
+        let e = check_distinct(&[("the topology file", &input)], &[("--out", &over)]).unwrap_err();
+        assert!(matches!(e, ReportError::OutputIsInput { .. }), "{e}");
+        let msg = e.to_string();
+        assert!(
+            msg.contains("--out") && msg.contains("the topology file"),
+            "{msg}"
+        );
+        let a = OutputTarget::resolve(dir.path().join("a")).unwrap();
+        let b = OutputTarget::resolve(dir.path().join("b")).unwrap();
+        check_distinct(
+            &[("the topology file", &input)],
+            &[("--out", &a), ("--plot", &b)],
+        )
+        .unwrap();
+        let e =
+            check_distinct(&[], &[("--out", &a), ("--plot", &b), ("--summary", &a)]).unwrap_err();
+        assert!(
+            e.to_string().contains("--out") && e.to_string().contains("--summary"),
+            "{e}"
+        );
+        #[cfg(unix)]
+        {
+            let hard = dir.path().join("hard.ron");
+            fs::hard_link(&input, &hard).unwrap();
+            let t = OutputTarget::resolve(&hard).unwrap();
+            assert!(check_distinct(&[("the topology file", &input)], &[("--out", &t)]).is_err());
+        }
+        assert_eq!(fs::read_to_string(&input).unwrap(), "keep");
+    }
+
+    #[test]
+    fn a_batch_whose_later_output_fails_writes_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let first = OutputTarget::resolve(dir.path().join("first.csv")).unwrap();
+        let second = OutputTarget::resolve(dir.path().join("second.json")).unwrap();
+        let mut batch = OutputBatch::new();
+        batch.stage(&first, |w| w.write_all(b"complete")).unwrap();
+        assert!(!first.resolved.exists(), "visible before the commit");
+        let e = batch
+            .stage(&second, |_| Err(io::Error::other("boom")))
+            .unwrap_err();
+        assert!(e.to_string().contains("second.json"), "{e}");
+        drop(batch);
+        assert!(entries(dir.path()).is_empty(), "{:?}", entries(dir.path()));
+
+        let mut batch = OutputBatch::new();
+        batch.stage(&first, |w| w.write_all(b"1")).unwrap();
+        batch.stage(&second, |w| w.write_all(b"2")).unwrap();
+        batch.commit().unwrap();
+        assert_eq!(
+            entries(dir.path()),
+            vec!["first.csv".to_string(), "second.json".to_string()]
+        );
+        assert_eq!(fs::read_to_string(&second.resolved).unwrap(), "2");
     }
 }

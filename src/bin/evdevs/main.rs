@@ -313,6 +313,8 @@ fn run_cmd(a: RunArgs, trace: Option<TraceSpool>) -> Result<()> {
         ..LoadOptions::default()
     };
     let mut model = topology::load(&a.topology, &opts)?;
+    // The model holds its own copy of the cycle and the script.
+    drop(opts);
     // No output may be an input of the run (the topology and every file it includes, the
     // event script, the cycle file) or another output.
     let mut inputs: Vec<(&str, PathBuf)> = vec![("the topology file", a.topology.clone())];
