@@ -53,44 +53,26 @@ pub enum ReportError {
         /// The destination.
         path: PathBuf,
     },
-    /// An output path that is one of the run's input files.
+    /// An output path that is one of the run's input files (`other` is the input).
     #[error(
-        "{option} {} is {input_role} {} ({}): refusing to overwrite an input",
-        output.display(),
-        input.display(),
-        resolved.display()
+        "{} {} is {} {} ({}): refusing to overwrite an input",
+        .0.option,
+        .0.output.display(),
+        .0.other,
+        .0.other_path.display(),
+        .0.resolved.display()
     )]
-    OutputIsInput {
-        /// The option that names the output (`--out`).
-        option: String,
-        /// The output path as given.
-        output: PathBuf,
-        /// What the input is (`the topology`, `the drive cycle`, …).
-        input_role: String,
-        /// The input path as given.
-        input: PathBuf,
-        /// The file both resolve to.
-        resolved: PathBuf,
-    },
-    /// Two outputs of one run that are the same file.
+    OutputIsInput(Box<Conflict>),
+    /// Two outputs of one run that are the same file (`other` is the first of the two).
     #[error(
-        "{first} {} and {second} {} are the same file ({}): give each output its own path",
-        first_path.display(),
-        second_path.display(),
-        resolved.display()
+        "{} {} and {} {} are the same file ({}): give each output its own path",
+        .0.other,
+        .0.other_path.display(),
+        .0.option,
+        .0.output.display(),
+        .0.resolved.display()
     )]
-    OutputsAlias {
-        /// The first option (`--out`).
-        first: String,
-        /// Its path as given.
-        first_path: PathBuf,
-        /// The second option (`--summary`).
-        second: String,
-        /// Its path as given.
-        second_path: PathBuf,
-        /// The file both resolve to.
-        resolved: PathBuf,
-    },
+    OutputsAlias(Box<Conflict>),
     /// The run was interrupted (a signal): nothing was written.
     #[error("interrupted")]
     Interrupted,
@@ -116,6 +98,22 @@ pub enum ReportError {
         /// What went wrong.
         msg: String,
     },
+}
+
+/// An output that resolves to the same file as an input or as another output
+/// ([`ReportError::OutputIsInput`], [`ReportError::OutputsAlias`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Conflict {
+    /// The option naming the output (`--out`).
+    pub option: &'static str,
+    /// The output path as given.
+    pub output: PathBuf,
+    /// What the other file is: an input (`the topology file`) or an option (`--summary`).
+    pub other: &'static str,
+    /// The other path as given.
+    pub other_path: PathBuf,
+    /// The file both resolve to.
+    pub resolved: PathBuf,
 }
 
 impl ReportError {

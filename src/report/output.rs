@@ -84,6 +84,22 @@ impl OutputTarget {
     /// file name, a missing parent directory, a symlink loop; each names `path`.
     pub fn resolve(path: impl AsRef<Path>) -> Result<OutputTarget, ReportError> {
         let given = path.as_ref();
+        if names_a_descriptor(given) {
+            // `/dev/stdout`, `/dev/fd/3`: an open descriptor of this process, whatever it
+            // is (a pipe, a terminal, a file the shell opened with `>>`): written in place,
+            // appending, never replaced.
+            return match fs::metadata(given) {
+                Ok(m) if m.is_dir() => Err(ReportError::IsDir {
+                    path: given.to_path_buf(),
+                }),
+                Ok(_) => Ok(OutputTarget {
+                    given: given.to_path_buf(),
+                    resolved: given.to_path_buf(),
+                    mode: WriteMode::InPlace,
+                }),
+                Err(e) => Err(ReportError::io(given, e)),
+            };
+        }
         match fs::metadata(given) {
             Ok(m) if m.is_dir() => Err(ReportError::IsDir {
                 path: given.to_path_buf(),
@@ -170,6 +186,28 @@ impl OutputTarget {
     }
 }
 
+/// Whether `path` is, or goes through a symlink to, a file-descriptor link of
+/// `/proc/<pid>/fd/` (`/dev/stdout` → `/proc/self/fd/1`).
+fn names_a_descriptor(path: &Path) -> bool {
+    let is_fd = |p: &Path| {
+        p.starts_with("/proc")
+            && p.parent()
+                .and_then(Path::file_name)
+                .is_some_and(|n| n == "fd")
+    };
+    let mut at = path.to_path_buf();
+    for _ in 0..MAX_LINKS {
+        if is_fd(&at) || at.starts_with("/dev/fd") {
+            return true;
+        }
+        match fs::read_link(&at) {
+            Ok(t) => at = parent_dir(&at).join(t),
+            Err(_) => return false,
+        }
+    }
+    false
+}
+
 /// `(device, inode)` of an existing file, to catch hard links.
 #[cfg(unix)]
 fn file_id(p: &Path) -> Option<(u64, u64)> {
@@ -190,10 +228,10 @@ fn same_file(a: &Path, b: &Path) -> bool {
 /// (`"--out"`, …). The first conflict is [`ReportError::OutputIsInput`] or
 /// [`ReportError::OutputsAlias`], naming both files.
 pub fn check_distinct(
-    inputs: &[(&str, &Path)],
-    outputs: &[(&str, &OutputTarget)],
+    inputs: &[(&'static str, &Path)],
+    outputs: &[(&'static str, &OutputTarget)],
 ) -> Result<(), ReportError> {
-    let inputs: Vec<(&str, &Path, PathBuf)> = inputs
+    let inputs: Vec<(&'static str, &Path, PathBuf)> = inputs
         .iter()
         .map(|&(what, p)| {
             (
@@ -205,25 +243,25 @@ pub fn check_distinct(
         .collect();
     for (i, &(option, out)) in outputs.iter().enumerate() {
         if let Some((what, p, _)) = inputs.iter().find(|(_, _, c)| same_file(&out.resolved, c)) {
-            return Err(ReportError::OutputIsInput {
-                option: option.to_string(),
+            return Err(ReportError::OutputIsInput(Box::new(super::Conflict {
+                option,
                 output: out.given.clone(),
-                input_role: what.to_string(),
-                input: p.to_path_buf(),
+                other: what,
+                other_path: p.to_path_buf(),
                 resolved: out.resolved.clone(),
-            });
+            })));
         }
         if let Some(&(first, other)) = outputs[..i]
             .iter()
             .find(|(_, o)| same_file(&out.resolved, &o.resolved))
         {
-            return Err(ReportError::OutputsAlias {
-                first: first.to_string(),
-                first_path: other.given.clone(),
-                second: option.to_string(),
-                second_path: out.given.clone(),
+            return Err(ReportError::OutputsAlias(Box::new(super::Conflict {
+                option,
+                output: out.given.clone(),
+                other: first,
+                other_path: other.given.clone(),
                 resolved: out.resolved.clone(),
-            });
+            })));
         }
     }
     Ok(())
@@ -319,8 +357,10 @@ impl OutputBatch {
         for s in copies {
             if let Staged::Copy(target, mut spool) = s {
                 let err = |e| ReportError::io(&target.given, e);
+                // Appending: a no-op for a device or FIFO, and for a file behind a descriptor
+                // (`>> log`) it keeps what the shell meant.
                 let mut out = fs::OpenOptions::new()
-                    .write(true)
+                    .append(true)
                     .open(&target.resolved)
                     .map_err(err)?;
                 io::copy(&mut spool, &mut out).map_err(err)?;
@@ -512,7 +552,7 @@ mod tests {
         fs::write(&input, "keep").unwrap();
         let over = OutputTarget::resolve(dir.path().join(".").join("t.ron")).unwrap();
         let e = check_distinct(&[("the topology file", &input)], &[("--out", &over)]).unwrap_err();
-        assert!(matches!(e, ReportError::OutputIsInput { .. }), "{e}");
+        assert!(matches!(e, ReportError::OutputIsInput(_)), "{e}");
         let msg = e.to_string();
         assert!(
             msg.contains("--out") && msg.contains("the topology file"),

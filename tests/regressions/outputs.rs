@@ -446,3 +446,37 @@ fn streamed_series_is_the_in_memory_series_byte_for_byte() {
         }
     }
 }
+
+#[test]
+fn out_to_dev_stdout_writes_the_pipe_and_keeps_the_link() {
+    let stdout = Path::new("/dev/stdout");
+    if !fs::symlink_metadata(stdout).is_ok_and(|m| m.file_type().is_symlink()) {
+        eprintln!("skipped: /dev/stdout is not a symlink here");
+        return;
+    }
+    let d = with_topology();
+    let o = evdevs_in(
+        d.path(),
+        &[
+            "run",
+            "t.ron",
+            "--cycle",
+            "udds",
+            "--until",
+            "3",
+            "--out",
+            "/dev/stdout",
+            "--summary",
+            "s.json",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.starts_with("time_s,"), "{text}");
+    assert_eq!(text.lines().count(), 5, "header and 0..=3 s");
+    assert!(fs::symlink_metadata(stdout)
+        .unwrap()
+        .file_type()
+        .is_symlink());
+    assert!(temp_files(Path::new("/dev")).is_empty());
+}

@@ -285,7 +285,7 @@ fn run_cmd(a: RunArgs, trace: Option<TraceSpool>) -> Result<()> {
     signals::install();
     // Every output resolved (symlinks followed) and checked before simulating, so a bad path
     // fails fast.
-    let mut outputs: Vec<(&str, report::OutputTarget)> = Vec::new();
+    let mut outputs: Vec<(&'static str, report::OutputTarget)> = Vec::new();
     for (option, p) in [
         ("--out", &a.out),
         ("--summary", &a.summary),
@@ -317,7 +317,7 @@ fn run_cmd(a: RunArgs, trace: Option<TraceSpool>) -> Result<()> {
     drop(opts);
     // No output may be an input of the run (the topology and every file it includes, the
     // event script, the cycle file) or another output.
-    let mut inputs: Vec<(&str, PathBuf)> = vec![("the topology file", a.topology.clone())];
+    let mut inputs: Vec<(&'static str, PathBuf)> = vec![("the topology file", a.topology.clone())];
     inputs.extend(
         model
             .files
@@ -335,8 +335,9 @@ fn run_cmd(a: RunArgs, trace: Option<TraceSpool>) -> Result<()> {
     {
         inputs.push(("the drive cycle file", p));
     }
-    let inputs: Vec<(&str, &Path)> = inputs.iter().map(|(w, p)| (*w, p.as_path())).collect();
-    let targets: Vec<(&str, &report::OutputTarget)> =
+    let inputs: Vec<(&'static str, &Path)> =
+        inputs.iter().map(|(w, p)| (*w, p.as_path())).collect();
+    let targets: Vec<(&'static str, &report::OutputTarget)> =
         outputs.iter().map(|(o, t)| (*o, t)).collect();
     report::check_distinct(&inputs, &targets)?;
     let target_of = |option: &str| outputs.iter().find(|(o, _)| *o == option).map(|(_, t)| t);
