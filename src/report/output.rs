@@ -17,6 +17,12 @@
 //!   output at all and every existing destination untouched. Dropping a batch (an error, an
 //!   interrupted run unwinding) removes its temporary files.
 //!
+//! While a batch renames its files it holds an advisory lock (`flock`) on each directory
+//! concerned, so that two runs writing the same outputs at once leave the pair of one run,
+//! not `--out` of one and `--summary` of the other. A reader that does not lock can still
+//! see the pair during the microseconds between two renames (a file system renames one file
+//! at a time).
+//!
 //! [`write_atomic`] is a batch of one.
 
 use std::fs::{self, File};
@@ -367,6 +373,21 @@ impl OutputBatch {
                 out.flush().map_err(err)?;
             }
         }
+        // Another run committing into the same directories waits: the pair of outputs
+        // left behind by two concurrent runs is always one run's.
+        let mut dirs: Vec<&OutputTarget> = renames
+            .iter()
+            .filter_map(|s| match s {
+                Staged::Rename(t, _) => Some(t),
+                Staged::Copy(..) => None,
+            })
+            .collect();
+        dirs.sort_by_key(|t| t.temp_dir());
+        dirs.dedup_by_key(|t| t.temp_dir());
+        let _locks = dirs
+            .into_iter()
+            .map(lock_dir)
+            .collect::<Result<Vec<_>, _>>()?;
         for s in renames {
             if let Staged::Rename(target, tmp) = s {
                 tmp.persist(&target.resolved)
@@ -374,6 +395,27 @@ impl OutputBatch {
             }
         }
         Ok(())
+    }
+}
+
+/// An exclusive advisory lock (`flock`) on the directory `target`'s temporary file goes to,
+/// held until the returned file is dropped. Where the file system does not support it, no
+/// lock (`None`): the renames are then only as ordered as the runs happen to be.
+fn lock_dir(target: &OutputTarget) -> Result<Option<File>, ReportError> {
+    #[cfg(unix)]
+    {
+        use rustix::fs::{flock, FlockOperation};
+        let dir = File::open(target.temp_dir()).map_err(|e| ReportError::io(&target.given, e))?;
+        match flock(&dir, FlockOperation::LockExclusive) {
+            Ok(()) => Ok(Some(dir)),
+            Err(e) if e == rustix::io::Errno::NOSYS || e == rustix::io::Errno::NOTSUP => Ok(None),
+            Err(e) => Err(ReportError::io(&target.given, e.into())),
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = target;
+        Ok(None)
     }
 }
 

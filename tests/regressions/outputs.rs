@@ -480,3 +480,104 @@ fn out_to_dev_stdout_writes_the_pipe_and_keeps_the_link() {
         .is_symlink());
     assert!(temp_files(Path::new("/dev")).is_empty());
 }
+
+#[test]
+fn concurrent_runs_commit_their_outputs_one_run_at_a_time() {
+    // A run renames its outputs while it holds a lock on their directory: hold it here, and
+    // the run must wait with every output staged and none visible, then commit both.
+    use rustix::fs::{flock, FlockOperation};
+    let d = with_topology();
+    let lock = fs::File::open(d.path()).unwrap();
+    flock(&lock, FlockOperation::LockExclusive).unwrap();
+    let mut child = Command::new(BIN)
+        .current_dir(d.path())
+        .args([
+            "run",
+            "t.ron",
+            "--cycle",
+            "udds",
+            "--until",
+            "50",
+            "--out",
+            "s.csv",
+            "--summary",
+            "s.json",
+        ])
+        .env_remove("RUST_LOG")
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    while temp_files(d.path()).len() < 2 {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended without waiting for the lock"
+        );
+        assert!(
+            start.elapsed().as_secs() < 120,
+            "the outputs were never staged"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "did not wait for the lock"
+    );
+    assert!(!d.path().join("s.csv").exists() && !d.path().join("s.json").exists());
+    drop(lock);
+    assert!(child.wait().unwrap().success());
+    assert_eq!(
+        entries(d.path()),
+        vec![
+            "s.csv".to_string(),
+            "s.json".to_string(),
+            "t.ron".to_string()
+        ]
+    );
+    let csv = fs::read_to_string(d.path().join("s.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 52, "header and 0..=50 s");
+}
+
+#[test]
+fn sigterm_while_waiting_for_the_output_lock_leaves_no_temp_file() {
+    use rustix::fs::{flock, FlockOperation};
+    let d = with_topology();
+    let lock = fs::File::open(d.path()).unwrap();
+    flock(&lock, FlockOperation::LockExclusive).unwrap();
+    let child = Command::new(BIN)
+        .current_dir(d.path())
+        .args([
+            "run",
+            "t.ron",
+            "--cycle",
+            "udds",
+            "--until",
+            "50",
+            "--out",
+            "s.csv",
+            "--summary",
+            "s.json",
+        ])
+        .env_remove("RUST_LOG")
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    while temp_files(d.path()).len() < 2 {
+        assert!(
+            start.elapsed().as_secs() < 120,
+            "the outputs were never staged"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(100));
+    let k = Command::new("kill")
+        .args(["-TERM".to_string(), child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(k.success());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(143), "{:?} {}", o.status, stderr(&o));
+    drop(lock);
+    assert_eq!(entries(d.path()), vec!["t.ron".to_string()]);
+}

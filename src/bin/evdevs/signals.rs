@@ -28,13 +28,14 @@ pub fn install() {
     #[cfg(unix)]
     for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
         // SAFETY: a zeroed `sigaction` is a valid value; the handler only touches an atomic
-        // and calls `_exit`, both async-signal-safe; SA_RESTART keeps interrupted system
-        // calls going, the flag is polled instead.
+        // and calls `_exit`, both async-signal-safe. No SA_RESTART: a blocking call (the
+        // wait for the output directory's lock) returns EINTR and the command unwinds; the
+        // writes std retries on EINTR by itself.
         unsafe {
             let mut sa: libc::sigaction = std::mem::zeroed();
             sa.sa_sigaction = on_signal as extern "C" fn(libc::c_int) as libc::sighandler_t;
             libc::sigemptyset(&mut sa.sa_mask);
-            sa.sa_flags = libc::SA_RESTART;
+            sa.sa_flags = 0;
             libc::sigaction(sig, &sa, std::ptr::null_mut());
         }
     }
