@@ -94,6 +94,9 @@ fn out_onto_the_topology_is_refused_and_the_file_is_kept() {
         }
     }
     assert_eq!(entries(d.path()), vec!["t.ron".to_string()]);
+    // `evdevs graph --out` too.
+    let o = evdevs_in(d.path(), &["graph", "t.ron", "--out", "t.ron"]);
+    assert_refused(&o, &["--out", "topology"], &t, &before);
 }
 
 #[test]

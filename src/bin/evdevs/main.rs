@@ -508,7 +508,25 @@ fn graph_cmd(path: &Path, out: Option<&Path>) -> Result<()> {
     let model = load_for_inspection(path, None)?;
     let dot = dot_graph(&model);
     match out {
-        Some(p) => report::write_string_atomic(p, &dot)?,
+        Some(p) => {
+            // Never over the topology or a file it includes.
+            let target = report::OutputTarget::resolve(p)?;
+            let inputs: Vec<(&'static str, &Path)> = model
+                .files
+                .iter()
+                .enumerate()
+                .map(|(i, f)| {
+                    let what = if i == 0 {
+                        "the topology file"
+                    } else {
+                        "a sub-topology file it includes"
+                    };
+                    (what, f.as_path())
+                })
+                .collect();
+            report::check_distinct(&inputs, &[("--out", &target)])?;
+            report::write_string_atomic(p, &dot)?
+        }
         None => emit(format_args!("{dot}"))?,
     }
     Ok(())
