@@ -1,10 +1,13 @@
 //! Run outputs: the CSV time [`Series`], the JSON/human [`Summary`], the SVG plot
 //! ([`PlotSpec`], [`render_svg`]) and the atomic file writer they share ([`write_atomic`]).
 //!
-//! Every file is written through [`write_atomic`]: the content goes to a temporary file in the
-//! destination's directory, which is renamed over the destination only once it is complete,
-//! so a failed run never leaves a half-written output. [`check_writable`] lets the CLI reject
-//! an unusable `--out`/`--summary`/`--plot` path before it simulates.
+//! Every file is written through an [`OutputBatch`] ([`write_atomic`] is a batch of one): the
+//! content goes to a temporary file in the directory of the file the destination resolves to
+//! (a symlink's target), which is renamed over it only once every output of the batch is
+//! complete, so a failed run leaves no output at all; devices and FIFOs are written in place
+//! ([`OutputTarget`]). [`check_distinct`] refuses an output that is an input of the run or
+//! another of its outputs. The series can be streamed while the run goes on
+//! ([`SeriesSink`], [`CsvSink`]) instead of being kept in memory.
 //!
 //! All errors are [`ReportError`]s and name the file concerned.
 
@@ -16,9 +19,12 @@ pub mod summary;
 use std::io;
 use std::path::{Path, PathBuf};
 
-pub use output::{check_writable, write_atomic, write_string_atomic};
+pub use output::{
+    check_distinct, check_writable, copy_spool, write_atomic, write_string_atomic, OutputBatch,
+    OutputTarget, WriteMode,
+};
 pub use plot::{render_svg, render_svg_string, PlotSpec};
-pub use series::Series;
+pub use series::{CsvSink, NullSink, Rescale, Series, SeriesSink};
 pub use summary::{PackSummary, Summary, SummaryInputs, Warning};
 
 /// An error of the report layer. Every variant concerning a file names it.
@@ -47,6 +53,29 @@ pub enum ReportError {
         /// The destination.
         path: PathBuf,
     },
+    /// An output path that is one of the run's input files (`other` is the input).
+    #[error(
+        "{} {} is {} {} ({}): refusing to overwrite an input",
+        .0.option,
+        .0.output.display(),
+        .0.other,
+        .0.other_path.display(),
+        .0.resolved.display()
+    )]
+    OutputIsInput(Box<Conflict>),
+    /// Two outputs of one run that are the same file (`other` is the first of the two).
+    #[error(
+        "{} {} and {} {} are the same file ({}): give each output its own path",
+        .0.other,
+        .0.other_path.display(),
+        .0.option,
+        .0.output.display(),
+        .0.resolved.display()
+    )]
+    OutputsAlias(Box<Conflict>),
+    /// The run was interrupted (a signal): nothing was written.
+    #[error("interrupted")]
+    Interrupted,
     /// A series row of the wrong width.
     #[error("series row has {got} values but the series has {expected} columns")]
     RowLength {
@@ -69,6 +98,22 @@ pub enum ReportError {
         /// What went wrong.
         msg: String,
     },
+}
+
+/// An output that resolves to the same file as an input or as another output
+/// ([`ReportError::OutputIsInput`], [`ReportError::OutputsAlias`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Conflict {
+    /// The option naming the output (`--out`).
+    pub option: &'static str,
+    /// The output path as given.
+    pub output: PathBuf,
+    /// What the other file is: an input (`the topology file`) or an option (`--summary`).
+    pub other: &'static str,
+    /// The other path as given.
+    pub other_path: PathBuf,
+    /// The file both resolve to.
+    pub resolved: PathBuf,
 }
 
 impl ReportError {
