@@ -377,23 +377,14 @@ impl<M: Message> Flattener<M> {
         })
     }
 
-    /// Child names of coupled model `cidx`: valid, and no two alike.
+    /// Child names of coupled model `cidx` are valid (no two alike is checked when its
+    /// couplings are resolved, [`Flattener::leave`]).
     fn check_children(&self, cidx: u32, names: &[String]) -> Result<(), BuildError> {
         for n in names {
             check_name(n).map_err(|name| BuildError::InvalidName {
                 model: self.tree.coupled_path(cidx),
                 name,
             })?;
-        }
-        let mut index: NameIndex<'_> =
-            HashMap::with_capacity_and_hasher(names.len(), Default::default());
-        for (i, n) in names.iter().enumerate() {
-            if index.insert(n.as_str(), i as u32).is_some() {
-                return Err(BuildError::DuplicateChild {
-                    model: self.tree.coupled_path(cidx),
-                    name: n.clone(),
-                });
-            }
         }
         Ok(())
     }
@@ -439,10 +430,17 @@ impl<M: Message> Flattener<M> {
             strings,
             ..
         } = frame;
+        // Children by name, for duplicates and for couplings that name them (built once, when
+        // the children are visited: a second index per coupled model cost HO 300×300 ~15 %).
         let mut index: NameIndex<'_> =
             HashMap::with_capacity_and_hasher(names.len(), Default::default());
         for (i, n) in names.iter().enumerate() {
-            index.insert(n.as_str(), i as u32);
+            if index.insert(n.as_str(), i as u32).is_some() {
+                return Err(BuildError::DuplicateChild {
+                    model: self.tree.coupled_path(cidx),
+                    name: n.clone(),
+                });
+            }
         }
         let scope = Scope {
             cidx,
