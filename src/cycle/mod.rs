@@ -48,6 +48,7 @@ pub use error::CycleError;
 
 use crate::table::{interp_clamped, interp_clamped_hinted};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// Largest accepted |grade| [-] (rise/run; 1.0 = 45°).
 pub const MAX_GRADE: f64 = 1.0;
@@ -75,9 +76,19 @@ fn embedded(name: &str) -> Option<&'static str> {
 /// A validated drive cycle: `time_s[0] = 0`, strictly increasing times, speeds ≥ 0, finite
 /// values, `|grade| ≤` [`MAX_GRADE`], at least 2 points. Between points, speed and grade are
 /// linear in time; outside `[0, duration]` they are clamped to the end values.
+///
+/// The points are shared: a clone (the model's, the Driver's, the Road's) costs no copy of
+/// them, so a long cycle is held once however many blocks follow it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DriveCycle {
     name: String,
+    time_s: Arc<[f64]>,
+    speed_mps: Arc<[f64]>,
+    grade: Arc<[f64]>,
+}
+
+/// The points of a cycle being read.
+struct Points {
     time_s: Vec<f64>,
     speed_mps: Vec<f64>,
     grade: Vec<f64>,
@@ -86,18 +97,22 @@ pub struct DriveCycle {
 /// Accumulates and validates points in order.
 struct Builder<'a> {
     file: &'a str,
-    cycle: DriveCycle,
+    name: String,
+    cycle: Points,
 }
 
 impl<'a> Builder<'a> {
     fn new(name: &str, file: &'a str) -> Self {
-        let cycle = DriveCycle {
-            name: name.to_string(),
+        let cycle = Points {
             time_s: Vec::new(),
             speed_mps: Vec::new(),
             grade: Vec::new(),
         };
-        Builder { file, cycle }
+        Builder {
+            file,
+            name: name.to_string(),
+            cycle,
+        }
     }
 
     fn push(&mut self, line: usize, t: f64, v: f64, g: f64) -> Result<(), CycleError> {
@@ -168,7 +183,17 @@ impl<'a> Builder<'a> {
                 count,
             });
         }
-        Ok(self.cycle)
+        let Points {
+            time_s,
+            speed_mps,
+            grade,
+        } = self.cycle;
+        Ok(DriveCycle {
+            name: self.name,
+            time_s: time_s.into(),
+            speed_mps: speed_mps.into(),
+            grade: grade.into(),
+        })
     }
 }
 
