@@ -500,6 +500,9 @@ pub fn run_with_sink(
     // First sample at which a pack sat at its floor / a fuel store was empty.
     let mut floor_at: Option<f64> = None;
     let mut fuel_empty_at: Option<f64> = None;
+    // The trace miss as the samples show it: the Driver measures its own only while it follows
+    // the cycle (not under a pedal override) and at the speeds it is told.
+    let mut sampled_miss: f64 = 0.0;
     let mut row = Vec::new();
     let mut unbounded: Vec<bool> = Vec::new();
     let mut k: u64 = 0;
@@ -520,6 +523,12 @@ pub fn run_with_sink(
         row.extend(cols.iter().map(|(_, v)| *v));
         if floor_at.is_none() && quantities.get(Quantity::AtFloor).is_some_and(|x| x > 0.0) {
             floor_at = Some(t.as_secs());
+        }
+        if let (Some(target), Some(speed)) = (
+            quantities.get(Quantity::TargetSpeed),
+            quantities.get(Quantity::Speed),
+        ) {
+            sampled_miss = sampled_miss.max((target - speed).abs());
         }
         if fuel_empty_at.is_none() && quantities.get(Quantity::FuelEmpty).is_some_and(|x| x > 0.0) {
             fuel_empty_at = Some(t.as_secs());
@@ -650,7 +659,10 @@ pub fn run_with_sink(
         fuel_density_kg_per_l: fuel_density,
         soc_initial,
         soc_final: quantities.get(Quantity::Soc),
-        max_trace_miss_mps: quantities.get(Quantity::TraceMiss).unwrap_or(0.0),
+        max_trace_miss_mps: quantities
+            .get(Quantity::TraceMiss)
+            .unwrap_or(0.0)
+            .max(sampled_miss),
         events: stats.messages,
         steps: stats.steps,
         wall_s: wall.elapsed().as_secs_f64(),

@@ -319,7 +319,7 @@ impl DriveCycle {
     pub fn from_path(path: impl AsRef<Path>) -> Result<Self, CycleError> {
         let path = path.as_ref();
         let file = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|error| CycleError::Io {
+        let bytes = crate::text::read_input(path).map_err(|error| CycleError::Io {
             file: file.clone(),
             error,
         })?;

@@ -389,6 +389,12 @@ pub trait Block: Atomic<Msg = Msg> {
     fn ledger(&self, t: Time, ledger: &mut Ledger);
     /// Write the block's series columns and standard quantities at `t`.
     fn probe(&self, _t: Time, _out: &mut Probe<'_>) {}
+    /// The ranges its inputs accept, beyond their kind, as `(port, min, max)` (e.g. an aux
+    /// load ≥ 0 W): scripted events into those ports are checked against them when the
+    /// topology is built. Default: none.
+    fn input_bounds(&self) -> &[(&'static str, f64, f64)] {
+        &[]
+    }
     /// Checks how the built model couples this block, beyond kinds and arities: a power flow
     /// that must reach a receiver, a Splitter's outputs reaching the machines it names, a bus
     /// terminal reaching its pack. The error says what is wrong (the loader adds the file and

@@ -124,7 +124,9 @@ pub struct Summary {
     pub soc_initial: Option<f64>,
     /// SOC at the end \[-\] (`null` without a battery).
     pub soc_final: Option<f64>,
-    /// Largest |target − actual| speed \[m/s\].
+    /// Largest |target − actual| speed \[m/s\]: the Driver's own measure, or the largest
+    /// difference of the series' `target_mps` and `speed_mps` at the samples if larger (a
+    /// pedal override, a vehicle that cannot keep up between the Driver's speed updates).
     pub max_trace_miss_mps: f64,
     /// Ledger balance error `|sources − sinks| / max(|sources|, |sinks|, 1 J)` \[-\].
     pub energy_balance_rel_error: f64,

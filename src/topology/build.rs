@@ -131,8 +131,13 @@ fn check_event_port(
 ) -> Result<(), TopologyError> {
     let inputs = &built.inputs;
     if let Some(k) = inputs.iter().position(|p| p == port) {
+        let bounds = built
+            .input_bounds
+            .iter()
+            .find(|(p, ..)| p == port)
+            .map(|&(_, lo, hi)| (lo, hi));
         return match (script, built.input_kinds.get(k)) {
-            (Some(s), Some(kind)) => s.check_kind(&target, kind),
+            (Some(s), Some(kind)) => s.check_kind(&target, kind, bounds),
             _ => Ok(()),
         };
     }

@@ -281,12 +281,23 @@ impl EventScript {
 
     /// Checks every event with the target `target` (as written) against the kind of the input
     /// port it reaches ([`check_value`]); the error names the first that does not fit.
-    pub(crate) fn check_kind(&self, target: &str, kind: &str) -> Result<(), TopologyError> {
+    pub(crate) fn check_kind(
+        &self,
+        target: &str,
+        kind: &str,
+        bounds: Option<(f64, f64)>,
+    ) -> Result<(), TopologyError> {
         for (i, ev) in self.events.iter().enumerate() {
             if ev.target != target {
                 continue;
             }
-            if let Err(message) = check_value(kind, &ev.value) {
+            let in_bounds = |v: &Msg| match (bounds, v) {
+                (Some((lo, hi)), Msg::Value(x)) if !(*x >= lo && *x <= hi) => Err(format!(
+                    "the block takes values in [{lo}, {hi}] on this port, got {x}"
+                )),
+                _ => Ok(()),
+            };
+            if let Err(message) = check_value(kind, &ev.value).and_then(|()| in_bounds(&ev.value)) {
                 return Err(TopologyError::Event {
                     path: self.path.clone(),
                     line_col: self.position(i),

@@ -240,7 +240,7 @@ pub fn parse_file_with(path: &Path, registry: &Registry) -> Result<TopologyFile,
 /// The text of `path`; invalid UTF-8 is a [`TopologyError::Syntax`] at the line and column of
 /// the first invalid byte, naming its byte offset.
 pub(crate) fn read_text(path: &Path) -> Result<String, TopologyError> {
-    let bytes = std::fs::read(path).map_err(|error| TopologyError::Io {
+    let bytes = crate::text::read_input(path).map_err(|error| TopologyError::Io {
         path: path.to_path_buf(),
         error,
     })?;

@@ -241,6 +241,8 @@ pub(crate) struct Built {
     /// The message kind of each input, in the order of `inputs` (scripted events are checked
     /// against it).
     pub input_kinds: Vec<String>,
+    /// The ranges its inputs accept ([`Block::input_bounds`](crate::powertrain::Block::input_bounds)).
+    pub input_bounds: Vec<(String, f64, f64)>,
 }
 
 /// The type-erased operations of a [`BlockSpec`].
@@ -321,6 +323,11 @@ impl<B: BlockType> ErasedSpec for Typed<B> {
             .iter()
             .map(|p| p.kind.to_string())
             .collect();
+        let input_bounds = block
+            .input_bounds()
+            .iter()
+            .map(|&(p, lo, hi)| (p.to_string(), lo, hi))
+            .collect();
         let mut quantities = Quantities::default();
         block.probe(
             Time::ZERO,
@@ -335,6 +342,7 @@ impl<B: BlockType> ErasedSpec for Typed<B> {
             outputs,
             inputs,
             input_kinds,
+            input_bounds,
         })
     }
     fn to_ron(&self) -> Result<String, ron::Error> {

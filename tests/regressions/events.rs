@@ -586,3 +586,47 @@ fn a_car_that_misses_its_trace_warns_and_strict_fails() {
     assert!(!o.status.success());
     assert!(!summary.exists(), "--strict writes nothing");
 }
+
+/// Regression (issue 11's adversarial test): a negative aux load by event was accepted (only
+/// "finite" was checked for power ports) and booked negative sources; the block's own range
+/// (`aux_w ≥ 0`, as the parameter) applies to events too.
+#[test]
+fn a_negative_aux_load_by_event_is_refused() {
+    let (o, ev) = run_with_events(
+        "models/series_hybrid.ron",
+        "Events([(at: Time(10.0), target: \"battery.aux_w\", value: Value(-1e6))])\n",
+    );
+    refused_at(&o, &ev, "1:9", &["battery.aux_w", "[0, inf]", "-1000000"]);
+}
+
+/// Regression (issue 11's adversarial test): a pedal held at 0 by an event kept the car
+/// still while the summary said `max_trace_miss_mps: 0` (the Driver measures only while it
+/// follows the cycle); the trace miss now also comes from the samples, and the run warns.
+#[test]
+fn a_pedal_held_at_zero_shows_in_the_trace_miss_and_warns() {
+    let dir = tempfile::tempdir().unwrap();
+    let ev = file(
+        dir.path(),
+        "ev.ron",
+        "Events([(at: Time(10.0), target: \"driver.pedal\", value: Value(0.0))])\n",
+    );
+    let summary = dir.path().join("s.json");
+    let o = evdevs(&[
+        "run",
+        repo("models/series_hybrid.ron").to_str().unwrap(),
+        "--cycle",
+        "udds",
+        "--until",
+        "300",
+        "--events",
+        ev.to_str().unwrap(),
+        "--summary",
+        summary.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    let miss = json["max_trace_miss_mps"].as_f64().unwrap();
+    assert!(miss > 10.0, "{miss}");
+    assert!(stderr(&o).contains("missed"), "{}", stderr(&o));
+}

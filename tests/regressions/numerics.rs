@@ -633,3 +633,50 @@ fn a_state_turning_nan_names_model_time_and_state() {
         assert!(msg.contains(n), "expected {n:?} in {msg}");
     }
 }
+
+/// Regression (issue 11's adversarial test): a device or FIFO as an input was read without
+/// end (`--cycle /dev/zero` grew to 24 GB; a FIFO blocked forever); inputs must be regular
+/// files.
+#[test]
+fn a_device_as_an_input_is_refused_before_reading() {
+    if !Path::new("/dev/zero").exists() {
+        return;
+    }
+    let o = evdevs(&[
+        "run",
+        repo("models/bev_bolt.ron").to_str().unwrap(),
+        "--cycle",
+        "/dev/zero",
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("not a regular file"), "{}", stderr(&o));
+    let o = evdevs(&["check", "/dev/zero"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("not a regular file"), "{}", stderr(&o));
+}
+
+/// Regression (issue 11's adversarial test): a Wheels `sample_period_s` of 1370 s left the
+/// Driver without speed updates; the car never moved and the run said nothing.
+#[test]
+fn a_sample_period_over_a_minute_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let bolt = std::fs::read_to_string(repo("models/bev_bolt.ron")).unwrap();
+    let needle = "            sample_period_s: 1.0,\n            method: Rk45";
+    assert_eq!(bolt.matches(needle).count(), 1);
+    let p = dir.path().join("slow.ron");
+    std::fs::write(
+        &p,
+        bolt.replace(
+            needle,
+            "            sample_period_s: 1370.0,\n            method: Rk45",
+        ),
+    )
+    .unwrap();
+    let o = evdevs(&["check", p.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(
+        err.contains("sample_period_s") && err.contains("60 s"),
+        "{err}"
+    );
+}

@@ -401,7 +401,9 @@ fn run_cmd(a: RunArgs, trace: Option<TraceSpool>) -> Result<()> {
             if warnings.len() == 1 { "" } else { "s" }
         );
     }
-    // Every output is staged first; only when all are complete are they committed.
+    // Every output is staged first; only when all are complete are they committed. A second
+    // signal meanwhile lets the first one's unwinding remove the staged files.
+    let _staging = signals::Staging::enter();
     let mut batch = report::OutputBatch::new();
     if let (Some(t), Some(csv)) = (target_of("--out"), sink.csv.take()) {
         batch.stage(t, |w| csv.write_to(&mut Cancellable(w)))?;

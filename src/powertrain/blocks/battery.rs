@@ -607,6 +607,10 @@ impl Block for Battery {
         out.column("unserved_j", x[X_REQ] - x[X_TERM]);
         out.quantity(Quantity::AtFloor, if lo { 1.0 } else { 0.0 });
     }
+    /// The aux load is a load: ≥ 0 W (as the `aux_w` parameter).
+    fn input_bounds(&self) -> &[(&'static str, f64, f64)] {
+        &[("aux_w", 0.0, f64::INFINITY)]
+    }
 }
 
 impl BlockType for Battery {

@@ -220,6 +220,10 @@ impl Block for Engine {
         w.require_receiver("shaft_w", "the shaft power")?;
         w.require_receiver("fuel_w", "the fuel power burnt")
     }
+    /// The aux load is a load: ≥ 0 W (as the `aux_w` parameter).
+    fn input_bounds(&self) -> &[(&'static str, f64, f64)] {
+        &[("aux_w", 0.0, f64::INFINITY)]
+    }
 }
 
 impl BlockType for Engine {

@@ -48,15 +48,27 @@ pub(crate) fn check_numerics(
     sample_period_s: f64,
 ) -> Result<(), ParamError> {
     let ps = "must be finite and ≥ 1 ps";
-    require("h_max_s", h_max_s, h_max_s >= 1e-12, ps)?;
+    require(
+        "h_max_s",
+        h_max_s,
+        h_max_s >= 1e-12 && h_max_s.is_finite(),
+        ps,
+    )?;
     require(
         "sample_period_s",
         sample_period_s,
-        sample_period_s >= 1e-12,
-        ps,
+        sample_period_s >= 1e-12 && sample_period_s <= MAX_SAMPLE_PERIOD_S,
+        "must be ≥ 1 ps and at most 60 s (the Driver and the Controller see the block's \
+         speed, SOC and limits only at its samples and events)",
     )?;
     check_method(method)
 }
+
+/// Longest sample period of a continuous block \[s\]: its outputs (speed, SOC, limits) reach
+/// the Driver and the Controller only at samples and state events, so a longer period would
+/// leave them planning on stale values (a vehicle that never moves off, regeneration refused on
+/// a stale charge limit).
+pub const MAX_SAMPLE_PERIOD_S: f64 = 60.0;
 
 /// Smallest relative tolerance a block's RK45 accepts: 100 ε. Below it the error test asks for
 /// less than f64 can resolve and the step size underflows (SciPy's `solve_ivp` draws the line
