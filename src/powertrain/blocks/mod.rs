@@ -57,7 +57,7 @@ pub(crate) fn check_numerics(
     require(
         "sample_period_s",
         sample_period_s,
-        sample_period_s >= 1e-12 && sample_period_s <= MAX_SAMPLE_PERIOD_S,
+        (1e-12..=MAX_SAMPLE_PERIOD_S).contains(&sample_period_s),
         "must be ≥ 1 ps and at most 60 s (the Driver and the Controller see the block's \
          speed, SOC and limits only at its samples and events)",
     )?;
