@@ -2,27 +2,13 @@
 //! with the error it must produce: a clear message, a non-zero exit, no panic, no output file.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-const BIN: &str = env!("CARGO_BIN_EXE_evdevs");
+#[path = "regressions/support.rs"]
+mod support;
+use support::*;
+
 /// The ledger must close to this relative error on a bundled model.
 const BALANCE_TOL: f64 = 1e-6;
-
-fn repo(p: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
-}
-
-fn evdevs(args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .env_remove("RUST_LOG")
-        .output()
-        .expect("binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 #[test]
 fn run_writes_summary_series_and_plot() {
@@ -141,12 +127,6 @@ fn trace_json_writes_one_json_object_per_line() {
 }
 
 /// Write `text` to a file in `dir` and return its path.
-fn file(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
 #[test]
 fn malformed_inputs_fail_cleanly_with_a_precise_message() {
     let dir = tempfile::tempdir().unwrap();

@@ -4,3 +4,4 @@
 mod events;
 mod numerics;
 mod outputs;
+mod support;

@@ -3,28 +3,10 @@
 //! panic, no stack overflow, no run that never ends, no NaN written with exit 0.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
+use super::support::*;
 use evdevs::devs::{Coupled, Simulation};
 use evdevs::devstone::{self, DevstoneError, Kind};
-
-const BIN: &str = env!("CARGO_BIN_EXE_evdevs");
-
-fn repo(p: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
-}
-
-fn evdevs(args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .env_remove("RUST_LOG")
-        .output()
-        .expect("binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 /// `evdevs args…` fails cleanly (exit 1, not a signal or a panic) with an error containing
 /// every one of `needles`; returns stderr.

@@ -1,28 +1,10 @@
 //! Regressions: outputs (issue 11, reproductions 1–4 and 12). Each test runs the binary the
 //! way the issue reported the defect and asserts the fixed behaviour.
 
+use super::support::*;
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-
-const BIN: &str = env!("CARGO_BIN_EXE_evdevs");
-
-fn repo(p: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
-}
-
-fn evdevs_in(dir: &Path, args: &[&str]) -> Output {
-    Command::new(BIN)
-        .current_dir(dir)
-        .args(args)
-        .env_remove("RUST_LOG")
-        .output()
-        .expect("binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 /// A temporary directory holding a copy of the Bolt as `t.ron`.
 fn with_topology() -> tempfile::TempDir {
