@@ -673,3 +673,59 @@ fn check_takes_an_event_script_and_refuses_a_wrong_value_type() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
 }
+
+/// `evdevs run --set PATH=VALUE` overrides a parameter as written in RON (issue 12, item 1):
+/// a heavier Bolt uses more; an unknown field gets a did-you-mean; a value out of range and a
+/// malformed override are refused naming the `--set`.
+#[test]
+fn set_overrides_a_parameter_and_refuses_bad_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    let bolt = repo("models/bev_bolt.ron");
+    let wh = |extra: &[&str]| {
+        let s = dir.path().join("s.json");
+        let mut args = vec![
+            "run",
+            bolt.to_str().unwrap(),
+            "--cycle",
+            "udds",
+            "--until",
+            "300",
+            "--summary",
+            s.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let o = evdevs(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let j: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&s).unwrap()).unwrap();
+        j["battery_wh_per_km"].as_f64().unwrap()
+    };
+    let (base, heavy) = (wh(&[]), wh(&["--set", "wheels.road_load.mass_kg=2500.0"]));
+    assert!(heavy > base * 1.05, "{heavy} vs {base}");
+    for (set, words) in [
+        (
+            "wheels.road_load.mass_kgg=1.0",
+            &["did you mean \"mass_kg\""][..],
+        ),
+        (
+            "battery.initial_soc=1.5",
+            &["--set battery.initial_soc=1.5", "initial_soc = 1.5"][..],
+        ),
+        ("nope", &["expected PATH=VALUE"][..]),
+        ("motor.max_power_w=true", &["motor.max_power_w"][..]),
+    ] {
+        let o = evdevs(&[
+            "run",
+            bolt.to_str().unwrap(),
+            "--cycle",
+            "udds",
+            "--set",
+            set,
+        ]);
+        assert!(!o.status.success(), "{set} accepted");
+        let err = stderr(&o);
+        for w in words {
+            assert!(err.contains(w), "{set}: {err}");
+        }
+    }
+}

@@ -123,6 +123,10 @@ struct RunArgs {
     /// (relative); the imbalance is then a warning on stderr instead of an error.
     #[arg(long)]
     allow_unbalanced: bool,
+    /// Override a parameter: `component[.sub…].field[.field…]=VALUE`, VALUE a RON expression
+    /// (`--set wheels.road_load.mass_kg=1800.0`); repeatable, applied in order.
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    set: Vec<String>,
     /// Make any warning (a battery at its SOC floor, demand left unserved, an empty fuel tank,
     /// an energy imbalance allowed by --allow-unbalanced) an error: exit 1, no outputs written.
     #[arg(long)]
@@ -324,7 +328,7 @@ fn run_cmd(a: RunArgs, trace: Option<TraceSpool>) -> Result<()> {
         allow_slow: a.allow_slow,
         ..LoadOptions::default()
     };
-    let mut model = topology::load(&a.topology, &opts)?;
+    let mut model = load_with_sets(&a.topology, &opts, &a.set)?;
     // The model holds its own copy of the cycle and the script.
     drop(opts);
     // No output may be an input of the run (the topology and every file it includes, the
@@ -503,6 +507,27 @@ fn bench_cmd(topology: &Path, cycle: &str, runs: usize, sample: f64) -> Result<(
 
 /// A topology loaded to be inspected (`check`, `graph`): its Driver needs a cycle, `udds`
 /// unless another is given.
+/// Loads `path` with the `--set PATH=VALUE` overrides applied to the parsed file (each
+/// checked against the block's parameters: an unknown field gets a did-you-mean, a value out
+/// of range names the key).
+fn load_with_sets(path: &Path, opts: &LoadOptions, sets: &[String]) -> Result<topology::Model> {
+    let mut file = topology::parse_file_with(path, &opts.registry)?;
+    for set in sets {
+        let Some((key, value)) = set.split_once('=') else {
+            bail!("--set {set:?}: expected PATH=VALUE, e.g. --set battery.initial_soc=0.8");
+        };
+        let key = key.trim();
+        topology::apply_overrides(&mut file, &[(key, value.trim())])
+            .with_context(|| format!("{}: --set {set}", path.display()))?;
+        let component = key.split('.').next().unwrap_or_default();
+        if let Some(topology::ComponentSpec::Block(b)) = file.component(component) {
+            b.validate()
+                .map_err(|e| anyhow::anyhow!("{}: --set {set}: {e}", path.display()))?;
+        }
+    }
+    Ok(topology::build(file, path, opts)?)
+}
+
 fn load_for_inspection(
     path: &Path,
     cycle: Option<&str>,
