@@ -641,7 +641,6 @@ pub fn run_with_sink(
         }),
         _ => None,
     };
-    sink.finish(rescale)?;
     let stats = model.sim.stats();
     let mut summary = Summary::new(SummaryInputs {
         topology: model.name.clone(),
@@ -676,13 +675,15 @@ pub fn run_with_sink(
         components,
         quantities,
     };
-    match result.imbalance() {
-        Some(report) if !opts.allow_unbalanced => Err(RunError::Unbalanced {
+    if let Some(report) = result.imbalance().filter(|_| !opts.allow_unbalanced) {
+        return Err(RunError::Unbalanced {
             rel_error: report.rel_error,
             report: Box::new(report),
-        }),
-        _ => Ok(result),
+        });
     }
+    // Only a run that succeeds finishes its sink (a sink may publish on `finish`).
+    sink.finish(rescale)?;
+    Ok(result)
 }
 
 /// Energy requested from a store but not delivered above which a run warns \[J\] (1 Wh):

@@ -729,3 +729,36 @@ fn set_overrides_a_parameter_and_refuses_bad_ones() {
         }
     }
 }
+
+/// Regression (review): each `--set` was validated on its own, so the order of the flags
+/// decided whether a valid final setup was accepted; and two outputs to /dev/null were
+/// refused as the same file.
+#[test]
+fn set_order_does_not_matter_and_outputs_may_all_go_to_dev_null() {
+    let bolt = repo("models/bev_bolt.ron");
+    let b = bolt.to_str().unwrap();
+    for sets in [
+        ["battery.battery.soc_max=0.5", "battery.initial_soc=0.4"],
+        ["battery.initial_soc=0.4", "battery.battery.soc_max=0.5"],
+    ] {
+        let o = evdevs(&[
+            "run", b, "--cycle", "udds", "--until", "10", "--set", sets[0], "--set", sets[1],
+        ]);
+        assert!(o.status.success(), "{sets:?}: {}", stderr(&o));
+    }
+    if std::path::Path::new("/dev/null").exists() {
+        let o = evdevs(&[
+            "run",
+            b,
+            "--cycle",
+            "udds",
+            "--until",
+            "10",
+            "--out",
+            "/dev/null",
+            "--summary",
+            "/dev/null",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+}

@@ -257,9 +257,11 @@ pub fn check_distinct(
                 resolved: out.resolved.clone(),
             })));
         }
+        // Any number of outputs may be discarded (`--out /dev/null --summary /dev/null`).
+        let discarded = out.resolved == Path::new("/dev/null");
         if let Some(&(first, other)) = outputs[..i]
             .iter()
-            .find(|(_, o)| same_file(&out.resolved, &o.resolved))
+            .find(|(_, o)| !discarded && same_file(&out.resolved, &o.resolved))
         {
             return Err(ReportError::OutputsAlias(Box::new(super::Conflict {
                 option,

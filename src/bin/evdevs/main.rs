@@ -512,6 +512,7 @@ fn bench_cmd(topology: &Path, cycle: &str, runs: usize, sample: f64) -> Result<(
 /// of range names the key).
 fn load_with_sets(path: &Path, opts: &LoadOptions, sets: &[String]) -> Result<topology::Model> {
     let mut file = topology::parse_file_with(path, &opts.registry)?;
+    let mut keys = Vec::with_capacity(sets.len());
     for set in sets {
         let Some((key, value)) = set.split_once('=') else {
             bail!("--set {set:?}: expected PATH=VALUE, e.g. --set battery.initial_soc=0.8");
@@ -519,7 +520,14 @@ fn load_with_sets(path: &Path, opts: &LoadOptions, sets: &[String]) -> Result<to
         let key = key.trim();
         topology::apply_overrides(&mut file, &[(key, value.trim())])
             .with_context(|| format!("{}: --set {set}", path.display()))?;
-        let component = key.split('.').next().unwrap_or_default();
+        keys.push((key.split('.').next().unwrap_or_default(), set));
+    }
+    // Each block is checked once all overrides are applied (the order of the flags must not
+    // matter), the error naming the last `--set` that touched it.
+    for (i, (component, set)) in keys.iter().enumerate() {
+        if keys[i + 1..].iter().any(|(c, _)| c == component) {
+            continue;
+        }
         if let Some(topology::ComponentSpec::Block(b)) = file.component(component) {
             b.validate()
                 .map_err(|e| anyhow::anyhow!("{}: --set {set}: {e}", path.display()))?;
