@@ -296,11 +296,13 @@ struct TraceSpool {
     spool: std::fs::File,
 }
 
-fn run_cmd(a: RunArgs, trace: Option<TraceSpool>) -> Result<()> {
-    signals::install();
-    // Every output resolved (symlinks followed) and checked before simulating, so a bad path
-    // fails fast.
-    let mut outputs: Vec<(&'static str, report::OutputTarget)> = Vec::new();
+/// The `--out`, `--summary`, `--plot` and `--trace-json` targets, resolved (symlinks
+/// followed) and checked writable before simulating, so a bad path fails fast.
+fn resolve_outputs(
+    a: &RunArgs,
+    trace: &Option<TraceSpool>,
+) -> Result<Vec<(&'static str, report::OutputTarget)>> {
+    let mut outputs = Vec::new();
     for (option, p) in [
         ("--out", &a.out),
         ("--summary", &a.summary),
@@ -312,27 +314,20 @@ fn run_cmd(a: RunArgs, trace: Option<TraceSpool>) -> Result<()> {
             outputs.push((option, t));
         }
     }
-    if let Some(t) = &trace {
+    if let Some(t) = trace {
         t.target.check_writable()?;
         outputs.push(("--trace-json", t.target.clone()));
     }
-    let cycle = a
-        .cycle
-        .as_deref()
-        .map(|c| resolve_cycle(c, &a.topology))
-        .transpose()?;
-    let events = a.events.as_deref().map(EventScript::load).transpose()?;
-    let opts = LoadOptions {
-        cycle,
-        events,
-        allow_slow: a.allow_slow,
-        ..LoadOptions::default()
-    };
-    let mut model = load_with_sets(&a.topology, &opts, &a.set)?;
-    // The model holds its own copy of the cycle and the script.
-    drop(opts);
-    // No output may be an input of the run (the topology and every file it includes, the
-    // event script, the cycle file) or another output.
+    Ok(outputs)
+}
+
+/// No output may be an input of the run (the topology and every file it includes, the event
+/// script, the cycle file) or another output.
+fn check_outputs_spare_inputs(
+    a: &RunArgs,
+    model: &topology::Model,
+    outputs: &[(&'static str, report::OutputTarget)],
+) -> Result<()> {
     let mut inputs: Vec<(&'static str, PathBuf)> = vec![("the topology file", a.topology.clone())];
     inputs.extend(
         model
@@ -356,35 +351,12 @@ fn run_cmd(a: RunArgs, trace: Option<TraceSpool>) -> Result<()> {
     let targets: Vec<(&'static str, &report::OutputTarget)> =
         outputs.iter().map(|(o, t)| (*o, t)).collect();
     report::check_distinct(&inputs, &targets)?;
-    let target_of = |option: &str| outputs.iter().find(|(o, _)| *o == option).map(|(_, t)| t);
+    Ok(())
+}
 
-    let mut sink = CliSink {
-        csv: match target_of("--out") {
-            Some(t) => Some(report::CsvSink::new(t.spool()?)),
-            None => None,
-        },
-        plot: a.plot.as_ref().map(|_| PlotKeep {
-            keep: Vec::new(),
-            series: report::Series::default(),
-            row: Vec::new(),
-        }),
-    };
-    let run_opts = RunOptions {
-        until_s: a.until,
-        sample_s: a.sample,
-        allow_unbalanced: a.allow_unbalanced,
-    };
-    let bar = progress_bar();
-    let res = runner::run_with_sink(&mut model, &run_opts, &mut sink, |p| {
-        if let Some(b) = &bar {
-            b.set_length((p.end_s * 10.0) as u64);
-            b.set_position((p.simulated_s * 10.0) as u64);
-        }
-    });
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
-    let res = res.with_context(|| format!("running {}", a.topology.display()))?;
+/// Prints the run's warnings (and an imbalance let through) on stderr; with `--strict` any of
+/// them is an error, before an output is written.
+fn report_warnings(a: &RunArgs, res: &runner::RunTotals) -> Result<()> {
     let mut warnings: Vec<String> = res
         .summary
         .warnings
@@ -405,8 +377,18 @@ fn run_cmd(a: RunArgs, trace: Option<TraceSpool>) -> Result<()> {
             if warnings.len() == 1 { "" } else { "s" }
         );
     }
-    // Every output is staged first; only when all are complete are they committed. A second
-    // signal meanwhile lets the first one's unwinding remove the staged files.
+    Ok(())
+}
+
+/// Stages every output, then commits them together. A second signal meanwhile lets the first
+/// one's unwinding remove the staged files.
+fn commit_outputs(
+    outputs: &[(&'static str, report::OutputTarget)],
+    sink: &mut CliSink,
+    trace: Option<TraceSpool>,
+    res: &runner::RunTotals,
+) -> Result<()> {
+    let target_of = |option: &str| outputs.iter().find(|(o, _)| *o == option).map(|(_, t)| t);
     let _staging = signals::Staging::enter();
     let mut batch = report::OutputBatch::new();
     if let (Some(t), Some(csv)) = (target_of("--out"), sink.csv.take()) {
@@ -438,6 +420,58 @@ fn run_cmd(a: RunArgs, trace: Option<TraceSpool>) -> Result<()> {
         return Err(report::ReportError::Interrupted.into());
     }
     batch.commit()?;
+    Ok(())
+}
+
+fn run_cmd(a: RunArgs, trace: Option<TraceSpool>) -> Result<()> {
+    signals::install();
+    let outputs = resolve_outputs(&a, &trace)?;
+    let cycle = a
+        .cycle
+        .as_deref()
+        .map(|c| resolve_cycle(c, &a.topology))
+        .transpose()?;
+    let events = a.events.as_deref().map(EventScript::load).transpose()?;
+    let opts = LoadOptions {
+        cycle,
+        events,
+        allow_slow: a.allow_slow,
+        ..LoadOptions::default()
+    };
+    let mut model = load_with_sets(&a.topology, &opts, &a.set)?;
+    // The model holds its own copy of the cycle and the script.
+    drop(opts);
+    check_outputs_spare_inputs(&a, &model, &outputs)?;
+    let spool = match outputs.iter().find(|(o, _)| *o == "--out") {
+        Some((_, t)) => Some(report::CsvSink::new(t.spool()?)),
+        None => None,
+    };
+    let mut sink = CliSink {
+        csv: spool,
+        plot: a.plot.as_ref().map(|_| PlotKeep {
+            keep: Vec::new(),
+            series: report::Series::default(),
+            row: Vec::new(),
+        }),
+    };
+    let run_opts = RunOptions {
+        until_s: a.until,
+        sample_s: a.sample,
+        allow_unbalanced: a.allow_unbalanced,
+    };
+    let bar = progress_bar();
+    let res = runner::run_with_sink(&mut model, &run_opts, &mut sink, |p| {
+        if let Some(b) = &bar {
+            b.set_length((p.end_s * 10.0) as u64);
+            b.set_position((p.simulated_s * 10.0) as u64);
+        }
+    });
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let res = res.with_context(|| format!("running {}", a.topology.display()))?;
+    report_warnings(&a, &res)?;
+    commit_outputs(&outputs, &mut sink, trace, &res)?;
     if a.summary.is_none() {
         emit(format_args!("{}", res.summary.human_table()))?;
     }
