@@ -43,6 +43,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+mod arity;
 mod atomic;
 mod coupled;
 mod error;
