@@ -204,9 +204,11 @@ impl DcBus {
     }
 
     fn update(&mut self) {
+        let load: f64 = self.loads.iter().sum();
+        let source: f64 = self.sources.iter().sum();
         share(
             self.sharing,
-            self.demand_w(),
+            load + self.aux_w - source,
             &self.terminals,
             &mut self.shares,
         );
@@ -218,8 +220,6 @@ impl DcBus {
         self.now[1] = (dis - self.aux_w).max(0.0);
         self.now[2] = chg + self.aux_w;
         self.now[COMBINED..].copy_from_slice(&self.shares);
-        let load: f64 = self.loads.iter().sum();
-        let source: f64 = self.sources.iter().sum();
         self.flows
             .set([load, source, self.shares.iter().sum::<f64>(), self.aux_w]);
     }
