@@ -636,46 +636,29 @@ impl Compound {
     }
 }
 
-impl ser::SerializeSeq for Compound {
-    type Ok = Node;
-    type Error = TreeError;
-    fn serialize_element<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), TreeError> {
-        self.push(v)
-    }
-    fn end(self) -> Result<Node, TreeError> {
-        self.finish()
-    }
+/// The sequence-like serializers: each element (or field) pushed, then the compound closed.
+macro_rules! seq_like {
+    ($($trait:ident :: $method:ident),* $(,)?) => {$(
+        impl ser::$trait for Compound {
+            type Ok = Node;
+            type Error = TreeError;
+            fn $method<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), TreeError> {
+                self.push(v)
+            }
+            fn end(self) -> Result<Node, TreeError> {
+                self.finish()
+            }
+        }
+    )*};
 }
-impl ser::SerializeTuple for Compound {
-    type Ok = Node;
-    type Error = TreeError;
-    fn serialize_element<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), TreeError> {
-        self.push(v)
-    }
-    fn end(self) -> Result<Node, TreeError> {
-        self.finish()
-    }
-}
-impl ser::SerializeTupleStruct for Compound {
-    type Ok = Node;
-    type Error = TreeError;
-    fn serialize_field<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), TreeError> {
-        self.push(v)
-    }
-    fn end(self) -> Result<Node, TreeError> {
-        self.finish()
-    }
-}
-impl ser::SerializeTupleVariant for Compound {
-    type Ok = Node;
-    type Error = TreeError;
-    fn serialize_field<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), TreeError> {
-        self.push(v)
-    }
-    fn end(self) -> Result<Node, TreeError> {
-        self.finish()
-    }
-}
+
+seq_like!(
+    SerializeSeq::serialize_element,
+    SerializeTuple::serialize_element,
+    SerializeTupleStruct::serialize_field,
+    SerializeTupleVariant::serialize_field,
+);
+
 impl ser::SerializeMap for Compound {
     type Ok = Node;
     type Error = TreeError;
