@@ -545,29 +545,9 @@ impl Builder<'_> {
                 error: Box::new(error),
             }
         };
-        for o in set {
-            overrides::apply(&mut f, o).map_err(|error| located(o, error))?;
-        }
-        // A value of the right type may still be out of range: say so against the key (the
-        // last one setting that block), not against the part's file, which holds another value.
-        for (i, o) in set.iter().enumerate() {
-            let name = o.key.split('.').nth(o.skip).unwrap_or_default();
-            let last = set[i + 1..]
-                .iter()
-                .all(|later| later.key.split('.').nth(later.skip) != Some(name));
-            if let (true, Some(ComponentSpec::Block(b))) = (last, f.component(name)) {
-                b.validate().map_err(|e| {
-                    located(
-                        o,
-                        OverrideError::BadValue {
-                            key: o.key.clone(),
-                            value: o.value.clone(),
-                            message: e.to_string(),
-                        },
-                    )
-                })?;
-            }
-        }
+        // A value of the right type may still be out of range: said against the key (the last
+        // one setting that block), not against the part's file, which holds another value.
+        overrides::apply_all(&mut f, set).map_err(|(i, error)| located(&set[i], error))?;
         Ok(f)
     }
 

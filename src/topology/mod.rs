@@ -25,7 +25,7 @@ use serde::Deserialize;
 
 pub use error::TopologyError;
 pub use events::{DistanceScript, EventScript, EventTrigger, ScriptedEvent};
-pub use overrides::{apply_overrides, Origin, Override, OverrideError};
+pub use overrides::{apply_all, apply_overrides, Origin, Override, OverrideError};
 pub use registry::{BlockSpec, Registry, RegistryError};
 
 use crate::cycle::DriveCycle;
@@ -278,4 +278,23 @@ pub fn load(path: &Path, opts: &LoadOptions) -> Result<Model, TopologyError> {
 /// Build a parsed topology. `path` is the file it came from (for errors and relative includes).
 pub fn build(file: TopologyFile, path: &Path, opts: &LoadOptions) -> Result<Model, TopologyError> {
     build::build(file, path, opts)
+}
+
+/// Build a parsed topology with `overrides` (`(path, RON value)` pairs, see [`overrides`])
+/// applied to a copy of it: what `evdevs run --set` and every point of a sweep do. The file is
+/// parsed once and built as often as there are override sets. An override that cannot be
+/// applied is a [`TopologyError::Override`] naming `path` and the key.
+pub fn build_with_overrides<K: AsRef<str>, V: AsRef<str>>(
+    file: &TopologyFile,
+    path: &Path,
+    opts: &LoadOptions,
+    overrides: &[(K, V)],
+) -> Result<Model, TopologyError> {
+    let mut file = file.clone();
+    apply_overrides(&mut file, overrides).map_err(|error| TopologyError::Override {
+        path: path.to_path_buf(),
+        line_col: None,
+        error: Box::new(error),
+    })?;
+    build(file, path, opts)
 }

@@ -114,17 +114,63 @@ pub enum OverrideError {
     },
 }
 
-/// Applies `overrides`, `(path, RON value)` pairs, to `file` in order. See the module
-/// documentation for the key syntax; keys that enter a sub-topology kept in another file are
-/// handed to that inclusion (its [`SubSpec::File`] `set`) and checked when it is read.
+/// Applies `overrides`, `(path, RON value)` pairs, to `file` in order, then checks every
+/// block they touched ([`apply_all`]). See the module documentation for the key syntax; keys
+/// that enter a sub-topology kept in another file are handed to that inclusion (its
+/// [`SubSpec::File`] `set`) and checked when it is read.
 pub fn apply_overrides<K: AsRef<str>, V: AsRef<str>>(
     file: &mut TopologyFile,
     overrides: &[(K, V)],
 ) -> Result<(), OverrideError> {
-    for (k, v) in overrides {
-        apply(file, &Override::new(k.as_ref(), v.as_ref()))?;
+    let set: Vec<Override> = overrides
+        .iter()
+        .map(|(k, v)| Override::new(k.as_ref(), v.as_ref()))
+        .collect();
+    apply_all(file, &set).map_err(|(_, e)| e)
+}
+
+/// Applies `set` to `file` in order, then validates each block the overrides touched, once,
+/// after all of them (the order of the overrides does not matter to the check): a value of
+/// the right type may still be out of range. The error comes with the index in `set` of the
+/// override it is about — for a range check, the last one that touched the block.
+pub fn apply_all(file: &mut TopologyFile, set: &[Override]) -> Result<(), (usize, OverrideError)> {
+    for (i, o) in set.iter().enumerate() {
+        apply(file, o).map_err(|e| (i, e))?;
+    }
+    let touched: Vec<Option<&super::BlockSpec>> = set
+        .iter()
+        .map(|o| touched_block(file, &o.segments()))
+        .collect();
+    for (i, (o, block)) in set.iter().zip(&touched).enumerate() {
+        let Some(b) = block else { continue };
+        let last = touched[i + 1..]
+            .iter()
+            .all(|later| !later.is_some_and(|l| std::ptr::eq(l, *b)));
+        if last {
+            b.validate().map_err(|e| {
+                (
+                    i,
+                    OverrideError::BadValue {
+                        key: o.key.clone(),
+                        value: o.value.clone(),
+                        message: e.to_string(),
+                    },
+                )
+            })?;
+        }
     }
     Ok(())
+}
+
+/// The block a key's segments `segs` lead to through inline sub-topologies, if any (a block
+/// inside a sub-topology kept in another file is checked when that file is read).
+fn touched_block<'f>(file: &'f TopologyFile, segs: &[&str]) -> Option<&'f super::BlockSpec> {
+    let (first, rest) = segs.split_first()?;
+    match file.component(first)? {
+        ComponentSpec::Block(b) => Some(b),
+        ComponentSpec::Sub(SubSpec::Inline(f)) => touched_block(f, rest),
+        ComponentSpec::Sub(SubSpec::File { .. }) => None,
+    }
 }
 
 /// Applies one override to `file`.

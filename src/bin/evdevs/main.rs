@@ -539,37 +539,25 @@ fn bench_cmd(topology: &Path, cycle: &str, runs: usize, sample: f64) -> Result<(
     Ok(())
 }
 
-/// A topology loaded to be inspected (`check`, `graph`): its Driver needs a cycle, `udds`
-/// unless another is given.
 /// Loads `path` with the `--set PATH=VALUE` overrides applied to the parsed file (each
 /// checked against the block's parameters: an unknown field gets a did-you-mean, a value out
-/// of range names the key).
+/// of range names the key; [`topology::apply_all`]).
 fn load_with_sets(path: &Path, opts: &LoadOptions, sets: &[String]) -> Result<topology::Model> {
     let mut file = topology::parse_file_with(path, &opts.registry)?;
-    let mut keys = Vec::with_capacity(sets.len());
-    for set in sets {
-        let Some((key, value)) = set.split_once('=') else {
-            bail!("--set {set:?}: expected PATH=VALUE, e.g. --set battery.initial_soc=0.8");
+    let mut set = Vec::with_capacity(sets.len());
+    for s in sets {
+        let Some((key, value)) = s.split_once('=') else {
+            bail!("--set {s:?}: expected PATH=VALUE, e.g. --set battery.initial_soc=0.8");
         };
-        let key = key.trim();
-        topology::apply_overrides(&mut file, &[(key, value.trim())])
-            .with_context(|| format!("{}: --set {set}", path.display()))?;
-        keys.push((key.split('.').next().unwrap_or_default(), set));
+        set.push(topology::Override::new(key.trim(), value.trim()));
     }
-    // Each block is checked once all overrides are applied (the order of the flags must not
-    // matter), the error naming the last `--set` that touched it.
-    for (i, (component, set)) in keys.iter().enumerate() {
-        if keys[i + 1..].iter().any(|(c, _)| c == component) {
-            continue;
-        }
-        if let Some(topology::ComponentSpec::Block(b)) = file.component(component) {
-            b.validate()
-                .map_err(|e| anyhow::anyhow!("{}: --set {set}: {e}", path.display()))?;
-        }
-    }
+    topology::apply_all(&mut file, &set)
+        .map_err(|(i, e)| anyhow::anyhow!("{}: --set {}: {e}", path.display(), sets[i]))?;
     Ok(topology::build(file, path, opts)?)
 }
 
+/// A topology loaded to be inspected (`check`, `graph`): its Driver needs a cycle, `udds`
+/// unless another is given.
 fn load_for_inspection(
     path: &Path,
     cycle: Option<&str>,
