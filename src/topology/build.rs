@@ -547,7 +547,7 @@ impl Builder<'_> {
         };
         // A value of the right type may still be out of range: said against the key (the last
         // one setting that block), not against the part's file, which holds another value.
-        overrides::apply_all(&mut f, set).map_err(|(i, error)| located(&set[i], error))?;
+        overrides::apply_all(&mut f, set).map_err(|(i, error)| located(&set[i], *error))?;
         Ok(f)
     }
 

@@ -126,16 +126,19 @@ pub fn apply_overrides<K: AsRef<str>, V: AsRef<str>>(
         .iter()
         .map(|(k, v)| Override::new(k.as_ref(), v.as_ref()))
         .collect();
-    apply_all(file, &set).map_err(|(_, e)| e)
+    apply_all(file, &set).map_err(|(_, e)| *e)
 }
 
 /// Applies `set` to `file` in order, then validates each block the overrides touched, once,
 /// after all of them (the order of the overrides does not matter to the check): a value of
 /// the right type may still be out of range. The error comes with the index in `set` of the
 /// override it is about — for a range check, the last one that touched the block.
-pub fn apply_all(file: &mut TopologyFile, set: &[Override]) -> Result<(), (usize, OverrideError)> {
+pub fn apply_all(
+    file: &mut TopologyFile,
+    set: &[Override],
+) -> Result<(), (usize, Box<OverrideError>)> {
     for (i, o) in set.iter().enumerate() {
-        apply(file, o).map_err(|e| (i, e))?;
+        apply(file, o).map_err(|e| (i, Box::new(e)))?;
     }
     let touched: Vec<Option<&super::BlockSpec>> = set
         .iter()
@@ -150,11 +153,11 @@ pub fn apply_all(file: &mut TopologyFile, set: &[Override]) -> Result<(), (usize
             b.validate().map_err(|e| {
                 (
                     i,
-                    OverrideError::BadValue {
+                    Box::new(OverrideError::BadValue {
                         key: o.key.clone(),
                         value: o.value.clone(),
                         message: e.to_string(),
-                    },
+                    }),
                 )
             })?;
         }

@@ -9,6 +9,7 @@ use clap::{Parser, Subcommand};
 
 mod bench;
 mod signals;
+mod sweep;
 mod validate;
 
 use evdevs::cycle::DriveCycle;
@@ -74,6 +75,9 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Run a study: a topology over a grid or Latin hypercube of parameter values, every point
+    /// on every cycle, on every core (`evdevs sweep merge` joins the parts of a sharded run).
+    Sweep(sweep::SweepArgs),
     /// Run the DEVStone kernel benchmark (zero transition delays).
     Devstone {
         /// Variant: li, hi, ho or homod.
@@ -145,7 +149,7 @@ struct StdoutClosed;
 
 /// Writes to standard output. A closed pipe is [`StdoutClosed`] (never a panic, as `println!`
 /// would); other write errors are errors.
-fn emit(args: std::fmt::Arguments<'_>) -> Result<()> {
+pub(crate) fn emit(args: std::fmt::Arguments<'_>) -> Result<()> {
     let mut out = std::io::stdout().lock();
     match out.write_fmt(args).and_then(|()| out.flush()) {
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(StdoutClosed.into()),
@@ -154,9 +158,10 @@ fn emit(args: std::fmt::Arguments<'_>) -> Result<()> {
 }
 
 /// `println!` through [`emit`].
+#[macro_export]
 macro_rules! outln {
     ($($arg:tt)*) => {
-        emit(format_args!("{}\n", format_args!($($arg)*)))
+        $crate::emit(format_args!("{}\n", format_args!($($arg)*)))
     };
 }
 
@@ -791,6 +796,7 @@ fn main() -> ExitCode {
             sample,
         } => bench_cmd(&topology, &cycle, runs, sample),
         Command::Graph { topology, out } => graph_cmd(&topology, out.as_deref()),
+        Command::Sweep(a) => sweep::sweep_cmd(a),
         Command::Devstone {
             kind,
             depth,

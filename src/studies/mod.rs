@@ -1,0 +1,145 @@
+//! Studies: one topology run many times with different parameters.
+//!
+//! A [`Study`] file names a topology, drive cycles and parameters with their values; its
+//! points are a full-factorial grid or a Latin hypercube ([`sampling`]). A [`Sweep`] runs
+//! every point on every cycle on a pool of threads and writes one table row per (point,
+//! cycle) ([`table`]) — streamed to disk in the study's order, resumable, shardable across
+//! machines and merged back ([`output`], [`merge`]), as CSV or Parquet ([`parquet`]), with a
+//! plot of a metric against one or two parameters ([`plot`]). See `docs/STUDIES.md`.
+
+pub mod merge;
+pub mod output;
+pub mod parquet;
+pub mod plot;
+pub mod sampling;
+pub mod study;
+pub mod sweep;
+pub mod table;
+
+use std::path::PathBuf;
+
+pub use merge::{merge, MergeOutcome};
+pub use output::{sweep_to_file, Format, SweepOptions, SweepOutcome};
+pub use sampling::{Points, Sampling};
+pub use study::{ParamValue, Parameter, Study, Values};
+pub use sweep::{Progress, Shard, Sweep};
+pub use table::Row;
+
+use crate::cycle::CycleError;
+use crate::report::{ReportError, Summary};
+use crate::run::RunOptions;
+use crate::topology::{LoadOptions, TopologyError, TopologyFile};
+
+/// Why a study cannot be read, run, written or merged. Each message names the file.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum StudyError {
+    /// A file cannot be read or written.
+    #[error("{}: {error}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The error.
+        error: std::io::Error,
+    },
+    /// The study file is not valid RON for a study.
+    #[error("{}:{line}:{col}: {message}", path.display())]
+    Syntax {
+        /// The study file.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        col: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// The study is well-formed but wrong (a duplicated cycle, an empty list, a path the
+    /// topology does not have).
+    #[error("{}{}: {message}", path.display(), line_col.map(|(l, c)| format!(":{l}:{c}")).unwrap_or_default())]
+    Invalid {
+        /// The study file.
+        path: PathBuf,
+        /// Where, when known.
+        line_col: Option<(usize, usize)>,
+        /// What is wrong.
+        message: String,
+    },
+    /// The topology cannot be read or built.
+    #[error(transparent)]
+    Topology(Box<TopologyError>),
+    /// A cycle of the study cannot be read.
+    #[error("{}: cycle \"{name}\": {error}", path.display())]
+    Cycle {
+        /// The study file.
+        path: PathBuf,
+        /// The cycle as written.
+        name: String,
+        /// Why.
+        error: Box<CycleError>,
+    },
+    /// The unmodified topology does not run (needed to know the table's columns).
+    #[error("{}: the topology as written does not run: {message}", path.display())]
+    Template {
+        /// The topology file.
+        path: PathBuf,
+        /// Why.
+        message: String,
+    },
+    /// The thread pool cannot be started.
+    #[error("cannot start the worker threads: {0}")]
+    Threads(String),
+    /// An output cannot be written.
+    #[error(transparent)]
+    Output(#[from] ReportError),
+    /// A table (a partial file being resumed, a part being merged) is not what it should be.
+    #[error("{}: {message}", path.display())]
+    Table {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// Parts cannot be merged: points missing or duplicated, headers that differ.
+    #[error("cannot merge: {0}")]
+    Merge(String),
+    /// The sweep stopped before its last point; what was done is kept for `--resume`.
+    #[error("interrupted after {done} of {total} points; `--resume` continues from {}", partial.display())]
+    Interrupted {
+        /// Points done.
+        done: u64,
+        /// Points of the shard.
+        total: u64,
+        /// The file holding the rows written.
+        partial: PathBuf,
+    },
+    /// A Parquet table cannot be written or read.
+    #[error(transparent)]
+    Parquet(#[from] parquet::ParquetError),
+}
+
+impl From<TopologyError> for StudyError {
+    fn from(e: TopologyError) -> StudyError {
+        StudyError::Topology(Box::new(e))
+    }
+}
+
+/// The metric columns a charge-sustaining study adds (the summary's `charge_sustaining`
+/// object, its numeric keys).
+pub const CHARGE_SUSTAINING_KEYS: [&str; 3] = [
+    "charge_sustaining.repetitions",
+    "charge_sustaining.battery_to_fuel",
+    "charge_sustaining.soc_start",
+];
+
+/// A charge-sustaining run of `file` (see [`crate::run::run_charge_sustaining`]): its summary,
+/// or the error as text.
+fn charge_sustaining_run(
+    file: &TopologyFile,
+    path: &std::path::Path,
+    load: &LoadOptions,
+    opts: &RunOptions,
+) -> Result<Summary, String> {
+    let _ = (file, path, load, opts);
+    Err("charge-sustaining runs are not wired in yet".into())
+}
