@@ -115,9 +115,13 @@ pub fn sweep_to_file(
     let named: Vec<(&'static str, &Path)> =
         inputs.iter().map(|p| ("an input", p.as_path())).collect();
     report::check_distinct(&named, &[("--out", &target)])?;
+    let total = opts.shard.len(sweep.study.len());
+    if let Some(done) = already_complete(sweep, &target, opts, total)? {
+        progress(Progress { done: total, total });
+        return Ok(done);
+    }
     let (mut file, partial, resumed) = open_partial(sweep, &target, opts)?;
     let header = sweep.header();
-    let total = opts.shard.len(sweep.study.len());
     let mut stats = Stats::default();
     if resumed.points == 0 {
         file.set_len(0).map_err(|e| io(&partial, e))?;
@@ -188,6 +192,35 @@ struct Resumed {
     not_ok: u64,
     /// Bytes of the file up to the end of the last complete point.
     bytes: u64,
+}
+
+/// With `--resume` and no partial file: a CSV output that already holds every point of this
+/// study's shard is done (a requeued cluster task that had finished).
+fn already_complete(
+    sweep: &Sweep,
+    target: &OutputTarget,
+    opts: &SweepOptions,
+    total: u64,
+) -> Result<Option<SweepOutcome>, StudyError> {
+    if !opts.resume
+        || opts.format != Format::Csv
+        || target.mode != WriteMode::Replace
+        || partial_path(&target.resolved).exists()
+    {
+        return Ok(None);
+    }
+    let Ok(mut f) = File::open(&target.resolved) else {
+        return Ok(None);
+    };
+    match scan_partial(sweep, &mut f, &target.given, opts.shard) {
+        Ok(r) if r.points == total => Ok(Some(SweepOutcome {
+            points: total,
+            resumed: total,
+            rows: r.rows,
+            not_ok: r.not_ok,
+        })),
+        _ => Ok(None),
+    }
 }
 
 /// Opens (or creates) the partial file, locked; with `--resume`, reads what it holds.

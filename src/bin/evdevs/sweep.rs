@@ -115,6 +115,18 @@ pub fn sweep_cmd(a: SweepArgs) -> Result<()> {
     });
     bar.finish();
     let outcome = res.with_context(|| format!("sweeping {}", study_path.display()))?;
+    if outcome.points > 0 && outcome.resumed == outcome.points {
+        crate::outln!(
+            "{}: already complete ({} points, {} rows); nothing to run",
+            out.display(),
+            outcome.points,
+            outcome.rows
+        )?;
+        if let (Some(plot), Some(metric)) = (&a.plot, metric) {
+            write_plot(&sweep, &out, opts.format, plot, &metric)?;
+        }
+        return Ok(());
+    }
     let secs = wall.elapsed().as_secs_f64();
     let runs = (outcome.points - outcome.resumed) * sweep.cycle_names().len() as u64;
     crate::outln!(
