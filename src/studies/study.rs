@@ -138,7 +138,7 @@ impl Parameter {
 
 /// The study file as written.
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, rename = "Study")]
 struct StudyFile {
     topology: String,
     cycles: Vec<String>,

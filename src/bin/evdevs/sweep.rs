@@ -100,7 +100,8 @@ pub fn sweep_cmd(a: SweepArgs) -> Result<()> {
         Some(j) => j,
         None => SweepOptions::default().jobs,
     };
-    let sweep = Sweep::prepare(Study::load(&study_path)?)?;
+    let sweep = Sweep::prepare(Study::load(&study_path)?)
+        .with_context(|| format!("study {}", study_path.display()))?;
     let metric = check_plot(&sweep, a.plot.as_deref(), a.metric.as_deref(), &out)?;
     let opts = SweepOptions {
         jobs,
