@@ -126,6 +126,7 @@ pub mod ode;
 pub mod powertrain;
 pub mod report;
 pub mod run;
+pub mod studies;
 pub mod table;
 pub mod text;
 pub mod topology;
