@@ -292,7 +292,9 @@ fn parse_csv(name: &str, file: &str, bytes: &[u8]) -> Result<DriveCycle, CycleEr
 }
 
 /// A `--cycle` argument that names a file rather than a cycle.
-fn is_path_like(s: &str) -> bool {
+/// Whether a `--cycle` argument is a path (it holds a `/` or `\\`, or ends in `.csv`) rather
+/// than a name.
+pub fn is_path_like(s: &str) -> bool {
     s.contains(['/', '\\']) || s.to_ascii_lowercase().ends_with(".csv")
 }
 

@@ -195,8 +195,16 @@ pub fn merge(
         return Err(StudyError::Merge("no parts given".into()));
     }
     let target = OutputTarget::resolve(out)?;
-    let inputs: Vec<(&'static str, &Path)> =
-        parts.iter().map(|p| ("a part", p.as_path())).collect();
+    let study_inputs = study.map(Sweep::inputs).unwrap_or_default();
+    let inputs: Vec<(&'static str, &Path)> = parts
+        .iter()
+        .map(|p| ("a part", p.as_path()))
+        .chain(
+            study_inputs
+                .iter()
+                .map(|p| ("an input of the study", p.as_path())),
+        )
+        .collect();
     report::check_distinct(&inputs, &[("--out", &target)])?;
     let mut readers = Vec::with_capacity(parts.len());
     let mut header: Option<csv::StringRecord> = None;

@@ -4,7 +4,7 @@
 //! points are a full-factorial grid or a Latin hypercube ([`sampling`]). A [`Sweep`] runs
 //! every point on every cycle on a pool of threads and writes one table row per (point,
 //! cycle) ([`table`]) — streamed to disk in the study's order, resumable, shardable across
-//! machines and merged back ([`output`], [`merge`]), as CSV or Parquet ([`parquet`]), with a
+//! machines and merged back ([`output`], [`mod@merge`]), as CSV or Parquet ([`parquet`]), with a
 //! plot of a metric against one or two parameters ([`plot`]). See `docs/STUDIES.md`.
 
 pub mod merge;

@@ -125,6 +125,7 @@ pub fn sweep_to_file(
     let mut stats = Stats::default();
     if resumed.points == 0 {
         file.set_len(0).map_err(|e| io(&partial, e))?;
+        file.seek(SeekFrom::Start(0)).map_err(|e| io(&partial, e))?;
         let mut w = csv::Writer::from_writer(&mut file);
         w.write_record(&header).map_err(|e| csv_err(&partial, e))?;
         w.flush().map_err(|e| io(&partial, e))?;
@@ -297,13 +298,20 @@ fn scan_partial(
     path: &Path,
     shard: Shard,
 ) -> Result<Resumed, StudyError> {
-    // Only whole lines: a kill may have cut the last one.
-    let whole = whole_lines(file).map_err(|e| io(path, e))?;
+    // A kill may have cut the last record anywhere, inside a quoted cell too: a record that
+    // ends the file is whole only if the file ends with a newline and it has every cell.
+    let len = file.seek(SeekFrom::End(0)).map_err(|e| io(path, e))?;
+    let ends_clean = len == 0 || {
+        let mut last = [0u8; 1];
+        file.seek(SeekFrom::End(-1)).map_err(|e| io(path, e))?;
+        file.read_exact(&mut last).map_err(|e| io(path, e))?;
+        last[0] == b'\n'
+    };
     file.seek(SeekFrom::Start(0)).map_err(|e| io(path, e))?;
     let mut rd = csv::ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
-        .from_reader(std::io::BufReader::new(Read::take(&*file, whole)));
+        .from_reader(std::io::BufReader::new(&*file));
     let bad = |message: String| StudyError::Table {
         path: path.to_path_buf(),
         message: format!(
@@ -312,7 +320,10 @@ fn scan_partial(
     };
     let header = sweep.header();
     let mut rec = csv::StringRecord::new();
-    if !rd.read_record(&mut rec).map_err(|e| csv_err(path, e))? {
+    let whole = |rd: &csv::Reader<_>, rec: &csv::StringRecord| {
+        rd.position().byte() < len || (ends_clean && rec.len() == header.len())
+    };
+    if !rd.read_record(&mut rec).map_err(|e| csv_err(path, e))? || !whole(&rd, &rec) {
         return Ok(Resumed::default());
     }
     if rec.iter().ne(header.iter().map(String::as_str)) {
@@ -327,6 +338,9 @@ fn scan_partial(
     let (mut rows_in_point, mut not_ok_in_point) = (0u64, 0u64);
     let mut expected = sweep.param_cells(shard.point(0, n).unwrap_or(0));
     while rd.read_record(&mut rec).map_err(|e| csv_err(path, e))? {
+        if !whole(&rd, &rec) {
+            break;
+        }
         let line = rd.position().line().saturating_sub(1);
         let Some(p) = shard.point(r.points, n) else {
             return Err(bad(format!(
@@ -360,23 +374,6 @@ fn scan_partial(
         }
     }
     Ok(r)
-}
-
-/// The length of `file` up to and including its last newline (0 without one).
-fn whole_lines(file: &mut File) -> std::io::Result<u64> {
-    let mut end = file.seek(SeekFrom::End(0))?;
-    let mut block = vec![0u8; 1 << 16];
-    while end > 0 {
-        let start = end.saturating_sub(block.len() as u64);
-        let part = &mut block[..(end - start) as usize];
-        file.seek(SeekFrom::Start(start))?;
-        file.read_exact(part)?;
-        if let Some(i) = part.iter().rposition(|&b| b == b'\n') {
-            return Ok(start + i as u64 + 1);
-        }
-        end = start;
-    }
-    Ok(0)
 }
 
 /// The complete partial file becomes the output.

@@ -6,6 +6,11 @@ use serde::Deserialize;
 
 use super::study::{ParamValue, Parameter, Values, MAX_POINTS};
 
+/// Most points of a Latin hypercube (10⁷): its values are drawn at once and kept, 80 MB per
+/// parameter at the limit (a grid's points are computed from their index and may number
+/// [`MAX_POINTS`]).
+pub const MAX_LHS_POINTS: u64 = 10_000_000;
+
 /// How the points of a study are drawn.
 #[derive(Clone, Debug, Default, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -42,30 +47,42 @@ impl Points {
     pub fn new(parameters: &[Parameter], sampling: &Sampling) -> Result<Points, String> {
         match sampling {
             Sampling::Grid => {
-                let mut axes = Vec::with_capacity(parameters.len());
+                // Counted before any value is made: a count of 10¹⁰ is an error, not an
+                // allocation.
                 let mut n: u64 = 1;
                 for p in parameters {
-                    let values = p.discrete().ok_or_else(|| {
-                        format!(
-                            "parameter \"{}\" has a Range: a Grid needs Linspace or List values \
-                             (a Range is for sampling: LatinHypercube(points: N, seed: S))",
-                            p.path
-                        )
-                    })?;
-                    n = n.saturating_mul(values.len() as u64);
-                    axes.push(values);
+                    let count = match &p.values {
+                        Values::Linspace { count, .. } => *count,
+                        Values::List(items) => items.len() as u64,
+                        Values::Range { .. } => {
+                            return Err(format!(
+                                "parameter \"{}\" has a Range: a Grid needs Linspace or List \
+                                 values (a Range is for sampling: LatinHypercube(points: N, \
+                                 seed: S))",
+                                p.path
+                            ))
+                        }
+                    };
+                    n = n.saturating_mul(count);
                 }
                 if n > MAX_POINTS {
                     return Err(format!(
                         "the grid has {n} points, more than the {MAX_POINTS} a study may have"
                     ));
                 }
-                Ok(Points::Grid(axes))
+                Ok(Points::Grid(
+                    parameters
+                        .iter()
+                        .map(|p| p.discrete().unwrap_or_default())
+                        .collect(),
+                ))
             }
             Sampling::LatinHypercube { points, seed } => {
-                if *points == 0 || *points > MAX_POINTS {
+                if *points == 0 || *points > MAX_LHS_POINTS {
                     return Err(format!(
-                        "LatinHypercube points must be in 1..={MAX_POINTS}, got {points}"
+                        "LatinHypercube points must be in 1..={MAX_LHS_POINTS}, got {points} \
+                         (its points are drawn and held in memory, 8 bytes per point and \
+                         parameter; split a larger design into several studies with other seeds)"
                     ));
                 }
                 let mut ranges = Vec::with_capacity(parameters.len());

@@ -199,10 +199,17 @@ impl Study {
                     message: e.code.to_string(),
                 })?;
         let dir = path.parent().unwrap_or(Path::new(""));
-        let param_line_col = file
+        let param_line_col: Vec<_> = file
             .parameters
             .iter()
-            .map(|p| locate(text, &p.path))
+            .enumerate()
+            .map(|(i, p)| {
+                let nth = file.parameters[..i]
+                    .iter()
+                    .filter(|q| q.path == p.path)
+                    .count();
+                locate(text, &p.path, nth)
+            })
             .collect();
         let invalid = |line_col: Option<(usize, usize)>, message: String| StudyError::Invalid {
             path: path.to_path_buf(),
@@ -215,13 +222,13 @@ impl Study {
         for (i, c) in file.cycles.iter().enumerate() {
             if file.cycles[..i].contains(c) {
                 return Err(invalid(
-                    locate(text, c),
+                    locate(text, c, 1),
                     format!("cycle \"{c}\" is listed twice"),
                 ));
             }
         }
         for (i, p) in file.parameters.iter().enumerate() {
-            let at = locate(text, &p.path);
+            let at = param_line_col[i];
             if file.parameters[..i].iter().any(|q| q.path == p.path) {
                 return Err(invalid(
                     at,
@@ -300,9 +307,10 @@ fn check_values(p: &Parameter) -> Result<(), String> {
     Ok(())
 }
 
-/// Line and column of the first string literal `"needle"` in `text`.
-fn locate(text: &str, needle: &str) -> Option<(usize, usize)> {
+/// Line and column of the `nth` (0-based) string literal `"needle"` in `text`.
+fn locate(text: &str, needle: &str, nth: usize) -> Option<(usize, usize)> {
     let quoted = format!("\"{needle}\"");
-    text.find(&quoted)
-        .map(|at| crate::text::line_col(text.as_bytes(), at))
+    text.match_indices(&quoted)
+        .nth(nth)
+        .map(|(at, _)| crate::text::line_col(text.as_bytes(), at))
 }

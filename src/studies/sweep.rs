@@ -88,6 +88,8 @@ pub struct Sweep {
     pub parameters: Vec<String>,
     /// The metric columns (the summary's numeric keys, flattened).
     pub metrics: Vec<String>,
+    /// The topology file and every file it includes.
+    files: Vec<PathBuf>,
 }
 
 impl Sweep {
@@ -98,13 +100,13 @@ impl Sweep {
         let base = topology::parse_file(&study.topology)?;
         let mut loads = Vec::with_capacity(study.cycles.len());
         for name in &study.cycles {
-            let cycle = DriveCycle::resolve(name, Some(study.dir())).map_err(|error| {
-                StudyError::Cycle {
+            let cycle = DriveCycle::resolve(&cycle_arg(&study, name), Some(study.dir())).map_err(
+                |error| StudyError::Cycle {
                     path: study.path.clone(),
                     name: name.clone(),
                     error: Box::new(error),
-                }
-            })?;
+                },
+            )?;
             loads.push(LoadOptions {
                 cycle: Some(cycle),
                 ..LoadOptions::default()
@@ -117,6 +119,7 @@ impl Sweep {
             loads,
             parameters,
             metrics: Vec::new(),
+            files: Vec::new(),
         };
         sweep.check_paths()?;
         sweep.metrics = sweep.metric_columns()?;
@@ -163,8 +166,9 @@ impl Sweep {
     }
 
     /// The summary's numeric keys, from a zero-length run of the topology as written.
-    fn metric_columns(&self) -> Result<Vec<String>, StudyError> {
+    fn metric_columns(&mut self) -> Result<Vec<String>, StudyError> {
         let mut model = topology::build(self.base.clone(), &self.study.topology, &self.loads[0])?;
+        self.files = model.files.clone();
         let opts = RunOptions {
             until_s: Some(0.0),
             allow_unbalanced: true,
@@ -346,8 +350,11 @@ impl Sweep {
     /// must not overwrite.
     pub fn inputs(&self) -> Vec<PathBuf> {
         let mut v = vec![self.study.path.clone(), self.study.topology.clone()];
+        v.extend(self.files.iter().skip(1).cloned());
         for name in &self.study.cycles {
-            if let Some(p) = DriveCycle::resolve_path(name, Some(self.study.dir())) {
+            if let Some(p) =
+                DriveCycle::resolve_path(&cycle_arg(&self.study, name), Some(self.study.dir()))
+            {
                 v.push(p);
             }
         }
@@ -357,6 +364,16 @@ impl Sweep {
     /// The topology file.
     pub fn topology(&self) -> &Path {
         &self.study.topology
+    }
+}
+
+/// A cycle of the study as `DriveCycle::resolve` takes it: a relative path is relative to the
+/// study file, a name is looked up in `<study dir>/cycles/` and among the bundled cycles.
+fn cycle_arg(study: &Study, name: &str) -> String {
+    if crate::cycle::is_path_like(name) && Path::new(name).is_relative() {
+        study.dir().join(name).to_string_lossy().into_owned()
+    } else {
+        name.to_string()
     }
 }
 

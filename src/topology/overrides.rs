@@ -231,24 +231,36 @@ pub fn apply(file: &mut TopologyFile, o: &Override) -> Result<(), OverrideError>
                     ),
                 });
             }
-            check_one_value(o)?;
+            // The path first: an unknown field is said as such whatever the value.
             let slot = locate(&mut tree, fields, b.type_name(), o)?;
+            check_one_value(o)?;
+            let optional = matches!(slot, Node::None | Node::Some(_));
             *slot = Node::Raw(o.value.clone());
             let mut text = String::new();
             tree.print(&mut text);
-            let edited = b
-                .with_params_ron(&text)
-                .map_err(|e| OverrideError::BadValue {
-                    key: o.key.clone(),
-                    value: o.value.clone(),
-                    message: format!(
-                        "not a value for {}'s field \"{}\": {}{}",
-                        b.type_name(),
-                        fields.join("."),
-                        e.code,
-                        ron_hint(&e.code)
-                    ),
-                })?;
+            let mut edited = b.with_params_ron(&text);
+            let bare = o.value.trim();
+            if edited.is_err() && optional && !bare.starts_with("Some") && bare != "None" {
+                // A bare value for an optional field means `Some(value)`.
+                let slot = locate(&mut tree, fields, b.type_name(), o)?;
+                *slot = Node::Raw(format!("Some({bare})"));
+                let mut text = String::new();
+                tree.print(&mut text);
+                if let Ok(wrapped) = b.with_params_ron(&text) {
+                    edited = Ok(wrapped);
+                }
+            }
+            let edited = edited.map_err(|e| OverrideError::BadValue {
+                key: o.key.clone(),
+                value: o.value.clone(),
+                message: format!(
+                    "not a value for {}'s field \"{}\": {}{}",
+                    b.type_name(),
+                    fields.join("."),
+                    e.code,
+                    ron_hint(&e.code)
+                ),
+            })?;
             *b = edited;
             Ok(())
         }

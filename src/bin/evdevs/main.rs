@@ -807,12 +807,18 @@ fn main() -> ExitCode {
     match res {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if e.is::<StdoutClosed>() => ExitCode::SUCCESS,
-        Err(_) if signals::caught().is_some() => {
+        Err(e) if signals::caught().is_some() => {
             let sig = signals::caught().unwrap_or(0);
+            // A sweep keeps what it did for --resume; a run writes nothing.
+            let kept = e.chain().find_map(|c| match c.downcast_ref() {
+                Some(i @ evdevs::studies::StudyError::Interrupted { .. }) => Some(i.to_string()),
+                _ => None,
+            });
             let _ = writeln!(
                 std::io::stderr(),
-                "error: interrupted by {}: no output written",
-                signals::name(sig)
+                "error: interrupted by {}: {}",
+                signals::name(sig),
+                kept.as_deref().unwrap_or("no output written")
             );
             ExitCode::from(u8::try_from(128 + sig).unwrap_or(1))
         }
