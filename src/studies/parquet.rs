@@ -8,7 +8,7 @@
 //! | [`ColumnKind`] | CSV cell | Parquet column |
 //! | --- | --- | --- |
 //! | `UInt` | an unsigned integer | `INT64`, logical type `INTEGER(64, unsigned)`, required |
-//! | `Float` | a number as `table::number` writes it (shortest round trip), or empty for null | `DOUBLE`, optional (empty cell = null) |
+//! | `Float` | a number as [`table::number`] prints it (`1400`, `0.3`, `1.5e-15`), or empty for null | `DOUBLE`, optional (empty cell = null) |
 //! | `Text` | any text (a cycle name, a status, a parameter's RON) | `BYTE_ARRAY`, logical type `STRING`, required |
 //!
 //! Files are written with the Parquet 1.0 data pages and dictionary encoding (the cycle,
@@ -37,6 +37,8 @@ use parquet::file::properties::{WriterProperties, WriterVersion};
 use parquet::file::reader::{FileReader, RowGroupReader, SerializedFileReader};
 use parquet::file::writer::SerializedFileWriter;
 use parquet::schema::types::{ColumnDescriptor, Type};
+
+use super::table;
 
 /// Most rows in one row group written by [`csv_to_parquet`].
 pub const ROW_GROUP_ROWS: usize = 65_536;
@@ -144,9 +146,10 @@ type Result<T> = std::result::Result<T, ParquetError>;
 /// cell is null —, UTF-8 strings for [`ColumnKind::Text`]), in row groups of bounded size
 /// (streaming: memory bounded whatever the row count). Returns the number of rows.
 ///
-/// A number is stored as parsed and [`parquet_to_csv`] prints it as [`super::table::number`] does: a cell written
-/// that way (as the sweep writes them) comes back byte for byte, another spelling of the same
-/// number (`1e3`, `+1`) comes back as `{}` prints it (`1000`, `1`).
+/// A number is stored as parsed and [`parquet_to_csv`] prints it with [`table::number`]: a
+/// cell the sweep wrote comes back byte for byte, another spelling of the same number (`1e3`,
+/// `+1.0`) comes back as the sweep prints it (`1000`, `1`), and a non-finite one (`NaN`,
+/// `inf`) is stored as null, as the sweep writes it (an empty cell).
 pub fn csv_to_parquet(csv: &mut dyn Read, schema: &TableSchema, out: File) -> Result<u64> {
     convert(csv, schema, out, ROW_GROUP_ROWS, ROW_GROUP_BYTES)
 }
@@ -295,9 +298,14 @@ impl RowGroup {
                 }
                 Cells::Float(_, defs) if cell.is_empty() => defs.push(0),
                 Cells::Float(values, defs) => {
-                    values.push(parse::<f64>(cell).ok_or_else(|| bad("a number"))?);
-                    defs.push(1);
-                    self.bytes += 8;
+                    let v = parse::<f64>(cell).ok_or_else(|| bad("a number"))?;
+                    if v.is_finite() {
+                        values.push(v);
+                        defs.push(1);
+                        self.bytes += 8;
+                    } else {
+                        defs.push(0);
+                    }
                 }
                 Cells::Text(values) => {
                     std::str::from_utf8(cell).map_err(|_| bad("UTF-8 text"))?;
@@ -353,7 +361,8 @@ fn parse<T: std::str::FromStr>(cell: &[u8]) -> Option<T> {
 }
 
 /// The inverse of [`csv_to_parquet`]: a Parquet sweep table back to its CSV text, byte-identical
-/// to what was converted (numbers printed as `table::number` does, as the csv crate's default writer quotes),
+/// to what was converted (numbers printed with [`table::number`], quoted as the csv crate's
+/// default writer quotes),
 /// so Parquet shard files can be merged and round trips tested. Returns the table's schema,
 /// read from the file's column types, and its number of rows.
 ///
@@ -382,6 +391,9 @@ fn copy_table(input: File, out: &mut dyn Write) -> Result<(TableSchema, u64)> {
             .map(|c| Ok((c.name().to_string(), column_kind(c)?)))
             .collect::<Result<_>>()?,
     };
+    if schema.columns.is_empty() {
+        return Err(ParquetError::NoColumns);
+    }
     let mut wtr = csv::Writer::from_writer(out);
     wtr.write_record(schema.names())
         .map_err(ParquetError::CsvWrite)?;
@@ -512,7 +524,7 @@ impl ColumnCursor {
     }
 
     /// Appends the cell of the batch's `row` (rows taken in order) to `out`: nothing for a
-    /// null, the number as [`super::table::number`] writes it, the text's bytes. `None` when the batch has no
+    /// null, the number as [`table::number`] prints it, the text's bytes. `None` when the batch has no
     /// value left (a malformed file).
     fn format(&mut self, row: usize, out: &mut Vec<u8>) -> Option<()> {
         // Writing into a `Vec` cannot fail.
@@ -524,7 +536,7 @@ impl ColumnCursor {
             }
             ColumnCursor::Float(b) => {
                 if let Some(&v) = b.cell(row)? {
-                    out.extend_from_slice(super::table::number(v).as_bytes());
+                    out.extend_from_slice(table::number(v).as_bytes());
                 }
             }
             ColumnCursor::Text(b) => {
@@ -583,6 +595,8 @@ impl<T: DataType> Batch<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use parquet::data_type::Int32Type;
+    use parquet::file::writer::SerializedColumnWriter;
     use std::io::{Seek, SeekFrom};
 
     fn schema(params: &[(&str, ColumnKind)], metrics: &[&str]) -> TableSchema {
@@ -612,20 +626,20 @@ mod tests {
         for p in 0..points {
             for cycle in ["hwfet", "udds"] {
                 let failed = p % 7 == 3;
-                let mass = super::super::table::number(1200.0 + p as f64 * 0.1);
+                let mass = table::number(1200.0 + p as f64 * 0.1);
                 let capacity = format!("EnergyWh({:?})", 40_000.0 + p as f64);
                 let status = if failed {
                     "battery: \"soc\" out of range, 1.2 > 1\nat t = 3 s".to_string()
                 } else {
                     "ok".to_string()
                 };
-                let wh = super::super::table::number(100.0 / (p as f64 + 3.0));
+                let wh = table::number(100.0 / (p as f64 + 3.0));
                 let aero = if p % 5 == 0 {
                     String::new()
                 } else {
-                    super::super::table::number(1e-300 * p as f64)
+                    table::number(1e-300 * p as f64)
                 };
-                let fuel = super::super::table::number(f64::MAX / (p as f64 + 1.0));
+                let fuel = table::number(f64::MAX / (p as f64 + 1.0));
                 let metrics = if failed {
                     ["", "", ""].map(String::from)
                 } else {
@@ -705,19 +719,48 @@ mod tests {
         let (file, n) = to_parquet(&csv, &schema, 10, ROW_GROUP_BYTES);
         assert_eq!((row_groups(&file), n), (0, 0));
         assert!(back(file).2 == csv);
-        for (p, x) in [
-            (u64::MAX, f64::MIN_POSITIVE),
-            (0, -0.0),
-            (1 << 63, f64::NAN),
-        ] {
-            let x = super::super::table::number(x);
-            writeln!(csv, "{p},\"a \"\"b\"\"\",ok,{x}").unwrap();
+        let xs = [
+            f64::MIN_POSITIVE,
+            -0.0,
+            1e15,
+            12972.0,
+            0.1 + 0.2,
+            -1.5e-15,
+            f64::NAN,
+        ];
+        for (p, x) in [u64::MAX, 0, 1 << 63, 7, 8, 9, 10].into_iter().zip(xs) {
+            writeln!(csv, "{p},\"a \"\"b\"\"\",ok,{}", table::number(x)).unwrap();
         }
+        assert!(String::from_utf8_lossy(&csv).contains(",ok,0\n") && csv.ends_with(b",ok,\n"));
         let (file, n) = to_parquet(&csv, &schema, 2, ROW_GROUP_BYTES);
-        assert_eq!(n, 3);
+        assert_eq!(n, 7);
         assert_eq!(
             String::from_utf8(back(file).2).unwrap(),
             String::from_utf8(csv).unwrap()
+        );
+    }
+
+    #[test]
+    fn other_spellings_come_back_as_the_sweep_prints_them() {
+        let schema = schema(&[], &["x"]);
+        let csv = "point,cycle,status,x\n0,c,ok,1e3\n1,c,ok,NaN\n2,c,ok,+1.0\n3,c,ok,-inf\n4,c,ok,2.5E-20\n";
+        let (file, _) = to_parquet(csv.as_bytes(), &schema, 10, ROW_GROUP_BYTES);
+        let reader = SerializedFileReader::new(file.try_clone().unwrap()).unwrap();
+        let stats = reader
+            .metadata()
+            .row_group(0)
+            .column(3)
+            .statistics()
+            .cloned();
+        assert_eq!(
+            stats.and_then(|s| s.null_count_opt()),
+            Some(2),
+            "NaN and -inf are null"
+        );
+        let out = String::from_utf8(back(file).2).unwrap();
+        assert_eq!(
+            out,
+            "point,cycle,status,x\n0,c,ok,1000\n1,c,ok,\n2,c,ok,1\n3,c,ok,\n4,c,ok,2.5e-20\n"
         );
     }
 
@@ -792,6 +835,99 @@ mod tests {
             let e = parquet_to_csv(cut, &mut Vec::new()).unwrap_err();
             assert!(matches!(e, ParquetError::Format(_)), "{len}: {e}");
         }
+    }
+
+    /// A file as another tool may write it: `fields`, one row group of three rows.
+    fn foreign(fields: Vec<Type>, fill: impl Fn(usize, &mut SerializedColumnWriter)) -> File {
+        let fields = fields.into_iter().map(Arc::new).collect();
+        let root = Type::group_type_builder("schema")
+            .with_fields(fields)
+            .build()
+            .unwrap();
+        let mut file = tempfile::tempfile().unwrap();
+        let props = Arc::new(WriterProperties::builder().build());
+        let mut w =
+            SerializedFileWriter::new(file.try_clone().unwrap(), Arc::new(root), props).unwrap();
+        let mut group = w.next_row_group().unwrap();
+        let mut i = 0;
+        while let Some(mut column) = group.next_column().unwrap() {
+            fill(i, &mut column);
+            column.close().unwrap();
+            i += 1;
+        }
+        group.close().unwrap();
+        w.close().unwrap();
+        file.seek(SeekFrom::Start(0)).unwrap();
+        file
+    }
+
+    fn field(name: &str, t: PhysicalType, logical: Option<LogicalType>, r: Repetition) -> Type {
+        Type::primitive_type_builder(name, t)
+            .with_repetition(r)
+            .with_logical_type(logical)
+            .build()
+            .unwrap()
+    }
+
+    #[test]
+    fn optional_columns_of_other_writers_read_nulls_as_empty_cells() {
+        let uint = LogicalType::Integer {
+            bit_width: 64,
+            is_signed: false,
+        };
+        let fields = vec![
+            field(
+                "point",
+                PhysicalType::INT64,
+                Some(uint),
+                Repetition::OPTIONAL,
+            ),
+            field(
+                "cycle",
+                PhysicalType::BYTE_ARRAY,
+                Some(LogicalType::String),
+                Repetition::OPTIONAL,
+            ),
+        ];
+        let file = foreign(fields, |i, column| {
+            let defs = [[1, 0, 1], [1, 1, 0]][i];
+            if i == 0 {
+                column
+                    .typed::<Int64Type>()
+                    .write_batch(&[1, 3], Some(&defs), None)
+                    .unwrap();
+            } else {
+                let v = [ByteArray::from("a"), ByteArray::from("b,c")];
+                column
+                    .typed::<ByteArrayType>()
+                    .write_batch(&v, Some(&defs), None)
+                    .unwrap();
+            }
+        });
+        let (schema, n, out) = back(file);
+        assert_eq!(n, 3);
+        assert_eq!(schema.columns[0], ("point".to_string(), ColumnKind::UInt));
+        assert_eq!(schema.columns[1], ("cycle".to_string(), ColumnKind::Text));
+        assert_eq!(
+            String::from_utf8(out).unwrap(),
+            "point,cycle\n1,a\n,\"b,c\"\n3,\n"
+        );
+    }
+
+    #[test]
+    fn other_column_types_are_refused() {
+        let fields = vec![field("n", PhysicalType::INT32, None, Repetition::REQUIRED)];
+        let file = foreign(fields, |_, column| {
+            column
+                .typed::<Int32Type>()
+                .write_batch(&[1, 2, 3], None, None)
+                .unwrap();
+        });
+        let e = parquet_to_csv(file, &mut Vec::new()).unwrap_err();
+        assert!(
+            matches!(&e, ParquetError::UnsupportedColumn { column, .. } if column == "n"),
+            "{e}"
+        );
     }
 
     /// Single-byte corruptions: the parquet crate panics on some of them (about 4 % of all
