@@ -25,7 +25,7 @@ pub use output::{
 };
 pub use plot::{render_svg, render_svg_string, PlotSpec};
 pub use series::{CsvSink, NullSink, Rescale, Series, SeriesSink};
-pub use summary::{PackSummary, Summary, SummaryInputs, Warning};
+pub use summary::{ChargeSustaining, PackSummary, Summary, SummaryInputs, Warning};
 
 /// An error of the report layer. Every variant concerning a file names it.
 #[derive(Debug, thiserror::Error)]

@@ -195,12 +195,18 @@ pub struct Rescale {
 
 /// Where a run's time series goes, row by row, as the run produces it.
 ///
-/// The run calls [`begin`](SeriesSink::begin) once, [`push_row`](SeriesSink::push_row) once
+/// A run calls [`begin`](SeriesSink::begin) once, [`push_row`](SeriesSink::push_row) once
 /// per sample, and, if it succeeds, [`finish`](SeriesSink::finish) once. An error from the
 /// sink stops the run (and is its error): a sink can also cancel a run, by returning
 /// [`ReportError::Interrupted`].
+///
+/// `begin` starts a new series: the sink discards every column and row it was given before,
+/// finished or not. Several runs can so go to one sink and leave only the last one's series
+/// (a charge-sustaining run repeats the cycle into the same sink,
+/// [`run_charge_sustaining`](crate::run::run_charge_sustaining)).
 pub trait SeriesSink {
-    /// The column names, before the first row.
+    /// Starts a new series with these column names, before its first row: everything the
+    /// sink holds from an earlier series is dropped.
     fn begin(&mut self, columns: &[String]) -> Result<(), ReportError>;
     /// One row: one value per column, in column order.
     fn push_row(&mut self, row: &[f64]) -> Result<(), ReportError>;
@@ -246,7 +252,8 @@ impl SeriesSink for NullSink {
 /// run goes on, so the memory of a run does not grow with its length; once it is over,
 /// [`CsvSink::write_to`] copies the CSV into the real output with the [`Rescale`] applied
 /// (the only value that is not final when its row is written). The output is byte for byte
-/// what [`Series::to_csv`] of the in-memory series writes.
+/// what [`Series::to_csv`] of the in-memory series writes. A new [`begin`](SeriesSink::begin)
+/// truncates the spool: the CSV is that of the last series begun.
 pub struct CsvSink {
     out: BufWriter<File>,
     width: usize,
@@ -266,8 +273,8 @@ impl std::fmt::Debug for CsvSink {
 
 impl CsvSink {
     /// A sink writing into `spool`, a read-write file (e.g. [`tempfile::tempfile`], or
-    /// [`OutputTarget::spool`](super::OutputTarget::spool)), written from its current
-    /// position, which should be its start.
+    /// [`OutputTarget::spool`](super::OutputTarget::spool)), which the sink owns: each
+    /// [`begin`](SeriesSink::begin) truncates it and writes from its start.
     pub fn new(spool: File) -> CsvSink {
         CsvSink {
             out: BufWriter::with_capacity(1 << 16, spool),
@@ -318,10 +325,16 @@ impl CsvSink {
 
 impl SeriesSink for CsvSink {
     fn begin(&mut self, columns: &[String]) -> Result<(), ReportError> {
+        let spool_err =
+            |e: io::Error| ReportError::Csv(format!("cannot write the spool file: {e}"));
+        // A new series: whatever an earlier one wrote goes (the spool is read from its start).
+        self.out.flush().map_err(spool_err)?;
+        let spool = self.out.get_mut();
+        spool.set_len(0).map_err(spool_err)?;
+        spool.rewind().map_err(spool_err)?;
+        self.rescale = None;
         let header = csv_header(columns).map_err(|e| ReportError::Csv(e.to_string()))?;
-        self.out
-            .write_all(&header)
-            .map_err(|e| ReportError::Csv(format!("cannot write the spool file: {e}")))?;
+        self.out.write_all(&header).map_err(spool_err)?;
         self.width = columns.len();
         self.header_len = header.len() as u64;
         Ok(())
@@ -465,6 +478,45 @@ mod tests {
             sink.push_row(&[1.0]),
             Err(ReportError::RowLength { expected: 4, .. })
         ));
+    }
+
+    #[test]
+    fn begin_starts_a_new_series_in_every_sink() {
+        let first = sample();
+        let mut second = Series::new(["time_s", "x"]);
+        second.push_row(&[0.0, 7.5]).unwrap();
+        second.push_row(&[1.0, -2.0]).unwrap();
+        let rescale = Rescale {
+            column: 1,
+            divisor: 2.0,
+        };
+        let mut csv = CsvSink::new(tempfile::tempfile().unwrap());
+        let mut mem = Series::default();
+        for k in [&mut csv as &mut dyn SeriesSink, &mut mem] {
+            // A first series, finished with a rescale, then a longer one begun and left
+            // unfinished: neither may leave anything behind.
+            k.begin(&second.columns).unwrap();
+            for r in second.iter_rows() {
+                k.push_row(r).unwrap();
+            }
+            k.finish(Some(rescale)).unwrap();
+            k.begin(&first.columns).unwrap();
+            for r in first.iter_rows().chain(first.iter_rows()) {
+                k.push_row(r).unwrap();
+            }
+            k.begin(&second.columns).unwrap();
+            for r in second.iter_rows() {
+                k.push_row(r).unwrap();
+            }
+            k.finish(None).unwrap();
+        }
+        assert_eq!(mem, second);
+        let mut streamed = Vec::new();
+        csv.write_to(&mut streamed).unwrap();
+        assert_eq!(
+            String::from_utf8(streamed).unwrap(),
+            "time_s,x\n0,7.5\n1,-2\n"
+        );
     }
 
     #[test]

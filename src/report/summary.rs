@@ -10,6 +10,9 @@
 //! Per-distance figures (`battery_wh_per_km`, `fuel_l_per_100km`) are `0` when the distance
 //! is not positive (a standstill run), rather than `inf`/`NaN`, which JSON cannot carry.
 //! `soc_initial`/`soc_final` are `null` for a vehicle without a battery.
+//!
+//! A charge-sustaining run (`run::run_charge_sustaining`) adds a `charge_sustaining` object
+//! ([`ChargeSustaining`]); the summary of any other run has no such key.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -96,6 +99,24 @@ impl std::fmt::Display for Warning {
     }
 }
 
+/// How a charge-sustaining run got to its figures: the summary's `charge_sustaining: {…}`,
+/// present only for such a run (`evdevs run --charge-sustaining`). The summary's other figures
+/// are those of the last repetition.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ChargeSustaining {
+    /// Repetitions of the cycle run, the last one included.
+    pub repetitions: usize,
+    /// Whether the last repetition met the criterion `|battery_to_fuel| < tolerance`.
+    pub converged: bool,
+    /// The last repetition's net battery chemical energy over its fuel energy \[-\] (positive:
+    /// the battery gave energy); `null` if it burnt no fuel but its battery gave or took some.
+    pub battery_to_fuel: f64,
+    /// The criterion's tolerance on `|battery_to_fuel|` \[-\] (FASTSim's 0.005).
+    pub tolerance: f64,
+    /// The SOC the first repetition started from \[-\] (the file's), `null` without a battery.
+    pub soc_start: Option<f64>,
+}
+
 /// The run summary. Serialized as one JSON object ([`Summary::to_json_pretty`]); the field
 /// order is the key order.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -148,9 +169,36 @@ pub struct Summary {
     pub packs: Vec<PackSummary>,
     /// What the run warns about (empty for a run that went as the cycle asked).
     pub warnings: Vec<Warning>,
+    /// How a charge-sustaining run converged (not serialized for any other run).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub charge_sustaining: Option<ChargeSustaining>,
     /// The ledger in joules, for [`Summary::human_table`] (not serialized; see `energy_kwh`).
     #[serde(skip)]
     pub ledger: Ledger,
+}
+
+impl ChargeSustaining {
+    /// The human table's line: `charge-sustaining: 3 repetitions of the cycle from SOC
+    /// 0.5500, converged: net battery energy +0.120 % of the fuel energy (tolerance 0.5 %)`.
+    pub fn line(&self) -> String {
+        let Some(soc) = self.soc_start else {
+            return "charge-sustaining: no battery, one run of the cycle".to_string();
+        };
+        let from = format!(" from SOC {soc:.4}");
+        format!(
+            "charge-sustaining: {} repetition{} of the cycle{from}, {}: net battery energy {:+.3} % \
+             of the fuel energy (tolerance {} %)",
+            self.repetitions,
+            if self.repetitions == 1 { "" } else { "s" },
+            if self.converged {
+                "converged"
+            } else {
+                "NOT converged"
+            },
+            self.battery_to_fuel * 100.0,
+            self.tolerance * 100.0,
+        )
+    }
 }
 
 /// `num / den`, or 0 when `den` is not a positive finite number.
@@ -232,6 +280,7 @@ impl Summary {
             wall_s: i.wall_s,
             packs: i.packs,
             warnings: Vec::new(),
+            charge_sustaining: None,
             ledger: i.ledger,
         }
     }
@@ -257,6 +306,9 @@ impl Summary {
         let _ = writeln!(out, "evdevs run: {} on {}", self.topology, self.cycle);
         for w in &self.warnings {
             let _ = writeln!(out, "warning: {w}");
+        }
+        if let Some(c) = &self.charge_sustaining {
+            let _ = writeln!(out, "{}", c.line());
         }
         let section = |out: &mut String, name: &str| {
             let _ = writeln!(out, "\n{name}");
@@ -475,6 +527,44 @@ mod tests {
         let back: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
         assert_eq!(back["distance_km"], 11.99);
+    }
+
+    #[test]
+    fn charge_sustaining_is_serialized_only_when_present() {
+        let plain = Summary::new(inputs());
+        let json = plain.to_json_pretty().unwrap();
+        assert!(!json.contains("charge_sustaining"), "{json}");
+        assert!(!plain.human_table().contains("charge-sustaining"));
+        let mut s = plain.clone();
+        s.charge_sustaining = Some(ChargeSustaining {
+            repetitions: 4,
+            converged: true,
+            battery_to_fuel: -0.0012,
+            tolerance: 0.005,
+            soc_start: Some(0.55),
+        });
+        let v: serde_json::Value = serde_json::from_str(&s.to_json_pretty().unwrap()).unwrap();
+        let c = &v["charge_sustaining"];
+        assert_eq!(c["repetitions"], 4);
+        assert_eq!(c["converged"], true);
+        assert_eq!(c["battery_to_fuel"], -0.0012);
+        assert_eq!(c["soc_start"], 0.55);
+        // Everything else is as in the plain summary.
+        let mut rest = v.as_object().unwrap().clone();
+        rest.remove("charge_sustaining");
+        let plain: serde_json::Value = serde_json::from_str(&json).unwrap();
+        assert_eq!(serde_json::Value::Object(rest), plain);
+        let t = s.human_table();
+        assert!(
+            t.contains("charge-sustaining: 4 repetitions of the cycle from SOC 0.5500, converged: net battery energy -0.120 % of the fuel energy (tolerance 0.5 %)"),
+            "{t}"
+        );
+        if let Some(c) = &mut s.charge_sustaining {
+            (c.converged, c.soc_start, c.battery_to_fuel) = (false, None, f64::INFINITY);
+        }
+        let v: serde_json::Value = serde_json::from_str(&s.to_json_pretty().unwrap()).unwrap();
+        assert!(v["charge_sustaining"]["battery_to_fuel"].is_null());
+        assert!(s.human_table().contains("charge-sustaining: no battery"));
     }
 
     #[test]

@@ -124,9 +124,16 @@ struct RunArgs {
     #[arg(long)]
     trace_json: Option<PathBuf>,
     /// Run and write the outputs even if the energy ledger does not close within 1e-6
-    /// (relative); the imbalance is then a warning on stderr instead of an error.
+    /// (relative), or a --charge-sustaining run does not converge; either is then a warning
+    /// on stderr instead of an error.
     #[arg(long)]
     allow_unbalanced: bool,
+    /// Repeat the cycle from the last final SOC until the battery is charge-sustaining
+    /// (FASTSim's rule: |net battery chemical energy| < 0.5 % of the fuel energy, at most 20
+    /// repetitions); the figures and outputs are the last repetition's. A run that does not
+    /// converge is an error unless --allow-unbalanced; a battery without fuel is refused.
+    #[arg(long)]
+    charge_sustaining: bool,
     /// Override a parameter: `component[.sub…].field[.field…]=VALUE`, VALUE a RON expression
     /// (`--set wheels.road_load.mass_kg=1800.0`); repeatable, applied in order.
     #[arg(long = "set", value_name = "PATH=VALUE")]
@@ -443,9 +450,19 @@ fn run_cmd(a: RunArgs, trace: Option<TraceSpool>) -> Result<()> {
         allow_slow: a.allow_slow,
         ..LoadOptions::default()
     };
-    let mut model = load_with_sets(&a.topology, &opts, &a.set)?;
+    let file = parse_with_sets(&a.topology, &opts, &a.set)?;
+    // A charge-sustaining run builds each repetition from the file; this first build only
+    // checks the outputs against the files it reads.
+    let kept = a.charge_sustaining.then(|| file.clone());
+    let mut model = topology::build(file, &a.topology, &opts)?;
     // The model holds its own copy of the cycle and the script.
-    drop(opts);
+    let sustain = match kept {
+        Some(file) => Some((file, opts)),
+        None => {
+            drop(opts);
+            None
+        }
+    };
     check_outputs_spare_inputs(&a, &model, &outputs)?;
     let spool = match outputs.iter().find(|(o, _)| *o == "--out") {
         Some((_, t)) => Some(report::CsvSink::new(t.spool()?)),
@@ -465,12 +482,38 @@ fn run_cmd(a: RunArgs, trace: Option<TraceSpool>) -> Result<()> {
         allow_unbalanced: a.allow_unbalanced,
     };
     let bar = progress_bar();
-    let res = runner::run_with_sink(&mut model, &run_opts, &mut sink, |p| {
+    // Every repetition of a charge-sustaining run starts again at 0 s.
+    let mut repetition = 0;
+    let progress = |p: runner::Progress| {
         if let Some(b) = &bar {
+            if a.charge_sustaining && p.simulated_s == 0.0 {
+                repetition += 1;
+                b.set_message(format!("(repetition {repetition})"));
+            }
             b.set_length((p.end_s * 10.0) as u64);
             b.set_position((p.simulated_s * 10.0) as u64);
         }
-    });
+    };
+    let res = match &sustain {
+        None => runner::run_with_sink(&mut model, &run_opts, &mut sink, progress)
+            .map_err(anyhow::Error::from),
+        Some((file, opts)) => {
+            // Each repetition builds its own model.
+            drop(model);
+            let rule = runner::SustainRule::default();
+            runner::run_charge_sustaining(
+                file,
+                &a.topology,
+                opts,
+                &run_opts,
+                &rule,
+                &mut sink,
+                progress,
+            )
+            .map(|s| s.totals)
+            .map_err(anyhow::Error::from)
+        }
+    };
     if let Some(b) = bar {
         b.finish_and_clear();
     }
@@ -544,10 +587,14 @@ fn bench_cmd(topology: &Path, cycle: &str, runs: usize, sample: f64) -> Result<(
     Ok(())
 }
 
-/// Loads `path` with the `--set PATH=VALUE` overrides applied to the parsed file (each
+/// Parses `path` and applies the `--set PATH=VALUE` overrides to the parsed file (each
 /// checked against the block's parameters: an unknown field gets a did-you-mean, a value out
 /// of range names the key; [`topology::apply_all`]).
-fn load_with_sets(path: &Path, opts: &LoadOptions, sets: &[String]) -> Result<topology::Model> {
+fn parse_with_sets(
+    path: &Path,
+    opts: &LoadOptions,
+    sets: &[String],
+) -> Result<topology::TopologyFile> {
     let mut file = topology::parse_file_with(path, &opts.registry)?;
     let mut set = Vec::with_capacity(sets.len());
     for s in sets {
@@ -558,7 +605,7 @@ fn load_with_sets(path: &Path, opts: &LoadOptions, sets: &[String]) -> Result<to
     }
     topology::apply_all(&mut file, &set)
         .map_err(|(i, e)| anyhow::anyhow!("{}: --set {}: {e}", path.display(), sets[i]))?;
-    Ok(topology::build(file, path, opts)?)
+    Ok(file)
 }
 
 /// A topology loaded to be inspected (`check`, `graph`): its Driver needs a cycle, `udds`

@@ -29,16 +29,19 @@ mod docs;
 pub use docs::write_docs;
 
 use evdevs::cycle::{CycleError, DriveCycle};
-use evdevs::powertrain::Battery;
+use evdevs::powertrain::Ledger;
 use evdevs::report::{ReportError, Series, Summary};
-use evdevs::run::{run, RunError, RunOptions};
+use evdevs::run::{
+    run, run_charge_sustaining, RunError, RunOptions, SustainError, SustainRule, Sustained,
+};
 use evdevs::table::Table1D;
 use evdevs::topology::{self, LoadOptions, TopologyError};
 
-/// FASTSim's charge-sustaining criterion: |net battery chemical energy| < 0.5 % of fuel energy.
-pub const SOC_BALANCE_TOL: f64 = 0.005;
-/// Most cycle repetitions of the SOC balancing (FASTSim iterates a handful of times).
-pub const SOC_BALANCE_MAX_ITER: usize = 20;
+/// FASTSim's charge-sustaining criterion: |net battery chemical energy| < 0.5 % of fuel energy
+/// ([`evdevs::run::SOC_BALANCE_TOL`]).
+pub use evdevs::run::SOC_BALANCE_TOL;
+/// Most cycle repetitions of the SOC balancing ([`evdevs::run::SOC_BALANCE_MAX_REPETITIONS`]).
+pub const SOC_BALANCE_MAX_ITER: usize = evdevs::run::SOC_BALANCE_MAX_REPETITIONS;
 /// BEV battery DC Wh/km: relative tolerance.
 pub const BEV_WH_PER_KM_REL_TOL: f64 = 0.02;
 /// BEV final SOC: absolute tolerance.
@@ -110,6 +113,16 @@ pub enum ValidateError {
         cycle: String,
         /// Why (quoted, so not also a `source()`).
         error: RunError,
+    },
+    /// A charge-sustaining run failed (other than by not converging, which is reported).
+    #[error("{model} on {cycle}: {error}")]
+    Sustain {
+        /// The model.
+        model: String,
+        /// The cycle.
+        cycle: String,
+        /// Why (quoted, so not also a `source()`).
+        error: SustainError,
     },
     /// A drive cycle could not be built.
     #[error(transparent)]
@@ -450,12 +463,17 @@ fn soc_trace(series: &Series, ref_t: &[f64], ref_soc: &[f64]) -> SocTrace {
     }
 }
 
-/// Sets every top-level Battery's `initial_soc`.
-fn set_initial_soc(file: &mut topology::TopologyFile, soc: f64) {
-    for (_, spec) in &mut file.components {
-        if let Some(p) = spec.params_mut::<Battery>() {
-            p.initial_soc = soc;
-        }
+/// What `validate` reads of a run: its summary, ledger and series.
+struct Outcome {
+    summary: Summary,
+    ledger: Ledger,
+    series: Series,
+}
+
+fn load_options(cycle: &DriveCycle) -> LoadOptions {
+    LoadOptions {
+        cycle: Some(cycle.clone()),
+        ..LoadOptions::default()
     }
 }
 
@@ -464,20 +482,69 @@ fn run_once(
     path: &Path,
     cycle: &DriveCycle,
     model: &str,
-) -> Result<evdevs::run::RunResult, ValidateError> {
-    let mut m = topology::build(
-        file.clone(),
-        path,
-        &LoadOptions {
-            cycle: Some(cycle.clone()),
-            ..LoadOptions::default()
-        },
-    )?;
-    run(&mut m, &RunOptions::default()).map_err(|error| ValidateError::Run {
+) -> Result<Outcome, ValidateError> {
+    let mut m = topology::build(file.clone(), path, &load_options(cycle))?;
+    let r = run(&mut m, &RunOptions::default()).map_err(|error| ValidateError::Run {
         model: model.to_string(),
         cycle: cycle.name().to_string(),
         error,
+    })?;
+    Ok(Outcome {
+        summary: r.summary,
+        ledger: r.ledger,
+        series: r.series,
     })
+}
+
+/// FASTSim's SOC balancing ([`run_charge_sustaining`]): the last repetition, each
+/// repetition, and whether it converged (a run that does not is reported, not an error; its
+/// series is then not finished, which leaves only the fuel column in kg: not read here).
+fn run_balanced(
+    file: &topology::TopologyFile,
+    path: &Path,
+    cycle: &DriveCycle,
+    model: &str,
+) -> Result<(Outcome, Vec<SocIteration>, bool), ValidateError> {
+    let mut series = Series::default();
+    let sustained = match run_charge_sustaining(
+        file,
+        path,
+        &load_options(cycle),
+        &RunOptions::default(),
+        &SustainRule::default(),
+        &mut series,
+        |_| {},
+    ) {
+        Ok(s) => s,
+        Err(SustainError::NotConverged { sustained, .. }) => *sustained,
+        Err(error) => {
+            return Err(ValidateError::Sustain {
+                model: model.to_string(),
+                cycle: cycle.name().to_string(),
+                error,
+            })
+        }
+    };
+    let Sustained {
+        totals,
+        repetitions,
+        converged,
+    } = sustained;
+    let iterations = repetitions
+        .iter()
+        .map(|r| SocIteration {
+            soc_initial: r.soc_initial.unwrap_or(f64::NAN),
+            soc_final: r.soc_final.unwrap_or(f64::NAN),
+            battery_to_fuel: r.battery_to_fuel,
+            fuel_l_per_100km: r.fuel_l_per_100km,
+        })
+        .collect();
+    let outcome = Outcome {
+        summary: totals.summary,
+        ledger: totals.ledger,
+        series,
+    };
+    Ok((outcome, iterations, converged))
 }
 
 /// Net battery chemical energy over fuel energy (0 without fuel).
@@ -508,42 +575,19 @@ pub fn validate(
     for cycle in cycles {
         for (model, vehicle, pt) in VEHICLES {
             let path = models_dir.join(format!("{model}.ron"));
-            let mut file = topology::parse_file(&path)?;
+            let file = topology::parse_file(&path)?;
             let fs = reference
                 .runs
                 .iter()
                 .find(|r| r.vehicle == vehicle && r.cycle.eq_ignore_ascii_case(cycle.name()));
-            let mut iterations = Vec::new();
-            let mut balanced = None;
-            let mut res = run_once(&file, &path, cycle, model)?;
-            if pt == Powertrain::Hev {
-                // FASTSim: start at mid SOC (the file's initial_soc), repeat the cycle from the
-                // previous final SOC until the battery is charge-sustaining.
-                loop {
-                    let s = &res.summary;
-                    let r = battery_to_fuel(s);
-                    iterations.push(SocIteration {
-                        soc_initial: s.soc_initial.unwrap_or(f64::NAN),
-                        soc_final: s.soc_final.unwrap_or(f64::NAN),
-                        battery_to_fuel: r,
-                        fuel_l_per_100km: s.fuel_l_per_100km,
-                    });
-                    if r.abs() < SOC_BALANCE_TOL {
-                        balanced = Some(true);
-                        break;
-                    }
-                    if iterations.len() >= SOC_BALANCE_MAX_ITER {
-                        balanced = Some(false);
-                        break;
-                    }
-                    let Some(next) = s.soc_final else {
-                        balanced = Some(false);
-                        break;
-                    };
-                    set_initial_soc(&mut file, next);
-                    res = run_once(&file, &path, cycle, model)?;
-                }
-            }
+            // FASTSim: an HEV starts at mid SOC (the file's initial_soc) and repeats the cycle
+            // from the previous final SOC until the battery is charge-sustaining.
+            let (res, iterations, balanced) = if pt == Powertrain::Hev {
+                let (res, iterations, converged) = run_balanced(&file, &path, cycle, model)?;
+                (res, iterations, Some(converged))
+            } else {
+                (run_once(&file, &path, cycle, model)?, Vec::new(), None)
+            };
             let s = &res.summary;
             let mut checks = Vec::new();
             let refv = |f: fn(&ReferenceRun) -> Option<f64>| fs.and_then(f);

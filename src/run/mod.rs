@@ -16,6 +16,9 @@
 //! The series goes to a [`SeriesSink`] as it is produced ([`run_with_sink`]): the run itself
 //! keeps only what the summary needs, so its memory does not grow with its length. [`run`]
 //! and [`run_with_progress`] collect it in memory ([`RunResult::series`]).
+//!
+//! [`run_charge_sustaining`] repeats the cycle from the last final SOC until the battery is
+//! charge-sustaining (FASTSim's rule, [`SOC_BALANCE_TOL`]; module [`sustain`]).
 
 use std::fmt;
 use std::time::Instant;
@@ -28,6 +31,12 @@ use crate::report::summary::{PackSummary, J_PER_KWH};
 use crate::report::{PlotSpec, ReportError, Rescale, Series, SeriesSink, Summary, SummaryInputs};
 use crate::topology::Model;
 
+pub mod sustain;
+pub use sustain::{
+    run_charge_sustaining, Repetition, SustainError, SustainRule, Sustained, NOT_CHARGE_SUSTAINING,
+    SOC_BALANCE_MAX_REPETITIONS, SOC_BALANCE_TOL,
+};
+
 /// How to run a model.
 #[derive(Clone, Debug)]
 pub struct RunOptions {
@@ -37,7 +46,9 @@ pub struct RunOptions {
     pub sample_s: f64,
     /// Return the result even when the energy ledger does not close within [`BALANCE_TOL`]
     /// (default `false`: the run fails with [`RunError::Unbalanced`]);
-    /// [`RunResult::imbalance`] then says where the energy went.
+    /// [`RunResult::imbalance`] then says where the energy went. For
+    /// [`run_charge_sustaining`], also return a run whose battery did not become
+    /// charge-sustaining (default: [`SustainError::NotConverged`]), with a warning.
     pub allow_unbalanced: bool,
 }
 
@@ -322,6 +333,7 @@ pub struct Progress {
 }
 
 /// What a run leaves besides its series ([`run_with_sink`]).
+#[derive(Clone, Debug)]
 pub struct RunTotals {
     /// The summary (DESIGN §6 keys and more).
     pub summary: Summary,
