@@ -198,7 +198,10 @@ fn the_run_loop_and_the_cli_never_test_a_block_kind_or_a_probe_name() {
         "Road",
         "Wheels",
     ];
-    for f in [src().join("run.rs"), src().join("bin/evdevs/main.rs")] {
+    let mut checked = files(&src().join("run"));
+    checked.push(src().join("bin/evdevs/main.rs"));
+    assert!(checked.len() > 2, "{checked:?}");
+    for f in checked {
         let text = code(&f);
         for k in kinds {
             assert!(

@@ -33,8 +33,8 @@ use crate::topology::Model;
 
 pub mod sustain;
 pub use sustain::{
-    run_charge_sustaining, Repetition, SustainError, SustainRule, Sustained, NOT_CHARGE_SUSTAINING,
-    SOC_BALANCE_MAX_REPETITIONS, SOC_BALANCE_TOL,
+    run_charge_sustaining, Repetition, Start, SustainError, SustainRule, Sustained,
+    NOT_CHARGE_SUSTAINING, SOC_BALANCE_MAX_REPETITIONS, SOC_BALANCE_TOL,
 };
 
 /// How to run a model.

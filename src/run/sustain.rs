@@ -139,7 +139,7 @@ pub enum SustainError {
         /// The repetition, from 1.
         repetition: usize,
         /// Why (quoted, so not also a `source()`).
-        error: TopologyError,
+        error: Box<TopologyError>,
     },
     /// The model has a battery but burns no fuel.
     #[error(
@@ -357,7 +357,10 @@ pub fn run_charge_sustaining(
     loop {
         let repetition = history.repetitions.len() + 1;
         let mut model = topology::build_with_overrides(file, path, load, &overrides)
-            .map_err(|error| SustainError::Build { repetition, error })?;
+            .map_err(|error| SustainError::Build {
+                repetition,
+                error: Box::new(error),
+            })?;
         if repetition == 1 {
             refuse_without_fuel(&model)?;
         }
