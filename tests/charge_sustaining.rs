@@ -402,13 +402,7 @@ fn cli_charge_sustaining_summary_and_series_are_the_last_repetitions() {
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&s).unwrap()).unwrap();
     let cs = &v["charge_sustaining"];
-    for key in [
-        "repetitions",
-        "converged",
-        "battery_to_fuel",
-        "soc_start",
-        "tolerance",
-    ] {
+    for key in ["repetitions", "converged", "battery_to_fuel", "soc_start"] {
         assert!(cs.get(key).is_some(), "charge_sustaining lacks {key}: {cs}");
     }
     let n = cs["repetitions"].as_u64().unwrap();

@@ -111,7 +111,9 @@ pub struct ChargeSustaining {
     /// The last repetition's net battery chemical energy over its fuel energy \[-\] (positive:
     /// the battery gave energy); `null` if it burnt no fuel but its battery gave or took some.
     pub battery_to_fuel: f64,
-    /// The criterion's tolerance on `|battery_to_fuel|` \[-\] (FASTSim's 0.005).
+    /// The criterion's tolerance on `|battery_to_fuel|` \[-\] (FASTSim's 0.005; in the
+    /// human line, not serialized).
+    #[serde(skip)]
     pub tolerance: f64,
     /// The SOC the first repetition started from \[-\] (the file's), `null` without a battery.
     pub soc_start: Option<f64>,

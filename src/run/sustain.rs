@@ -356,10 +356,12 @@ pub fn run_charge_sustaining(
     let mut wall_s = 0.0;
     loop {
         let repetition = history.repetitions.len() + 1;
-        let mut model = topology::build_with_overrides(file, path, load, &overrides)
-            .map_err(|error| SustainError::Build {
-                repetition,
-                error: Box::new(error),
+        let mut model =
+            topology::build_with_overrides(file, path, load, &overrides).map_err(|error| {
+                SustainError::Build {
+                    repetition,
+                    error: Box::new(error),
+                }
             })?;
         if repetition == 1 {
             refuse_without_fuel(&model)?;

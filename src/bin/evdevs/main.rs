@@ -454,39 +454,61 @@ fn run_cmd(a: RunArgs, trace: Option<TraceSpool>) -> Result<()> {
     // A charge-sustaining run builds each repetition from the file; this first build only
     // checks the outputs against the files it reads.
     let kept = a.charge_sustaining.then(|| file.clone());
-    let mut model = topology::build(file, &a.topology, &opts)?;
-    // The model holds its own copy of the cycle and the script.
-    let sustain = match kept {
-        Some(file) => Some((file, opts)),
+    let model = topology::build(file, &a.topology, &opts)?;
+    check_outputs_spare_inputs(&a, &model, &outputs)?;
+    let job = match kept {
+        Some(file) => {
+            drop(model);
+            Job::Sustain(Box::new(file), Box::new(opts))
+        }
         None => {
+            // The model holds its own copy of the cycle and the script.
             drop(opts);
-            None
+            Job::Once(Box::new(model))
         }
     };
-    check_outputs_spare_inputs(&a, &model, &outputs)?;
-    let spool = match outputs.iter().find(|(o, _)| *o == "--out") {
-        Some((_, t)) => Some(report::CsvSink::new(t.spool()?)),
-        None => None,
-    };
     let mut sink = CliSink {
-        csv: spool,
+        csv: match outputs.iter().find(|(o, _)| *o == "--out") {
+            Some((_, t)) => Some(report::CsvSink::new(t.spool()?)),
+            None => None,
+        },
         plot: a.plot.as_ref().map(|_| PlotKeep {
             keep: Vec::new(),
             series: report::Series::default(),
             row: Vec::new(),
         }),
     };
+    let res = simulate(&a, job, &mut sink)
+        .with_context(|| format!("running {}", a.topology.display()))?;
+    report_warnings(&a, &res)?;
+    commit_outputs(&outputs, &mut sink, trace, &res)?;
+    if a.summary.is_none() {
+        emit(format_args!("{}", res.summary.human_table()))?;
+    }
+    Ok(())
+}
+
+/// What `evdevs run` simulates: a built model once, or a parsed file charge-sustaining (each
+/// repetition built from it with these load options).
+enum Job {
+    Once(Box<topology::Model>),
+    Sustain(Box<topology::TopologyFile>, Box<LoadOptions>),
+}
+
+/// Runs `job` into `sink`, with a progress bar when stderr is a terminal (showing the
+/// repetition of a charge-sustaining run, each of which starts again at 0 s).
+fn simulate(a: &RunArgs, job: Job, sink: &mut CliSink) -> Result<runner::RunTotals> {
     let run_opts = RunOptions {
         until_s: a.until,
         sample_s: a.sample,
         allow_unbalanced: a.allow_unbalanced,
     };
     let bar = progress_bar();
-    // Every repetition of a charge-sustaining run starts again at 0 s.
     let mut repetition = 0;
+    let sustaining = matches!(job, Job::Sustain(..));
     let progress = |p: runner::Progress| {
         if let Some(b) = &bar {
-            if a.charge_sustaining && p.simulated_s == 0.0 {
+            if sustaining && p.simulated_s == 0.0 {
                 repetition += 1;
                 b.set_message(format!("(repetition {repetition})"));
             }
@@ -494,36 +516,25 @@ fn run_cmd(a: RunArgs, trace: Option<TraceSpool>) -> Result<()> {
             b.set_position((p.simulated_s * 10.0) as u64);
         }
     };
-    let res = match &sustain {
-        None => runner::run_with_sink(&mut model, &run_opts, &mut sink, progress)
+    let res = match job {
+        Job::Once(mut model) => runner::run_with_sink(&mut model, &run_opts, sink, progress)
             .map_err(anyhow::Error::from),
-        Some((file, opts)) => {
-            // Each repetition builds its own model.
-            drop(model);
-            let rule = runner::SustainRule::default();
-            runner::run_charge_sustaining(
-                file,
-                &a.topology,
-                opts,
-                &run_opts,
-                &rule,
-                &mut sink,
-                progress,
-            )
-            .map(|s| s.totals)
-            .map_err(anyhow::Error::from)
-        }
+        Job::Sustain(file, opts) => runner::run_charge_sustaining(
+            &file,
+            &a.topology,
+            &opts,
+            &run_opts,
+            &runner::SustainRule::default(),
+            sink,
+            progress,
+        )
+        .map(|s| s.totals)
+        .map_err(anyhow::Error::from),
     };
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    let res = res.with_context(|| format!("running {}", a.topology.display()))?;
-    report_warnings(&a, &res)?;
-    commit_outputs(&outputs, &mut sink, trace, &res)?;
-    if a.summary.is_none() {
-        emit(format_args!("{}", res.summary.human_table()))?;
-    }
-    Ok(())
+    res
 }
 
 /// A progress bar on stderr, when it is a terminal.

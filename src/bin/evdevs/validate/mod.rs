@@ -122,7 +122,7 @@ pub enum ValidateError {
         /// The cycle.
         cycle: String,
         /// Why (quoted, so not also a `source()`).
-        error: SustainError,
+        error: Box<SustainError>,
     },
     /// A drive cycle could not be built.
     #[error(transparent)]
@@ -521,7 +521,7 @@ fn run_balanced(
             return Err(ValidateError::Sustain {
                 model: model.to_string(),
                 cycle: cycle.name().to_string(),
-                error,
+                error: Box::new(error),
             })
         }
     };
