@@ -244,6 +244,10 @@ fn soc_overrides(packs: &[PackSummary], socs: &[f64]) -> Vec<(String, String)> {
         .collect()
 }
 
+/// Two starts of opposite balance closer than this \[-\] of SOC, neither within the
+/// tolerance, are taken for a jump of the balance.
+const JUMP_SOC: f64 = 1e-5;
+
 /// The repetitions so far with each one's per-pack start SOCs, to choose the next start.
 struct History {
     repetitions: Vec<Repetition>,
@@ -282,18 +286,12 @@ impl History {
         let r = &self.repetitions;
         let soc = |k: usize| r[k].soc_initial.unwrap_or(0.0);
         let mut best: Option<(f64, usize, usize)> = None;
-        for (i, a) in r
-            .iter()
-            .enumerate()
-            .filter(|(_, a)| a.battery_to_fuel < 0.0)
-        {
-            for (j, _) in r
-                .iter()
-                .enumerate()
-                .filter(|(_, b)| b.battery_to_fuel > 0.0)
-            {
+        let charged = |&k: &usize| r[k].battery_to_fuel < 0.0 && r[k].soc_initial.is_some();
+        let drew = |&k: &usize| r[k].battery_to_fuel > 0.0 && r[k].soc_initial.is_some();
+        for i in (0..r.len()).filter(charged) {
+            for j in (0..r.len()).filter(drew) {
                 let gap = (soc(i) - soc(j)).abs();
-                if best.map_or(true, |(g, _, _)| gap < g) && a.soc_initial.is_some() {
+                if best.map_or(true, |(g, _, _)| gap < g) {
                     best = Some((gap, i, j));
                 }
             }
@@ -301,15 +299,15 @@ impl History {
         best.map(|(_, i, j)| (i, j))
     }
 
-    /// `; …` naming the closest bracket when it is under 1e-3 of SOC wide (a jump in the
-    /// balance rather than a slow approach), or nothing.
+    /// `; …` naming the closest bracket when it is under 1e-5 of SOC wide with both ends
+    /// outside the tolerance (a jump in the balance rather than a slow approach), or nothing.
     fn jump(&self) -> String {
         let Some((i, j)) = self.closest_bracket() else {
             return String::new();
         };
         let (a, b) = (&self.repetitions[i], &self.repetitions[j]);
         match (a.soc_initial, b.soc_initial) {
-            (Some(sa), Some(sb)) if (sa - sb).abs() < 1e-3 => format!(
+            (Some(sa), Some(sb)) if (sa - sb).abs() < JUMP_SOC => format!(
                 "; starting at SOC {sa:.6} gives {:+.3} %, at {sb:.6} {:+.3} %: the balance \
                  jumps between them (a strategy threshold reached or missed), so no start SOC \
                  meets the tolerance",
