@@ -26,7 +26,7 @@ pub use sweep::{Progress, Shard, Sweep};
 pub use table::Row;
 
 use crate::cycle::CycleError;
-use crate::report::{ReportError, Summary};
+use crate::report::{NullSink, ReportError, Summary};
 use crate::run::RunOptions;
 use crate::topology::{LoadOptions, TopologyError, TopologyFile};
 
@@ -132,14 +132,16 @@ pub const CHARGE_SUSTAINING_KEYS: [&str; 3] = [
     "charge_sustaining.soc_start",
 ];
 
-/// A charge-sustaining run of `file` (see [`crate::run::run_charge_sustaining`]): its summary,
-/// or the error as text.
+/// A charge-sustaining run of `file` ([`crate::run::run_charge_sustaining`], FASTSim's rule):
+/// its summary, or the error as text (a run that does not converge is an error).
 fn charge_sustaining_run(
     file: &TopologyFile,
     path: &std::path::Path,
     load: &LoadOptions,
     opts: &RunOptions,
 ) -> Result<Summary, String> {
-    let _ = (file, path, load, opts);
-    Err("charge-sustaining runs are not wired in yet".into())
+    let rule = crate::run::SustainRule::default();
+    crate::run::run_charge_sustaining(file, path, load, opts, &rule, &mut NullSink, |_| {})
+        .map(|s| s.totals.summary)
+        .map_err(|e| e.to_string())
 }
