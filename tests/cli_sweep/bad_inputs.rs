@@ -122,7 +122,7 @@ const BAD_STUDIES: &[BadStudy] = &[
         &["a60.csv"],
         &[],
         "Grid",
-        &["nope.ron", "cannot read"],
+        &["study bad.ron", "nope.ron", "cannot read"],
     ),
 ];
 
@@ -156,7 +156,7 @@ fn bad_study_files_are_refused() {
         &unknown,
         &[
             "bad.ron:1:",
-            "parameterz",
+            "field named `parameterz` in `Study`",
             "expected one of `topology`, `cycles`",
         ],
     );

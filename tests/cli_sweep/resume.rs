@@ -181,6 +181,33 @@ fn resume_drops_a_row_cut_mid_write() {
     }
 }
 
+/// `--resume` onto a finished table of the same study and shard (a requeued cluster task
+/// that had finished): nothing runs, the table is left as it is; onto a finished table of
+/// another shard: the sweep runs and replaces it.
+#[test]
+fn resume_onto_a_finished_table_runs_nothing() {
+    let d = Dir::new();
+    let full = twenty_points(&d);
+    let out = d.ok(&["sweep", "r.ron", "--out", "full.csv", "--resume"]);
+    assert!(
+        out.contains("full.csv: already complete (20 points, 40 rows)"),
+        "{out}"
+    );
+    assert!(d.read("full.csv") == full && !d.exists("full.csv.partial"));
+    let out = d.ok(&[
+        "sweep", "r.ron", "--out", "full.csv", "--resume", "--shard", "1/2",
+    ]);
+    assert!(out.contains("10 points x 2 cycles = 20 rows"), "{out}");
+    let t = Table::read(&d.read("full.csv"));
+    assert_eq!(
+        t.points(),
+        (0..20)
+            .step_by(2)
+            .flat_map(|p| [p, p])
+            .collect::<Vec<u64>>()
+    );
+}
+
 /// A partial file holding the header alone (a kill before the first rows are written), or
 /// the first point cut mid-row, should resume to the uninterrupted table.
 #[test]
