@@ -20,12 +20,12 @@ use support::*;
 
 const CYCLES: [&str; 2] = ["udds", "hwfet"];
 
-/// The one bundled hybrid and cycle on which no start SOC balances the battery: the series
-/// hybrid's thermostat (engine on at 30 kW below 50 % SOC until 70 %) on UDDS, where a start
-/// SOC a millionth higher makes the SOC touch 0.5 and recover by regeneration instead of
-/// crossing it, which delays the last engine stint by 33 s and swings the balance from −2.8 %
-/// to +3.7 % of the fuel energy.
-const UNBALANCEABLE: (&str, &str) = ("series_hybrid", "udds");
+/// A hybrid on which no start SOC balances the battery: the series hybrid with its former
+/// thermostat band (engine on at 30 kW below 50 % SOC until 70 %) on UDDS, where a start SOC a
+/// millionth higher makes the SOC touch 0.5 and recover by regeneration instead of crossing
+/// it, which delays the last engine stint by 33 s and swings the balance from −2.8 % to
+/// +3.7 % of the fuel energy. (The bundled model ends its stints at 60 %, and balances.)
+const UNBALANCEABLE_BAND: [(&str, &str); 1] = [("controller.strategy.soc_high", "0.7")];
 
 fn load(cycle: &str) -> LoadOptions {
     LoadOptions {
@@ -121,9 +121,6 @@ fn every_bundled_hybrid_balances_on_udds_and_hwfet_and_is_its_last_repetition_by
         }
         hybrids += 1;
         for cycle in CYCLES {
-            if (name.as_str(), cycle) == UNBALANCEABLE {
-                continue; // series_hybrid_on_udds_has_no_balancing_start_soc
-            }
             let (r, series) = sustain(
                 &file,
                 &path,
@@ -151,12 +148,14 @@ fn every_bundled_hybrid_balances_on_udds_and_hwfet_and_is_its_last_repetition_by
     assert!(hybrids >= 3, "{hybrids} hybrids among the bundled models");
 }
 
-/// The README's series hybrid on UDDS, charge-sustaining with the result let through.
+/// The series hybrid with the 50–70 % band on UDDS, charge-sustaining with the result let
+/// through.
 fn series_hybrid_udds() -> &'static (Sustained, Series) {
     static R: OnceLock<(Sustained, Series)> = OnceLock::new();
     R.get_or_init(|| {
         let path = repo("models/series_hybrid.ron");
-        let file = topology::parse_file(&path).unwrap();
+        let mut file = topology::parse_file(&path).unwrap();
+        topology::apply_overrides(&mut file, &UNBALANCEABLE_BAND).unwrap();
         let opts = RunOptions {
             allow_unbalanced: true,
             ..RunOptions::default()
@@ -196,39 +195,55 @@ fn series_hybrid_on_udds_has_no_balancing_start_soc() {
 
 #[test]
 fn readme_series_hybrid_ended_9_soc_points_above_its_start() {
-    // The defect as reported: one UDDS from the file's 0.55 ends near 0.64, so the fuel
-    // figure includes the charging of the battery.
+    // The defect as reported: one UDDS from the file's 0.55 ended near 0.64 (engine stints to
+    // 70 %), so the README's fuel figure included the charging of the battery; and with that
+    // band no start SOC balances. The bundled band (to 60 %) balances: the README's command
+    // reports a repetition whose net battery energy is under 0.5 % of the fuel energy.
     let path = repo("models/series_hybrid.ron");
-    let mut m = topology::load(&path, &load("udds")).unwrap();
-    let plain = run(&mut m, &RunOptions::default()).unwrap().summary;
-    let rise = plain.soc_final.unwrap() - plain.soc_initial.unwrap();
-    assert!(rise > 0.08, "one UDDS raises the SOC by {rise}");
-    // Charge-sustaining, the figure it reports comes from a start within 0.2 SOC points of
-    // where it ends, and the run says it is not balanced to 0.5 % instead of passing it off.
-    let (s, _) = series_hybrid_udds();
-    let last = &s.totals.summary;
-    let change = last.soc_final.unwrap() - last.soc_initial.unwrap();
-    assert!(change.abs() < 0.02, "the SOC moves by {change}");
-    assert!(change.abs() < rise.abs() / 4.0);
-    let w = last
-        .warnings
-        .iter()
-        .find(|w| w.code == NOT_CHARGE_SUSTAINING)
-        .expect("a not_charge_sustaining warning");
-    assert!(w.message.contains("jumps"), "{}", w.message);
-    // Without allow_unbalanced it is an error that names the model and the cycle.
     let file = topology::parse_file(&path).unwrap();
+    let (r, _) = sustain(
+        &file,
+        &path,
+        "udds",
+        &RunOptions::default(),
+        &SustainRule::default(),
+    );
+    let s = r.expect("the README's series hybrid is charge-sustaining on UDDS");
+    assert!(s.converged);
+    let last = &s.totals.summary;
+    let cs = last.charge_sustaining.as_ref().unwrap();
+    assert!(
+        cs.battery_to_fuel.abs() < SOC_BALANCE_TOL,
+        "{}",
+        cs.battery_to_fuel
+    );
+    let change = last.soc_final.unwrap() - last.soc_initial.unwrap();
+    assert!(change.abs() < 0.01, "the SOC moves by {change}");
+    assert!(last.warnings.is_empty(), "{:?}", last.warnings);
+    // The former band: not balanced, an error that names the model and the cycle.
+    let mut wide = file.clone();
+    topology::apply_overrides(&mut wide, &UNBALANCEABLE_BAND).unwrap();
     let rule = SustainRule {
         max_repetitions: 3,
         ..SustainRule::default()
     };
-    let (e, _) = sustain(&file, &path, "udds", &RunOptions::default(), &rule);
+    let (e, _) = sustain(&wide, &path, "udds", &RunOptions::default(), &rule);
     let e = e.unwrap_err();
     let msg = e.to_string();
     assert!(matches!(e, SustainError::NotConverged { .. }), "{msg}");
     for needle in ["series_hybrid on udds", "3 repetitions", "allow_unbalanced"] {
         assert!(msg.contains(needle), "{needle:?} not in {msg}");
     }
+    // With allow_unbalanced it warns instead of passing the figure off.
+    let (s, _) = series_hybrid_udds();
+    let w = s
+        .totals
+        .summary
+        .warnings
+        .iter()
+        .find(|w| w.code == NOT_CHARGE_SUSTAINING)
+        .expect("a not_charge_sustaining warning");
+    assert!(w.message.contains("jumps"), "{}", w.message);
 }
 
 #[test]

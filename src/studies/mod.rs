@@ -20,7 +20,7 @@ use std::path::PathBuf;
 
 pub use merge::{merge, MergeOutcome};
 pub use output::{sweep_to_file, Format, SweepOptions, SweepOutcome};
-pub use sampling::{Points, Sampling};
+pub use sampling::{Axis, Points, Sampling};
 pub use study::{ParamValue, Parameter, Study, Values};
 pub use sweep::{Progress, Shard, Sweep};
 pub use table::Row;

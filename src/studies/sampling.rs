@@ -4,7 +4,7 @@ use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use serde::Deserialize;
 
-use super::study::{ParamValue, Parameter, Values, MAX_POINTS};
+use super::study::{linspace, ParamValue, Parameter, Values, MAX_POINTS};
 
 /// Most points of a Latin hypercube (10⁷): its values are drawn at once and kept, 80 MB per
 /// parameter at the limit (a grid's points are computed from their index and may number
@@ -32,12 +32,54 @@ pub enum Sampling {
     },
 }
 
+/// One axis of a grid: a `Linspace` kept as its bounds (its values computed when asked for,
+/// so a 10⁶-value axis costs nothing), or the values of a `List`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Axis {
+    /// `count` evenly spaced numbers from `start` to `end`.
+    Linspace {
+        /// First value.
+        start: f64,
+        /// Last value.
+        end: f64,
+        /// How many.
+        count: u64,
+    },
+    /// These values.
+    Values(Vec<ParamValue>),
+}
+
+impl Axis {
+    /// Number of values.
+    pub fn len(&self) -> u64 {
+        match self {
+            Axis::Linspace { count, .. } => *count,
+            Axis::Values(v) => v.len() as u64,
+        }
+    }
+
+    /// Whether the axis has no value.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Value `i` (`i < len()`).
+    pub fn get(&self, i: u64) -> ParamValue {
+        match self {
+            Axis::Linspace { start, end, count } => {
+                ParamValue::Number(linspace(*start, *end, *count, i))
+            }
+            Axis::Values(v) => v[i as usize].clone(),
+        }
+    }
+}
+
 /// The points of a study, computed once: a grid is kept as its axes (point `i` is computed
 /// when asked for), a Latin hypercube as its values.
 #[derive(Clone, Debug)]
 pub enum Points {
     /// A full-factorial grid: the values of each parameter.
-    Grid(Vec<Vec<ParamValue>>),
+    Grid(Vec<Axis>),
     /// A Latin hypercube: `values[j][i]` is parameter `j` at point `i`.
     Lhs(Vec<Vec<f64>>),
 }
@@ -73,7 +115,14 @@ impl Points {
                 Ok(Points::Grid(
                     parameters
                         .iter()
-                        .map(|p| p.discrete().unwrap_or_default())
+                        .map(|p| match &p.values {
+                            Values::Linspace { start, end, count } => Axis::Linspace {
+                                start: *start,
+                                end: *end,
+                                count: *count,
+                            },
+                            _ => Axis::Values(p.discrete().unwrap_or_default()),
+                        })
                         .collect(),
                 ))
             }
@@ -106,7 +155,7 @@ impl Points {
     /// Number of points.
     pub fn len(&self) -> u64 {
         match self {
-            Points::Grid(axes) => axes.iter().map(|a| a.len() as u64).product(),
+            Points::Grid(axes) => axes.iter().map(Axis::len).product(),
             Points::Lhs(values) => values.first().map_or(0, |v| v.len() as u64),
         }
     }
@@ -124,8 +173,8 @@ impl Points {
                 let mut rest = i;
                 let start = out.len();
                 for axis in axes.iter().rev() {
-                    let n = axis.len() as u64;
-                    out.push(axis[(rest % n) as usize].clone());
+                    let n = axis.len();
+                    out.push(axis.get(rest % n));
                     rest /= n;
                 }
                 out[start..].reverse();

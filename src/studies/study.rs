@@ -94,6 +94,17 @@ impl ListItem {
     }
 }
 
+/// Value `i` of `count` evenly spaced numbers from `start` to `end` (both ends exact).
+pub fn linspace(start: f64, end: f64, count: u64, i: u64) -> f64 {
+    if count == 1 || i == 0 {
+        start
+    } else if i + 1 == count {
+        end
+    } else {
+        start + (end - start) * i as f64 / (count - 1) as f64
+    }
+}
+
 /// A parameter of the study: an override path and its values.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -110,16 +121,7 @@ impl Parameter {
         match &self.values {
             Values::Linspace { start, end, count } => Some(
                 (0..*count)
-                    .map(|i| {
-                        let x = if *count == 1 {
-                            *start
-                        } else if i + 1 == *count {
-                            *end
-                        } else {
-                            start + (end - start) * i as f64 / (*count - 1) as f64
-                        };
-                        ParamValue::Number(x)
-                    })
+                    .map(|i| ParamValue::Number(linspace(*start, *end, *count, i)))
                     .collect(),
             ),
             Values::List(items) => Some(items.iter().map(ListItem::value).collect()),

@@ -87,7 +87,7 @@ const BAD_STUDIES: &[BadStudy] = &[
         &["a60.csv"],
         &[(MASS, LIN), (MASS, LIN)],
         "Grid",
-        &["bad.ron:5:16:", "is listed twice"],
+        &["bad.ron:6:16:", "is listed twice"],
     ),
     (
         "bolt",

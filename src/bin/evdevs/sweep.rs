@@ -42,6 +42,15 @@ pub struct SweepArgs {
     /// battery_wh_per_km).
     #[arg(long, requires = "plot")]
     metric: Option<String>,
+    /// The parameters plotted against, 1 or 2 comma-separated paths (default: the study's, if
+    /// it has 1 or 2); the others are averaged over.
+    #[arg(
+        long,
+        requires = "plot",
+        value_delimiter = ',',
+        value_name = "PATH[,PATH]"
+    )]
+    plot_over: Vec<String>,
 }
 
 #[derive(clap::Subcommand)]
@@ -102,7 +111,12 @@ pub fn sweep_cmd(a: SweepArgs) -> Result<()> {
     };
     let sweep = Sweep::prepare(Study::load(&study_path)?)
         .with_context(|| format!("study {}", study_path.display()))?;
-    let metric = check_plot(&sweep, a.plot.as_deref(), a.metric.as_deref(), &out)?;
+    let over = if a.plot_over.is_empty() {
+        sweep.parameters.clone()
+    } else {
+        a.plot_over.clone()
+    };
+    let metric = check_plot(&sweep, a.plot.as_deref(), a.metric.as_deref(), &over, &out)?;
     let opts = SweepOptions {
         jobs,
         shard: a.shard.unwrap_or(Shard::ALL),
@@ -124,7 +138,7 @@ pub fn sweep_cmd(a: SweepArgs) -> Result<()> {
             outcome.rows
         )?;
         if let (Some(plot), Some(metric)) = (&a.plot, metric) {
-            write_plot(&sweep, &out, opts.format, plot, &metric)?;
+            write_plot(&sweep, &out, opts.format, plot, &metric, &over)?;
         }
         return Ok(());
     }
@@ -146,7 +160,7 @@ pub fn sweep_cmd(a: SweepArgs) -> Result<()> {
         out.display()
     )?;
     if let (Some(plot), Some(metric)) = (&a.plot, metric) {
-        write_plot(&sweep, &out, opts.format, plot, &metric)?;
+        write_plot(&sweep, &out, opts.format, plot, &metric, &over)?;
     }
     Ok(())
 }
@@ -157,12 +171,24 @@ fn check_plot(
     sweep: &Sweep,
     plot: Option<&Path>,
     metric: Option<&str>,
+    over: &[String],
     out: &Path,
 ) -> Result<Option<String>> {
     let Some(plot) = plot else { return Ok(None) };
-    let n = sweep.parameters.len();
+    let n = over.len();
     if !(1..=2).contains(&n) {
-        bail!("--plot draws a metric against 1 or 2 parameters; this study has {n}");
+        bail!(
+            "--plot draws a metric against 1 or 2 parameters; this study has {n}: choose with \
+             --plot-over PATH[,PATH] (the others are averaged over)"
+        );
+    }
+    for p in over {
+        if !sweep.parameters.contains(p) {
+            bail!(
+                "--plot-over {p:?}: not a parameter of this study; its parameters are {}",
+                sweep.parameters.join(", ")
+            );
+        }
     }
     let metric = match metric {
         Some(m) => m.to_string(),
@@ -186,7 +212,14 @@ fn check_plot(
 }
 
 /// Renders the finished table's plot into `plot`.
-fn write_plot(sweep: &Sweep, out: &Path, format: Format, plot: &Path, metric: &str) -> Result<()> {
+fn write_plot(
+    sweep: &Sweep,
+    out: &Path,
+    format: Format,
+    plot: &Path,
+    metric: &str,
+    over: &[String],
+) -> Result<()> {
     let mut csv = Vec::new();
     match format {
         Format::Csv => {
@@ -212,9 +245,8 @@ fn write_plot(sweep: &Sweep, out: &Path, format: Format, plot: &Path, metric: &s
             .unwrap_or_default()
             .to_string_lossy()
     );
-    let svg =
-        studies::plot::render_sweep_svg(&mut csv.as_slice(), &sweep.parameters, &metric, &title)
-            .with_context(|| format!("plotting {}", plot.display()))?;
+    let svg = studies::plot::render_sweep_svg(&mut csv.as_slice(), over, &metric, &title)
+        .with_context(|| format!("plotting {}", plot.display()))?;
     report::write_string_atomic(plot, &svg)?;
     Ok(())
 }
