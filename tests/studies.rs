@@ -407,7 +407,6 @@ fn preparing_refuses_what_the_topology_or_the_cycles_do_not_have() {
 /// A cycle path in a study is relative to the study file (as its topology is), not to the
 /// working directory.
 #[test]
-#[ignore = "BUG: Sweep::prepare resolves a study's cycle paths against the working directory (DriveCycle::resolve's dir is only for bundled names)"]
 fn cycles_are_relative_to_the_study() {
     let f = Fixture::new();
     let p = f.path("s.ron");
@@ -427,7 +426,6 @@ fn cycles_are_relative_to_the_study() {
 /// An unknown path should be refused whatever point 0's value is: a value that is not RON
 /// (`"(("`) hides it, and every point becomes an error row.
 #[test]
-#[ignore = "BUG: Sweep::check_paths tries point 0's value only: an unknown path whose first value is not RON (\"((\") is not refused"]
 fn an_unknown_path_is_refused_whatever_the_first_value() {
     let f = Fixture::new();
     let e = f
@@ -523,7 +521,6 @@ fn an_interrupted_sweep_resumes_to_the_uninterrupted_table() {
 /// Stopped before its first point, a sweep leaves the header alone in `<out>.partial`;
 /// resumed, it should write the uninterrupted table.
 #[test]
-#[ignore = "BUG: resuming a partial with no complete point writes the header after set_len(0) at the old read position: NUL bytes before it"]
 fn a_sweep_interrupted_before_its_first_point_resumes() {
     let f = Fixture::new();
     let s = f.sweep("s.ron", THIRTY, false).unwrap();

@@ -113,7 +113,6 @@ fn resume_after_a_kill_gives_the_uninterrupted_table() {
 /// continues it (the library's `Interrupted` error), not that nothing was written.
 #[cfg(unix)]
 #[test]
-#[ignore = "BUG: after SIGINT `evdevs sweep` prints \"interrupted by SIGINT: no output written\" and hides that <out>.partial is kept for --resume"]
 fn an_interrupted_sweep_says_how_to_resume() {
     let d = Dir::new();
     long_study(&d);
@@ -211,7 +210,6 @@ fn resume_onto_a_finished_table_runs_nothing() {
 /// A partial file holding the header alone (a kill before the first rows are written), or
 /// the first point cut mid-row, should resume to the uninterrupted table.
 #[test]
-#[ignore = "BUG: --resume from a partial with no complete point keeps the read position after set_len(0): the table starts with NUL bytes"]
 fn resume_from_a_partial_without_a_complete_point() {
     let d = Dir::new();
     let full = twenty_points(&d);
@@ -227,7 +225,6 @@ fn resume_from_a_partial_without_a_complete_point() {
 /// A study whose parameter values span lines (a RON map written over several lines): a
 /// partial cut inside such a cell should still resume.
 #[test]
-#[ignore = "BUG: --resume cuts the partial at its last newline, which may be inside a quoted multi-line cell: refused as \"not from this study\""]
 fn resume_with_multi_line_values() {
     let d = Dir::new();
     let map = "\"Map(\n            x: [0.0, 1.0],\n            eff: [0.9, 0.9],\n        )\"";

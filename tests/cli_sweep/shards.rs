@@ -230,7 +230,6 @@ fn merge_out_must_not_be_a_part() {
 /// `merge --out` onto the study given with `--study`, or onto its topology or a cycle,
 /// should be refused as `sweep --out` refuses them.
 #[test]
-#[ignore = "BUG: sweep merge --out STUDY.ron --study STUDY.ron overwrites the study (only the parts are checked as inputs)"]
 fn merge_out_must_not_be_the_study_or_its_inputs() {
     let d = Dir::new();
     seven_points(&d);

@@ -161,7 +161,6 @@ fn a_study_without_parameters_is_one_point() {
 /// A cycle path is relative to the study file, like its topology: the sweep runs from any
 /// working directory.
 #[test]
-#[ignore = "BUG: a study's cycle paths are resolved against the working directory, not the study file's directory"]
 fn cycle_paths_are_relative_to_the_study() {
     let d = Dir::new();
     std::fs::create_dir(d.path("sub")).unwrap();
