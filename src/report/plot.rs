@@ -25,8 +25,8 @@ const TITLE_H: u32 = 80;
 /// Height of one panel \[px\] (four panels: 900 px in all).
 const PANEL_H: u32 = 205;
 
-/// Line colours, in order.
-const PALETTE: [RGBColor; 8] = [
+/// Line colours, in order (also the sweep plot's).
+pub(crate) const PALETTE: [RGBColor; 8] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),

@@ -124,14 +124,6 @@ impl From<TopologyError> for StudyError {
     }
 }
 
-/// The metric columns a charge-sustaining study adds (the summary's `charge_sustaining`
-/// object, its numeric keys).
-pub const CHARGE_SUSTAINING_KEYS: [&str; 3] = [
-    "charge_sustaining.repetitions",
-    "charge_sustaining.battery_to_fuel",
-    "charge_sustaining.soc_start",
-];
-
 /// A charge-sustaining run of `file` ([`crate::run::run_charge_sustaining`], FASTSim's rule):
 /// its summary, or the error as text (a run that does not converge is an error).
 fn charge_sustaining_run(

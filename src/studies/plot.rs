@@ -53,17 +53,8 @@ const DESC_PX: u32 = 17;
 /// Colour of a heat-map cell without an ok point.
 const NO_DATA: RGBColor = RGBColor(225, 225, 225);
 
-/// Line colours, in order (those of the run plot).
-const PALETTE: [RGBColor; 8] = [
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(255, 127, 14),
-    RGBColor(148, 103, 189),
-    RGBColor(23, 190, 207),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-];
+/// Line colours, in order: those of the run plot.
+use crate::report::plot::PALETTE;
 
 /// An error plotting a sweep table.
 #[derive(Debug, thiserror::Error)]

@@ -134,6 +134,14 @@ impl Points {
                          parameter; split a larger design into several studies with other seeds)"
                     ));
                 }
+                if parameters.is_empty() {
+                    return Err(
+                        "LatinHypercube samples parameters: give at least one, with \
+                                values: Range(min: .., max: ..) (a study without parameters is \
+                                one point: sampling: Grid)"
+                            .into(),
+                    );
+                }
                 let mut ranges = Vec::with_capacity(parameters.len());
                 for p in parameters {
                     match p.values {
@@ -337,5 +345,7 @@ mod tests {
         )];
         let lhs = Sampling::LatinHypercube { points: 5, seed: 1 };
         assert!(Points::new(&lin, &lhs).unwrap_err().contains("Range"));
+        // Without parameters a hypercube would have no point at all.
+        assert!(Points::new(&[], &lhs).unwrap_err().contains("at least one"));
     }
 }

@@ -174,19 +174,27 @@ impl Sweep {
             allow_unbalanced: true,
             ..RunOptions::default()
         };
-        let totals = run_with_sink(&mut model, &opts, &mut NullSink, |_| {}).map_err(|error| {
-            StudyError::Template {
-                path: self.study.topology.clone(),
-                message: error.to_string(),
-            }
-        })?;
-        let mut keys: Vec<String> = table::numeric_leaves(&totals.summary)
+        let mut totals =
+            run_with_sink(&mut model, &opts, &mut NullSink, |_| {}).map_err(|error| {
+                StudyError::Template {
+                    path: self.study.topology.clone(),
+                    message: error.to_string(),
+                }
+            })?;
+        if self.study.charge_sustaining {
+            // Its keys where a charge-sustaining summary has them (the values do not matter).
+            totals.summary.charge_sustaining = Some(crate::report::ChargeSustaining {
+                repetitions: 1,
+                converged: true,
+                battery_to_fuel: 0.0,
+                tolerance: 0.0,
+                soc_start: Some(0.0),
+            });
+        }
+        let keys: Vec<String> = table::numeric_leaves(&totals.summary)
             .into_iter()
             .map(|(k, _)| k)
             .collect();
-        if self.study.charge_sustaining {
-            keys.extend(super::CHARGE_SUSTAINING_KEYS.iter().map(|k| k.to_string()));
-        }
         Ok(keys)
     }
 
@@ -359,11 +367,6 @@ impl Sweep {
             }
         }
         v
-    }
-
-    /// The topology file.
-    pub fn topology(&self) -> &Path {
-        &self.study.topology
     }
 }
 
