@@ -30,6 +30,8 @@ pub struct Fuel {
     pub lhv_j_per_kg: f64,
     /// Volumetric energy density \[J/L\] (litres are counted by energy).
     pub energy_density_j_per_l: f64,
+    /// Fuel energy in the tank at the start \[J\]; `None` for an unlimited tank.
+    pub capacity_j: Option<f64>,
 }
 
 /// A fact offered by one of several components: the component's path relative to the

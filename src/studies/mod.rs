@@ -7,9 +7,11 @@
 //! machines and merged back ([`output`], [`mod@merge`]), as CSV or Parquet ([`parquet`]), with a
 //! plot of a metric against one or two parameters ([`plot`]). See `docs/STUDIES.md`.
 
+pub mod label;
 pub mod merge;
 pub mod output;
 pub mod parquet;
+pub mod perf;
 pub mod plot;
 pub mod sampling;
 pub mod study;
@@ -84,6 +86,15 @@ pub enum StudyError {
         /// The topology file.
         path: PathBuf,
         /// Why.
+        message: String,
+    },
+    /// A performance test or a label run cannot be run (the topology does not build, a run
+    /// fails, the topology lacks what the test needs).
+    #[error("{}: {message}", path.display())]
+    Test {
+        /// The topology file.
+        path: PathBuf,
+        /// What failed.
         message: String,
     },
     /// The thread pool cannot be started.

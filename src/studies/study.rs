@@ -150,6 +150,24 @@ struct StudyFile {
     parameters: Vec<Parameter>,
     #[serde(default)]
     sampling: Sampling,
+    #[serde(default = "default_metrics")]
+    metrics: Vec<Metric>,
+}
+
+/// What each row of a sweep reports (`metrics: [Summary, Perf, Label]`, default `[Summary]`);
+/// the columns come in this order whatever the order in the file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Deserialize)]
+pub enum Metric {
+    /// The run's summary on the row's cycle (its numeric keys, flattened).
+    Summary,
+    /// The performance tests of the point (`perf.<key>`, the same on every cycle's row).
+    Perf,
+    /// The EPA label of the point (`label.<key>`, the same on every cycle's row).
+    Label,
+}
+
+fn default_metrics() -> Vec<Metric> {
+    vec![Metric::Summary]
 }
 
 /// A study, read and checked: paths resolved against the study file's directory.
@@ -167,6 +185,8 @@ pub struct Study {
     pub parameters: Vec<Parameter>,
     /// How the points are drawn.
     pub sampling: Sampling,
+    /// What each row reports, in column order, each once.
+    pub metrics: Vec<Metric>,
     /// The points.
     pub points: Points,
     /// Line and column of each parameter's `path` in the study file, when found.
@@ -229,6 +249,20 @@ impl Study {
                 ));
             }
         }
+        if file.metrics.is_empty() {
+            return Err(invalid(
+                locate(text, "metrics", 1),
+                "`metrics` is empty: list Summary, Perf and/or Label".into(),
+            ));
+        }
+        for (i, m) in file.metrics.iter().enumerate() {
+            if file.metrics[..i].contains(m) {
+                return Err(invalid(
+                    locate(text, "metrics", 1),
+                    format!("metric {m:?} is listed twice"),
+                ));
+            }
+        }
         for (i, p) in file.parameters.iter().enumerate() {
             let at = param_line_col[i];
             if file.parameters[..i].iter().any(|q| q.path == p.path) {
@@ -245,6 +279,11 @@ impl Study {
             topology: dir.join(&file.topology),
             cycles: file.cycles,
             charge_sustaining: file.charge_sustaining,
+            metrics: {
+                let mut m = file.metrics;
+                m.sort();
+                m
+            },
             parameters: file.parameters,
             sampling: file.sampling,
             points,

@@ -17,7 +17,9 @@ use crate::report::{NullSink, Summary};
 use crate::run::{run_with_sink, RunOptions};
 use crate::topology::{self, LoadOptions, OverrideError, TopologyError, TopologyFile};
 
-use super::study::{ParamValue, Study};
+use super::label::{self, LabelOptions, LABEL_KEYS};
+use super::perf::{self, PerfOptions, PERF_KEYS};
+use super::study::{Metric, ParamValue, Study};
 use super::table::{self, Row};
 use super::StudyError;
 
@@ -191,10 +193,18 @@ impl Sweep {
                 soc_start: Some(0.0),
             });
         }
-        let keys: Vec<String> = table::numeric_leaves(&totals.summary)
-            .into_iter()
-            .map(|(k, _)| k)
-            .collect();
+        let mut keys = Vec::new();
+        for m in &self.study.metrics {
+            match m {
+                Metric::Summary => keys.extend(
+                    table::numeric_leaves(&totals.summary)
+                        .into_iter()
+                        .map(|(k, _)| k),
+                ),
+                Metric::Perf => keys.extend(PERF_KEYS.iter().map(|k| format!("perf.{k}"))),
+                Metric::Label => keys.extend(LABEL_KEYS.iter().map(|k| format!("label.{k}"))),
+            }
+        }
         Ok(keys)
     }
 
@@ -235,29 +245,40 @@ impl Sweep {
                 line_col: None,
                 error: Box::new(error),
             });
+        let (tests, tests_error) = match &applied {
+            Ok(()) => self.point_tests(&file),
+            Err(e) => (Vec::new(), Some(chain(e))),
+        };
+        let summary = self.study.metrics.contains(&Metric::Summary);
         self.study
             .cycles
             .iter()
             .zip(&self.loads)
             .map(|(name, load)| {
                 let outcome = match &applied {
-                    Ok(()) => self.run_one(&file, load),
+                    Ok(()) if summary => self.run_one(&file, load).map(Some),
+                    Ok(()) => Ok(None),
                     Err(e) => Err(chain(e)),
                 };
-                let (status, summary) = match outcome {
-                    Ok(s) if s.warnings.is_empty() => ("ok".to_string(), Some(s)),
-                    Ok(s) => {
+                let (mut status, summary) = match outcome {
+                    Ok(Some(s)) if !s.warnings.is_empty() => {
                         let w: Vec<String> = s.warnings.iter().map(|w| w.message.clone()).collect();
                         (format!("warning: {}", w.join("; ")), Some(s))
                     }
+                    Ok(s) => ("ok".to_string(), s),
                     Err(msg) => (msg, None),
                 };
+                if let (Some(e), true) = (&tests_error, status == "ok") {
+                    status = e.clone();
+                }
+                let mut metrics = self.metric_cells(summary.as_ref());
+                metrics.extend(self.test_cells(&tests));
                 Row {
                     point: i,
                     cycle: name.clone(),
                     params: params.clone(),
                     status: table::one_line(&status),
-                    metrics: self.metric_cells(summary.as_ref()),
+                    metrics,
                 }
             })
             .collect()
@@ -276,19 +297,70 @@ impl Sweep {
             .map_err(|e| chain(&e))
     }
 
-    /// The metric cells of a summary (all empty without one).
+    /// The perf and label figures of a point's topology, in column order (`perf.…` then
+    /// `label.…`, as the study lists them; `None` = null), and the first error as text.
+    fn point_tests(&self, file: &TopologyFile) -> (Vec<Option<f64>>, Option<String>) {
+        let path = &self.study.topology;
+        let mut cells = Vec::new();
+        let mut error = None;
+        for m in &self.study.metrics {
+            match m {
+                Metric::Summary => {}
+                Metric::Perf => match perf::perf(file, path, &PerfOptions::default()) {
+                    Ok(p) => cells.extend(PERF_KEYS.iter().map(|k| p.get(k))),
+                    Err(e) => {
+                        cells.extend(PERF_KEYS.iter().map(|_| None));
+                        error.get_or_insert(format!("perf: {}", chain(&e)));
+                    }
+                },
+                Metric::Label => match label::label(file, path, &LabelOptions::default()) {
+                    Ok(l) => cells.extend(LABEL_KEYS.iter().map(|k| l.get(k))),
+                    Err(e) => {
+                        cells.extend(LABEL_KEYS.iter().map(|_| None));
+                        error.get_or_insert(format!("label: {}", chain(&e)));
+                    }
+                },
+            }
+        }
+        (cells, error)
+    }
+
+    /// The cells of a point's perf and label figures (empty where null).
+    fn test_cells(&self, tests: &[Option<f64>]) -> Vec<String> {
+        let n = self.metrics.len() - self.summary_columns();
+        (0..n)
+            .map(|i| {
+                tests
+                    .get(i)
+                    .copied()
+                    .flatten()
+                    .map(table::number)
+                    .unwrap_or_default()
+            })
+            .collect()
+    }
+
+    /// How many metric columns come from the summary.
+    fn summary_columns(&self) -> usize {
+        self.metrics
+            .iter()
+            .filter(|m| !(m.starts_with("perf.") || m.starts_with("label.")))
+            .count()
+    }
+
+    /// The metric cells of a summary (all empty without one), the summary's columns only.
     fn metric_cells(&self, summary: Option<&Summary>) -> Vec<String> {
+        let n = self.summary_columns();
         let Some(s) = summary else {
-            return vec![String::new(); self.metrics.len()];
+            return vec![String::new(); n];
         };
         let leaves = table::numeric_leaves(s);
         let cell = |v: Option<f64>| v.map(table::number).unwrap_or_default();
-        if leaves.len() == self.metrics.len()
-            && leaves.iter().zip(&self.metrics).all(|((k, _), m)| k == m)
-        {
+        let columns = &self.metrics[..n];
+        if leaves.len() == n && leaves.iter().zip(columns).all(|((k, _), m)| k == m) {
             return leaves.into_iter().map(|(_, v)| cell(v)).collect();
         }
-        self.metrics
+        columns
             .iter()
             .map(|m| cell(leaves.iter().find(|(k, _)| k == m).and_then(|(_, v)| *v)))
             .collect()

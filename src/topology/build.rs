@@ -83,6 +83,7 @@ pub(super) fn build(
             .map_or(DEFAULT_FUEL_ENERGY_DENSITY_J_PER_L, |f| {
                 f.energy_density_j_per_l
             }),
+        vehicle,
     })
 }
 

@@ -30,7 +30,7 @@ pub use registry::{BlockSpec, Registry, RegistryError};
 
 use crate::cycle::DriveCycle;
 use crate::devs::{ModelId, Simulation};
-use crate::powertrain::{BlockKind, BlockType, BlockVtable, Msg};
+use crate::powertrain::{BlockKind, BlockType, BlockVtable, Msg, Vehicle};
 
 /// A topology file.
 #[derive(Debug, Clone)]
@@ -39,6 +39,9 @@ pub struct TopologyFile {
     pub name: String,
     /// Free text.
     pub description: String,
+    /// The vehicle's model year, if the file says (`model_year: Some(2016)`): the EPA label's
+    /// adjustment coefficients depend on it (`evdevs label`).
+    pub model_year: Option<u32>,
     /// Root input ports (for event scripts and nesting), `(name: "pedal", kind: "fraction")`.
     pub inputs: Vec<PortSpec>,
     /// Root output ports.
@@ -59,6 +62,7 @@ impl TopologyFile {
         TopologyFile {
             name: name.into(),
             description: String::new(),
+            model_year: None,
             inputs: Vec::new(),
             outputs: Vec::new(),
             components: Vec::new(),
@@ -201,6 +205,9 @@ pub struct Model {
     /// Fuel volumetric energy density used for litres \[J/L\]: the topology's fuel (its first
     /// fuel tank), or FASTSim's gasoline equivalent.
     pub fuel_energy_density_j_per_l: f64,
+    /// The vehicle facts of the top-level topology (its blocks and sub-topologies, as each
+    /// block describes itself): pack capacities, the fuel, the wheels' road load….
+    pub vehicle: Vehicle,
 }
 
 /// What a topology needs from outside the file.

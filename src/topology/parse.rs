@@ -25,6 +25,8 @@ struct RawFile<'a> {
     #[serde(default)]
     description: String,
     #[serde(default)]
+    model_year: Option<u32>,
+    #[serde(default)]
     inputs: Vec<PortSpec>,
     #[serde(default)]
     outputs: Vec<PortSpec>,
@@ -217,6 +219,7 @@ impl Source<'_> {
         Ok(TopologyFile {
             name: raw.name,
             description: raw.description,
+            model_year: raw.model_year,
             inputs: raw.inputs,
             outputs: raw.outputs,
             components,

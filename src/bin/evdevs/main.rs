@@ -8,6 +8,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 
 mod bench;
+mod rating;
 mod signals;
 mod sweep;
 mod validate;
@@ -78,6 +79,12 @@ enum Command {
     /// Run a study: a topology over a grid or Latin hypercube of parameter values, every point
     /// on every cycle, on every core (`evdevs sweep merge` joins the parts of a sharded run).
     Sweep(sweep::SweepArgs),
+    /// Performance tests at full pedal: 0-60 mph and other times, top speed, gradeability,
+    /// launch grade (null where not reached).
+    Perf(rating::PerfArgs),
+    /// The EPA window-sticker label as FASTSim 3.1 computes it (UDDS and HWFET, adjusted,
+    /// combined, range, 0-60 mph).
+    Label(rating::LabelArgs),
     /// Run the DEVStone kernel benchmark (zero transition delays).
     Devstone {
         /// Variant: li, hi, ho or homod.
@@ -855,6 +862,8 @@ fn main() -> ExitCode {
         } => bench_cmd(&topology, &cycle, runs, sample),
         Command::Graph { topology, out } => graph_cmd(&topology, out.as_deref()),
         Command::Sweep(a) => sweep::sweep_cmd(a),
+        Command::Perf(a) => rating::perf_cmd(&a),
+        Command::Label(a) => rating::label_cmd(&a),
         Command::Devstone {
             kind,
             depth,

@@ -252,6 +252,9 @@ impl BlockType for FuelTank {
         Vehicle::offer(&mut vehicle.fuel, || Fuel {
             lhv_j_per_kg: params.fuel_lhv_j_per_kg,
             energy_density_j_per_l: params.fuel_energy_density_j_per_l,
+            capacity_j: params
+                .initial_fuel_kg
+                .map(|kg| kg * params.fuel_lhv_j_per_kg),
         });
     }
     fn build(params: &FuelTankParams, _ctx: &BuildContext<'_>) -> Result<Self, BlockError> {

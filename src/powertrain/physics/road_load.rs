@@ -350,6 +350,24 @@ impl RoadLoad {
         self.traction_accel_limit_mps2().map(|a| a * self.mass_kg)
     }
 
+    /// The drive force at the hubs \[N\] (as a force on the vehicle, `P_wheel/v`) that puts
+    /// the tyre force at `tyre_limit_n` \[N\]: `tyre_limit_n·m_eff/m`. The wheels' and
+    /// driveline's rotating inertia is accelerated by the drive torque itself, not through the
+    /// tyres' grip: the tyres carry `m·a` plus the road load, the hubs `m_eff·a` plus the road
+    /// load. (Exact for the translating mass; the rotating parts' share of the road load,
+    /// `(m_eff − m)/m · F_road`, a few newtons, is left out.) A traction-limited launch thus
+    /// accelerates at `a_trac − F_road/m_eff`, as FASTSim's `a_trac` less the road load.
+    pub fn hub_force_limit_n(&self, tyre_limit_n: f64) -> f64 {
+        tyre_limit_n * self.effective_mass_kg() / self.mass_kg
+    }
+
+    /// [`RoadLoad::traction_force_limit_n`] at the hubs ([`RoadLoad::hub_force_limit_n`]),
+    /// `None` if unlimited: the limit the Wheels put on `P_wheel/v`.
+    pub fn hub_traction_limit_n(&self) -> Option<f64> {
+        self.traction_force_limit_n()
+            .map(|f| self.hub_force_limit_n(f))
+    }
+
     /// Closed-form coast-down on a flat road from `v0` [m/s] (no traction, no brakes).
     pub fn coast_down(&self, v0: f64) -> Result<CoastDown, RoadLoadError> {
         CoastDown::new(

@@ -75,7 +75,8 @@ impl ControllerContext {
                     v.split
                         .as_ref()
                         .and_then(|s| w.road_load.axle_traction_limit_n(s.regen_front_share, true))
-                        .or_else(|| w.road_load.traction_force_limit_n())
+                        .map(|f| w.road_load.hub_force_limit_n(f))
+                        .or_else(|| w.road_load.hub_traction_limit_n())
                 })
                 .unwrap_or(f64::INFINITY),
             wheels_v_min_mps: wheels.map_or(0.0, |w| w.v_min_mps),

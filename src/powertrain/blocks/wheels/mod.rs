@@ -21,12 +21,15 @@
 //!   are the axles' machines of a two-machine drive).
 //! * `P_wheel = η·P_shaft` when `P_shaft ≥ 0`, `P_shaft/η` when regenerating: the driveline
 //!   loss `P_shaft − P_wheel` is ≥ 0 both ways.
-//! * `F_trac = P_wheel / max(v, v_min)`, clamped to `±` the traction force limit
-//!   ([`RoadLoad::traction_force_limit_n`]); the tyres deliver `F_trac·v`. With
+//! * `F_trac = P_wheel / max(v, v_min)`, clamped to `±` the traction limit at the hubs
+//!   ([`RoadLoad::hub_traction_limit_n`]: the tyres' limit `m·a_trac` × `m_eff/m`, since the
+//!   rotating inertia is driven by the torque, not through the grip), × `cos θ` on a grade (the
+//!   normal load); the tyres deliver
+//!   `F_trac·v`. With
 //!   `traction.front_weight_frac` the limit is per axle instead: for the held division of the
 //!   shaft powers between the axles (`front_w`, `rear_w`, and `motor_w + engine_w` on the
 //!   `drive` axle), each axle at most `μ·N` with static load transfer
-//!   ([`RoadLoad::axle_traction_limit_n`]), re-evaluated at every input. Without it,
+//!   ([`RoadLoad::axle_traction_limit_n`], at the hubs likewise), re-evaluated at every input. Without it,
 //!   `front_w` and `rear_w` drive the wheels under the single limit of `traction`.
 //! * The residual `P_wheel − F_trac·v` is **slip** when positive: power the tyres cannot pass
 //!   on (launch below `v_min`, traction limit, a stalled vehicle pushing against a hill).

@@ -69,6 +69,11 @@ pub struct WheelsSystem {
     pub(super) drag: f64,
     pub(super) mg: f64,
     pub(super) crr: f64,
+    /// The traction limit at the hubs on the level \[N\] (single limit; per-axle limits are
+    /// recomputed from `axles`).
+    pub(super) level_traction_n: f64,
+    /// The traction limit at the hubs now \[N\]: the level limit × `cos θ` (the normal load on
+    /// the grade).
     pub(super) traction_limit_n: f64,
     pub(super) eta: f64,
     pub(super) v_min: f64,
@@ -106,7 +111,8 @@ impl WheelsSystem {
             drag: rl.drag_factor(),
             mg: rl.mass_kg * rl.g_mps2,
             crr: rl.rolling_coef,
-            traction_limit_n: rl.traction_force_limit_n().unwrap_or(f64::INFINITY),
+            level_traction_n: rl.hub_traction_limit_n().unwrap_or(f64::INFINITY),
+            traction_limit_n: rl.hub_traction_limit_n().unwrap_or(f64::INFINITY),
             eta: p.driveline_eff,
             v_min: p.v_min_mps,
             v0: p.initial_speed_mps,
@@ -209,10 +215,12 @@ impl WheelsSystem {
         }
     }
 
-    /// With per-axle traction, the limit for the current division of the shaft powers
-    /// between the axles (held between inputs, like the powers).
-    fn update_axle_limit(&mut self) {
+    /// The traction limit for the held grade (the normal load `m·g·cos θ`) and, with per-axle
+    /// traction, for the current division of the shaft powers between the axles (held between
+    /// inputs, like the powers).
+    fn update_traction_limit(&mut self) {
         let Some((rl, share)) = &self.axles else {
+            self.traction_limit_n = self.level_traction_n * self.cos_theta;
             return;
         };
         let common = self.motor_w + self.engine_w;
@@ -226,7 +234,7 @@ impl WheelsSystem {
         let braking = self.shaft_w() < 0.0;
         self.traction_limit_n = rl
             .axle_traction_limit_n(r, braking)
-            .unwrap_or(f64::INFINITY);
+            .map_or(f64::INFINITY, |f| rl.hub_force_limit_n(f) * self.cos_theta);
     }
 
     /// Wheel power [W] after the driveline.
@@ -426,7 +434,6 @@ impl ContinuousSystem<N, G> for WheelsSystem {
             self.rear_w = p;
             self.axle_inputs = true;
         }
-        self.update_axle_limit();
         if let Some(p) = finite(Wheels::BRAKE_W) {
             self.brake_w = p.max(0.0);
         }
@@ -435,6 +442,7 @@ impl ContinuousSystem<N, G> for WheelsSystem {
             self.grade = g;
             (self.sin_theta, self.cos_theta) = theta.sin_cos();
         }
+        self.update_traction_limit();
         if let Some(a) = value(Wheels::ALARM_M).filter(|a| !a.is_nan()) {
             self.alarm_m = a;
         }
