@@ -33,6 +33,7 @@ fn report() -> &'static ValidationReport {
             &r.join("models"),
             &r.join("tests/data/fastsim_reference.json"),
             &r.join("tests/data/fastsim_bolt_udds_series.csv"),
+            &r.join("tests/data/fastsim_label_reference.json"),
             &cycles,
         )
         .expect("validation runs");

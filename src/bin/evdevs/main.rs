@@ -570,6 +570,7 @@ fn validate_cmd(models: &Path, data: &Path, out: &Path) -> Result<()> {
         models,
         &data.join("fastsim_reference.json"),
         &data.join("fastsim_bolt_udds_series.csv"),
+        &data.join("fastsim_label_reference.json"),
         &cycles,
     )?;
     validate::write_docs(&r, out)?;
@@ -583,6 +584,16 @@ fn validate_cmd(models: &Path, data: &Path, out: &Path) -> Result<()> {
             run.cycle,
             check.quantity.replace(' ', "_"),
             check.ours,
+            check.unit,
+            if pass { "pass" } else { "FAIL" }
+        )?;
+    }
+    for (model, check, pass) in r.label_verdicts() {
+        outln!(
+            "model={model} label={} ours={:.6} fastsim={:.6} unit={} result={}",
+            check.quantity,
+            check.ours,
+            check.reference.unwrap_or(f64::NAN),
             check.unit,
             if pass { "pass" } else { "FAIL" }
         )?;

@@ -63,6 +63,42 @@ fn fmt_signed(x: f64) -> String {
 }
 
 impl ValidationReport {
+    /// The label section: `evdevs label` against FASTSim's `get_label_fe`.
+    fn label_markdown(&self, w: &mut String) {
+        let _ = writeln!(w, "## EPA label and 0–60 mph (`evdevs label`)\n");
+        let _ = writeln!(
+            w,
+            "Reference: {}, stored in `tests/data/fastsim_label_reference.json`. `net_accel` is \
+             our full-pedal 0–60 mph time (`evdevs perf`, continuous, times interpolated between \
+             20 ms samples; FASTSim steps 1 s and interpolates between its samples). The label \
+             figures of the HEV inherit its fuel difference (its controller is not FASTSim's) and \
+             are judged at its fuel tolerance.\n",
+            self.label_source
+        );
+        let _ = writeln!(
+            w,
+            "| model | figure | ours | FASTSim | difference | tolerance | result |"
+        );
+        let _ = writeln!(w, "|---|---|---:|---:|---:|---:|---|");
+        for l in &self.labels {
+            for c in &l.checks {
+                let _ = writeln!(
+                    w,
+                    "| {} | {} [{}] | {} | {} | {} | {} | {} |",
+                    l.model,
+                    c.quantity,
+                    c.unit,
+                    fmt_num(c.ours),
+                    c.reference.map_or("—".into(), fmt_num),
+                    fmt_diff(c),
+                    fmt_tol(c),
+                    verdict(c.pass())
+                );
+            }
+        }
+        let _ = writeln!(w);
+    }
+
     /// The report as Markdown (`docs/VALIDATION.md`), linking the SOC plot at [`BOLT_SOC_SVG`].
     pub fn to_markdown(&self) -> String {
         let mut md = String::new();
@@ -81,7 +117,11 @@ impl ValidationReport {
              parameter depends on the cycle. `tests/validation.rs` asserts the pass/fail rows.\n",
             self.reference_source
         );
-        let verdicts: Vec<bool> = self.verdicts().map(|(_, _, p)| p).collect();
+        let verdicts: Vec<bool> = self
+            .verdicts()
+            .map(|(_, _, p)| p)
+            .chain(self.label_verdicts().map(|(_, _, p)| p))
+            .collect();
         let passed = verdicts.iter().filter(|p| **p).count();
         let _ = writeln!(w, "**{passed} of {} checks pass.**\n", verdicts.len());
 
@@ -113,6 +153,8 @@ impl ValidationReport {
             }
         }
         let _ = writeln!(w);
+
+        self.label_markdown(w);
 
         let _ = writeln!(w, "## Conventions\n");
         let _ = writeln!(

@@ -54,6 +54,10 @@ pub const HEV_FUEL_REL_TOL: f64 = 0.10;
 pub const CONV_FUEL_REL_TOL: f64 = 0.05;
 /// Achieved distance: relative tolerance (the trace is followed to a few cm/s).
 pub const DISTANCE_REL_TOL: f64 = 0.005;
+/// Largest relative difference of the 0–60 mph time (`net_accel`) to FASTSim's (issue 13).
+pub const ACCEL_REL_TOL: f64 = 0.05;
+/// Largest relative difference of a BEV's or conventional car's label figure to FASTSim's.
+pub const LABEL_REL_TOL: f64 = 0.02;
 
 /// The three validated models, by file stem, with their FASTSim vehicle names.
 pub const VEHICLES: [(&str, &str, Powertrain); 3] = [
@@ -104,6 +108,9 @@ pub enum ValidateError {
     /// A model could not be loaded.
     #[error(transparent)]
     Topology(#[from] TopologyError),
+    /// A model's label could not be computed.
+    #[error("label: {0}")]
+    Label(String),
     /// A run failed.
     #[error("{model} on {cycle}: {error}")]
     Run {
@@ -273,6 +280,83 @@ pub struct VehicleRun {
     pub checks: Vec<Check>,
 }
 
+/// The EPA label of one model against FASTSim's `get_label_fe`.
+#[derive(Clone, Debug)]
+pub struct LabelComparison {
+    /// Model file stem.
+    pub model: String,
+    /// One check per FASTSim figure (label keys; `net_accel` is our `net_accel_s`).
+    pub checks: Vec<Check>,
+}
+
+#[derive(Deserialize)]
+struct LabelReferenceFile {
+    meta: LabelReferenceMeta,
+    vehicles:
+        std::collections::BTreeMap<String, std::collections::BTreeMap<String, serde_json::Value>>,
+}
+
+#[derive(Deserialize)]
+struct LabelReferenceMeta {
+    source: String,
+}
+
+/// The label of each model of [`VEHICLES`] against `reference_json` (FASTSim's figures): the
+/// 0–60 mph time within [`ACCEL_REL_TOL`], the label figures within [`LABEL_REL_TOL`] (the
+/// HEV within [`HEV_FUEL_REL_TOL`], the tolerance of its fuel, from which they follow).
+fn compare_labels(
+    models_dir: &Path,
+    reference_json: &Path,
+) -> Result<(String, Vec<LabelComparison>), ValidateError> {
+    let reference: LabelReferenceFile =
+        serde_json::from_str(&read(reference_json)?).map_err(|error| ValidateError::Json {
+            path: reference_json.to_path_buf(),
+            error,
+        })?;
+    let mut out = Vec::new();
+    for (model, _, pt) in VEHICLES {
+        let path = models_dir.join(format!("{model}.ron"));
+        let label = evdevs::studies::label::label_file(&path, &Default::default())
+            .map_err(|e| ValidateError::Label(e.to_string()))?;
+        let Some(fs) = reference.vehicles.get(model) else {
+            continue;
+        };
+        let figure_tol = if pt == Powertrain::Hev {
+            HEV_FUEL_REL_TOL
+        } else {
+            LABEL_REL_TOL
+        };
+        let mut checks = Vec::new();
+        for (key, value) in fs {
+            let Some(r) = value.as_f64() else { continue };
+            let (ours, unit, tol) = if key == "net_accel" {
+                (label.get("net_accel_s"), "s", ACCEL_REL_TOL)
+            } else {
+                let unit = if key.ends_with("mpgge") {
+                    "mpgge"
+                } else if key.ends_with("kwh_per_mi") {
+                    "kWh/mi"
+                } else {
+                    "mi"
+                };
+                (label.get(key), unit, figure_tol)
+            };
+            checks.push(Check::new(
+                key,
+                unit,
+                ours.unwrap_or(f64::NAN),
+                Some(r),
+                Tolerance::Rel(tol),
+            ));
+        }
+        out.push(LabelComparison {
+            model: model.to_string(),
+            checks,
+        });
+    }
+    Ok((reference.meta.source, out))
+}
+
 /// Our Bolt SOC trace against FASTSim's at FASTSim's times.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SocTrace {
@@ -297,6 +381,10 @@ pub struct ValidationReport {
     pub conventions: Vec<(String, String)>,
     /// One entry per model × cycle, in cycle order then model order.
     pub runs: Vec<VehicleRun>,
+    /// Where the label reference comes from.
+    pub label_source: String,
+    /// The EPA label of each model against FASTSim's.
+    pub labels: Vec<LabelComparison>,
     /// The Bolt's UDDS SOC trace comparison (when UDDS was among the cycles).
     pub bolt_soc_udds: Option<SocTrace>,
 }
@@ -309,9 +397,16 @@ impl ValidationReport {
             .flat_map(|r| r.checks.iter().map(move |c| (r, c)))
             .filter_map(|(r, c)| c.pass().map(|p| (r, c, p)))
     }
+    /// Every label check with its verdict: (model, check, pass).
+    pub fn label_verdicts(&self) -> impl Iterator<Item = (&str, &Check, bool)> {
+        self.labels
+            .iter()
+            .flat_map(|l| l.checks.iter().map(move |c| (l.model.as_str(), c)))
+            .filter_map(|(m, c)| c.pass().map(|p| (m, c, p)))
+    }
     /// True when every check with a verdict passes.
     pub fn all_pass(&self) -> bool {
-        self.verdicts().all(|(_, _, p)| p)
+        self.verdicts().all(|(_, _, p)| p) && self.label_verdicts().all(|(_, _, p)| p)
     }
     /// The run of `model` on `cycle` (for `tests/validation.rs`, which includes this module).
     #[allow(dead_code)]
@@ -562,6 +657,7 @@ pub fn validate(
     models_dir: &Path,
     reference_json: &Path,
     bolt_series_csv: &Path,
+    label_json: &Path,
     cycles: &[DriveCycle],
 ) -> Result<ValidationReport, ValidateError> {
     let reference: ReferenceFile =
@@ -714,10 +810,13 @@ pub fn validate(
             });
         }
     }
+    let (label_source, labels) = compare_labels(models_dir, label_json)?;
     Ok(ValidationReport {
         reference_source: reference.meta.source,
         conventions: reference.meta.conventions.into_iter().collect(),
         runs,
+        label_source,
+        labels,
         bolt_soc_udds,
     })
 }
