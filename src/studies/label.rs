@@ -16,7 +16,7 @@
 //!   window) over the adjusted combined battery consumption (`adj_comb × 0.86`); a fuelled
 //!   vehicle's tank energy in gallons of gasoline equivalent (FASTSim's 33.7 kWh × 3.79/3.785)
 //!   times the adjusted combined mpgge.
-//! * **Acceleration**: `net_accel_s` is [`perf`](super::perf)'s 0–60 mph time.
+//! * **Acceleration**: `net_accel_s` is [`super::perf`]'s 0–60 mph time.
 //!
 //! Keys that do not apply (mpgge of a BEV, kWh/mi of a fuelled vehicle) are `null` (FASTSim
 //! writes 0).

@@ -9,7 +9,7 @@
 //!   the machines' and the battery's limits, the traction limit and the Wheels decide the
 //!   acceleration exactly as on a drive cycle (a hybrid gets what its strategy gives at full
 //!   demand). The Driver's style and acceleration caps do not apply to the override.
-//! * **Acceleration** ([`accel`]): full pedal from rest on the level, sampled every
+//! * **Acceleration** ([`acceleration`]): full pedal from rest on the level, sampled every
 //!   [`ACCEL_SAMPLE_S`], until every speed milestone and the quarter mile are passed (or the
 //!   speed stalls, or [`ACCEL_MAX_S`]). Each time is located by linear interpolation between
 //!   samples; the peak acceleration is the largest mean over one sample interval.
