@@ -14,10 +14,12 @@
 //!   speed stalls, or [`ACCEL_MAX_S`]). Each time is located by linear interpolation between
 //!   samples; the peak acceleration is the largest mean over one sample interval.
 //! * **Held speed** (`held`): the Driver follows a constant target `v` on a constant grade
-//!   for [`PerfOptions::hold_s`], the Wheels starting at `v`; the speed is held when the
-//!   largest trace miss stays within [`HOLD_TOL_MPS`]. The top speed is the highest speed
-//!   held on the level, the gradeability at a speed the steepest grade on which it is held,
-//!   both by bisection (to [`SPEED_TOL_MPS`] and [`GRADE_TOL`]).
+//!   for [`PerfOptions::hold_s`], the Wheels starting at `v`; the speed is held when, at the
+//!   end, the vehicle is within [`HOLD_TOL_MPS`] of `v` and not slowing (mean deceleration
+//!   over the last [`HOLD_RATE_WINDOW_S`] below [`HOLD_RATE_TOL_MPS2`]): a vehicle short of
+//!   force by any measurable amount fails, whatever the hold's length. The top speed is the
+//!   highest speed held on the level, the gradeability at a speed the steepest grade on which
+//!   it is held, both by bisection (to [`SPEED_TOL_MPS`] and [`GRADE_TOL`]).
 //! * **Launch** (`launches`): full pedal from rest on a grade for [`LAUNCH_S`]; the vehicle
 //!   starts when it is moving at the end (faster than [`LAUNCH_MIN_SPEED_MPS`]).
 //!
@@ -32,7 +34,7 @@ use serde_json::{Map, Value};
 use super::StudyError;
 use crate::cycle::DriveCycle;
 use crate::powertrain::{BlockType, Driver, GradeProfile, Msg, Road, Wheels};
-use crate::report::{NullSink, ReportError, Rescale, SeriesSink};
+use crate::report::{ReportError, Rescale, SeriesSink};
 use crate::run::{run_with_sink, RunError, RunOptions};
 use crate::topology::events::{EventScript, EventTrigger, ScriptedEvent};
 use crate::topology::{self, LoadOptions, TopologyFile};
@@ -54,8 +56,13 @@ pub const ACCEL_MAX_S: f64 = 300.0;
 pub const STALL_WINDOW_S: f64 = 10.0;
 /// See [`STALL_WINDOW_S`] \[m/s\].
 pub const STALL_DV_MPS: f64 = 0.01;
-/// A speed is held when the trace miss stays within this \[m/s\].
+/// A speed is held when, at the end of the hold, the vehicle is within this of it \[m/s\] …
 pub const HOLD_TOL_MPS: f64 = 0.1;
+/// … and not slowing: its mean deceleration over the last [`HOLD_RATE_WINDOW_S`] is below
+/// this \[m/s²\] (a force deficit of 1e-5·m_eff, a fraction of a newton).
+pub const HOLD_RATE_TOL_MPS2: f64 = 1e-5;
+/// See [`HOLD_RATE_TOL_MPS2`] \[s\]; the shortest hold.
+pub const HOLD_RATE_WINDOW_S: f64 = 10.0;
 /// Default duration of a held-speed test \[s\].
 pub const HOLD_S: f64 = 60.0;
 /// Resolution of the gradeability and launch-grade bisections [-] (0.01 % grade).
@@ -91,7 +98,8 @@ pub const PERF_KEYS: [&str; 13] = [
 /// How the tests run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PerfOptions {
-    /// Duration of each held-speed test \[s\], > 0 (default [`HOLD_S`]).
+    /// Duration of each held-speed test \[s\], in [`HOLD_RATE_WINDOW_S`, `ACCEL_MAX_S`]
+    /// (default [`HOLD_S`]).
     pub hold_s: f64,
 }
 
@@ -209,13 +217,13 @@ fn study_err(path: &Path, e: impl std::fmt::Display) -> StudyError {
 
 impl<'a> Bench<'a> {
     fn new(file: &TopologyFile, path: &'a Path, opts: &'a PerfOptions) -> Result<Self, StudyError> {
-        if !(opts.hold_s.is_finite() && opts.hold_s > 0.0) {
+        let h = opts.hold_s;
+        if !(h.is_finite() && (HOLD_RATE_WINDOW_S..=ACCEL_MAX_S).contains(&h)) {
             return Err(StudyError::Invalid {
                 path: path.to_path_buf(),
                 line_col: None,
                 message: format!(
-                    "hold time {} s: must be a positive number of seconds",
-                    opts.hold_s
+                    "hold time {h} s: must be between {HOLD_RATE_WINDOW_S} and {ACCEL_MAX_S} s"
                 ),
             });
         }
@@ -307,8 +315,13 @@ impl<'a> Bench<'a> {
         let secs = self.opts.hold_s;
         let load = self.load(v, grade, secs, false)?;
         let file = self.variant(v, false);
-        let miss = self.run(file, &load, secs, secs, &mut NullSink)?;
-        Ok(miss.is_some_and(|m| m <= HOLD_TOL_MPS))
+        let mut sink = Track::new(false);
+        self.run(file, &load, secs, HOLD_RATE_WINDOW_S, &mut sink)?;
+        let [.., before, end] = sink.trace.speed_mps.as_slice() else {
+            return Ok(false);
+        };
+        let rate = (end - before) / HOLD_RATE_WINDOW_S;
+        Ok((end - v).abs() <= HOLD_TOL_MPS && rate >= -HOLD_RATE_TOL_MPS2)
     }
 
     /// Whether the vehicle starts from rest on `grade` [-] at full pedal.

@@ -350,22 +350,27 @@ impl RoadLoad {
         self.traction_accel_limit_mps2().map(|a| a * self.mass_kg)
     }
 
-    /// The drive force at the hubs \[N\] (as a force on the vehicle, `P_wheel/v`) that puts
-    /// the tyre force at `tyre_limit_n` \[N\]: `tyre_limit_n·m_eff/m`. The wheels' and
-    /// driveline's rotating inertia is accelerated by the drive torque itself, not through the
-    /// tyres' grip: the tyres carry `m·a` plus the road load, the hubs `m_eff·a` plus the road
-    /// load. (Exact for the translating mass; the rotating parts' share of the road load,
-    /// `(m_eff − m)/m · F_road`, a few newtons, is left out.) A traction-limited launch thus
-    /// accelerates at `a_trac − F_road/m_eff`, as FASTSim's `a_trac` less the road load.
-    pub fn hub_force_limit_n(&self, tyre_limit_n: f64) -> f64 {
-        tyre_limit_n * self.effective_mass_kg() / self.mass_kg
+    /// The largest drive force at the hubs \[N\] (as a force on the vehicle, `|P_wheel|/v`)
+    /// that keeps the tyre force within `tyre_limit_n` \[N\] against the road load `road_n`
+    /// \[N\] (rolling + grade + aero, positive uphill), accelerating (`braking = false`) or
+    /// braking. The tyres carry the translating mass's `m·a` plus the road load; the drive
+    /// torque also turns the rotating inertia (`m_rot = m_eff − m`), which the tyres' grip does
+    /// not carry. At the tyre limit `a = (±F_t − F_road)/m`, so the hubs give
+    /// `(m_eff·F_t ∓ m_rot·F_road)/m` (≥ 0): a traction-limited launch on the level accelerates
+    /// at `a_trac − F_road/m`, and at the steepest grade a vehicle can start on (no
+    /// acceleration) the hubs give exactly the tyre limit.
+    pub fn hub_force_limit_n(&self, tyre_limit_n: f64, road_n: f64, braking: bool) -> f64 {
+        let m = self.mass_kg;
+        let m_rot = self.effective_mass_kg() - m;
+        let road = if braking { road_n } else { -road_n };
+        ((self.effective_mass_kg() * tyre_limit_n + m_rot * road) / m).max(0.0)
     }
 
-    /// [`RoadLoad::traction_force_limit_n`] at the hubs ([`RoadLoad::hub_force_limit_n`]),
-    /// `None` if unlimited: the limit the Wheels put on `P_wheel/v`.
+    /// [`RoadLoad::traction_force_limit_n`] at the hubs without road load
+    /// ([`RoadLoad::hub_force_limit_n`]: `m·a_trac·m_eff/m`), `None` if unlimited.
     pub fn hub_traction_limit_n(&self) -> Option<f64> {
         self.traction_force_limit_n()
-            .map(|f| self.hub_force_limit_n(f))
+            .map(|f| self.hub_force_limit_n(f, 0.0, false))
     }
 
     /// Closed-form coast-down on a flat road from `v0` [m/s] (no traction, no brakes).

@@ -69,11 +69,12 @@ pub struct WheelsSystem {
     pub(super) drag: f64,
     pub(super) mg: f64,
     pub(super) crr: f64,
-    /// The traction limit at the hubs on the level \[N\] (single limit; per-axle limits are
-    /// recomputed from `axles`).
-    pub(super) level_traction_n: f64,
-    /// The traction limit at the hubs now \[N\]: the level limit × `cos θ` (the normal load on
-    /// the grade).
+    /// The tyres' traction limit on the level \[N\] (single limit; per-axle limits are
+    /// recomputed from `axles`), ∞ without one.
+    pub(super) level_tyre_n: f64,
+    /// The road load with the traction limit \[N\] (the Wheels', for the hub conversion).
+    pub(super) road_load: RoadLoad,
+    /// The traction limit at the hubs now \[N\] (`update_traction_limit`).
     pub(super) traction_limit_n: f64,
     pub(super) eta: f64,
     pub(super) v_min: f64,
@@ -105,14 +106,15 @@ pub struct WheelsSystem {
 impl WheelsSystem {
     pub(super) fn new(p: &WheelsParams) -> Self {
         let rl = &p.road_load;
-        WheelsSystem {
+        let mut w = WheelsSystem {
             mass: rl.mass_kg,
             m_eff: rl.effective_mass_kg(),
             drag: rl.drag_factor(),
             mg: rl.mass_kg * rl.g_mps2,
             crr: rl.rolling_coef,
-            level_traction_n: rl.hub_traction_limit_n().unwrap_or(f64::INFINITY),
-            traction_limit_n: rl.hub_traction_limit_n().unwrap_or(f64::INFINITY),
+            level_tyre_n: rl.traction_force_limit_n().unwrap_or(f64::INFINITY),
+            road_load: rl.clone(),
+            traction_limit_n: f64::INFINITY,
             eta: p.driveline_eff,
             v_min: p.v_min_mps,
             v0: p.initial_speed_mps,
@@ -141,7 +143,9 @@ impl WheelsSystem {
             stopped: false,
             kinetic: false,
             k_min: 0.5 * rl.effective_mass_kg() * p.v_min_mps * p.v_min_mps,
-        }
+        };
+        w.update_traction_limit();
+        w
     }
 
     /// Speed [m/s] in state `x`.
@@ -215,26 +219,36 @@ impl WheelsSystem {
         }
     }
 
-    /// The traction limit for the held grade (the normal load `m·g·cos θ`) and, with per-axle
-    /// traction, for the current division of the shaft powers between the axles (held between
-    /// inputs, like the powers).
+    /// The traction limit at the hubs for the held grade and powers: the tyres' limit × `cos θ`
+    /// (the normal load on the grade) — with per-axle traction, for the current division of
+    /// the shaft powers between the axles — converted to the hubs against the rolling and
+    /// grade load ([`RoadLoad::hub_force_limit_n`]; the aerodynamic share, at most
+    /// `(m_eff − m)/m·F_aero`, is left out), for driving or braking as the shaft power says.
+    /// Held between inputs, like the powers.
     fn update_traction_limit(&mut self) {
-        let Some((rl, share)) = &self.axles else {
-            self.traction_limit_n = self.level_traction_n * self.cos_theta;
-            return;
-        };
-        let common = self.motor_w + self.engine_w;
-        let front = (self.front_w + share * common).abs();
-        let rear = (self.rear_w + (1.0 - share) * common).abs();
-        let r = if front + rear > 0.0 && (front + rear).is_finite() {
-            front / (front + rear)
-        } else {
-            *share
-        };
         let braking = self.shaft_w() < 0.0;
-        self.traction_limit_n = rl
-            .axle_traction_limit_n(r, braking)
-            .map_or(f64::INFINITY, |f| rl.hub_force_limit_n(f) * self.cos_theta);
+        let tyre = match &self.axles {
+            None => self.level_tyre_n,
+            Some((rl, share)) => {
+                let common = self.motor_w + self.engine_w;
+                let front = (self.front_w + share * common).abs();
+                let rear = (self.rear_w + (1.0 - share) * common).abs();
+                let r = if front + rear > 0.0 && (front + rear).is_finite() {
+                    front / (front + rear)
+                } else {
+                    *share
+                };
+                rl.axle_traction_limit_n(r, braking)
+                    .unwrap_or(f64::INFINITY)
+            }
+        };
+        let road = self.rolling_n() + self.grade_n();
+        self.traction_limit_n = if tyre.is_finite() {
+            self.road_load
+                .hub_force_limit_n(tyre * self.cos_theta, road, braking)
+        } else {
+            f64::INFINITY
+        };
     }
 
     /// Wheel power [W] after the driveline.
