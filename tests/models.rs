@@ -165,6 +165,92 @@ fn bev_bolt_closes_its_ledger_under_brake_and_pedal_overrides() {
     }
 }
 
+// ---------------------------------------------------------------------------------------------
+// The engine's transient power ramp at full pedal.
+
+/// Rated power the ramp test gives `conv_fusion`'s engine \[W\].
+const RAMP_P_MAX_W: f64 = 100_000.0;
+/// Its ramp: time to peak \[s\], initial power \[W\], staircase period \[s\].
+const RAMP: (f64, f64, f64) = (4.0, 20_000.0, 0.2);
+
+/// `conv_fusion` at full pedal from rest (a wheel demand far above the engine's) on a flat,
+/// standing cycle, with the engine and ramp above and `extra` overrides, run for `until_s`.
+fn fusion_launch(extra: &[(&str, String)], until_s: f64) -> Result<evdevs::run::RunResult, String> {
+    let path = models_dir().join("conv_fusion.ron");
+    let file = topology::parse_file(&path).map_err(|e| e.to_string())?;
+    let (lag, init, step) = RAMP;
+    let mut overrides = vec![
+        ("driver.max_drive_power_w", "10000000.0".to_string()),
+        ("engine.max_power_w", format!("{RAMP_P_MAX_W:?}")),
+        (
+            "engine.power_ramp",
+            format!("Some((time_to_peak_s: {lag:?}, initial_power_w: Some({init:?}), step_s: {step:?}))"),
+        ),
+    ];
+    overrides.extend(extra.iter().cloned());
+    let pedal = r#"Events([(at: Time(0.0), target: "driver.pedal", value: Value(1.0))])"#;
+    let opts = LoadOptions {
+        cycle: Some(DriveCycle::from_points("standing", &[(0.0, 0.0), (20.0, 0.0)]).unwrap()),
+        events: Some(EventScript::parse(pedal, Path::new("pedal.ron")).map_err(|e| e.to_string())?),
+        ..LoadOptions::default()
+    };
+    let mut model = topology::build_with_overrides(&file, &path, &opts, &overrides)
+        .map_err(|e| e.to_string())?;
+    let run = evdevs::run::RunOptions {
+        until_s: Some(until_s),
+        ..evdevs::run::RunOptions::default()
+    };
+    evdevs::run::run(&mut model, &run).map_err(|e| e.to_string())
+}
+
+#[test]
+fn a_full_pedal_launch_delivers_the_ramps_energy() {
+    let until_s = 6.0;
+    let r = fusion_launch(&[], until_s).unwrap();
+    // The engine output (shaft + aux) is the fuel less the engine's loss.
+    let delivered = r.ledger.fuel - r.ledger.engine_loss;
+    // The request is P_max from t = 0: min(P_init + rate·t, P_max), integrated.
+    let (lag, init, _) = RAMP;
+    let rate = RAMP_P_MAX_W / lag;
+    let t_peak = (RAMP_P_MAX_W - init) / rate;
+    assert!(t_peak < until_s);
+    let want = 0.5 * (init + RAMP_P_MAX_W) * t_peak + RAMP_P_MAX_W * (until_s - t_peak);
+    assert!(
+        (delivered - want).abs() <= 1e-9 * want,
+        "{delivered} J vs {want} J"
+    );
+    assert!(r.summary.energy_balance_rel_error <= BALANCE_REL_TOL);
+    // The probe column: the engine may deliver P_max once the ramp is over.
+    let available = r
+        .series
+        .column("engine.available_w")
+        .expect("available_w column");
+    assert_eq!(available.last().copied(), Some(RAMP_P_MAX_W));
+    assert!(available.iter().any(|&a| a < RAMP_P_MAX_W));
+    // Without the ramp the same launch delivers P_max from the start.
+    let plain = fusion_launch(&[("engine.power_ramp", "None".into())], until_s).unwrap();
+    let plain_j = plain.ledger.fuel - plain.ledger.engine_loss;
+    assert!((plain_j - RAMP_P_MAX_W * until_s).abs() <= 1e-9 * plain_j);
+    assert!(plain.series.column("engine.available_w").is_none());
+}
+
+#[test]
+fn a_ramp_step_below_the_minimum_time_step_is_refused() {
+    let err = fusion_launch(
+        &[(
+            "engine.power_ramp",
+            "Some((time_to_peak_s: 6.0, step_s: 1e-6))".into(),
+        )],
+        1.0,
+    )
+    .err()
+    .expect("a 1 µs step is refused");
+    assert!(
+        err.contains("power_ramp.step_s") && err.contains("--allow-slow"),
+        "{err}"
+    );
+}
+
 #[test]
 fn every_bundled_topology_closes_its_ledger_under_overrides() {
     // Full pedal (held high power through v_min and the grip limit), released far above the

@@ -36,7 +36,7 @@ pub use blocks::controller::{
 };
 pub use blocks::converter::{Generator, GeneratorParams, Inverter, InverterParams};
 pub use blocks::driver::{Driver, DriverError, DriverParams};
-pub use blocks::engine::{Engine, EngineParams};
+pub use blocks::engine::{Engine, EngineParams, PowerRamp};
 pub use blocks::fuel_tank::{FuelTank, FuelTankParams};
 pub use blocks::motor::{Motor, MotorParams};
 pub use blocks::road::{GradeProfile, Road, RoadError, RoadParams};

@@ -42,6 +42,10 @@ impl<const K: usize> HeldFlows<K> {
     pub fn power_w(&self) -> [f64; K] {
         self.power_w
     }
+    /// The time of the last [`elapse`](Self::elapse): the block's last transition.
+    pub fn time(&self) -> Time {
+        self.t_last
+    }
     /// Energies \[J\] carried up to `t` (at or after the last transition).
     pub fn energy_at(&self, t: Time) -> [f64; K] {
         let dt = t.since(self.t_last).as_secs();

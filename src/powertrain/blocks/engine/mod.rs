@@ -12,8 +12,26 @@
 //! `engine_loss = ∫(P_fuel − P_shaft − P_aux) dt` and `aux = ∫P_aux dt`. The fuel itself is
 //! booked by the [`FuelTank`](super::fuel_tank) that `fuel_w` feeds.
 //!
-//! No transient (ramp-lag) power limit is modelled: the shaft power follows the request at
-//! once. Timing as the [`Inverter`](super::converter).
+//! Without a [`PowerRamp`] the shaft power follows the request at once (timing as the
+//! [`Inverter`](super::converter): zero delay, passive between inputs).
+//!
+//! **Transient power ramp** (`power_ramp`, FASTSim's `pwr_ramp_lag`): the total output
+//! `P_shaft + P_aux,served` may drop at once and may rise at once up to `max(P_init, current)`;
+//! above that the [`ramp`] limits it to a linear rise at `P_max/time_to_peak_s` from where it
+//! started. The engine realises the ramp as a staircase: while the request is above what the
+//! ramp allows, it schedules an internal event every `step_s` (on a grid from the instant the
+//! ramp started) and holds, over the rest of each step, the mean of the linear ramp clipped at
+//! the request, so the energy delivered is the linear ramp's and the held value is never above
+//! the request or `P_max`. An input during a step re-plans the rest of that step on the same
+//! grid (the mean over the rest); the part already held keeps its value, so a step cut short
+//! delivers up to `rate·step_s²/8` more than the linear ramp (27 J for the Fusion's 21.75 kW/s
+//! at 0.1 s). A request at or below the ramp's current value ends the staircase. When the ramp
+//! limits the total below the aux load, the aux is served first and the shaft gets the rest.
+//! Turning the engine off resets the ramp: the next start ramps from `P_init`. The ledger is
+//! unchanged: the held powers are booked over each step as before. No other block is told of
+//! the ramp: what it cuts from a request is not delivered (the Wheels get less and the
+//! Driver's speed loop sees it). With a ramp the probe adds `available_w`
+//! ([`Engine::available_w`]).
 
 use serde::{Deserialize, Serialize};
 
@@ -30,9 +48,14 @@ use crate::powertrain::physics::map::EfficiencyMap;
 use crate::powertrain::signal::{Msg, FLAG, POWER_W};
 use crate::powertrain::vehicle::Vehicle;
 
+pub mod ramp;
+pub use ramp::PowerRamp;
+use ramp::Ramp;
+
 /// Engine parameters. RON:
 /// `(max_power_w: 71000.0, efficiency: Map(x: [0.0, 0.14, 1.0], eff: [0.1, 0.38, 0.3]),
-///   idle_fuel_w: 2000.0, aux_w: 700.0, on_at_start: true)`.
+///   idle_fuel_w: 2000.0, aux_w: 700.0, on_at_start: true,
+///   power_ramp: Some((time_to_peak_s: 6.1, initial_power_w: Some(11639.3))))`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EngineParams {
@@ -50,10 +73,14 @@ pub struct EngineParams {
     /// vehicle sets it true).
     #[serde(default)]
     pub on_at_start: bool,
+    /// Transient power ramp (default none: the output follows the request at once).
+    #[serde(default)]
+    pub power_ramp: Option<PowerRamp>,
 }
 
 impl EngineParams {
-    /// Checks `max_power_w > 0`, `idle_fuel_w ≥ 0`, `aux_w ≥ 0`, naming the field.
+    /// Checks `max_power_w > 0`, `idle_fuel_w ≥ 0`, `aux_w ≥ 0` and the ramp
+    /// ([`PowerRamp::validate`]), naming the field.
     pub fn validate(&self) -> Result<(), MachineError> {
         self.machine().validate()?;
         if !(self.aux_w.is_finite() && self.aux_w >= 0.0) {
@@ -63,7 +90,10 @@ impl EngineParams {
                 requirement: "must be finite and ≥ 0",
             });
         }
-        Ok(())
+        match &self.power_ramp {
+            Some(r) => r.validate(self.max_power_w),
+            None => Ok(()),
+        }
     }
 
     /// The engine model (its fuel LHV and density are unused here: the FuelTank converts
@@ -107,12 +137,18 @@ pub struct Engine {
     flows: HeldFlows<3>,
     /// Last `[shaft, fuel]` emitted \[W\] (receivers start from 0).
     emitted: Emitted<2>,
+    /// The transient power ramp, if any.
+    ramp: Option<Ramp>,
 }
 
 impl Engine {
     /// A validated engine, on or off per `on_at_start`, with no request.
     pub fn new(params: EngineParams) -> Result<Engine, MachineError> {
         params.validate()?;
+        let ramp = match &params.power_ramp {
+            Some(r) => Some(Ramp::new(r, params.max_power_w)?),
+            None => None,
+        };
         let mut e = Engine {
             engine: params.machine(),
             on: params.on_at_start,
@@ -120,20 +156,44 @@ impl Engine {
             aux_in_w: params.aux_w,
             flows: HeldFlows::default(),
             emitted: Emitted::default(),
+            ramp,
         };
         e.update();
         Ok(e)
     }
 
+    /// Holds the powers for the current inputs from the flows' time on.
     fn update(&mut self) {
-        self.flows.set(if self.on {
-            let p_max = self.engine.max_power_w;
-            let aux = self.aux_in_w.clamp(0.0, p_max);
-            let shaft = self.request_w.clamp(0.0, p_max - aux);
-            [shaft, self.engine.fuel_power_for_shaft(shaft + aux), aux]
+        if !self.on {
+            if let Some(r) = &mut self.ramp {
+                r.reset();
+            }
+            self.flows.set([0.0; 3]);
+            return;
+        }
+        let p_max = self.engine.max_power_w;
+        let aux = self.aux_in_w.clamp(0.0, p_max);
+        let shaft = self.request_w.clamp(0.0, p_max - aux);
+        let [shaft, aux] = self.ramped(shaft, aux);
+        self.flows
+            .set([shaft, self.engine.fuel_power_for_shaft(shaft + aux), aux]);
+    }
+
+    /// `[shaft, aux]` \[W\] within the ramp: unchanged when it allows their sum, else the
+    /// ramp's total with the aux served first.
+    fn ramped(&mut self, shaft: f64, aux: f64) -> [f64; 2] {
+        let Some(ramp) = &mut self.ramp else {
+            return [shaft, aux];
+        };
+        let [held_shaft, _, held_aux] = self.flows.power_w();
+        let wanted = shaft + aux;
+        let total = ramp.limit(self.flows.time(), wanted, held_shaft + held_aux);
+        if total >= wanted {
+            [shaft, aux]
         } else {
-            [0.0; 3]
-        });
+            let aux = aux.min(total);
+            [total - aux, aux]
+        }
     }
 
     /// Whether the engine runs.
@@ -151,6 +211,21 @@ impl Engine {
     /// Aux power served \[W\].
     pub fn aux_served_w(&self) -> f64 {
         self.flows.power_w()[2]
+    }
+    /// The most total output (shaft + aux) \[W\] the engine may deliver at once: 0 when off;
+    /// `P_max` without a ramp; with one, the staircase value while the ramp limits, else
+    /// `max(P_init, current total)`.
+    pub fn available_w(&self) -> f64 {
+        let total = self.shaft_w() + self.aux_served_w();
+        match (&self.ramp, self.on) {
+            (_, false) => 0.0,
+            (None, true) => self.engine.max_power_w,
+            (Some(r), true) => r.available_w(total),
+        }
+    }
+    /// Whether the power ramp limits the output (its staircase runs).
+    pub fn ramp_limiting(&self) -> bool {
+        self.ramp.as_ref().is_some_and(Ramp::is_limiting)
     }
     /// The emitted outputs `[shaft, fuel]` \[W\].
     fn outputs_w(&self) -> [f64; 2] {
@@ -171,11 +246,27 @@ impl Atomic for Engine {
     fn output_ports(&self) -> &[PortDecl] {
         Self::PORTS.outputs
     }
+    /// 0 while an output is owed, else the next step of the ramp's staircase (∞ without one).
     fn ta(&self) -> Duration {
-        self.emitted.ta(self.outputs_w())
+        let owed = self.emitted.ta(self.outputs_w());
+        match self.ramp.as_ref().and_then(Ramp::next_step) {
+            Some(next) if owed != Duration::ZERO => next.since(self.flows.time()),
+            _ => owed,
+        }
     }
+    /// Records the outputs `λ` sent, or, at a step boundary of the staircase, moves to the next
+    /// step.
     fn delta_int(&mut self) -> Result<(), ModelError> {
-        self.emitted.record(self.outputs_w());
+        let e = self.ta();
+        if e == Duration::ZERO {
+            self.emitted.record(self.outputs_w());
+            return Ok(());
+        }
+        self.flows.elapse(e);
+        if let Some(r) = &mut self.ramp {
+            r.advance();
+        }
+        self.update();
         Ok(())
     }
     fn delta_ext(&mut self, e: Duration, bag: Bag<'_, Msg>) -> Result<(), ModelError> {
@@ -214,6 +305,9 @@ impl Block for Engine {
         out.quantity(Quantity::EnginePower, self.shaft_w());
         out.column("fuel_w", self.fuel_w());
         out.column("aux_w", self.aux_served_w());
+        if self.ramp.is_some() {
+            out.column("available_w", self.available_w());
+        }
     }
     /// The shaft power must drive something and the fuel power reach a tank.
     fn check_wiring(&self, w: &Wiring<'_>) -> Result<(), String> {
@@ -236,98 +330,18 @@ impl BlockType for Engine {
     fn describe(params: &EngineParams, vehicle: &mut Vehicle) {
         Vehicle::offer(&mut vehicle.engine, || params.machine());
     }
+    /// The ramp's staircase period, if any.
+    fn time_steps(params: &EngineParams) -> Vec<(&'static str, f64)> {
+        params
+            .power_ramp
+            .iter()
+            .map(|r| ("power_ramp.step_s", r.step_s))
+            .collect()
+    }
     fn build(params: &EngineParams, _ctx: &BuildContext<'_>) -> Result<Self, BlockError> {
         Engine::new(params.clone()).map_err(BlockError::invalid)
     }
 }
 
 #[cfg(test)]
-mod tests {
-    use super::super::rig::{on, rel, t, Rig, LEDGER_TOL};
-    use super::*;
-
-    fn params() -> EngineParams {
-        ron::from_str(
-            "(max_power_w: 50000.0, efficiency: Map(x: [0.0, 0.2, 1.0], eff: [0.1, 0.35, 0.3]),
-              idle_fuel_w: 3000.0)",
-        )
-        .unwrap()
-    }
-
-    #[test]
-    fn on_off_request_clamp_idle_and_ledger() {
-        let e = Engine::new(params()).unwrap();
-        let m = params().machine();
-        let mut r = Rig::new(e);
-        r.value(0.0, "request_w", 10_000.0) // off: nothing
-            .inject(1.0, "on", Msg::Flag(true)) // 10 kW at η(0.2) = 0.35
-            .value(3.0, "request_w", 80_000.0) // clamped to 50 kW
-            .value(4.0, "request_w", 0.0) // idle fuel
-            .value(6.0, "request_w", -5.0) // still idle: unchanged, no output
-            .inject(7.0, "on", Msg::Flag(false))
-            .run_until(10.0);
-        let outs = r.outputs();
-        assert_eq!(
-            on(&outs, "shaft_w"),
-            vec![(1.0, 10e3), (3.0, 50e3), (4.0, 0.0)]
-        );
-        let fuel = on(&outs, "fuel_w");
-        assert_eq!(fuel.len(), 4, "{fuel:?}");
-        assert!(rel(fuel[0].1, 10e3 / 0.35) < 1e-12);
-        assert!(rel(fuel[1].1, 50e3 / 0.3) < 1e-12);
-        assert_eq!(fuel[2], (4.0, 3000.0));
-        assert_eq!(fuel[3], (7.0, 0.0));
-        let l = r.ledger::<Engine>(10.0);
-        let [s, f, a] = r.block::<Engine>().energies_j(t(10.0));
-        assert_eq!(a, 0.0);
-        assert!(rel(f - s - a, l.engine_loss) < LEDGER_TOL);
-        let fuel_j = 2.0 * m.fuel_power_for_shaft(10e3) + 50e3 / 0.3 + 3.0 * 3000.0;
-        assert!(rel(f, fuel_j) < LEDGER_TOL);
-        assert!(rel(s, 2.0 * 10e3 + 50e3) < LEDGER_TOL);
-    }
-
-    #[test]
-    fn conventional_engine_serves_aux_from_the_start() {
-        let mut p = params();
-        p.aux_w = 1000.0;
-        p.on_at_start = true;
-        let m = p.machine();
-        let mut r = Rig::new(Engine::new(p).unwrap());
-        r.value(2.0, "request_w", 9_000.0)
-            .value(4.0, "aux_w", 2000.0)
-            .value(5.0, "request_w", 60_000.0) // 48 kW left after the aux
-            .run_until(6.0);
-        let outs = r.outputs();
-        // At t = 0 the engine idles with 1 kW of aux: fuel at 2 % load, above idle.
-        let fuel = on(&outs, "fuel_w");
-        assert_eq!(fuel[0].0, 0.0);
-        assert!(rel(fuel[0].1, m.fuel_power_for_shaft(1000.0)) < 1e-12);
-        assert!(on(&outs, "shaft_w").contains(&(5.0, 48e3)));
-        // Load fraction (shaft + aux)/P_max = 0.2 at t = 2.
-        assert!(rel(fuel[1].1, 10e3 / 0.35) < 1e-12);
-        let l = r.ledger::<Engine>(6.0);
-        assert!(rel(l.aux, 1000.0 * 4.0 + 2000.0 * 2.0) < LEDGER_TOL);
-        let [s, f, a] = r.block::<Engine>().energies_j(t(6.0));
-        assert!(rel(f - s - a, l.engine_loss) < LEDGER_TOL);
-        assert!(rel(f, l.engine_loss + s + l.aux) < LEDGER_TOL);
-        assert!(l.engine_loss > 0.0);
-    }
-
-    #[test]
-    fn bad_params_name_the_field() {
-        let bad = |f: fn(&mut EngineParams)| {
-            let mut p = params();
-            f(&mut p);
-            match Engine::new(p).unwrap_err() {
-                MachineError::Invalid { field, .. } => field,
-            }
-        };
-        assert_eq!(bad(|p| p.max_power_w = -1.0), "max_power_w");
-        assert_eq!(bad(|p| p.idle_fuel_w = f64::NAN), "idle_fuel_w");
-        assert_eq!(bad(|p| p.aux_w = -1.0), "aux_w");
-        assert!(ron::from_str::<EngineParams>(
-            "(max_power_w: 1.0, efficiency: Constant(0.3), ramp: 2.0)"
-        )
-        .is_err());
-    }
-}
+mod tests;
