@@ -7,7 +7,7 @@ use std::path::Path;
 use evdevs::studies::label::{self, AdjCoef, LabelOptions, CITY_SHARE, LABEL_KEYS};
 use evdevs::studies::label::{adjust_kwh_per_mi, adjust_mpg, CHARGER_EFF, KWH_PER_GGE};
 use evdevs::studies::perf::{self, Perf, PerfOptions, MPH, PERF_KEYS};
-use evdevs::studies::perf::{GRADE_TOL, HOLD_TOL_MPS, LAUNCH_MIN_SPEED_MPS, LAUNCH_S};
+use evdevs::studies::perf::{GRADE_TOL, LAUNCH_MIN_SPEED_MPS, LAUNCH_S};
 use evdevs::studies::perf::{KMH, SPEED_TOL_MPS};
 use evdevs::topology::{self, TopologyFile};
 
@@ -216,28 +216,6 @@ fn solve(mut lo: f64, mut hi: f64, f: impl Fn(f64) -> f64) -> f64 {
     0.5 * (lo + hi)
 }
 
-/// Speed \[m/s\] after `t` \[s\] at full power from `v0` on angle `theta`: `m_eff·dv/dt =
-/// P/v − F_road(v, θ)` (v ≫ v_min), RK4 with 1 ms steps.
-fn coast_at_full_power(car: &Car, v0: f64, theta: f64, t: f64) -> f64 {
-    let a = |v: f64| (car.wheel_w() / v - car.road_n(v, theta)) / car.m_eff();
-    let h = 1e-3;
-    let mut v = v0;
-    for _ in 0..(t / h).round() as usize {
-        let k1 = a(v);
-        let k2 = a(v + 0.5 * h * k1);
-        let k3 = a(v + 0.5 * h * k2);
-        let k4 = a(v + h * k3);
-        v += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-    }
-    v
-}
-
-/// How far below a constant target `v0` the car falls within the hold at full power: perf's
-/// held-speed test passes while this is at most `HOLD_TOL_MPS`.
-fn hold_miss(car: &Car, v0: f64, theta: f64) -> f64 {
-    v0 - coast_at_full_power(car, v0, theta, HOLD_S)
-}
-
 // --- 1. traction-limited launch -----------------------------------------------------------
 
 /// Time tolerance of a constant-acceleration run \[s\]: linear interpolation between samples is
@@ -299,10 +277,12 @@ fn a_power_limited_launch_reaches_v_in_m_eff_v2_over_2p() {
 
 // --- 3, 4. top speed and gradeability -----------------------------------------------------
 
-/// Numerical slack on the held-speed predictions \[m/s\] and [-]: the Driver's and Wheels'
-/// sampling (0.1 s) against the 1 ms RK4 above.
-const HELD_SPEED_SLACK_MPS: f64 = 2e-3;
-const HELD_GRADE_SLACK: f64 = 5e-5;
+/// Numerical slack on the held-speed figures \[m/s\] and [-]: a speed counts as held while the
+/// car slows by less than `HOLD_RATE_TOL_MPS2` at the end of the hold; just above the balance
+/// the car sinks towards it with a time constant m_eff/(dF/dv) of about 20 s, so targets a few
+/// mm/s above it still pass after 20 s (the slack), and the Driver's and Wheels' sampling.
+const HELD_SPEED_SLACK_MPS: f64 = 0.01;
+const HELD_GRADE_SLACK: f64 = 1e-4;
 
 #[test]
 fn top_speed_and_gradeability_solve_the_power_balance() {
@@ -310,32 +290,21 @@ fn top_speed_and_gradeability_solve_the_power_balance() {
     let p = run_perf(&car);
     // Top speed: P = (F_roll + ½ρC_dA v²)·v.
     let v_top = solve(1.0, 100.0, |v| car.road_n(v, 0.0) * v - car.wheel_w());
-    // perf holds a speed while the car falls at most HOLD_TOL_MPS below it in the hold: the
-    // figure is the target whose fall over HOLD_S is exactly that, above v_top.
-    let v_held = solve(v_top, v_top + 10.0, |v| {
-        hold_miss(&car, v, 0.0) - HOLD_TOL_MPS
-    });
     let got = p.get("top_speed_kmh").expect("a top speed") * KMH;
     assert!(
-        (got - v_held).abs() <= SPEED_TOL_MPS + HELD_SPEED_SLACK_MPS,
-        "top speed {got} m/s, predicted {v_held} m/s (power balance {v_top} m/s)"
-    );
-    assert!(
-        got >= v_top - SPEED_TOL_MPS,
-        "{got} m/s below v_top {v_top} m/s"
+        (got - v_top).abs() <= SPEED_TOL_MPS + HELD_SPEED_SLACK_MPS,
+        "top speed {got} m/s, power balance {v_top} m/s"
     );
 
     // Gradeability at 55 mph: P/v = F_aero(v) + m g (C_rr cos θ + sin θ).
     let v = 55.0 * MPH;
     let theta = solve(0.0, 0.7, |th| car.road_n(v, th) - car.wheel_w() / v);
-    let th_held = solve(theta, 0.7, |th| hold_miss(&car, v, th) - HOLD_TOL_MPS);
     let got = p.get("gradeability_pct_at_55_mph").expect("a gradeability") / 100.0;
-    let (want, at_balance) = (th_held.tan(), theta.tan());
+    let want = theta.tan();
     assert!(
         (got - want).abs() <= GRADE_TOL + HELD_GRADE_SLACK,
-        "grade at 55 mph {got}, predicted {want} (power balance {at_balance})"
+        "grade at 55 mph {got}, power balance {want}"
     );
-    assert!(got >= at_balance - GRADE_TOL, "{got} vs {at_balance}");
     // 65 mph needs more power for the air: a lower grade.
     let g65 = p
         .get("gradeability_pct_at_65_mph")
@@ -347,19 +316,18 @@ fn top_speed_and_gradeability_solve_the_power_balance() {
 
 #[test]
 fn max_launch_grade_is_where_the_traction_limit_meets_the_hill() {
-    // Without rotating mass the hub limit is the tyre limit (see the report on m_rot).
     let car = Car {
-        rot_kg: 0.0,
         crr: 0.012,
         drag_coef: 0.3,
         ..TRACTION_CAR
     };
     let limit = car.tyre_limit_n();
-    assert!((limit - car.hub_limit_n()).abs() < 1e-9 * limit);
-    // The launch succeeds when the speed after LAUNCH_S exceeds LAUNCH_MIN_SPEED_MPS: at rest
-    // the net force must exceed m_eff·LAUNCH_MIN_SPEED_MPS/LAUNCH_S (3 N, 2e-4
-    // of grade) — solved here with it, the limit scaling by cos θ.
-    let need = car.m_eff() * LAUNCH_MIN_SPEED_MPS / LAUNCH_S;
+    // The launch succeeds when the speed after LAUNCH_S exceeds LAUNCH_MIN_SPEED_MPS. At rest
+    // the tyres carry the hubs' force less what turns the rotating mass: with a = (T − F)/m at
+    // the tyre limit T (RoadLoad::hub_force_limit_n), the condition a ≥ LAUNCH_MIN/LAUNCH_S is
+    // T·cos θ − m g (C_rr cos θ + sin θ) ≥ m·LAUNCH_MIN/LAUNCH_S (2e-4 of grade): the
+    // rotating mass does not change the steepest start.
+    let need = car.mass_kg * LAUNCH_MIN_SPEED_MPS / LAUNCH_S;
     let theta = solve(0.0, 1.0, |th| car.road_n(0.0, th) + need - limit * th.cos());
     let p = run_perf(&car);
     let got = p.get("max_launch_grade_pct").expect("a launch grade") / 100.0;
@@ -394,16 +362,12 @@ fn a_car_that_cannot_reach_60_mph_has_a_null_with_the_top_speed_as_reason() {
     assert!(j["reasons"]["t_0_60_mph_s"]
         .as_str()
         .is_some_and(|r| r == reason));
-    // It does reach 30 mph, and its held top speed is the power balance's plus the hold's
-    // allowance (0.3 m/s here: so little power relaxes slowly towards v_top).
+    // It does reach 30 mph, and its held top speed is the power balance.
     assert!(j["t_0_30_mph_s"].as_f64().is_some(), "{j}");
     let top = p.get("top_speed_kmh").expect("a top speed") * KMH;
-    let v_held = solve(v_top, v_top + 10.0, |v| {
-        hold_miss(&car, v, 0.0) - HOLD_TOL_MPS
-    });
     assert!(
-        (top - v_held).abs() <= SPEED_TOL_MPS + HELD_SPEED_SLACK_MPS,
-        "{top} m/s, predicted {v_held} m/s (power balance {v_top} m/s)"
+        (top - v_top).abs() <= SPEED_TOL_MPS + HELD_SPEED_SLACK_MPS,
+        "{top} m/s, power balance {v_top} m/s"
     );
 }
 

@@ -552,6 +552,39 @@ mod tests {
         assert!(rl.validate().is_err());
     }
 
+    /// Regression (issue 13): the traction limit was put on `P_wheel/v` as `m·a_trac`, so
+    /// the tyres were made to accelerate the rotating inertia too (a launch at
+    /// `(m·a_trac − F_road)/m_eff`, 1.9 % slow for the Bolt). The tyres carry `m·a + F_road`.
+    #[test]
+    fn the_tyres_accelerate_the_translating_mass_only() {
+        let rl = bolt();
+        let (m, m_eff) = (rl.mass_kg, rl.effective_mass_kg());
+        let tyre = rl.traction_force_limit_n().unwrap();
+        for road in [0.0, 150.0, 4000.0] {
+            // Driving at the limit: the hubs' force gives a = (T − F_road)/m.
+            let hub = rl.hub_force_limit_n(tyre, road, false);
+            assert_relative_eq!(
+                (hub - road) / m_eff,
+                (tyre - road) / m,
+                max_relative = 1e-12
+            );
+            // Braking at the limit: a = (−T − F_road)/m.
+            let hub = rl.hub_force_limit_n(tyre, road, true);
+            assert_relative_eq!(
+                (-hub - road) / m_eff,
+                (-tyre - road) / m,
+                max_relative = 1e-12
+            );
+        }
+        // Where the road load takes the whole grip (the steepest start) the hubs give exactly it.
+        assert_relative_eq!(
+            rl.hub_force_limit_n(tyre, tyre, false),
+            tyre,
+            max_relative = 1e-12
+        );
+        assert_relative_eq!(rl.hub_traction_limit_n().unwrap(), tyre * m_eff / m);
+    }
+
     #[test]
     fn bolt_traction_limit() {
         let rl = bolt();
