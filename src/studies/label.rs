@@ -310,26 +310,11 @@ pub fn label(file: &TopologyFile, path: &Path, opts: &LabelOptions) -> Result<La
             Some([u, h, combined_mpg(u, h), au, ah, combined_mpg(au, ah)]),
         )
     };
-    let kwh_keys = [
-        "lab_udds_kwh_per_mi",
-        "lab_hwy_kwh_per_mi",
-        "lab_comb_kwh_per_mi",
-        "adj_udds_kwh_per_mi",
-        "adj_hwy_kwh_per_mi",
-        "adj_comb_kwh_per_mi",
-    ];
-    let mpg_keys = [
-        "lab_udds_mpgge",
-        "lab_hwy_mpgge",
-        "lab_comb_mpgge",
-        "adj_udds_mpgge",
-        "adj_hwy_mpgge",
-        "adj_comb_mpgge",
-    ];
-    for (i, k) in kwh_keys.iter().enumerate() {
+    // LABEL_KEYS: 6 kWh/mi, 6 mpgge, range, 0–60, 6 Wh/km, 6 L/100 km, range in km.
+    for (i, k) in LABEL_KEYS[..6].iter().enumerate() {
         figures.push((k, kwh.map(|v| v[i])));
     }
-    for (i, k) in mpg_keys.iter().enumerate() {
+    for (i, k) in LABEL_KEYS[6..12].iter().enumerate() {
         figures.push((k, mpg.map(|v| v[i])));
     }
     let range_mi = match (kwh, mpg) {
@@ -353,32 +338,17 @@ pub fn label(file: &TopologyFile, path: &Path, opts: &LabelOptions) -> Result<La
         reasons.push(("net_accel_s", why));
     }
     figures.push(("net_accel_s", accel_s));
-    let si_kwh = [
-        "lab_udds_wh_per_km",
-        "lab_hwy_wh_per_km",
-        "lab_comb_wh_per_km",
-        "adj_udds_wh_per_km",
-        "adj_hwy_wh_per_km",
-        "adj_comb_wh_per_km",
-    ];
-    let si_mpg = [
-        "lab_udds_l_per_100km",
-        "lab_hwy_l_per_100km",
-        "lab_comb_l_per_100km",
-        "adj_udds_l_per_100km",
-        "adj_hwy_l_per_100km",
-        "adj_comb_l_per_100km",
-    ];
-    for (i, k) in si_kwh.iter().enumerate() {
+    for (i, k) in LABEL_KEYS[14..20].iter().enumerate() {
         figures.push((k, kwh.map(|v| wh_per_km(v[i]))));
     }
-    for (i, k) in si_mpg.iter().enumerate() {
+    for (i, k) in LABEL_KEYS[20..26].iter().enumerate() {
         figures.push((k, mpg.map(|v| l_per_100km(v[i]))));
     }
     figures.push((
         "net_range_km",
         range_mi.map(|m| m * METRES_PER_MILE / 1000.0),
     ));
+    debug_assert!(figures.iter().map(|(k, _)| *k).eq(LABEL_KEYS));
     Ok(Label {
         topology: file.name.clone(),
         energy,

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::Args;
 
-use evdevs::report::output::{check_writable, write_string_atomic};
+use evdevs::report::output::{check_distinct, check_writable, write_string_atomic, OutputTarget};
 use evdevs::studies::label::{self, LabelOptions};
 use evdevs::studies::perf::{self, Perf, PerfOptions};
 
@@ -76,6 +76,11 @@ fn print_perf(p: &Perf) -> Result<()> {
 
 pub fn perf_cmd(a: &PerfArgs) -> Result<()> {
     if let Some(plot) = &a.plot {
+        let target = OutputTarget::resolve(plot)?;
+        check_distinct(
+            &[("the topology", a.topology.as_path())],
+            &[("--plot", &target)],
+        )?;
         check_writable(plot)?;
     }
     let opts = PerfOptions { hold_s: a.hold };

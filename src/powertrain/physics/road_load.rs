@@ -352,25 +352,25 @@ impl RoadLoad {
 
     /// The largest drive force at the hubs \[N\] (as a force on the vehicle, `|P_wheel|/v`)
     /// that keeps the tyre force within `tyre_limit_n` \[N\] against the road load `road_n`
-    /// \[N\] (rolling + grade + aero, positive uphill), accelerating (`braking = false`) or
-    /// braking. The tyres carry the translating mass's `m·a` plus the road load; the drive
-    /// torque also turns the rotating inertia (`m_rot = m_eff − m`), which the tyres' grip does
-    /// not carry. At the tyre limit `a = (±F_t − F_road)/m`, so the hubs give
-    /// `(m_eff·F_t ∓ m_rot·F_road)/m` (≥ 0): a traction-limited launch on the level accelerates
-    /// at `a_trac − F_road/m`, and at the steepest grade a vehicle can start on (no
-    /// acceleration) the hubs give exactly the tyre limit.
-    pub fn hub_force_limit_n(&self, tyre_limit_n: f64, road_n: f64, braking: bool) -> f64 {
+    /// \[N\] (rolling + grade, positive uphill): `(m_eff·F_t − m_rot·F_road)/m` (≥ 0). The
+    /// tyres carry the translating mass's `m·a` plus the road load; the drive torque also turns
+    /// the rotating inertia (`m_rot = m_eff − m`), which the tyres' grip does not carry: at the
+    /// tyre limit `a = (F_t − F_road)/m`. A traction-limited launch on the level accelerates at
+    /// `a_trac − F_road/m`, and at the steepest grade a vehicle can start on the hubs give
+    /// exactly the tyre limit. Braking, the exact limit is `(m_eff·F_t + m_rot·F_road)/m`; the
+    /// same expression as driving is used both ways (conservative by `2·m_rot·F_road/m`, a few
+    /// newtons on the level), so that the limit does not jump when the power changes sign.
+    pub fn hub_force_limit_n(&self, tyre_limit_n: f64, road_n: f64) -> f64 {
         let m = self.mass_kg;
         let m_rot = self.effective_mass_kg() - m;
-        let road = if braking { road_n } else { -road_n };
-        ((self.effective_mass_kg() * tyre_limit_n + m_rot * road) / m).max(0.0)
+        ((self.effective_mass_kg() * tyre_limit_n - m_rot * road_n) / m).max(0.0)
     }
 
     /// [`RoadLoad::traction_force_limit_n`] at the hubs without road load
     /// ([`RoadLoad::hub_force_limit_n`]: `m·a_trac·m_eff/m`), `None` if unlimited.
     pub fn hub_traction_limit_n(&self) -> Option<f64> {
         self.traction_force_limit_n()
-            .map(|f| self.hub_force_limit_n(f, 0.0, false))
+            .map(|f| self.hub_force_limit_n(f, 0.0))
     }
 
     /// Closed-form coast-down on a flat road from `v0` [m/s] (no traction, no brakes).
@@ -562,26 +562,15 @@ mod tests {
         let tyre = rl.traction_force_limit_n().unwrap();
         for road in [0.0, 150.0, 4000.0] {
             // Driving at the limit: the hubs' force gives a = (T − F_road)/m.
-            let hub = rl.hub_force_limit_n(tyre, road, false);
+            let hub = rl.hub_force_limit_n(tyre, road);
             assert_relative_eq!(
                 (hub - road) / m_eff,
                 (tyre - road) / m,
                 max_relative = 1e-12
             );
-            // Braking at the limit: a = (−T − F_road)/m.
-            let hub = rl.hub_force_limit_n(tyre, road, true);
-            assert_relative_eq!(
-                (-hub - road) / m_eff,
-                (-tyre - road) / m,
-                max_relative = 1e-12
-            );
         }
         // Where the road load takes the whole grip (the steepest start) the hubs give exactly it.
-        assert_relative_eq!(
-            rl.hub_force_limit_n(tyre, tyre, false),
-            tyre,
-            max_relative = 1e-12
-        );
+        assert_relative_eq!(rl.hub_force_limit_n(tyre, tyre), tyre, max_relative = 1e-12);
         assert_relative_eq!(rl.hub_traction_limit_n().unwrap(), tyre * m_eff / m);
     }
 

@@ -82,18 +82,7 @@ impl ValidationReport {
         let _ = writeln!(w, "|---|---|---:|---:|---:|---:|---|");
         for l in &self.labels {
             for c in &l.checks {
-                let _ = writeln!(
-                    w,
-                    "| {} | {} [{}] | {} | {} | {} | {} | {} |",
-                    l.model,
-                    c.quantity,
-                    c.unit,
-                    fmt_num(c.ours),
-                    c.reference.map_or("—".into(), fmt_num),
-                    fmt_diff(c),
-                    fmt_tol(c),
-                    verdict(c.pass())
-                );
+                let _ = writeln!(w, "| {} | {} |", l.model, check_cells(c));
             }
         }
         let _ = writeln!(w);
@@ -137,19 +126,7 @@ impl ValidationReport {
                 _ => r.check(Q_FUEL),
             };
             if let Some(c) = head {
-                let _ = writeln!(
-                    w,
-                    "| {} | {} | {} [{}] | {} | {} | {} | {} | {} |",
-                    r.model,
-                    r.cycle,
-                    c.quantity,
-                    c.unit,
-                    fmt_num(c.ours),
-                    c.reference.map_or("—".into(), fmt_num),
-                    fmt_diff(c),
-                    fmt_tol(c),
-                    verdict(c.pass())
-                );
+                let _ = writeln!(w, "| {} | {} | {} |", r.model, r.cycle, check_cells(c));
             }
         }
         let _ = writeln!(w);
@@ -366,6 +343,20 @@ impl ValidationReport {
             .map(Some)
             .map_err(|msg| ReportError::Plot { path: None, msg })
     }
+}
+
+/// The cells `quantity [unit] | ours | FASTSim | difference | tolerance | result` of a check.
+fn check_cells(c: &Check) -> String {
+    format!(
+        "{} [{}] | {} | {} | {} | {} | {}",
+        c.quantity,
+        c.unit,
+        fmt_num(c.ours),
+        c.reference.map_or("—".into(), fmt_num),
+        fmt_diff(c),
+        fmt_tol(c),
+        verdict(c.pass())
+    )
 }
 
 fn verdict(p: Option<bool>) -> &'static str {

@@ -75,7 +75,7 @@ impl ControllerContext {
                     v.split
                         .as_ref()
                         .and_then(|s| w.road_load.axle_traction_limit_n(s.regen_front_share, true))
-                        .map(|f| w.road_load.hub_force_limit_n(f, 0.0, true))
+                        .map(|f| w.road_load.hub_force_limit_n(f, 0.0))
                         .or_else(|| w.road_load.hub_traction_limit_n())
                 })
                 .unwrap_or(f64::INFINITY),

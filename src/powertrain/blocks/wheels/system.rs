@@ -223,7 +223,7 @@ impl WheelsSystem {
     /// (the normal load on the grade) — with per-axle traction, for the current division of
     /// the shaft powers between the axles — converted to the hubs against the rolling and
     /// grade load ([`RoadLoad::hub_force_limit_n`]; the aerodynamic share, at most
-    /// `(m_eff − m)/m·F_aero`, is left out), for driving or braking as the shaft power says.
+    /// `(m_eff − m)/m·F_aero`, is left out).
     /// Held between inputs, like the powers.
     fn update_traction_limit(&mut self) {
         let braking = self.shaft_w() < 0.0;
@@ -245,7 +245,7 @@ impl WheelsSystem {
         let road = self.rolling_n() + self.grade_n();
         self.traction_limit_n = if tyre.is_finite() {
             self.road_load
-                .hub_force_limit_n(tyre * self.cos_theta, road, braking)
+                .hub_force_limit_n(tyre * self.cos_theta, road)
         } else {
             f64::INFINITY
         };
