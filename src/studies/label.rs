@@ -214,7 +214,7 @@ fn run_cycle(
         let d = s.totals.summary.distance_km * 1000.0;
         return Ok(label_run(&s.totals.ledger, d, s.repetitions.len()));
     }
-    let mut model = topology::build(file.clone(), path, &load).map_err(|e| what(&e))?;
+    let mut model = topology::build(file.clone(), path, &load)?;
     let t = run_with_sink(&mut model, &opts, &mut NullSink, |_| {}).map_err(|e| what(&e))?;
     Ok(label_run(&t.ledger, t.summary.distance_km * 1000.0, 1))
 }
@@ -226,7 +226,7 @@ fn energy_of(file: &TopologyFile, path: &Path) -> Result<(Energy, f64, Option<f6
         cycle: Some(DriveCycle::bundled("udds").map_err(|e| test_err(path, e))?),
         ..LoadOptions::default()
     };
-    let model = topology::build(file.clone(), path, &load).map_err(|e| test_err(path, e))?;
+    let model = topology::build(file.clone(), path, &load)?;
     let v = &model.vehicle;
     let capacity_kwh: f64 = v.packs.iter().map(|p| p.fact.capacity_j).sum::<f64>() / 3.6e6;
     let energy = match (v.fuel.is_some(), !v.packs.is_empty()) {
@@ -364,7 +364,7 @@ pub fn label(file: &TopologyFile, path: &Path, opts: &LabelOptions) -> Result<La
 
 /// [`label`] of the topology file at `path`.
 pub fn label_file(path: &Path, opts: &LabelOptions) -> Result<Label, StudyError> {
-    let file = topology::parse_file(path).map_err(|e| test_err(path, e))?;
+    let file = topology::parse_file(path)?;
     label(&file, path, opts)
 }
 

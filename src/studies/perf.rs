@@ -227,6 +227,14 @@ impl<'a> Bench<'a> {
                 ),
             });
         }
+        // The topology as written must build (its own errors first, in their own words).
+        let still = DriveCycle::from_points("perf", &[(0.0, 0.0), (1.0, 0.0)])
+            .map_err(|e| study_err(path, e))?;
+        let check = LoadOptions {
+            cycle: Some(still),
+            ..LoadOptions::default()
+        };
+        topology::build(file.clone(), path, &check)?;
         let driver = only::<Driver>(file, path)?;
         let wheels = only::<Wheels>(file, path)?;
         let mut file = file.clone();
@@ -296,8 +304,7 @@ impl<'a> Bench<'a> {
         sink: &mut dyn SeriesSink,
     ) -> Result<Option<f64>, StudyError> {
         self.runs += 1;
-        let mut model =
-            topology::build(file, self.path, load).map_err(|e| study_err(self.path, e))?;
+        let mut model = topology::build(file, self.path, load)?;
         let opts = RunOptions {
             until_s: Some(secs),
             sample_s,
@@ -602,7 +609,7 @@ pub fn perf(file: &TopologyFile, path: &Path, opts: &PerfOptions) -> Result<Perf
 
 /// [`perf`] on the topology file at `path`.
 pub fn perf_file(path: &Path, opts: &PerfOptions) -> Result<Perf, StudyError> {
-    let file = topology::parse_file(path).map_err(|e| study_err(path, e))?;
+    let file = topology::parse_file(path)?;
     perf(&file, path, opts)
 }
 
