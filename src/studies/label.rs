@@ -211,12 +211,27 @@ fn run_cycle(
         let rule = SustainRule::default();
         let s = run_charge_sustaining(file, path, &load, &opts, &rule, &mut NullSink, |_| {})
             .map_err(|e| what(&e))?;
+        complete(&s.totals.summary, path, name)?;
         let d = s.totals.summary.distance_km * 1000.0;
         return Ok(label_run(&s.totals.ledger, d, s.repetitions.len()));
     }
     let mut model = topology::build(file.clone(), path, &load)?;
     let t = run_with_sink(&mut model, &opts, &mut NullSink, |_| {}).map_err(|e| what(&e))?;
+    complete(&t.summary, path, name)?;
     Ok(label_run(&t.ledger, t.summary.distance_km * 1000.0, 1))
+}
+
+/// A label run must drive its cycle as written: a run with warnings (trace missed by more
+/// than 1 m/s, battery depleted, fuel exhausted) gives no label figure.
+fn complete(s: &crate::report::Summary, path: &Path, name: &str) -> Result<(), StudyError> {
+    if s.warnings.is_empty() {
+        return Ok(());
+    }
+    let w: Vec<&str> = s.warnings.iter().map(|w| w.message.as_str()).collect();
+    Err(test_err(
+        path,
+        format!("the {name} run is no label run: {}", w.join("; ")),
+    ))
 }
 
 /// What moves the vehicle of `file`, with its pack capacity \[kWh\] and tank energy \[kWh\]
@@ -281,8 +296,15 @@ pub fn label(file: &TopologyFile, path: &Path, opts: &LabelOptions) -> Result<La
     let c = AdjCoef::for_year(model_year);
     let udds = run_cycle(file, path, "udds", energy)?;
     let hwy = run_cycle(file, path, "hwfet", energy)?;
-    let accel = perf::acceleration(file, path, &opts.perf)?;
-    let net_accel = accel.iter().find(|f| f.key == "t_0_60_mph_s");
+    let accel = perf::acceleration(file, path, &opts.perf);
+    let net_accel = match &accel {
+        Ok(figs) => figs.iter().find(|f| f.key == "t_0_60_mph_s").cloned(),
+        Err(e) => Some(perf::Figure {
+            key: "t_0_60_mph_s",
+            value: None,
+            reason: Some(format!("the acceleration test cannot run: {e}")),
+        }),
+    };
     let mut figures: Vec<(&'static str, Option<f64>)> = Vec::new();
     let mut reasons = Vec::new();
     let battery = energy == Energy::Battery;
@@ -332,9 +354,9 @@ pub fn label(file: &TopologyFile, path: &Path, opts: &LabelOptions) -> Result<La
         (None, None) => None,
     };
     figures.push(("net_range_miles", range_mi));
-    let accel_s = net_accel.and_then(|f| f.value);
+    let accel_s = net_accel.as_ref().and_then(|f| f.value);
     if accel_s.is_none() {
-        let why = net_accel.and_then(|f| f.reason.clone()).unwrap_or_default();
+        let why = net_accel.and_then(|f| f.reason).unwrap_or_default();
         reasons.push(("net_accel_s", why));
     }
     figures.push(("net_accel_s", accel_s));
@@ -349,6 +371,16 @@ pub fn label(file: &TopologyFile, path: &Path, opts: &LabelOptions) -> Result<La
         range_mi.map(|m| m * METRES_PER_MILE / 1000.0),
     ));
     debug_assert!(figures.iter().map(|(k, _)| *k).eq(LABEL_KEYS));
+    for (k, v) in figures.iter_mut() {
+        if v.is_some_and(|x| !x.is_finite()) {
+            *v = None;
+            reasons.push((
+                k,
+                "not a finite number: the vehicle used no energy or covered no distance"
+                    .to_string(),
+            ));
+        }
+    }
     Ok(Label {
         topology: file.name.clone(),
         energy,

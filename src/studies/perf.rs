@@ -16,8 +16,9 @@
 //! * **Held speed** (`held`): the Driver follows a constant target `v` on a constant grade
 //!   for [`PerfOptions::hold_s`], the Wheels starting at `v`; the speed is held when, at the
 //!   end, the vehicle is within [`HOLD_TOL_MPS`] of `v` and not slowing (mean deceleration
-//!   over the last [`HOLD_RATE_WINDOW_S`] below [`HOLD_RATE_TOL_MPS2`]): a vehicle short of
-//!   force by any measurable amount fails, whatever the hold's length. The top speed is the
+//!   over the last sample interval below [`HOLD_RATE_TOL_MPS2`]). A vehicle short of force
+//!   sinks towards its balance speed with a time constant `m_eff/(dF/dv)` (tens of seconds), so
+//!   a target within a few mm/s above the balance may still pass a short hold. The top speed is the
 //!   highest speed held on the level, the gradeability at a speed the steepest grade on which
 //!   it is held, both by bisection (to [`SPEED_TOL_MPS`] and [`GRADE_TOL`]).
 //! * **Launch** (`launches`): full pedal from rest on a grade for [`LAUNCH_S`]; the vehicle
@@ -56,10 +57,13 @@ pub const ACCEL_MAX_S: f64 = 300.0;
 pub const STALL_WINDOW_S: f64 = 10.0;
 /// See [`STALL_WINDOW_S`] \[m/s\].
 pub const STALL_DV_MPS: f64 = 0.01;
-/// A speed is held when, at the end of the hold, the vehicle is within this of it \[m/s\] …
-pub const HOLD_TOL_MPS: f64 = 0.1;
-/// … and not slowing: its mean deceleration over the last [`HOLD_RATE_WINDOW_S`] is below
-/// this \[m/s²\] (a force deficit of 1e-5·m_eff, a fraction of a newton).
+/// A speed is held when, at the end of the hold, the vehicle is within this of it \[m/s\]
+/// (a vehicle with the force to spare holds it to about 1e-6 m/s; one short of force sinks
+/// towards its balance speed) …
+pub const HOLD_TOL_MPS: f64 = 1e-3;
+/// … and not slowing: its mean deceleration over the last sample interval (at most
+/// [`HOLD_RATE_WINDOW_S`]) is below this \[m/s²\] (a force deficit of 1e-5·m_eff, a fraction
+/// of a newton).
 pub const HOLD_RATE_TOL_MPS2: f64 = 1e-5;
 /// See [`HOLD_RATE_TOL_MPS2`] \[s\]; the shortest hold.
 pub const HOLD_RATE_WINDOW_S: f64 = 10.0;
@@ -178,6 +182,8 @@ struct Bench<'a> {
     path: &'a Path,
     driver: String,
     wheels: String,
+    /// Whether a Road carries the grade (else scripted events to the Wheels and the Driver).
+    road: bool,
     opts: &'a PerfOptions,
     runs: usize,
 }
@@ -238,9 +244,11 @@ impl<'a> Bench<'a> {
         let driver = only::<Driver>(file, path)?;
         let wheels = only::<Wheels>(file, path)?;
         let mut file = file.clone();
+        let mut road = false;
         for (_, c) in file.components.iter_mut() {
             if let Some(r) = c.params_mut::<Road>() {
                 r.profile = GradeProfile::FromCycle;
+                road = true;
             }
         }
         Ok(Bench {
@@ -248,6 +256,7 @@ impl<'a> Bench<'a> {
             path,
             driver,
             wheels,
+            road,
             opts,
             runs: 0,
         })
@@ -277,13 +286,23 @@ impl<'a> Bench<'a> {
     fn load(&self, v: f64, grade: f64, secs: f64, wot: bool) -> Result<LoadOptions, StudyError> {
         let csv = format!("time_s,speed_mps,grade\n0,{v},{grade}\n{secs},{v},{grade}\n");
         let cycle = DriveCycle::from_csv_str("perf", &csv).map_err(|e| study_err(self.path, e))?;
-        let events = wot.then(|| EventScript {
-            events: vec![ScriptedEvent {
-                at: EventTrigger::Time(0.0),
-                target: format!("{}.pedal", self.driver),
-                value: Msg::Value(1.0),
-            }],
-            path: PathBuf::from("<full pedal>"),
+        let at_start = |target: String, value: f64| ScriptedEvent {
+            at: EventTrigger::Time(0.0),
+            target,
+            value: Msg::Value(value),
+        };
+        let mut events = Vec::new();
+        if wot {
+            events.push(at_start(format!("{}.pedal", self.driver), 1.0));
+        }
+        if !self.road && grade != 0.0 {
+            // No Road: the grade goes straight to the Wheels and the Driver.
+            events.push(at_start(format!("{}.grade", self.wheels), grade));
+            events.push(at_start(format!("{}.grade", self.driver), grade));
+        }
+        let events = (!events.is_empty()).then(|| EventScript {
+            events,
+            path: PathBuf::from("<performance test>"),
             positions: Vec::new(),
         });
         Ok(LoadOptions {
@@ -302,7 +321,7 @@ impl<'a> Bench<'a> {
         secs: f64,
         sample_s: f64,
         sink: &mut dyn SeriesSink,
-    ) -> Result<Option<f64>, StudyError> {
+    ) -> Result<Vec<String>, StudyError> {
         self.runs += 1;
         let mut model = topology::build(file, self.path, load)?;
         let opts = RunOptions {
@@ -311,8 +330,14 @@ impl<'a> Bench<'a> {
             allow_unbalanced: false,
         };
         match run_with_sink(&mut model, &opts, sink, |_| {}) {
-            Ok(t) => Ok(Some(t.summary.max_trace_miss_mps)),
-            Err(RunError::Interrupted) => Ok(None),
+            Ok(t) => Ok(t
+                .summary
+                .warnings
+                .iter()
+                .filter(|w| w.code != "trace_missed")
+                .map(|w| w.message.clone())
+                .collect()),
+            Err(RunError::Interrupted) => Ok(Vec::new()),
             Err(e) => Err(study_err(self.path, e)),
         }
     }
@@ -324,11 +349,12 @@ impl<'a> Bench<'a> {
         let file = self.variant(v, false);
         let mut sink = Track::new(false);
         self.run(file, &load, secs, HOLD_RATE_WINDOW_S, &mut sink)?;
-        let [.., before, end] = sink.trace.speed_mps.as_slice() else {
+        let tr = &sink.trace;
+        let ([.., v0, v1], [.., t0, t1]) = (tr.speed_mps.as_slice(), tr.time_s.as_slice()) else {
             return Ok(false);
         };
-        let rate = (end - before) / HOLD_RATE_WINDOW_S;
-        Ok((end - v).abs() <= HOLD_TOL_MPS && rate >= -HOLD_RATE_TOL_MPS2)
+        let rate = (v1 - v0) / (t1 - t0);
+        Ok((v1 - v).abs() <= HOLD_TOL_MPS && rate >= -HOLD_RATE_TOL_MPS2)
     }
 
     /// Whether the vehicle starts from rest on `grade` [-] at full pedal.
@@ -344,19 +370,20 @@ impl<'a> Bench<'a> {
             .is_some_and(|&v| v > LAUNCH_MIN_SPEED_MPS))
     }
 
-    /// The full-pedal acceleration from rest on the level.
-    fn accel(&mut self) -> Result<AccelTrace, StudyError> {
+    /// The full-pedal acceleration from rest on the level, and the run's warnings (battery
+    /// depleted, fuel exhausted…) when it went to its end.
+    fn accel(&mut self) -> Result<(AccelTrace, Vec<String>), StudyError> {
         let load = self.load(0.0, 0.0, ACCEL_MAX_S, true)?;
         let file = self.variant(0.0, true);
         let mut sink = Track::new(true);
-        self.run(file, &load, ACCEL_MAX_S, ACCEL_SAMPLE_S, &mut sink)?;
+        let warnings = self.run(file, &load, ACCEL_MAX_S, ACCEL_SAMPLE_S, &mut sink)?;
         if sink.trace.time_s.len() < 2 {
             return Err(study_err(
                 self.path,
                 "the acceleration run recorded no speed (no speed_mps column: the model has no Wheels reporting it)",
             ));
         }
-        Ok(sink.trace)
+        Ok((sink.trace, warnings))
     }
 }
 
@@ -456,13 +483,18 @@ fn figure(key: &'static str, value: Option<f64>, reason: impl FnOnce() -> String
 }
 
 /// The acceleration figures of a trace (the first nine of [`PERF_KEYS`]).
-fn accel_figures(tr: &AccelTrace) -> Vec<Figure> {
+fn accel_figures(tr: &AccelTrace, warnings: &[String]) -> Vec<Figure> {
     let (ts, vs, xs) = (&tr.time_s, &tr.speed_mps, &tr.position_m);
     let v_max = vs.iter().copied().fold(0.0, f64::max);
     let end = ts.last().copied().unwrap_or(0.0);
+    let during = if warnings.is_empty() {
+        String::new()
+    } else {
+        format!(" ({})", warnings.join("; "))
+    };
     let top = || {
         format!(
-            "the vehicle tops out at {:.1} km/h ({:.1} mph) at full pedal within {end:.0} s",
+            "the vehicle tops out at {:.1} km/h ({:.1} mph) at full pedal within {end:.0} s{during}",
             v_max / KMH,
             v_max / MPH
         )
@@ -567,8 +599,8 @@ fn grade_figure(key: &'static str, grade: Option<f64>, why: impl FnOnce() -> Str
 /// Runs every performance test on the topology `file` (parsed from `path`).
 pub fn perf(file: &TopologyFile, path: &Path, opts: &PerfOptions) -> Result<Perf, StudyError> {
     let mut bench = Bench::new(file, path, opts)?;
-    let trace = bench.accel()?;
-    let mut figures = accel_figures(&trace);
+    let (trace, warnings) = bench.accel()?;
+    let mut figures = accel_figures(&trace, &warnings);
     let v_wot = trace.speed_mps.iter().copied().fold(0.0, f64::max);
     let top = bench.top_speed(v_wot)?;
     let mut top_fig = figure("top_speed_kmh", top.map(|v| v / KMH), || {
@@ -620,7 +652,8 @@ pub fn acceleration(
     opts: &PerfOptions,
 ) -> Result<Vec<Figure>, StudyError> {
     let mut bench = Bench::new(file, path, opts)?;
-    Ok(accel_figures(&bench.accel()?))
+    let (trace, warnings) = bench.accel()?;
+    Ok(accel_figures(&trace, &warnings))
 }
 
 /// The speed milestones drawn on the plot: (label, speed \[m/s\], figure key).

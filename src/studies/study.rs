@@ -251,14 +251,16 @@ impl Study {
         }
         if file.metrics.is_empty() {
             return Err(invalid(
-                locate(text, "metrics", 1),
+                text.find("metrics")
+                    .map(|at| crate::text::line_col(text.as_bytes(), at)),
                 "`metrics` is empty: list Summary, Perf and/or Label".into(),
             ));
         }
         for (i, m) in file.metrics.iter().enumerate() {
             if file.metrics[..i].contains(m) {
                 return Err(invalid(
-                    locate(text, "metrics", 1),
+                    text.find("metrics")
+                        .map(|at| crate::text::line_col(text.as_bytes(), at)),
                     format!("metric {m:?} is listed twice"),
                 ));
             }

@@ -268,8 +268,10 @@ impl Sweep {
                     Ok(s) => ("ok".to_string(), s),
                     Err(msg) => (msg, None),
                 };
-                if let (Some(e), true) = (&tests_error, status == "ok") {
-                    status = e.clone();
+                match &tests_error {
+                    Some(e) if status == "ok" => status = e.clone(),
+                    Some(e) if summary.is_some() => status = format!("{status}; {e}"),
+                    _ => {}
                 }
                 let mut metrics = self.metric_cells(summary.as_ref());
                 metrics.extend(self.test_cells(&tests));

@@ -20,8 +20,8 @@ pub struct PerfArgs {
     /// Write an SVG of speed against time at full pedal, the milestones marked.
     #[arg(long)]
     pub plot: Option<PathBuf>,
-    /// Duration of each held-speed test (top speed, gradeability) [s].
-    #[arg(long, default_value_t = perf::HOLD_S)]
+    /// Duration of each held-speed test (top speed, gradeability) [s], 10 to 300.
+    #[arg(long, default_value_t = perf::HOLD_S, allow_hyphen_values = true)]
     pub hold: f64,
 }
 
@@ -75,6 +75,10 @@ fn print_perf(p: &Perf) -> Result<()> {
 }
 
 pub fn perf_cmd(a: &PerfArgs) -> Result<()> {
+    let (lo, hi) = (perf::HOLD_RATE_WINDOW_S, perf::ACCEL_MAX_S);
+    if !(a.hold.is_finite() && (lo..=hi).contains(&a.hold)) {
+        anyhow::bail!("--hold {}: must be between {lo} and {hi} s", a.hold);
+    }
     if let Some(plot) = &a.plot {
         let target = OutputTarget::resolve(plot)?;
         check_distinct(

@@ -22,9 +22,9 @@
 //! * `P_wheel = η·P_shaft` when `P_shaft ≥ 0`, `P_shaft/η` when regenerating: the driveline
 //!   loss `P_shaft − P_wheel` is ≥ 0 both ways.
 //! * `F_trac = P_wheel / max(v, v_min)`, clamped to `±` the traction limit at the hubs
-//!   ([`RoadLoad::hub_traction_limit_n`]: the tyres' limit `m·a_trac` × `m_eff/m`, since the
-//!   rotating inertia is driven by the torque, not through the grip), × `cos θ` on a grade (the
-//!   normal load); the tyres deliver
+//!   ([`RoadLoad::hub_force_limit_n`]: `(m_eff·T − m_rot·F_road)/m` with `T` the tyres' limit
+//!   `m·a_trac` × `cos θ` on a grade and `F_road` the rolling and grade load, since the
+//!   rotating inertia is turned by the torque, not through the grip); the tyres deliver
 //!   `F_trac·v`. With
 //!   `traction.front_weight_frac` the limit is per axle instead: for the held division of the
 //!   shaft powers between the axles (`front_w`, `rear_w`, and `motor_w + engine_w` on the
