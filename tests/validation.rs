@@ -128,14 +128,27 @@ fn hev_prius_is_charge_sustaining() {
     }
 }
 
+/// Relative fuel tolerance of the Prius against FASTSim [-]: `GreedyBuffers` follows RGWDB's
+/// logic, so the charge-sustaining fuel is expected within 2 % (the report's row allows 10 %).
+const PRIUS_FUEL_REL_TOL: f64 = 0.02;
+/// Tolerance of the Prius's balanced start SOC against FASTSim's [-] (same logic, same balance).
+const PRIUS_SOC_TOL: f64 = 0.01;
+
 #[test]
-fn hev_prius_fuel_within_10_percent() {
+fn hev_prius_fuel_and_balanced_soc_match_fastsim() {
     for cycle in ["udds", "hwfet"] {
         let c = check("hev_prius", cycle, validate::Q_FUEL);
         let r = c.reference.expect("reference fuel");
         assert!(
-            (c.ours - r).abs() <= 0.10 * r,
+            (c.ours - r).abs() <= PRIUS_FUEL_REL_TOL * r,
             "{cycle}: {} vs {r} L/100 km",
+            c.ours
+        );
+        let c = check("hev_prius", cycle, validate::Q_SOC_INITIAL);
+        let r = c.reference.expect("reference SOC");
+        assert!(
+            (c.ours - r).abs() <= PRIUS_SOC_TOL,
+            "{cycle}: balanced SOC {} vs {r}",
             c.ours
         );
     }

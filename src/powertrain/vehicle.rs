@@ -49,6 +49,10 @@ pub struct Named<T> {
 pub struct PackFacts {
     /// Energy capacity \[J\] (the SOC's full scale).
     pub capacity_j: f64,
+    /// Lowest usable SOC [-].
+    pub soc_min: f64,
+    /// Highest usable SOC [-].
+    pub soc_max: f64,
 }
 
 /// How a Splitter divides the traction request between two machines, as it describes itself.

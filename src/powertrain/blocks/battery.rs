@@ -619,12 +619,15 @@ impl BlockType for Battery {
     fn validate(params: &BatteryParams) -> Result<(), BlockError> {
         params.validate().map_err(BlockError::invalid)
     }
-    /// Offers the pack's capacity (a bus sharing by capacity reads it).
+    /// Offers the pack's capacity (a bus sharing by capacity reads it) and SOC window (a
+    /// controller's SOC buffers read it).
     fn describe(params: &BatteryParams, vehicle: &mut Vehicle) {
         Vehicle::offer_named(
             &mut vehicle.packs,
             PackFacts {
                 capacity_j: params.battery.energy_capacity_j(),
+                soc_min: params.battery.soc_min,
+                soc_max: params.battery.soc_max,
             },
         );
     }

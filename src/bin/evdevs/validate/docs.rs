@@ -201,11 +201,9 @@ impl ValidationReport {
              `TopologyFile`, not of the file) and runs again, at most {} times. The reported \
              HEV figures are those of the last repetition; a run that does not converge is \
              reported as failing the charge-sustaining row.\n\n\
-             The balanced SOC need not equal FASTSim's: `hev_prius.ron` uses the `ParallelSplit` \
-             rule (fixed SOC window 0.5–0.7 with a charge mode, engine on above a power \
-             threshold, at ≥ its most efficient power, minimum on-time 5 s), not RGWDB's \
-             speed-dependent SOC buffers, so its charge-sustaining SOC settles elsewhere; the \
-             SOC rows are reported, not judged.\n",
+             `hev_prius.ron` uses the `GreedyBuffers` strategy with RGWDB's parameters \
+             (speed-dependent SOC buffer, engine at its most efficient power); the balanced \
+             SOC is still reported, not judged.\n",
             SOC_BALANCE_TOL, SOC_BALANCE_MAX_ITER
         );
         for r in self.runs.iter().filter(|r| !r.soc_iterations.is_empty()) {
@@ -245,7 +243,7 @@ impl ValidationReport {
                 let _ = writeln!(
                     w,
                     "\nAcross the repetitions the fuel figure ranged {lo:.3}–{hi:.3} L/100 km: \
-                     the SOC swings from one repetition to the next, so the reported figure \
+                     each repetition's figure depends on its start SOC, so the reported figure \
                      depends on where FASTSim's criterion stops the balancing."
                 );
             }

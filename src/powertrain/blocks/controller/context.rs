@@ -3,7 +3,7 @@
 
 use crate::powertrain::param::{efficiency, non_negative};
 use crate::powertrain::physics::machine::{CombustionEngine, ElectricMachine};
-use crate::powertrain::vehicle::Vehicle;
+use crate::powertrain::vehicle::{PackFacts, Vehicle};
 
 use super::params::ControllerError;
 
@@ -30,6 +30,11 @@ pub struct ControllerContext {
     /// The Wheels' `v_min_mps` \[m/s\] (default 0): below it `F = P/v_min` cannot give up
     /// a regeneration power, so regeneration needs `v > max(regen_min_speed_mps, this)`.
     pub wheels_v_min_mps: f64,
+    /// Vehicle mass \[kg\] (from Wheels, without the rotating mass; default 0): the kinetic
+    /// energy of [`Strategy::GreedyBuffers`](super::Strategy::GreedyBuffers)'s SOC buffer.
+    pub mass_kg: f64,
+    /// The (first) battery pack's capacity and SOC window; default none.
+    pub pack: Option<PackFacts>,
 }
 
 /// Fraction of the traction force limit regeneration may use, at the speed the controller was
@@ -48,6 +53,8 @@ impl Default for ControllerContext {
             engine: None,
             traction_limit_n: f64::INFINITY,
             wheels_v_min_mps: 0.0,
+            mass_kg: 0.0,
+            pack: None,
         }
     }
 }
@@ -80,6 +87,8 @@ impl ControllerContext {
                 })
                 .unwrap_or(f64::INFINITY),
             wheels_v_min_mps: wheels.map_or(0.0, |w| w.v_min_mps),
+            mass_kg: wheels.map_or(0.0, |w| w.road_load.mass_kg),
+            pack: v.packs.first().map(|p| p.fact),
         }
     }
 
@@ -95,6 +104,7 @@ impl ControllerContext {
             });
         }
         non_negative("wheels_v_min_mps", self.wheels_v_min_mps)?;
+        non_negative("mass_kg", self.mass_kg)?;
         if let Some(e) = self.inverter_eff {
             efficiency("inverter_eff", e)?;
         }

@@ -53,6 +53,7 @@ mod bev;
 mod context;
 mod conventional;
 mod decision;
+mod greedy;
 mod parallel;
 mod params;
 mod series;
@@ -220,6 +221,24 @@ impl Controller {
                     engine_min_power_w,
                     engine_min_on_s,
                     engine_forced_on_speed_mps,
+                },
+            ),
+            &Strategy::GreedyBuffers {
+                engine_on_power_w,
+                engine_power_w,
+                engine_min_on_s,
+                engine_forced_on_speed_mps,
+                soc_fc_on_buffer_speed_mps,
+                soc_fc_on_buffer_coeff,
+            } => greedy::greedy_buffers(
+                &s,
+                &greedy::Greedy {
+                    engine_on_power_w,
+                    engine_power_w,
+                    engine_min_on_s,
+                    engine_forced_on_speed_mps,
+                    buffer_speed_mps: soc_fc_on_buffer_speed_mps,
+                    buffer_coeff: soc_fc_on_buffer_coeff,
                 },
             ),
         }

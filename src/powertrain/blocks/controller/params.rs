@@ -11,6 +11,10 @@ fn default_regen_min_speed() -> f64 {
     0.5
 }
 
+fn one() -> f64 {
+    1.0
+}
+
 /// The energy-management strategy. Powers in \[W\], SOC as a fraction [-] in 0..1.
 ///
 /// In every strategy, braking (`demand_w < 0`) regenerates through the motor as far as the
@@ -90,6 +94,48 @@ pub enum Strategy {
         /// default none.
         #[serde(default)]
         engine_forced_on_speed_mps: Option<f64>,
+    },
+    /// Parallel hybrid (eq. 3) that uses the battery greedily, FASTSim's
+    /// `RESGreedyWithDynamicBuffers` (RGWDB) logic. With `S = demand/η_d` the shaft demand and
+    /// `C` the motor's motoring limit (discharge net of aux, motor maximum):
+    ///
+    /// * **Engine on** (unless inhibited) when any of: `S > engine_on_power_w`; `S ≥ C`;
+    ///   `speed > engine_forced_on_speed_mps`; `soc` below the buffer `soc_min +
+    ///   coeff·½·m·(v_b² − v²)⁺ / E_usable` (`v_b = soc_fc_on_buffer_speed_mps`, `m` the
+    ///   vehicle mass, `E_usable = capacity·(soc_max − soc_min)` of the pack: the SOC that
+    ///   would carry the vehicle's missing kinetic energy up to `v_b`; no hysteresis); or it
+    ///   turned on less than `engine_min_on_s` ago.
+    /// * **Engine on, traction**: the motor first takes what it can, `min(S, C)`; the engine
+    ///   takes the rest if that exceeds `engine_power_w`, else runs at `engine_power_w` (at
+    ///   most `S` plus what the motor can absorb as generator), clamped to its maximum; the
+    ///   motor takes `S − engine` (negative: charging, within the charge and motor limits,
+    ///   also at standstill).
+    /// * **Engine on, braking**: the motor regenerates as in [`Strategy::Bev`]; the engine
+    ///   charges with what the motor could still absorb, up to `engine_power_w`.
+    /// * **Engine off**: as [`Strategy::Bev`].
+    ///
+    /// FASTSim's discharge and regen buffers (that derate the battery's power near its SOC
+    /// limits) are not modelled.
+    GreedyBuffers {
+        /// Shaft demand \[W\] above which the engine turns on, ≥ 0 (FASTSim:
+        /// `frac_pwr_demand_fc_forced_on` × (motor + engine available power)).
+        engine_on_power_w: f64,
+        /// Engine shaft power while on \[W\], ≥ 0 (FASTSim: `frac_of_most_eff_pwr_to_run_fc` ×
+        /// the engine's power of peak efficiency).
+        engine_power_w: f64,
+        /// Minimum engine on-time \[s\], ≥ 0 (`fc_min_time_on`); default 0.
+        #[serde(default)]
+        engine_min_on_s: f64,
+        /// Speed \[m/s\] above which the engine is forced on (`speed_fc_forced_on`); default
+        /// none.
+        #[serde(default)]
+        engine_forced_on_speed_mps: Option<f64>,
+        /// Speed \[m/s\] of the SOC buffer that forces the engine on, ≥ 0
+        /// (`speed_soc_fc_on_buffer`).
+        soc_fc_on_buffer_speed_mps: f64,
+        /// Scale of that buffer [-], ≥ 0 (`speed_soc_fc_on_buffer_coeff`); default 1.
+        #[serde(default = "one")]
+        soc_fc_on_buffer_coeff: f64,
     },
 }
 
@@ -172,6 +218,26 @@ impl ControllerParams {
                 if let Some(v) = engine_forced_on_speed_mps {
                     non_negative("strategy.engine_forced_on_speed_mps", *v)?;
                 }
+            }
+            Strategy::GreedyBuffers {
+                engine_on_power_w,
+                engine_power_w,
+                engine_min_on_s,
+                engine_forced_on_speed_mps,
+                soc_fc_on_buffer_speed_mps,
+                soc_fc_on_buffer_coeff,
+            } => {
+                non_negative("strategy.engine_on_power_w", *engine_on_power_w)?;
+                non_negative("strategy.engine_power_w", *engine_power_w)?;
+                non_negative("strategy.engine_min_on_s", *engine_min_on_s)?;
+                if let Some(v) = engine_forced_on_speed_mps {
+                    non_negative("strategy.engine_forced_on_speed_mps", *v)?;
+                }
+                non_negative(
+                    "strategy.soc_fc_on_buffer_speed_mps",
+                    *soc_fc_on_buffer_speed_mps,
+                )?;
+                non_negative("strategy.soc_fc_on_buffer_coeff", *soc_fc_on_buffer_coeff)?;
             }
         }
         Ok(())
