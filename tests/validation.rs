@@ -215,3 +215,28 @@ fn markdown_has_tables_conventions_and_plot() {
     assert!(dir.join(validate::BOLT_SOC_SVG).is_file());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 13: the EPA label of the three FASTSim vehicles within 2 % of FASTSim 3.1.0's
+/// `get_label_fe`, and the 0–60 mph time within 5 % (`evdevs validate` judges the same).
+#[test]
+fn labels_and_0_60_match_fastsim() {
+    let r = report();
+    for model in ["bev_bolt", "hev_prius", "conv_fusion"] {
+        let l = r
+            .labels
+            .iter()
+            .find(|l| l.model == model)
+            .unwrap_or_else(|| panic!("{model} has a label comparison"));
+        assert!(l.checks.len() >= 8, "{model}: {} checks", l.checks.len());
+        for c in &l.checks {
+            assert_eq!(
+                c.pass(),
+                Some(true),
+                "{model} {}: ours {} FASTSim {:?}",
+                c.quantity,
+                c.ours,
+                c.reference
+            );
+        }
+    }
+}

@@ -62,6 +62,15 @@ impl Default for RunOptions {
     }
 }
 
+/// Warning code: a battery reached its SOC floor.
+pub const BATTERY_DEPLETED: &str = "battery_depleted";
+/// Warning code: some demand could not be delivered (ledger `unserved`).
+pub const UNSERVED_ENERGY: &str = "unserved_energy";
+/// Warning code: the fuel tank ran empty.
+pub const FUEL_EXHAUSTED: &str = "fuel_exhausted";
+/// Warning code: the vehicle missed the drive cycle's speed by more than 1 m/s.
+pub const TRACE_MISSED: &str = "trace_missed";
+
 /// The latest stop time a run accepts \[s\] (about 208 days, inside the scheduler's horizon
 /// of 2⁶⁴ ps ≈ 213 days); `--until inf` is refused.
 pub const MAX_UNTIL_S: f64 = 1.8e7;
@@ -735,14 +744,14 @@ fn warnings(
     let unserved_kwh = s.ledger.unserved / J_PER_KWH;
     if let Some(t) = floor_at {
         out.push(Warning {
-            code: "battery_depleted",
+            code: BATTERY_DEPLETED,
             message: format!("a battery reached its SOC floor (soc_min) at t = {t} s"),
             time_s: Some(t),
         });
     }
     if s.ledger.unserved > UNSERVED_WARN_J {
         out.push(Warning {
-            code: "unserved_energy",
+            code: UNSERVED_ENERGY,
             message: format!(
                 "{unserved_kwh:.4} kWh of demand could not be delivered (ledger `unserved`)"
             ),
@@ -751,7 +760,7 @@ fn warnings(
     }
     if let Some(t) = fuel_empty_at {
         out.push(Warning {
-            code: "fuel_exhausted",
+            code: FUEL_EXHAUSTED,
             message: format!("the fuel tank ran empty at t = {t} s"),
             time_s: Some(t),
         });
@@ -762,7 +771,7 @@ fn warnings(
         first.message.push_str(&miss);
     } else if s.max_trace_miss_mps > TRACE_MISS_WARN_MPS {
         out.push(Warning {
-            code: "trace_missed",
+            code: TRACE_MISSED,
             message: format!(
                 "the vehicle missed the drive cycle's speed by up to {:.2} m/s (over {} m/s){still}",
                 s.max_trace_miss_mps, TRACE_MISS_WARN_MPS,

@@ -30,7 +30,10 @@ use super::StudyError;
 use crate::cycle::DriveCycle;
 use crate::powertrain::Ledger;
 use crate::report::NullSink;
-use crate::run::{run_charge_sustaining, run_with_sink, RunOptions, SustainRule};
+use crate::run::{
+    run_charge_sustaining, run_with_sink, RunOptions, SustainRule, BATTERY_DEPLETED,
+    FUEL_EXHAUSTED, TRACE_MISSED, UNSERVED_ENERGY,
+};
 use crate::topology::{self, LoadOptions, TopologyFile};
 
 /// FASTSim's gasoline energy per US gallon \[kWh\] (its fuel economy unit).
@@ -151,6 +154,8 @@ pub struct LabelRun {
     pub battery_kwh: f64,
     /// Cycle repetitions (charge-sustaining; 1 otherwise).
     pub repetitions: usize,
+    /// The run's warnings that still allow a label (a hybrid touching its SOC floor).
+    pub notes: Vec<String>,
 }
 
 /// The label.
@@ -184,12 +189,13 @@ fn test_err(path: &Path, e: impl std::fmt::Display) -> StudyError {
 }
 
 /// Fuel, battery and distance of one run's ledger.
-fn label_run(ledger: &Ledger, distance_m: f64, repetitions: usize) -> LabelRun {
+fn label_run(ledger: &Ledger, distance_m: f64, repetitions: usize, notes: Vec<String>) -> LabelRun {
     LabelRun {
         miles: distance_m / METRES_PER_MILE,
         fuel_kwh: ledger.fuel / 3.6e6,
         battery_kwh: ledger.battery_chemical_out / 3.6e6,
         repetitions,
+        notes,
     }
 }
 
@@ -211,21 +217,42 @@ fn run_cycle(
         let rule = SustainRule::default();
         let s = run_charge_sustaining(file, path, &load, &opts, &rule, &mut NullSink, |_| {})
             .map_err(|e| what(&e))?;
-        complete(&s.totals.summary, path, name)?;
+        let notes = complete(&s.totals.summary, path, name, energy)?;
         let d = s.totals.summary.distance_km * 1000.0;
-        return Ok(label_run(&s.totals.ledger, d, s.repetitions.len()));
+        return Ok(label_run(&s.totals.ledger, d, s.repetitions.len(), notes));
     }
     let mut model = topology::build(file.clone(), path, &load)?;
     let t = run_with_sink(&mut model, &opts, &mut NullSink, |_| {}).map_err(|e| what(&e))?;
-    complete(&t.summary, path, name)?;
-    Ok(label_run(&t.ledger, t.summary.distance_km * 1000.0, 1))
+    let notes = complete(&t.summary, path, name, energy)?;
+    Ok(label_run(
+        &t.ledger,
+        t.summary.distance_km * 1000.0,
+        1,
+        notes,
+    ))
 }
 
-/// A label run must drive its cycle as written: a run with warnings (trace missed by more
-/// than 1 m/s, battery depleted, fuel exhausted) gives no label figure.
-fn complete(s: &crate::report::Summary, path: &Path, name: &str) -> Result<(), StudyError> {
-    if s.warnings.is_empty() {
-        return Ok(());
+/// A label run must drive its cycle as written: a run that missed the trace by more than
+/// 1 m/s or ran out of fuel — a BEV also one whose battery hit its floor or left demand
+/// unserved — gives no label figure. A hybrid touching its SOC floor (briefly short of power,
+/// as FASTSim's would be) is a note. Returns the notes.
+fn complete(
+    s: &crate::report::Summary,
+    path: &Path,
+    name: &str,
+    energy: Energy,
+) -> Result<Vec<String>, StudyError> {
+    let fatal = |code: &str| {
+        code == TRACE_MISSED
+            || code == FUEL_EXHAUSTED
+            || (energy == Energy::Battery && (code == BATTERY_DEPLETED || code == UNSERVED_ENERGY))
+    };
+    let (bad, notes): (Vec<_>, Vec<_>) = s.warnings.iter().partition(|w| fatal(w.code));
+    if bad.is_empty() {
+        return Ok(notes
+            .iter()
+            .map(|w| format!("{name}: {}", w.message))
+            .collect());
     }
     let w: Vec<&str> = s.warnings.iter().map(|w| w.message.as_str()).collect();
     Err(test_err(
@@ -431,6 +458,8 @@ impl Label {
             .map(|(k, r)| (k.to_string(), Value::from(r.clone())))
             .collect();
         m.insert("reasons".into(), Value::Object(reasons));
+        let notes = self.udds.notes.iter().chain(&self.hwy.notes).cloned();
+        m.insert("notes".into(), Value::from(notes.collect::<Vec<_>>()));
         Value::Object(m)
     }
 
@@ -459,6 +488,9 @@ impl Label {
         }
         for (k, r) in &self.reasons {
             s += &format!("  {k:<24} {:>12}  {r}\n", "-");
+        }
+        for n in self.udds.notes.iter().chain(&self.hwy.notes) {
+            s += &format!("  note: {n}\n");
         }
         s.trim_end().to_string()
     }

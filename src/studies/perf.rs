@@ -334,7 +334,7 @@ impl<'a> Bench<'a> {
                 .summary
                 .warnings
                 .iter()
-                .filter(|w| w.code != "trace_missed")
+                .filter(|w| w.code != crate::run::TRACE_MISSED)
                 .map(|w| w.message.clone())
                 .collect()),
             Err(RunError::Interrupted) => Ok(Vec::new()),

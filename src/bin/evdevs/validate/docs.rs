@@ -70,9 +70,7 @@ impl ValidationReport {
             w,
             "Reference: {}, stored in `tests/data/fastsim_label_reference.json`. `net_accel` is \
              our full-pedal 0–60 mph time (`evdevs perf`, continuous, times interpolated between \
-             20 ms samples; FASTSim steps 1 s and interpolates between its samples). The label \
-             figures of the HEV inherit its fuel difference (its controller is not FASTSim's) and \
-             are judged at its fuel tolerance.\n",
+             20 ms samples; FASTSim steps 1 s and interpolates between its samples).\n",
             self.label_source
         );
         let _ = writeln!(

@@ -56,7 +56,7 @@ pub const CONV_FUEL_REL_TOL: f64 = 0.05;
 pub const DISTANCE_REL_TOL: f64 = 0.005;
 /// Largest relative difference of the 0–60 mph time (`net_accel`) to FASTSim's (issue 13).
 pub const ACCEL_REL_TOL: f64 = 0.05;
-/// Largest relative difference of a BEV's or conventional car's label figure to FASTSim's.
+/// Largest relative difference of a label figure to FASTSim's (issue 13).
 pub const LABEL_REL_TOL: f64 = 0.02;
 
 /// The three validated models, by file stem, with their FASTSim vehicle names.
@@ -302,8 +302,7 @@ struct LabelReferenceMeta {
 }
 
 /// The label of each model of [`VEHICLES`] against `reference_json` (FASTSim's figures): the
-/// 0–60 mph time within [`ACCEL_REL_TOL`], the label figures within [`LABEL_REL_TOL`] (the
-/// HEV within [`HEV_FUEL_REL_TOL`], the tolerance of its fuel, from which they follow).
+/// 0–60 mph time within [`ACCEL_REL_TOL`], the label figures within [`LABEL_REL_TOL`].
 fn compare_labels(
     models_dir: &Path,
     reference_json: &Path,
@@ -314,17 +313,12 @@ fn compare_labels(
             error,
         })?;
     let mut out = Vec::new();
-    for (model, _, pt) in VEHICLES {
+    for (model, _, _) in VEHICLES {
         let path = models_dir.join(format!("{model}.ron"));
         let label = evdevs::studies::label::label_file(&path, &Default::default())
             .map_err(|e| ValidateError::Label(e.to_string()))?;
         let Some(fs) = reference.vehicles.get(model) else {
             continue;
-        };
-        let figure_tol = if pt == Powertrain::Hev {
-            HEV_FUEL_REL_TOL
-        } else {
-            LABEL_REL_TOL
         };
         let mut checks = Vec::new();
         for (key, value) in fs {
@@ -339,7 +333,7 @@ fn compare_labels(
                 } else {
                     "mi"
                 };
-                (label.get(key), unit, figure_tol)
+                (label.get(key), unit, LABEL_REL_TOL)
             };
             checks.push(Check::new(
                 key,
