@@ -130,6 +130,9 @@ pub struct LabelOptions {
     pub model_year: Option<u32>,
     /// The acceleration test's options.
     pub perf: PerfOptions,
+    /// The 0–60 mph figure when already measured (`perf`'s `t_0_60_mph_s`): the label then
+    /// does not run the acceleration test again.
+    pub net_accel: Option<perf::Figure>,
 }
 
 /// What moves the vehicle.
@@ -323,14 +326,16 @@ pub fn label(file: &TopologyFile, path: &Path, opts: &LabelOptions) -> Result<La
     let c = AdjCoef::for_year(model_year);
     let udds = run_cycle(file, path, "udds", energy)?;
     let hwy = run_cycle(file, path, "hwfet", energy)?;
-    let accel = perf::acceleration(file, path, &opts.perf);
-    let net_accel = match &accel {
-        Ok(figs) => figs.iter().find(|f| f.key == "t_0_60_mph_s").cloned(),
-        Err(e) => Some(perf::Figure {
-            key: "t_0_60_mph_s",
-            value: None,
-            reason: Some(format!("the acceleration test cannot run: {e}")),
-        }),
+    let net_accel = match &opts.net_accel {
+        Some(f) => Some(f.clone()),
+        None => match perf::acceleration(file, path, &opts.perf) {
+            Ok(figs) => figs.into_iter().find(|f| f.key == "t_0_60_mph_s"),
+            Err(e) => Some(perf::Figure {
+                key: "t_0_60_mph_s",
+                value: None,
+                reason: Some(format!("the acceleration test cannot run: {e}")),
+            }),
+        },
     };
     let mut figures: Vec<(&'static str, Option<f64>)> = Vec::new();
     let mut reasons = Vec::new();

@@ -305,17 +305,29 @@ impl Sweep {
         let path = &self.study.topology;
         let mut cells = Vec::new();
         let mut error = None;
+        // The 0–60 mph figure of the perf tests, so that the label need not measure it again.
+        let mut net_accel = None;
         for m in &self.study.metrics {
             match m {
                 Metric::Summary => {}
                 Metric::Perf => match perf::perf(file, path, &PerfOptions::default()) {
-                    Ok(p) => cells.extend(PERF_KEYS.iter().map(|k| p.get(k))),
+                    Ok(p) => {
+                        cells.extend(PERF_KEYS.iter().map(|k| p.get(k)));
+                        net_accel = p.figures.iter().find(|f| f.key == "t_0_60_mph_s").cloned();
+                    }
                     Err(e) => {
                         cells.extend(PERF_KEYS.iter().map(|_| None));
                         error.get_or_insert(format!("perf: {}", chain(&e)));
                     }
                 },
-                Metric::Label => match label::label(file, path, &LabelOptions::default()) {
+                Metric::Label => match label::label(
+                    file,
+                    path,
+                    &LabelOptions {
+                        net_accel: net_accel.clone(),
+                        ..LabelOptions::default()
+                    },
+                ) {
                     Ok(l) => cells.extend(LABEL_KEYS.iter().map(|k| l.get(k))),
                     Err(e) => {
                         cells.extend(LABEL_KEYS.iter().map(|_| None));
