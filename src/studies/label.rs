@@ -25,8 +25,9 @@ use std::path::Path;
 
 use serde_json::{Map, Value};
 
+pub use super::perf::METRES_PER_MILE;
 use super::perf::{self, PerfOptions};
-use super::StudyError;
+use super::{test_error, StudyError};
 use crate::cycle::DriveCycle;
 use crate::powertrain::Ledger;
 use crate::report::NullSink;
@@ -41,8 +42,6 @@ pub const KWH_PER_GALLON: f64 = 33.7;
 /// FASTSim's kWh per gallon of gasoline equivalent for ranges and BEV adjustments: 33.7 kWh
 /// per (3.785 L) × 3.79 L (`FuelProperties::kwh_per_gge`).
 pub const KWH_PER_GGE: f64 = 33.7 * 3.79 / 3.785;
-/// One mile \[m\].
-pub const METRES_PER_MILE: f64 = 1609.344;
 /// One US gallon \[L\].
 pub const LITRES_PER_GALLON: f64 = 3.785411784;
 /// City share of the combined figure [-].
@@ -184,13 +183,6 @@ pub struct Label {
     pub reasons: Vec<(&'static str, String)>,
 }
 
-fn test_err(path: &Path, e: impl std::fmt::Display) -> StudyError {
-    StudyError::Test {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    }
-}
-
 /// Fuel, battery and distance of one run's ledger.
 fn label_run(ledger: &Ledger, distance_m: f64, repetitions: usize, notes: Vec<String>) -> LabelRun {
     LabelRun {
@@ -209,13 +201,13 @@ fn run_cycle(
     name: &str,
     energy: Energy,
 ) -> Result<LabelRun, StudyError> {
-    let cycle = DriveCycle::bundled(name).map_err(|e| test_err(path, e))?;
+    let cycle = DriveCycle::bundled(name).map_err(|e| test_error(path, e))?;
     let load = LoadOptions {
         cycle: Some(cycle),
         ..LoadOptions::default()
     };
     let opts = RunOptions::default();
-    let what = |e: &dyn std::fmt::Display| test_err(path, format!("the {name} run: {e}"));
+    let what = |e: &dyn std::fmt::Display| test_error(path, format!("the {name} run: {e}"));
     if energy == Energy::Hybrid {
         let rule = SustainRule::default();
         let s = run_charge_sustaining(file, path, &load, &opts, &rule, &mut NullSink, |_| {})
@@ -258,7 +250,7 @@ fn complete(
             .collect());
     }
     let w: Vec<&str> = s.warnings.iter().map(|w| w.message.as_str()).collect();
-    Err(test_err(
+    Err(test_error(
         path,
         format!("the {name} run is no label run: {}", w.join("; ")),
     ))
@@ -268,7 +260,7 @@ fn complete(
 /// (`None`: unlimited).
 fn energy_of(file: &TopologyFile, path: &Path) -> Result<(Energy, f64, Option<f64>), StudyError> {
     let load = LoadOptions {
-        cycle: Some(DriveCycle::bundled("udds").map_err(|e| test_err(path, e))?),
+        cycle: Some(DriveCycle::bundled("udds").map_err(|e| test_error(path, e))?),
         ..LoadOptions::default()
     };
     let model = topology::build(file.clone(), path, &load)?;
@@ -279,7 +271,7 @@ fn energy_of(file: &TopologyFile, path: &Path) -> Result<(Energy, f64, Option<f6
         (true, false) => Energy::Fuel,
         (false, true) => Energy::Battery,
         (false, false) => {
-            return Err(test_err(
+            return Err(test_error(
                 path,
                 "the label needs a fuel tank or a battery: the topology has neither",
             ))

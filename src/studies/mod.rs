@@ -129,6 +129,14 @@ pub enum StudyError {
     Parquet(#[from] parquet::ParquetError),
 }
 
+/// A [`StudyError::Test`] of the topology at `path`: `e` as the message.
+pub(crate) fn test_error(path: &std::path::Path, e: impl std::fmt::Display) -> StudyError {
+    StudyError::Test {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}
+
 impl From<TopologyError> for StudyError {
     fn from(e: TopologyError) -> StudyError {
         StudyError::Topology(Box::new(e))

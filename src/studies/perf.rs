@@ -32,7 +32,7 @@ use std::path::{Path, PathBuf};
 
 use serde_json::{Map, Value};
 
-use super::StudyError;
+use super::{test_error, StudyError};
 use crate::cycle::DriveCycle;
 use crate::powertrain::{BlockType, Driver, GradeProfile, Msg, Road, Wheels};
 use crate::report::{ReportError, Rescale, SeriesSink};
@@ -40,8 +40,10 @@ use crate::run::{run_with_sink, RunError, RunOptions};
 use crate::topology::events::{EventScript, EventTrigger, ScriptedEvent};
 use crate::topology::{self, LoadOptions, TopologyFile};
 
+/// One mile \[m\].
+pub const METRES_PER_MILE: f64 = 1609.344;
 /// One mile per hour \[m/s\].
-pub const MPH: f64 = 0.44704;
+pub const MPH: f64 = METRES_PER_MILE / 3600.0;
 /// One kilometre per hour \[m/s\].
 pub const KMH: f64 = 1.0 / 3.6;
 /// A quarter mile \[m\].
@@ -214,13 +216,6 @@ fn only<B: BlockType>(file: &TopologyFile, path: &Path) -> Result<String, StudyE
     }
 }
 
-fn study_err(path: &Path, e: impl std::fmt::Display) -> StudyError {
-    StudyError::Test {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    }
-}
-
 impl<'a> Bench<'a> {
     fn new(file: &TopologyFile, path: &'a Path, opts: &'a PerfOptions) -> Result<Self, StudyError> {
         let h = opts.hold_s;
@@ -235,7 +230,7 @@ impl<'a> Bench<'a> {
         }
         // The topology as written must build (its own errors first, in their own words).
         let still = DriveCycle::from_points("perf", &[(0.0, 0.0), (1.0, 0.0)])
-            .map_err(|e| study_err(path, e))?;
+            .map_err(|e| test_error(path, e))?;
         let check = LoadOptions {
             cycle: Some(still),
             ..LoadOptions::default()
@@ -285,7 +280,7 @@ impl<'a> Bench<'a> {
     /// and the full pedal from t = 0 with `wot`.
     fn load(&self, v: f64, grade: f64, secs: f64, wot: bool) -> Result<LoadOptions, StudyError> {
         let csv = format!("time_s,speed_mps,grade\n0,{v},{grade}\n{secs},{v},{grade}\n");
-        let cycle = DriveCycle::from_csv_str("perf", &csv).map_err(|e| study_err(self.path, e))?;
+        let cycle = DriveCycle::from_csv_str("perf", &csv).map_err(|e| test_error(self.path, e))?;
         let at_start = |target: String, value: f64| ScriptedEvent {
             at: EventTrigger::Time(0.0),
             target,
@@ -338,7 +333,7 @@ impl<'a> Bench<'a> {
                 .map(|w| w.message.clone())
                 .collect()),
             Err(RunError::Interrupted) => Ok(Vec::new()),
-            Err(e) => Err(study_err(self.path, e)),
+            Err(e) => Err(test_error(self.path, e)),
         }
     }
 
@@ -378,7 +373,7 @@ impl<'a> Bench<'a> {
         let mut sink = Track::new(true);
         let warnings = self.run(file, &load, ACCEL_MAX_S, ACCEL_SAMPLE_S, &mut sink)?;
         if sink.trace.time_s.len() < 2 {
-            return Err(study_err(
+            return Err(test_error(
                 self.path,
                 "the acceleration run recorded no speed (no speed_mps column: the model has no Wheels reporting it)",
             ));

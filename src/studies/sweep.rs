@@ -88,8 +88,10 @@ pub struct Sweep {
     loads: Vec<LoadOptions>,
     /// The parameter columns (the parameters' paths).
     pub parameters: Vec<String>,
-    /// The metric columns (the summary's numeric keys, flattened).
+    /// The metric columns (the summary's numeric keys, flattened, then `perf.…`, `label.…`).
     pub metrics: Vec<String>,
+    /// How many of [`Sweep::metrics`] come from the summary (the first ones).
+    summary_columns: usize,
     /// The topology file and every file it includes.
     files: Vec<PathBuf>,
 }
@@ -121,6 +123,7 @@ impl Sweep {
             loads,
             parameters,
             metrics: Vec::new(),
+            summary_columns: 0,
             files: Vec::new(),
         };
         sweep.check_paths()?;
@@ -196,11 +199,14 @@ impl Sweep {
         let mut keys = Vec::new();
         for m in &self.study.metrics {
             match m {
-                Metric::Summary => keys.extend(
-                    table::numeric_leaves(&totals.summary)
-                        .into_iter()
-                        .map(|(k, _)| k),
-                ),
+                Metric::Summary => {
+                    keys.extend(
+                        table::numeric_leaves(&totals.summary)
+                            .into_iter()
+                            .map(|(k, _)| k),
+                    );
+                    self.summary_columns = keys.len();
+                }
                 Metric::Perf => keys.extend(PERF_KEYS.iter().map(|k| format!("perf.{k}"))),
                 Metric::Label => keys.extend(LABEL_KEYS.iter().map(|k| format!("label.{k}"))),
             }
@@ -341,7 +347,7 @@ impl Sweep {
 
     /// The cells of a point's perf and label figures (empty where null).
     fn test_cells(&self, tests: &[Option<f64>]) -> Vec<String> {
-        let n = self.metrics.len() - self.summary_columns();
+        let n = self.metrics.len() - self.summary_columns;
         (0..n)
             .map(|i| {
                 tests
@@ -354,17 +360,9 @@ impl Sweep {
             .collect()
     }
 
-    /// How many metric columns come from the summary.
-    fn summary_columns(&self) -> usize {
-        self.metrics
-            .iter()
-            .filter(|m| !(m.starts_with("perf.") || m.starts_with("label.")))
-            .count()
-    }
-
     /// The metric cells of a summary (all empty without one), the summary's columns only.
     fn metric_cells(&self, summary: Option<&Summary>) -> Vec<String> {
-        let n = self.summary_columns();
+        let n = self.summary_columns;
         let Some(s) = summary else {
             return vec![String::new(); n];
         };
