@@ -9,6 +9,7 @@
 //! that several components offer — every machine, every pack — are lists of [`Named`] facts,
 //! named by the loader after the component that offered them ([`Vehicle::offer_named`]).
 
+use super::physics::battery::BatteryModel;
 use super::physics::machine::{CombustionEngine, Converter, ElectricMachine};
 use super::physics::road_load::RoadLoad;
 
@@ -55,6 +56,19 @@ pub struct PackFacts {
     pub soc_max: f64,
 }
 
+/// The first battery pack in full, as the Battery block describes it: the Controller's
+/// equivalent-consumption strategies and the DP optimum evaluate its chemical power and SOC
+/// rate with the block's own model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BatteryFacts {
+    /// The cell/pack model.
+    pub model: BatteryModel,
+    /// SOC at the start [-].
+    pub initial_soc: f64,
+    /// Aux load on the terminal until an `aux_w` input arrives \[W\].
+    pub aux_w: f64,
+}
+
 /// How a Splitter divides the traction request between two machines, as it describes itself.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AxleSplit {
@@ -88,6 +102,11 @@ pub struct Vehicle {
     pub packs: Vec<Named<PackFacts>>,
     /// The division of the traction request between two machines (a Splitter).
     pub split: Option<AxleSplit>,
+    /// The first battery pack's model.
+    pub battery: Option<BatteryFacts>,
+    /// The Controller's `regen_min_speed_mps` \[m/s\]: the speed at or below which the
+    /// motor does not generate.
+    pub regen_min_speed_mps: Option<f64>,
     /// How many `machines` and `packs` [`Vehicle::name_offers`] has named.
     named: (usize, usize),
 }

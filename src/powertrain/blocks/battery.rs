@@ -51,7 +51,7 @@ use crate::powertrain::ledger::Ledger;
 use crate::powertrain::param::{require, ParamError};
 use crate::powertrain::physics::battery::{BatteryModel, BatteryModelError, BatteryState};
 use crate::powertrain::signal::{Msg, CURRENT_A, POWER_W, SOC, VOLTAGE_V};
-use crate::powertrain::vehicle::{PackFacts, Vehicle};
+use crate::powertrain::vehicle::{BatteryFacts, PackFacts, Vehicle};
 
 /// Number of states.
 pub const N: usize = 9;
@@ -521,7 +521,7 @@ impl Battery {
         x0[X_V1] = s0.v1_v;
         x0[X_TEMP] = s0.temp_c;
         let sys = BatterySystem {
-            bucket: b.r0_ohm == 0.0 && b.rc.is_none(),
+            bucket: b.is_bucket(),
             e_max_j: b.energy_capacity_j(),
             q_ah: b.charge_capacity_ah(),
             load_w: 0.0,
@@ -620,8 +620,14 @@ impl BlockType for Battery {
         params.validate().map_err(BlockError::invalid)
     }
     /// Offers the pack's capacity (a bus sharing by capacity reads it) and SOC window (a
-    /// controller's SOC buffers read it).
+    /// controller's SOC buffers read it), and the first pack's model (the equivalent-consumption
+    /// strategies and the DP optimum evaluate its chemical power).
     fn describe(params: &BatteryParams, vehicle: &mut Vehicle) {
+        Vehicle::offer(&mut vehicle.battery, || BatteryFacts {
+            model: params.battery.clone(),
+            initial_soc: params.initial_soc,
+            aux_w: params.aux_w,
+        });
         Vehicle::offer_named(
             &mut vehicle.packs,
             PackFacts {

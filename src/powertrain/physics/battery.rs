@@ -509,6 +509,44 @@ impl BatteryModel {
         soc * self.energy_capacity_j()
     }
 
+    /// Whether this is the energy bucket (paper eqs. 4–5): `R₀ = 0` and no RC branch. The
+    /// Battery block integrates `dSOC/dt = −P_chem/E_max` then, else the current-based model.
+    pub fn is_bucket(&self) -> bool {
+        self.r0_ohm == 0.0 && self.rc.is_none()
+    }
+
+    /// `(dSOC/dt [1/s], chemical power [W])` for a terminal power `p_term_w` \[W\] (positive
+    /// discharging) held at state `x`, as the Battery block integrates them: the bucket's
+    /// `−P_chem/E_max` with `P_chem = P/η` or `P·η`, else the current of the quadratic and
+    /// `dSOC/dt = −I·f/(3600·Q)` with `q_ah` the charge capacity ([`Self::charge_capacity_ah`],
+    /// computed once by the caller). `None` beyond the resistance limit `V_oc²/(4R₀)`.
+    pub fn held_power_rates(&self, x: &BatteryState, p_term_w: f64, q_ah: f64) -> Option<(f64, f64)> {
+        if self.is_bucket() {
+            let chem = self.bucket_chemical_power_w(p_term_w, x.temp_c);
+            return Some((-chem / self.energy_capacity_j(), chem));
+        }
+        match self.terminal_current(x, p_term_w) {
+            CurrentSolve::Exact { current_a } => {
+                let (pb, rates) = self.balance_and_rates(x, current_a, q_ah);
+                Some((rates.soc, pb.chemical_w))
+            }
+            CurrentSolve::Limited { .. } => None,
+        }
+    }
+
+    /// Chemical power \[W\] for a terminal power `p_term_w` \[W\] held at state `x`: the
+    /// chemical part of [`Self::held_power_rates`], without the charge capacity. `None`
+    /// beyond the resistance limit.
+    pub fn held_chemical_power_w(&self, x: &BatteryState, p_term_w: f64) -> Option<f64> {
+        if self.is_bucket() {
+            return Some(self.bucket_chemical_power_w(p_term_w, x.temp_c));
+        }
+        match self.terminal_current(x, p_term_w) {
+            CurrentSolve::Exact { current_a } => Some(self.power_balance(x, current_a).chemical_w),
+            CurrentSolve::Limited { .. } => None,
+        }
+    }
+
     // ----- internal-resistance model -----
 
     /// Effective open-circuit voltage `V_oc = OCV(SOC) − V₁` \[V\].

@@ -3,7 +3,8 @@
 
 use crate::powertrain::param::{efficiency, non_negative};
 use crate::powertrain::physics::machine::{CombustionEngine, ElectricMachine};
-use crate::powertrain::vehicle::{PackFacts, Vehicle};
+use crate::powertrain::physics::battery::BatteryState;
+use crate::powertrain::vehicle::{BatteryFacts, PackFacts, Vehicle};
 
 use super::params::ControllerError;
 
@@ -35,6 +36,9 @@ pub struct ControllerContext {
     pub mass_kg: f64,
     /// The (first) battery pack's capacity and SOC window; default none.
     pub pack: Option<PackFacts>,
+    /// The first battery pack's model (the equivalent-consumption strategies price its
+    /// chemical power); default none: the terminal power is the chemical power.
+    pub battery: Option<BatteryFacts>,
 }
 
 /// Fraction of the traction force limit regeneration may use, at the speed the controller was
@@ -55,6 +59,7 @@ impl Default for ControllerContext {
             wheels_v_min_mps: 0.0,
             mass_kg: 0.0,
             pack: None,
+            battery: None,
         }
     }
 }
@@ -89,6 +94,7 @@ impl ControllerContext {
             wheels_v_min_mps: wheels.map_or(0.0, |w| w.v_min_mps),
             mass_kg: wheels.map_or(0.0, |w| w.road_load.mass_kg),
             pack: v.packs.first().map(|p| p.fact),
+            battery: v.battery.clone(),
         }
     }
 
@@ -185,5 +191,19 @@ impl ControllerContext {
         } else {
             ac * self.eta_inv()
         }
+    }
+
+    /// Chemical power \[W\] the battery gives for terminal power `battery_w` \[W\] at `soc`,
+    /// with its model at the start temperature and a relaxed RC branch (the terminal power
+    /// itself without a battery model); `None` beyond its resistance limit.
+    pub fn chemical_power_w(&self, soc: f64, battery_w: f64) -> Option<f64> {
+        let Some(b) = &self.battery else {
+            return Some(battery_w);
+        };
+        let x = BatteryState {
+            soc,
+            ..b.model.initial_state(soc)
+        };
+        b.model.held_chemical_power_w(&x, battery_w)
     }
 }

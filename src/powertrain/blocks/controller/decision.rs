@@ -3,7 +3,6 @@
 //! path of [`Situation::electric`], the electric-only decision of [`Situation::bev`], the SOC
 //! hysteresis and the engine on/off bookkeeping).
 
-use super::context::REGEN_TRACTION_MARGIN;
 use super::{Controller, ControllerContext};
 
 /// The held inputs, plus the time of the decision.
@@ -167,17 +166,13 @@ impl<'a> Situation<'a> {
 
     /// The situation of `ctl` for `inputs`.
     pub fn new(ctl: &'a Controller, inputs: &Inputs) -> Self {
-        let ctx = &ctl.ctx;
-        let eta_d = ctx.driveline_eff;
         let v = finite_or_zero(inputs.speed_mps);
         // Regeneration only above both minimum speeds, and within the tyre force at `v`
         // (P_shaft = η_d·P_wheel, |P_wheel| ≤ margin·F_limit·v).
-        let regen_ok = v > ctl.params.regen_min_speed_mps.max(ctx.wheels_v_min_mps);
-        let regen_cap = if regen_ok {
-            eta_d * REGEN_TRACTION_MARGIN * ctx.traction_limit_n * v
-        } else {
-            0.0
-        };
+        let b = ctl
+            .ctx
+            .budget(ctl.params.regen_min_speed_mps, v, 0.0, 0.0, 0.0);
+        let (regen_ok, regen_cap) = (b.regen_ok, b.regen_cap_w);
         Situation {
             ctl,
             d: finite_or_zero(inputs.demand_w),

@@ -50,6 +50,7 @@
 //! See [`Strategy`] for each rule set.
 
 mod bev;
+mod candidate;
 mod context;
 mod conventional;
 mod decision;
@@ -65,9 +66,11 @@ use crate::devs::{Atomic, Bag, Duration, ModelError, OutPort, Outbox, PortDecl, 
 use crate::powertrain::block::{Block, BlockError, BlockType, BuildContext, Need, Probe};
 use crate::powertrain::ledger::Ledger;
 use crate::powertrain::signal::{Msg, FLAG, POWER_W, SOC, SPEED_MPS};
+use crate::powertrain::vehicle::Vehicle;
 
 use super::memo::Memo;
 
+pub use candidate::{Budget, Candidate, Layout};
 pub use context::{ControllerContext, REGEN_TRACTION_MARGIN};
 pub use decision::{ControlState, Inputs, Mode, Requests};
 pub use params::{ControllerError, ControllerParams, Strategy};
@@ -358,6 +361,12 @@ impl BlockType for Controller {
     type Params = ControllerParams;
     fn validate(params: &ControllerParams) -> Result<(), BlockError> {
         params.validate().map_err(BlockError::invalid)
+    }
+    /// Offers its `regen_min_speed_mps` (the DP optimum plans regeneration with it).
+    fn describe(params: &ControllerParams, vehicle: &mut Vehicle) {
+        Vehicle::offer(&mut vehicle.regen_min_speed_mps, || {
+            params.regen_min_speed_mps
+        });
     }
     /// Plans with the context of its topology's vehicle ([`ControllerContext::for_vehicle`]).
     fn build(params: &ControllerParams, ctx: &BuildContext<'_>) -> Result<Self, BlockError> {
