@@ -539,6 +539,19 @@ pub struct BuildContext<'a> {
     /// What the other components of the block's topology told each other
     /// ([`BlockType::describe`]).
     pub vehicle: &'a Vehicle,
+    /// The folder of the topology file the block is written in (files its parameters name are
+    /// relative to it); none: the working directory.
+    pub dir: Option<&'a std::path::Path>,
+}
+
+impl BuildContext<'_> {
+    /// `file` relative to the topology's folder (as written if absolute).
+    pub fn resolve(&self, file: &str) -> std::path::PathBuf {
+        match self.dir {
+            Some(d) => d.join(file),
+            None => std::path::PathBuf::from(file),
+        }
+    }
 }
 
 /// A block that can be named in a RON topology: `("motor", Motor((max_power_w: …)))`.

@@ -7,8 +7,10 @@
 //! machines and merged back ([`output`], [`mod@merge`]), as CSV or Parquet ([`parquet`]), with a
 //! plot of a metric against one or two parameters ([`plot`]). See `docs/STUDIES.md`.
 
+pub mod ems;
 pub mod label;
 pub mod merge;
+pub mod optimum;
 pub mod output;
 pub mod parquet;
 pub mod perf;

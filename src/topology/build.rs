@@ -319,6 +319,7 @@ impl Builder<'_> {
         let ctx = BuildContext {
             cycle: self.opts.cycle.as_ref(),
             vehicle: &vehicle,
+            dir: path.parent(),
         };
         // Inputs that must be coupled, per component; the first component reporting the
         // vehicle's position (for distance-triggered events).

@@ -8,6 +8,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 
 mod bench;
+mod optimum;
 mod rating;
 mod signals;
 mod sweep;
@@ -85,6 +86,11 @@ enum Command {
     /// The EPA window-sticker label as FASTSim 3.1 computes it (UDDS and HWFET, adjusted,
     /// combined, range, 0-60 mph).
     Label(rating::LabelArgs),
+    /// The dynamic-programming optimum of a hybrid's fuel on a cycle (charge-sustaining), its
+    /// replay through the forward model, and other topologies compared with it.
+    Optimum(optimum::OptimumArgs),
+    /// Find the ECMS equivalence factor that makes a run on a cycle charge-sustaining.
+    TuneEcms(optimum::TuneArgs),
     /// Run the DEVStone kernel benchmark (zero transition delays).
     Devstone {
         /// Variant: li, hi, ho or homod.
@@ -222,7 +228,7 @@ fn models_dir(topology: &Path) -> PathBuf {
         .unwrap_or_else(|| PathBuf::from("."))
 }
 
-fn resolve_cycle(name: &str, topology: &Path) -> Result<DriveCycle> {
+pub(crate) fn resolve_cycle(name: &str, topology: &Path) -> Result<DriveCycle> {
     Ok(DriveCycle::resolve(name, Some(&models_dir(topology)))?)
 }
 
@@ -875,6 +881,8 @@ fn main() -> ExitCode {
         Command::Sweep(a) => sweep::sweep_cmd(a),
         Command::Perf(a) => rating::perf_cmd(&a),
         Command::Label(a) => rating::label_cmd(&a),
+        Command::Optimum(a) => optimum::optimum_cmd(&a),
+        Command::TuneEcms(a) => optimum::tune_cmd(&a),
         Command::Devstone {
             kind,
             depth,

@@ -520,7 +520,12 @@ impl BatteryModel {
     /// `−P_chem/E_max` with `P_chem = P/η` or `P·η`, else the current of the quadratic and
     /// `dSOC/dt = −I·f/(3600·Q)` with `q_ah` the charge capacity ([`Self::charge_capacity_ah`],
     /// computed once by the caller). `None` beyond the resistance limit `V_oc²/(4R₀)`.
-    pub fn held_power_rates(&self, x: &BatteryState, p_term_w: f64, q_ah: f64) -> Option<(f64, f64)> {
+    pub fn held_power_rates(
+        &self,
+        x: &BatteryState,
+        p_term_w: f64,
+        q_ah: f64,
+    ) -> Option<(f64, f64)> {
         if self.is_bucket() {
             let chem = self.bucket_chemical_power_w(p_term_w, x.temp_c);
             return Some((-chem / self.energy_capacity_j(), chem));

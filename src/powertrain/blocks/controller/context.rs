@@ -2,8 +2,8 @@
 //! from the [`Vehicle`] facts of its topology, and the limits it derives from it.
 
 use crate::powertrain::param::{efficiency, non_negative};
-use crate::powertrain::physics::machine::{CombustionEngine, ElectricMachine};
 use crate::powertrain::physics::battery::BatteryState;
+use crate::powertrain::physics::machine::{CombustionEngine, ElectricMachine};
 use crate::powertrain::vehicle::{BatteryFacts, PackFacts, Vehicle};
 
 use super::params::ControllerError;

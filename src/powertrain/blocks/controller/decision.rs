@@ -18,7 +18,8 @@ pub struct Inputs {
     pub max_discharge_w: f64,
     /// Battery terminal charge limit \[W\] (magnitude); default +∞.
     pub max_charge_w: f64,
-    /// Aux load drawn from the battery \[W\]; default 0.
+    /// Aux load drawn from the battery \[W\]; NaN (the default) until received: 0 for the
+    /// rule-based strategies, the battery's own aux load for the equivalent-consumption ones.
     pub aux_w: f64,
     /// Engine inhibit; default false.
     pub inhibit: bool,
@@ -34,7 +35,7 @@ impl Default for Inputs {
             soc: f64::NAN,
             max_discharge_w: f64::INFINITY,
             max_charge_w: f64::INFINITY,
-            aux_w: 0.0,
+            aux_w: f64::NAN,
             inhibit: false,
             time_s: 0.0,
         }
@@ -50,6 +51,10 @@ pub struct ControlState {
     pub engine_on_since_s: f64,
     /// SOC hysteresis: thermostat on / parallel charge mode.
     pub charging: bool,
+    /// A-ECMS: `∫(soc_target − soc) dt` \[s\] up to `soc_time_s`.
+    pub soc_error_integral_s: f64,
+    /// A-ECMS: time of the last SOC error integrated \[s\] (none before a SOC).
+    pub soc_time_s: Option<f64>,
 }
 
 /// The operating mode (probe column `mode`: its [`Mode::code`]).
@@ -137,6 +142,8 @@ pub(super) struct Situation<'a> {
     pub soc: f64,
     /// Aux load on the battery \[W\] (0 if not finite).
     pub aux: f64,
+    /// An aux load has been received (`aux_w` is coupled).
+    pub aux_told: bool,
     /// Battery terminal discharge limit \[W\], ≥ 0.
     pub max_dis: f64,
     /// Battery terminal charge limit \[W\], ≥ 0.
@@ -159,6 +166,11 @@ impl<'a> Situation<'a> {
         &self.ctl.ctx
     }
 
+    /// Speed \[m/s\] at or below which the motor does not generate.
+    pub fn regen_min_speed_mps(&self) -> f64 {
+        self.ctl.params.regen_min_speed_mps
+    }
+
     /// Driveline efficiency η_d [-].
     pub fn eta_d(&self) -> f64 {
         self.ctl.ctx.driveline_eff
@@ -179,6 +191,7 @@ impl<'a> Situation<'a> {
             v,
             soc: inputs.soc,
             aux: finite_or_zero(inputs.aux_w),
+            aux_told: inputs.aux_w.is_finite(),
             max_dis: nonneg_or_zero(inputs.max_discharge_w),
             max_chg: nonneg_or_zero(inputs.max_charge_w),
             t: inputs.time_s,
@@ -209,7 +222,7 @@ impl<'a> Situation<'a> {
             } else {
                 self.prev.engine_on_since_s
             },
-            charging: self.prev.charging,
+            ..self.prev
         }
     }
 

@@ -54,9 +54,11 @@ mod candidate;
 mod context;
 mod conventional;
 mod decision;
+mod ecms;
 mod greedy;
 mod parallel;
 mod params;
+mod replay;
 mod series;
 #[cfg(test)]
 mod tests;
@@ -73,7 +75,8 @@ use super::memo::Memo;
 pub use candidate::{Budget, Candidate, Layout};
 pub use context::{ControllerContext, REGEN_TRACTION_MARGIN};
 pub use decision::{ControlState, Inputs, Mode, Requests};
-pub use params::{ControllerError, ControllerParams, Strategy};
+pub use params::{ControllerError, ControllerParams, Strategy, MAX_CANDIDATES, MIN_CANDIDATES};
+pub use replay::{EngineSchedule, ScheduleError};
 
 use decision::Situation;
 
@@ -94,6 +97,8 @@ pub struct Controller {
     /// the motor-map inversion runs once per battery-limit change, not per recompute.
     motoring_cap: Memo<1>,
     generating_cap: Memo<1>,
+    /// [`Strategy::Replay`]'s schedule (none: engine off).
+    schedule: Option<std::sync::Arc<EngineSchedule>>,
 }
 
 block_ports!(Controller {
@@ -141,6 +146,7 @@ impl Controller {
             wake_at: None,
             motoring_cap: Memo::new(),
             generating_cap: Memo::new(),
+            schedule: None,
         };
         c.recompute();
         Ok(c)
@@ -154,6 +160,13 @@ impl Controller {
         self.generating_cap = Memo::new();
         self.recompute();
         Ok(())
+    }
+
+    /// Sets [`Strategy::Replay`]'s engine schedule (the block built from a topology reads its
+    /// `file`; without one the replayed engine stays off).
+    pub fn set_schedule(&mut self, schedule: std::sync::Arc<EngineSchedule>) {
+        self.schedule = Some(schedule);
+        self.recompute();
     }
 
     /// The parameters.
@@ -244,6 +257,27 @@ impl Controller {
                     buffer_coeff: soc_fc_on_buffer_coeff,
                 },
             ),
+            &Strategy::Ecms {
+                equivalence,
+                candidates,
+            } => ecms::ecms(&s, equivalence, candidates),
+            &Strategy::AdaptiveEcms {
+                equivalence,
+                soc_target,
+                gain_p,
+                gain_i,
+                candidates,
+            } => ecms::adaptive_ecms(
+                &s,
+                &ecms::Adaptive {
+                    equivalence,
+                    soc_target,
+                    gain_p,
+                    gain_i,
+                    candidates,
+                },
+            ),
+            Strategy::Replay { .. } => replay::replay(&s, self.schedule.as_deref()),
         }
     }
 
@@ -373,6 +407,11 @@ impl BlockType for Controller {
         let mut c = Controller::new(params.clone()).map_err(BlockError::invalid)?;
         c.set_context(ControllerContext::for_vehicle(ctx.vehicle))
             .map_err(BlockError::invalid)?;
+        if let Strategy::Replay { file } = &params.strategy {
+            let path = ctx.resolve(file);
+            let schedule = EngineSchedule::load(&path).map_err(BlockError::invalid)?;
+            c.set_schedule(std::sync::Arc::new(schedule));
+        }
         Ok(c)
     }
 }

@@ -15,6 +15,15 @@ fn one() -> f64 {
     1.0
 }
 
+fn default_candidates() -> usize {
+    41
+}
+
+/// Fewest engine powers an equivalent-consumption strategy may compare.
+pub const MIN_CANDIDATES: usize = 2;
+/// Most engine powers an equivalent-consumption strategy may compare per decision.
+pub const MAX_CANDIDATES: usize = 10_000;
+
 /// The energy-management strategy. Powers in \[W\], SOC as a fraction [-] in 0..1.
 ///
 /// In every strategy, braking (`demand_w < 0`) regenerates through the motor as far as the
@@ -137,6 +146,51 @@ pub enum Strategy {
         #[serde(default = "one")]
         soc_fc_on_buffer_coeff: f64,
     },
+    /// Equivalent consumption minimisation (ECMS), series or parallel (the layout follows the
+    /// vehicle: series when it has a generator). At each decision the engine power is chosen
+    /// among `candidates` powers spread evenly over the useful range (plus engine off) to
+    /// minimise `P_fuel + s·P_chem`, `P_chem` the battery's chemical power for its terminal
+    /// power (its model at the decision's SOC; the terminal power without one), within every
+    /// limit the controller knows (engine and motor ratings and torque, the battery's
+    /// terminal limits, regeneration speed and tyre force). The motor takes the rest of the
+    /// demand. When no candidate meets the demand, the engine runs at what the limits leave
+    /// and the vehicle gets less. Inhibit: engine off.
+    Ecms {
+        /// Equivalence factor `s` [-], ≥ 0 (W of fuel per W of battery chemical power;
+        /// 0: the battery is free, the engine runs only when the battery cannot serve).
+        equivalence: f64,
+        /// Engine powers compared per decision, in 2..=10000; default 41.
+        #[serde(default = "default_candidates")]
+        candidates: usize,
+    },
+    /// Adaptive ECMS (A-ECMS): as [`Strategy::Ecms`] with the equivalence corrected from the SOC
+    /// error, `s = s0 + gain_p·(soc_target − soc) + gain_i·∫(soc_target − soc) dt`, clamped
+    /// at 0 — no knowledge of the cycle. Before a SOC has been received, `s = s0`.
+    AdaptiveEcms {
+        /// Equivalence factor `s0` [-] at the target, ≥ 0.
+        equivalence: f64,
+        /// SOC [-] the correction steers to.
+        soc_target: f64,
+        /// Proportional gain \[per unit SOC\], ≥ 0.
+        gain_p: f64,
+        /// Integral gain \[per unit SOC per s\], ≥ 0; default 0.
+        #[serde(default)]
+        gain_i: f64,
+        /// Engine powers compared per decision, in 2..=10000; default 41.
+        #[serde(default = "default_candidates")]
+        candidates: usize,
+    },
+    /// Plays back an engine power schedule: a CSV file (path relative to the topology file)
+    /// with columns `time_s` and `engine_w` (others ignored, e.g. the trajectory written by
+    /// `evdevs optimum --out`), each power held from its time to the next. The motor takes
+    /// the rest of the demand within its limits (parallel: `S − P_engine`; series: the
+    /// generator feeds the bus), the engine being turned down when the battery cannot absorb
+    /// its surplus. Before the first time and after the last the last value known holds
+    /// (0 before the first). Inhibit: engine off.
+    Replay {
+        /// The schedule file (CSV).
+        file: String,
+    },
 }
 
 /// Controller parameters.
@@ -239,9 +293,41 @@ impl ControllerParams {
                 )?;
                 non_negative("strategy.soc_fc_on_buffer_coeff", *soc_fc_on_buffer_coeff)?;
             }
+            Strategy::Ecms {
+                equivalence,
+                candidates,
+            } => {
+                non_negative("strategy.equivalence", *equivalence)?;
+                candidate_count(*candidates)?;
+            }
+            Strategy::AdaptiveEcms {
+                equivalence,
+                soc_target,
+                gain_p,
+                gain_i,
+                candidates,
+            } => {
+                non_negative("strategy.equivalence", *equivalence)?;
+                fraction("strategy.soc_target", *soc_target)?;
+                non_negative("strategy.gain_p", *gain_p)?;
+                non_negative("strategy.gain_i", *gain_i)?;
+                candidate_count(*candidates)?;
+            }
+            Strategy::Replay { .. } => {}
         }
         Ok(())
     }
+}
+
+/// The candidate count of an equivalent-consumption strategy: in
+/// [`MIN_CANDIDATES`]..=[`MAX_CANDIDATES`].
+fn candidate_count(n: usize) -> Result<(), ControllerError> {
+    require(
+        "strategy.candidates",
+        n as f64,
+        (MIN_CANDIDATES..=MAX_CANDIDATES).contains(&n),
+        "must be in 2..=10000",
+    )
 }
 
 /// The SOC hysteresis band of a strategy: `soc_low` and `soc_high` fractions, `soc_high > soc_low`.

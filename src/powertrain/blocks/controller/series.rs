@@ -48,7 +48,13 @@ pub(super) fn power_follower(
 /// The motor path with the generator fed by an engine at `p_engine` \[W\] (clamped to its
 /// maximum) when `on`, the engine cut back to keep the battery within its charge limit (regen
 /// first); electric only when off.
-fn series(s: &Situation<'_>, on: bool, p_engine: f64, charging: bool, mode: Mode) -> Requests {
+pub(super) fn series(
+    s: &Situation<'_>,
+    on: bool,
+    p_engine: f64,
+    charging: bool,
+    mode: Mode,
+) -> Requests {
     if !on {
         return s.bev(charging, mode);
     }

@@ -1,0 +1,266 @@
+//! `evdevs optimum` (the DP optimum, its replay and comparisons) and `evdevs tune-ecms`.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use clap::Args;
+use serde_json::{json, Value};
+
+use evdevs::cycle::DriveCycle;
+use evdevs::report::output::{check_distinct, check_writable, write_string_atomic, OutputTarget};
+use evdevs::report::Summary;
+use evdevs::studies::ems::{self, Tuned};
+use evdevs::studies::optimum::{self, Optimum, OptimumOptions};
+use evdevs::topology::{self, LoadOptions};
+
+/// `evdevs optimum` arguments.
+#[derive(Args, Debug)]
+pub struct OptimumArgs {
+    /// Topology file (RON): a hybrid with wheels, engine, battery and fuel tank.
+    pub topology: PathBuf,
+    /// Drive cycle: a bundled name (udds, hwfet) or a CSV path.
+    #[arg(long)]
+    pub cycle: String,
+    /// SOC grid points over the battery's window.
+    #[arg(long, default_value_t = optimum::DEFAULT_SOC_POINTS)]
+    pub soc_points: usize,
+    /// Engine powers per step (plus engine off).
+    #[arg(long, default_value_t = optimum::DEFAULT_CONTROLS)]
+    pub controls: usize,
+    /// Spread each step over every core (the same result).
+    #[arg(long)]
+    pub parallel: bool,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the optimal trajectory (CSV: time_s, speed_mps, demand_w, soc, engine_w, motor_w,
+    /// brake_w, battery_w, fuel_w); `Replay(file: …)` plays it back.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Write an SVG of the SOC: DP, its replay and each compared topology.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Topologies to run charge-sustaining on the same cycle and compare with the optimum.
+    #[arg(long, num_args = 1..)]
+    pub compare: Vec<PathBuf>,
+}
+
+/// `evdevs tune-ecms` arguments.
+#[derive(Args, Debug)]
+pub struct TuneArgs {
+    /// Topology file (RON): a hybrid with a top-level Controller.
+    pub topology: PathBuf,
+    /// Drive cycle: a bundled name (udds, hwfet) or a CSV path.
+    #[arg(long)]
+    pub cycle: String,
+    /// Engine powers ECMS compares per decision.
+    #[arg(long, default_value_t = 41)]
+    pub candidates: usize,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn cycle_for(name: &str, topology: &Path) -> Result<DriveCycle> {
+    crate::resolve_cycle(name, topology)
+}
+
+/// Excess of `fuel` over the optimum `opt` in %.
+fn excess_pct(fuel: f64, opt: f64) -> f64 {
+    if opt > 0.0 {
+        (fuel / opt - 1.0) * 100.0
+    } else {
+        0.0
+    }
+}
+
+fn soc_series(r: &evdevs::run::RunResult) -> (Vec<f64>, Vec<f64>) {
+    (
+        r.series.column("time_s").unwrap_or_default(),
+        r.series.column("soc").unwrap_or_default(),
+    )
+}
+
+pub fn optimum_cmd(a: &OptimumArgs) -> Result<()> {
+    let mut outputs = Vec::new();
+    for (flag, p) in [("--out", &a.out), ("--plot", &a.plot)] {
+        if let Some(p) = p {
+            outputs.push((flag, OutputTarget::resolve(p)?));
+            check_writable(p)?;
+        }
+    }
+    let mut inputs = vec![("the topology", a.topology.as_path())];
+    inputs.extend(
+        a.compare
+            .iter()
+            .map(|p| ("a --compare topology", p.as_path())),
+    );
+    let outs: Vec<(&str, &OutputTarget)> = outputs.iter().map(|(f, t)| (*f, t)).collect();
+    check_distinct(&inputs, &outs)?;
+    let cycle = cycle_for(&a.cycle, &a.topology)?;
+    let load = LoadOptions {
+        cycle: Some(cycle.clone()),
+        ..LoadOptions::default()
+    };
+    let model = topology::load(&a.topology, &load)?;
+    let opts = OptimumOptions {
+        soc_points: a.soc_points,
+        controls: a.controls,
+        parallel: a.parallel,
+    };
+    let o = optimum::optimum(&model, &cycle, &opts)?;
+    let csv = ems::trajectory_csv(&o, cycle.duration_s());
+    let tmp = tempfile::Builder::new()
+        .prefix("evdevs-optimum-")
+        .suffix(".csv")
+        .tempfile()
+        .context("creating the replay schedule")?;
+    std::fs::write(tmp.path(), &csv).context("writing the replay schedule")?;
+    let file = topology::parse_file(&a.topology)?;
+    let replayed = ems::replay(&file, &a.topology, &cycle, tmp.path())?;
+    let mut lines = vec![("replay of the DP".to_string(), soc_series(&replayed))];
+    let mut compared = Vec::new();
+    for p in &a.compare {
+        let f = topology::parse_file(p)?;
+        let s = ems::run_sustained(&f, p, &cycle)?;
+        compared.push((p.clone(), s));
+    }
+    if let Some(out) = &a.out {
+        write_string_atomic(out, &csv).with_context(|| format!("writing {}", out.display()))?;
+    }
+    if let Some(plot) = &a.plot {
+        for (p, _) in &compared {
+            let f = topology::parse_file(p)?;
+            let r = ems::run_full(&f, p, &cycle)?;
+            lines.push((format!("{} (one run)", p.display()), soc_series(&r)));
+        }
+        let others: Vec<_> = lines.into_iter().map(|(l, (t, s))| (l, t, s)).collect();
+        let svg = ems::render_soc_svg(&o, &others)?;
+        write_string_atomic(plot, &svg).with_context(|| format!("writing {}", plot.display()))?;
+    }
+    if a.json {
+        crate::outln!(
+            "{}",
+            serde_json::to_string_pretty(&to_json(&o, &replayed.summary, &compared))?
+        )?;
+    } else {
+        print_optimum(&o, &replayed.summary, &compared)?;
+    }
+    Ok(())
+}
+
+fn to_json(o: &Optimum, replayed: &Summary, compared: &[(PathBuf, Summary)]) -> Value {
+    let cmp: Vec<Value> = compared
+        .iter()
+        .map(|(p, s)| {
+            json!({
+                "topology": p.display().to_string(),
+                "fuel_l_per_100km": s.fuel_l_per_100km,
+                "excess_pct": excess_pct(s.fuel_l_per_100km, o.fuel_l_per_100km),
+                "soc_initial": s.soc_initial,
+                "soc_final": s.soc_final,
+            })
+        })
+        .collect();
+    json!({
+        "topology": o.topology,
+        "cycle": o.cycle,
+        "fuel_l_per_100km": o.fuel_l_per_100km,
+        "fuel_kg": o.fuel_kg,
+        "soc_initial": o.soc_initial,
+        "soc_final": o.soc_final,
+        "soc_points": o.soc_points,
+        "controls": o.controls,
+        "seconds": o.seconds,
+        "distance_km": o.distance_m / 1000.0,
+        "replayed_fuel_l_per_100km": replayed.fuel_l_per_100km,
+        "replayed_soc_final": replayed.soc_final,
+        "replay_excess_pct": excess_pct(replayed.fuel_l_per_100km, o.fuel_l_per_100km),
+        "compare": cmp,
+    })
+}
+
+fn print_optimum(o: &Optimum, replayed: &Summary, compared: &[(PathBuf, Summary)]) -> Result<()> {
+    crate::outln!(
+        "DP optimum of {} on {} ({} SOC points x {} engine powers + off, {:.3} s)",
+        o.topology,
+        o.cycle,
+        o.soc_points,
+        o.controls,
+        o.seconds
+    )?;
+    crate::outln!(
+        "  fuel                      {:>10.4} L/100km",
+        o.fuel_l_per_100km
+    )?;
+    crate::outln!("  fuel                      {:>10.5} kg", o.fuel_kg)?;
+    crate::outln!(
+        "  SOC initial -> final      {:.4} -> {:.4}",
+        o.soc_initial,
+        o.soc_final
+    )?;
+    crate::outln!(
+        "  replayed (forward model)  {:>10.4} L/100km ({:+.2} %), final SOC {}",
+        replayed.fuel_l_per_100km,
+        excess_pct(replayed.fuel_l_per_100km, o.fuel_l_per_100km),
+        replayed
+            .soc_final
+            .map_or("-".to_string(), |s| format!("{s:.4}"))
+    )?;
+    for (p, s) in compared {
+        crate::outln!(
+            "  {:<25} {:>10.4} L/100km ({:+.2} % above the optimum, charge-sustaining)",
+            p.display(),
+            s.fuel_l_per_100km,
+            excess_pct(s.fuel_l_per_100km, o.fuel_l_per_100km)
+        )?;
+    }
+    Ok(())
+}
+
+pub fn tune_cmd(a: &TuneArgs) -> Result<()> {
+    let cycle = cycle_for(&a.cycle, &a.topology)?;
+    let file = topology::parse_file(&a.topology)?;
+    let t: Tuned = ems::tune_ecms(&file, &a.topology, &cycle, a.candidates)?;
+    let balanced = t.balanced;
+    let delta_soc = match (t.summary.soc_initial, t.summary.soc_final) {
+        (Some(a), Some(b)) => b - a,
+        _ => f64::NAN,
+    };
+    if a.json {
+        let v = json!({
+            "topology": a.topology.display().to_string(),
+            "cycle": cycle.name(),
+            "equivalence": t.equivalence,
+            "delta_soc": delta_soc,
+            "battery_to_fuel": t.battery_to_fuel,
+            "balanced": balanced,
+            "fuel_l_per_100km": t.summary.fuel_l_per_100km,
+            "runs": t.runs,
+        });
+        crate::outln!("{}", serde_json::to_string_pretty(&v)?)?;
+    } else {
+        crate::outln!(
+            "ECMS equivalence for {} on {}: s = {:.5} (final - initial SOC {:+.2e}, net battery energy {:+.3} % of the fuel energy, {:.4} L/100km, {} runs)",
+            a.topology.display(),
+            cycle.name(),
+            t.equivalence,
+            delta_soc,
+            t.battery_to_fuel * 100.0,
+            t.summary.fuel_l_per_100km,
+            t.runs
+        )?;
+    }
+    if !balanced {
+        anyhow::bail!(
+            "{}: no equivalence in [0, {}] makes the run on {} charge-sustaining within {} % (closest: s = {}, net battery energy {:+.3} % of the fuel energy)",
+            a.topology.display(),
+            ems::TUNE_S_MAX,
+            cycle.name(),
+            evdevs::run::SOC_BALANCE_TOL * 100.0,
+            t.equivalence,
+            t.battery_to_fuel * 100.0
+        );
+    }
+    Ok(())
+}

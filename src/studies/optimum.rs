@@ -1,0 +1,842 @@
+//! The dynamic-programming (DP) optimum of a hybrid's fuel over a drive cycle
+//! (`evdevs optimum`, docs/STRATEGIES.md): the least fuel any control sequence could use,
+//! charge-sustaining, with the components' own models.
+//!
+//! **Backward-facing model.** Step `k` of the cycle's own time steps, from `(t_k, v_k)` to
+//! `(t_{k+1}, v_{k+1})`, asks at the wheels the constant power
+//! `P_k = m_eff·(v_{k+1}² − v_k²)/(2·Δt) + (F_aero(v̄) + F_roll(θ_k) + F_grade(θ_k))·v̄`
+//! (`v̄` the mean speed, `θ_k` the grade at `t_k`). The controls of a step are engine off plus
+//! `controls` engine shaft powers spread evenly over the range worth trying
+//! ([`ControllerContext::engine_range_w`]); each is an operating point of the controller's own
+//! [`Candidate`] evaluation — the engine and motor maps and limits (the motor's torque limit
+//! and the regeneration rules at `v̄`), inverter and generator, the battery's terminal limits
+//! and its aux load — or infeasible. Those are computed once per step, not per SOC.
+//!
+//! **State and transition.** SOC on an even grid over the battery's `[soc_min, soc_max]`
+//! containing the initial SOC as a node. A control held over the step moves the SOC by
+//! `Δt·dSOC/dt` with the battery model's own rate for that terminal power
+//! ([`BatteryModel::held_power_rates`]) at the node's SOC, the RC branch relaxed and the
+//! temperature at its start value (explicit Euler over the step: exact for the energy bucket,
+//! whose rate does not depend on the SOC). Leaving the window, or passing the resistance limit,
+//! is infeasible.
+//!
+//! **Cost-to-go.** `J_N(s) = TERMINAL_PENALTY·E_max·(s_0 − s)⁺` (a finite but prohibitive
+//! price on ending below the initial SOC `s_0`: see [`TERMINAL_PENALTY`]);
+//! `J_k(s) = min_u [F_k(u)·Δt + J_{k+1}(s + ΔSOC_k(s, u))]`, `J_{k+1}` interpolated linearly
+//! between nodes; leaving the SOC window costs the edge node's cost-to-go plus a prohibitive
+//! [`WINDOW_PENALTY`] per unit SOC beyond it (finite, see there); a control beyond the
+//! battery's resistance limit is infeasible. Braking steps also offer all-friction braking (what
+//! the Battery does at its SOC ceiling). The forward pass starts at the initial SOC and
+//! re-minimises at every step at the continuous SOC it has reached (not the nearest node), so
+//! the trajectory is the one the tabulated cost-to-go prefers; the figures are that
+//! trajectory's fuel and final SOC, which must end less than one grid step below `s_0` (else
+//! the optimum is refused as not charge-sustaining).
+//!
+//! Not modelled (the forward simulation has them): the Driver's control of the speed (the DP
+//! follows the trace exactly), the RC branch and temperature of the battery, the engine's power
+//! ramp and its own aux load, and any cost of starting the engine.
+
+use std::path::PathBuf;
+
+use rayon::prelude::*;
+
+use crate::cycle::DriveCycle;
+use crate::powertrain::controller::{Budget, Candidate, ControllerContext};
+use crate::powertrain::physics::battery::{BatteryModel, BatteryState};
+use crate::powertrain::physics::road_load::grade_angle;
+use crate::powertrain::vehicle::{BatteryFacts, Vehicle};
+use crate::topology::Model;
+
+/// Default number of SOC grid points.
+pub const DEFAULT_SOC_POINTS: usize = 301;
+/// Default number of engine powers per step (plus engine off).
+pub const DEFAULT_CONTROLS: usize = 41;
+/// Fewest SOC grid points.
+pub const MIN_SOC_POINTS: usize = 3;
+/// Most SOC grid points.
+pub const MAX_SOC_POINTS: usize = 100_001;
+/// Fewest engine powers per step.
+pub const MIN_CONTROLS: usize = 2;
+/// Most engine powers per step.
+pub const MAX_CONTROLS: usize = 10_000;
+/// Default `regen_min_speed_mps` without a Controller's \[m/s\] (the Controller's default).
+const DEFAULT_REGEN_MIN_SPEED_MPS: f64 = 0.5;
+/// Terminal cost \[J of fuel per J of stored energy\] of ending below the initial SOC: far
+/// above any equivalence factor (2–4), so the optimum ends at or above it whenever it can, and
+/// finite, so that the linear interpolation of the cost-to-go does not stop a state from which
+/// the initial SOC is reached only over several steps of less than one grid spacing (the
+/// boundary problem of an infinite penalty).
+pub const TERMINAL_PENALTY: f64 = 100.0;
+/// Cost \[J of fuel per J of stored energy\] of leaving the SOC window, beyond the edge
+/// node's cost-to-go: ten times [`TERMINAL_PENALTY`], so the optimum stays in the window
+/// whenever it can. Finite for the same reason: an infinite cost next to the edge would,
+/// through the interpolation, spread one node inwards at every step that drifts towards it
+/// (an aux load at standstill), until the whole grid is infeasible.
+pub const WINDOW_PENALTY: f64 = 1000.0;
+/// Relative slack of "final SOC at or above the initial" and of the window bounds.
+const SOC_SLACK: f64 = 1e-12;
+
+/// Why the optimum cannot be computed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum OptimumError {
+    /// The topology is not a hybrid the DP can plan: it lacks a part.
+    #[error("{}: the DP optimum needs a hybrid with wheels, an engine, a battery pack and a fuel: {missing}", path.display())]
+    NotHybrid {
+        /// The topology file.
+        path: PathBuf,
+        /// What is missing.
+        missing: &'static str,
+    },
+    /// A grid size is out of range.
+    #[error("{field} = {value}: must be in {min}..={max}")]
+    Grid {
+        /// `soc_points` or `controls`.
+        field: &'static str,
+        /// The value given.
+        value: usize,
+        /// Smallest allowed.
+        min: usize,
+        /// Largest allowed.
+        max: usize,
+    },
+    /// The cycle has fewer than two points.
+    #[error("cycle \"{cycle}\": the DP optimum needs at least two points")]
+    ShortCycle {
+        /// The cycle.
+        cycle: String,
+    },
+    /// A step of the cycle asks for more than the powertrain can give.
+    #[error("{}: infeasible cycle \"{cycle}\": at t = {time_s} s it asks {demand_kw:.1} kW at the wheels (speed {speed_mps:.2} m/s), beyond what the engine, motor and battery limits allow", path.display())]
+    Infeasible {
+        /// The topology file.
+        path: PathBuf,
+        /// The cycle.
+        cycle: String,
+        /// Start of the step \[s\].
+        time_s: f64,
+        /// Wheel power of the step \[kW\].
+        demand_kw: f64,
+        /// Mean speed of the step \[m/s\].
+        speed_mps: f64,
+    },
+    /// No control sequence keeps the SOC in the window and ends at the initial SOC.
+    #[error("{}: cycle \"{cycle}\": no control sequence keeps the SOC within [{soc_min}, {soc_max}] and ends at the initial SOC {soc_initial} (refine the grids, or the battery cannot sustain this cycle)", path.display())]
+    NotSustainable {
+        /// The topology file.
+        path: PathBuf,
+        /// The cycle.
+        cycle: String,
+        /// SOC window and start [-].
+        soc_min: f64,
+        /// See `soc_min`.
+        soc_max: f64,
+        /// See `soc_min`.
+        soc_initial: f64,
+    },
+}
+
+/// The grids and the thread use of [`optimum`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OptimumOptions {
+    /// SOC grid points over the window (the grid is shifted so the initial SOC is a node; one
+    /// point fewer when the shift leaves no room for the last).
+    pub soc_points: usize,
+    /// Engine shaft powers per step, plus engine off.
+    pub controls: usize,
+    /// Spread each step's SOC grid over the rayon pool (results identical either way).
+    pub parallel: bool,
+}
+
+impl Default for OptimumOptions {
+    fn default() -> Self {
+        OptimumOptions {
+            soc_points: DEFAULT_SOC_POINTS,
+            controls: DEFAULT_CONTROLS,
+            parallel: false,
+        }
+    }
+}
+
+/// One step of the optimal trajectory, from `time_s` to the next step's. Powers \[W\].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OptimumStep {
+    /// Start of the step \[s\].
+    pub time_s: f64,
+    /// Mean speed over the step \[m/s\].
+    pub speed_mps: f64,
+    /// Wheel power demand (negative: braking).
+    pub demand_w: f64,
+    /// SOC at the start [-].
+    pub soc: f64,
+    /// Engine shaft power (0: off).
+    pub engine_w: f64,
+    /// Motor shaft power (negative: generating).
+    pub motor_w: f64,
+    /// Friction brake power at the wheel.
+    pub brake_w: f64,
+    /// Battery terminal power, aux included (positive: discharging).
+    pub battery_w: f64,
+    /// Engine fuel power.
+    pub fuel_w: f64,
+}
+
+/// The DP optimum of a cycle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Optimum {
+    /// The topology's name.
+    pub topology: String,
+    /// The cycle's name.
+    pub cycle: String,
+    /// Least fuel \[kg\].
+    pub fuel_kg: f64,
+    /// Least fuel per distance \[L/100 km\] (the cycle's distance).
+    pub fuel_l_per_100km: f64,
+    /// SOC at the start and at the end of the optimal trajectory [-].
+    pub soc_initial: f64,
+    /// See `soc_initial`.
+    pub soc_final: f64,
+    /// SOC grid points used.
+    pub soc_points: usize,
+    /// Engine powers per step (plus engine off).
+    pub controls: usize,
+    /// The tabulated cost-to-go at the initial SOC \[J\]: the fuel energy of the optimum as the
+    /// grid sees it, plus the terminal penalty if it ends below the initial SOC.
+    pub cost_j: f64,
+    /// Wall time of the DP \[s\] (preparation, backward and forward passes).
+    pub seconds: f64,
+    /// The cycle's distance \[m\].
+    pub distance_m: f64,
+    /// The optimal trajectory, one entry per cycle step.
+    pub trajectory: Vec<OptimumStep>,
+}
+
+/// One feasible control of a step.
+#[derive(Clone, Copy, Debug)]
+struct Control {
+    engine_w: f64,
+    motor_w: f64,
+    brake_w: f64,
+    battery_w: f64,
+    fuel_w: f64,
+}
+
+/// One cycle step and its controls (`controls[from..to]` of the problem).
+#[derive(Clone, Copy, Debug)]
+struct Step {
+    time_s: f64,
+    dt_s: f64,
+    speed_mps: f64,
+    demand_w: f64,
+    from: usize,
+    to: usize,
+}
+
+/// The SOC grid: `lo + i·h`, `i < n`, with the initial SOC at node `i0`.
+#[derive(Clone, Copy, Debug)]
+struct Grid {
+    lo: f64,
+    h: f64,
+    n: usize,
+    i0: usize,
+    /// Cost \[J per unit SOC\] of landing outside the grid, beyond the edge node's.
+    outside_j_per_soc: f64,
+}
+
+impl Grid {
+    fn new(soc0: f64, soc_min: f64, soc_max: f64, points: usize) -> Grid {
+        let h = (soc_max - soc_min) / (points - 1) as f64;
+        let below = ((soc0 - soc_min) / h * (1.0 + SOC_SLACK)).floor().max(0.0) as usize;
+        let above = ((soc_max - soc0) / h * (1.0 + SOC_SLACK)).floor().max(0.0) as usize;
+        Grid {
+            lo: soc0 - below as f64 * h,
+            h,
+            n: below + above + 1,
+            i0: below,
+            outside_j_per_soc: 0.0,
+        }
+    }
+
+    fn soc(&self, i: usize) -> f64 {
+        self.lo + i as f64 * self.h
+    }
+
+    /// `J(s)` interpolated linearly between nodes; ∞ next to an ∞ node with a non-zero weight
+    /// (or for NaN); outside the grid, the edge node's plus `outside_j_per_soc` per unit SOC
+    /// beyond it.
+    fn interpolate(&self, j: &[f64], s: f64) -> f64 {
+        let x = (s - self.lo) / self.h;
+        let top = (self.n - 1) as f64;
+        if x.is_nan() {
+            return f64::INFINITY;
+        }
+        if x < 0.0 {
+            return j[0] + self.outside_j_per_soc * (-x * self.h);
+        }
+        if x > top {
+            return j[self.n - 1] + self.outside_j_per_soc * ((x - top) * self.h);
+        }
+        let a = (x.floor() as usize).min(self.n - 1);
+        let w = x - a as f64;
+        if w <= 0.0 || a + 1 >= self.n {
+            return j[a];
+        }
+        let (ja, jb) = (j[a], j[a + 1]);
+        if ja.is_infinite() || jb.is_infinite() {
+            return f64::INFINITY;
+        }
+        ja + w * (jb - ja)
+    }
+}
+
+/// The prepared problem: the steps of the cycle with their feasible controls.
+struct Problem {
+    battery: BatteryModel,
+    temp_c: f64,
+    q_ah: f64,
+    grid: Grid,
+    steps: Vec<Step>,
+    controls: Vec<Control>,
+}
+
+impl Problem {
+    /// The SOC change over step `s` of control `c` held from battery state `x`; `None` beyond
+    /// the resistance limit.
+    fn transition(&self, s: &Step, c: &Control, x: &BatteryState) -> Option<f64> {
+        let (rate, _) = self.battery.held_power_rates(x, c.battery_w, self.q_ah)?;
+        Some(rate * s.dt_s)
+    }
+
+    /// The least `fuel·Δt + J_next(soc + ΔSOC)` over the step's controls from `soc`, with the
+    /// control's index; `(∞, None)` when none is feasible.
+    fn best(&self, s: &Step, j_next: &[f64], soc: f64) -> (f64, Option<usize>) {
+        let x = BatteryState {
+            soc,
+            ..self.battery.initial_state(soc)
+        };
+        let x = BatteryState {
+            temp_c: self.temp_c,
+            ..x
+        };
+        let mut best = (f64::INFINITY, None);
+        for (k, c) in self.controls[s.from..s.to].iter().enumerate() {
+            let Some(ds) = self.transition(s, c, &x) else {
+                continue;
+            };
+            let j = c.fuel_w * s.dt_s + self.grid.interpolate(j_next, soc + ds);
+            if j < best.0 {
+                best = (j, Some(s.from + k));
+            }
+        }
+        best
+    }
+}
+
+/// The DP optimum of `model` (a loaded topology) over `cycle`.
+pub fn optimum(
+    model: &Model,
+    cycle: &DriveCycle,
+    opts: &OptimumOptions,
+) -> Result<Optimum, OptimumError> {
+    let start = std::time::Instant::now();
+    check_grid(
+        "soc_points",
+        opts.soc_points,
+        MIN_SOC_POINTS,
+        MAX_SOC_POINTS,
+    )?;
+    check_grid("controls", opts.controls, MIN_CONTROLS, MAX_CONTROLS)?;
+    let path = model.path.clone();
+    let not = |missing| OptimumError::NotHybrid {
+        path: path.clone(),
+        missing,
+    };
+    let v = &model.vehicle;
+    let wheels = v.wheels.as_ref().ok_or_else(|| not("no Wheels"))?;
+    let facts = v.battery.clone().ok_or_else(|| not("no Battery"))?;
+    if v.engine.is_none() {
+        return Err(not("no Engine"));
+    }
+    if v.fuel.is_none() {
+        return Err(not("no FuelTank"));
+    }
+    if cycle.num_points() < 2 {
+        return Err(OptimumError::ShortCycle {
+            cycle: cycle.name().to_string(),
+        });
+    }
+    let ctx = ControllerContext::for_vehicle(v);
+    let problem = prepare(v, &ctx, &facts, wheels, cycle, opts).map_err(|(k, s)| {
+        OptimumError::Infeasible {
+            path: path.clone(),
+            cycle: cycle.name().to_string(),
+            time_s: k,
+            demand_kw: s.demand_w / 1000.0,
+            speed_mps: s.speed_mps,
+        }
+    })?;
+    let tables = backward(&problem, opts.parallel);
+    let g = problem.grid;
+    if tables[0][g.i0].is_infinite() {
+        return Err(OptimumError::NotSustainable {
+            path,
+            cycle: cycle.name().to_string(),
+            soc_min: facts.model.soc_min,
+            soc_max: facts.model.soc_max,
+            soc_initial: facts.initial_soc,
+        });
+    }
+    let (trajectory, soc_final, fuel_j) = forward(&problem, &tables, facts.initial_soc);
+    if soc_final < facts.initial_soc - g.h {
+        return Err(OptimumError::NotSustainable {
+            path,
+            cycle: cycle.name().to_string(),
+            soc_min: facts.model.soc_min,
+            soc_max: facts.model.soc_max,
+            soc_initial: facts.initial_soc,
+        });
+    }
+    let lhv = ctx.engine.as_ref().map_or(1.0, |e| e.fuel_lhv_j_per_kg);
+    let distance_m = cycle.distance_m();
+    let litres = fuel_j / model.fuel_energy_density_j_per_l;
+    Ok(Optimum {
+        topology: model.name.clone(),
+        cycle: cycle.name().to_string(),
+        fuel_kg: fuel_j / lhv,
+        fuel_l_per_100km: if distance_m > 0.0 {
+            litres * 100.0 / (distance_m / 1000.0)
+        } else {
+            0.0
+        },
+        soc_initial: facts.initial_soc,
+        soc_final,
+        soc_points: g.n,
+        controls: opts.controls,
+        cost_j: tables[0][g.i0],
+        seconds: start.elapsed().as_secs_f64(),
+        distance_m,
+        trajectory,
+    })
+}
+
+fn check_grid(
+    field: &'static str,
+    value: usize,
+    min: usize,
+    max: usize,
+) -> Result<(), OptimumError> {
+    if (min..=max).contains(&value) {
+        Ok(())
+    } else {
+        Err(OptimumError::Grid {
+            field,
+            value,
+            min,
+            max,
+        })
+    }
+}
+
+/// The steps and their feasible controls; `Err((t, step))` at the first step without any.
+fn prepare(
+    v: &Vehicle,
+    ctx: &ControllerContext,
+    facts: &BatteryFacts,
+    wheels: &crate::powertrain::vehicle::WheelFacts,
+    cycle: &DriveCycle,
+    opts: &OptimumOptions,
+) -> Result<Problem, (f64, Step)> {
+    let b = &facts.model;
+    let regen_min = v.regen_min_speed_mps.unwrap_or(DEFAULT_REGEN_MIN_SPEED_MPS);
+    let (ts, vs, gs) = (cycle.time_s(), cycle.speed_mps(), cycle.grade());
+    let rl = &wheels.road_load;
+    let m_eff = rl.effective_mass_kg();
+    let x0 = b.initial_state(facts.initial_soc);
+    let max_dis = b.max_discharge_power_w.unwrap_or(f64::INFINITY);
+    let max_chg = b.max_charge_power_w.unwrap_or(f64::INFINITY);
+    let n = ts.len() - 1;
+    let mut steps = Vec::with_capacity(n);
+    let mut controls = Vec::with_capacity(n * (opts.controls + 1));
+    for k in 0..n {
+        let dt = ts[k + 1] - ts[k];
+        let (v0, v1) = (vs[k], vs[k + 1]);
+        let vm = 0.5 * (v0 + v1);
+        let theta = grade_angle(gs[k]);
+        let road = rl.aero_force_n(vm) + rl.rolling_force_n(theta) + rl.grade_force_n(theta);
+        let demand =
+            m_eff * (v1 * v1 - v0 * v0) / (2.0 * dt) + if vm > 0.0 { road * vm } else { 0.0 };
+        let budget = ctx.budget(regen_min, vm, max_dis, max_chg, facts.aux_w.max(0.0));
+        let from = controls.len();
+        push_controls(ctx, demand, &budget, opts.controls, &mut controls);
+        let step = Step {
+            time_s: ts[k],
+            dt_s: dt,
+            speed_mps: vm,
+            demand_w: demand,
+            from,
+            to: controls.len(),
+        };
+        if step.to == step.from {
+            return Err((ts[k], step));
+        }
+        steps.push(step);
+    }
+    Ok(Problem {
+        battery: b.clone(),
+        temp_c: x0.temp_c,
+        q_ah: b.charge_capacity_ah(),
+        grid: Grid {
+            outside_j_per_soc: WINDOW_PENALTY * b.energy_capacity_j(),
+            ..Grid::new(facts.initial_soc, b.soc_min, b.soc_max, opts.soc_points)
+        },
+        steps,
+        controls,
+    })
+}
+
+/// Engine off and `m` engine powers over the step's useful range, the feasible ones.
+fn push_controls(
+    ctx: &ControllerContext,
+    demand: f64,
+    b: &Budget,
+    m: usize,
+    out: &mut Vec<Control>,
+) {
+    let (lo, hi) = ctx.engine_range_w(demand, b);
+    let to_control = |c: Candidate| Control {
+        engine_w: c.engine_w,
+        motor_w: c.motor_w,
+        brake_w: c.brake_w,
+        battery_w: c.battery_w,
+        fuel_w: c.fuel_w,
+    };
+    if let Some(c) = ctx.candidate(demand, 0.0, b) {
+        out.push(to_control(c));
+        if demand < 0.0 && c.motor_w < 0.0 && b.aux_w <= b.max_discharge_w {
+            // All friction: what the Battery does at its SOC ceiling (its charge limit is 0).
+            out.push(Control {
+                engine_w: 0.0,
+                motor_w: 0.0,
+                brake_w: -demand,
+                battery_w: b.aux_w,
+                fuel_w: 0.0,
+            });
+        }
+    }
+    let mut push = |p: f64| {
+        if let Some(c) = ctx.candidate(demand, p, b) {
+            out.push(to_control(c));
+        }
+    };
+    if hi > 0.0 {
+        for j in 0..m {
+            let p = lo + (hi - lo) * j as f64 / (m - 1) as f64;
+            if p > 0.0 {
+                push(p);
+            }
+        }
+    }
+}
+
+/// The cost-to-go tables `J_0 … J_N` \[J of fuel\] over the grid.
+fn backward(p: &Problem, parallel: bool) -> Vec<Vec<f64>> {
+    let g = p.grid;
+    let mut tables = vec![vec![0.0; g.n]; p.steps.len() + 1];
+    let per_soc = TERMINAL_PENALTY * p.battery.energy_capacity_j();
+    for (i, j) in tables[p.steps.len()].iter_mut().enumerate() {
+        *j = per_soc * (g.soc(g.i0) - g.soc(i)).max(0.0);
+    }
+    for k in (0..p.steps.len()).rev() {
+        let (head, tail) = tables.split_at_mut(k + 1);
+        let (cur, next) = (&mut head[k], &tail[0]);
+        let s = &p.steps[k];
+        let node = |(i, j): (usize, &mut f64)| *j = p.best(s, next, g.soc(i)).0;
+        if parallel {
+            cur.par_iter_mut().enumerate().for_each(node);
+        } else {
+            cur.iter_mut().enumerate().for_each(node);
+        }
+    }
+    tables
+}
+
+/// The optimal trajectory from `soc0`: `(steps, final SOC, fuel J)`.
+fn forward(p: &Problem, tables: &[Vec<f64>], soc0: f64) -> (Vec<OptimumStep>, f64, f64) {
+    let mut soc = soc0;
+    let mut fuel_j = 0.0;
+    let mut out = Vec::with_capacity(p.steps.len());
+    for (k, s) in p.steps.iter().enumerate() {
+        let (_, best) = p.best(s, &tables[k + 1], soc);
+        // The backward pass found a finite cost from every state the forward pass reaches
+        // from the initial node; the step's engine-off control is the fallback otherwise.
+        let c = p.controls[best.unwrap_or(s.from)];
+        let x = BatteryState {
+            temp_c: p.temp_c,
+            ..p.battery.initial_state(soc)
+        };
+        let ds = p.transition(s, &c, &x).unwrap_or(0.0);
+        out.push(OptimumStep {
+            time_s: s.time_s,
+            speed_mps: s.speed_mps,
+            demand_w: s.demand_w,
+            soc,
+            engine_w: c.engine_w,
+            motor_w: c.motor_w,
+            brake_w: c.brake_w,
+            battery_w: c.battery_w,
+            fuel_w: c.fuel_w,
+        });
+        fuel_j += c.fuel_w * s.dt_s;
+        soc += ds;
+    }
+    (out, soc, fuel_j)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::topology::{self, LoadOptions};
+
+    /// A bucket battery of 1 Wh (3600 J), η = 1, window [0, 1]: a terminal power of 900 W
+    /// held 1 s moves the SOC by exactly 0.25, one node of a 5-point grid.
+    fn bucket() -> BatteryModel {
+        ron::from_str("(capacity: EnergyWh(1.0), ocv: Constant(100.0), soc_min: 0.0, soc_max: 1.0)")
+            .expect("a bucket battery")
+    }
+
+    /// A problem of 1 s steps, each with the given `(fuel_w, battery_w)` controls, on the
+    /// 5-point grid from SOC 0.5.
+    fn exact_problem(steps: &[Vec<(f64, f64)>]) -> Problem {
+        let battery = bucket();
+        let x0 = battery.initial_state(0.5);
+        let mut p = Problem {
+            q_ah: battery.charge_capacity_ah(),
+            temp_c: x0.temp_c,
+            battery,
+            grid: Grid {
+                outside_j_per_soc: WINDOW_PENALTY * 3600.0,
+                ..Grid::new(0.5, 0.0, 1.0, 5)
+            },
+            steps: Vec::new(),
+            controls: Vec::new(),
+        };
+        for (k, cs) in steps.iter().enumerate() {
+            let from = p.controls.len();
+            for &(fuel_w, battery_w) in cs {
+                p.controls.push(Control {
+                    engine_w: fuel_w / 3.0,
+                    motor_w: 0.0,
+                    brake_w: 0.0,
+                    battery_w,
+                    fuel_w,
+                });
+            }
+            p.steps.push(Step {
+                time_s: k as f64,
+                dt_s: 1.0,
+                speed_mps: 0.0,
+                demand_w: 0.0,
+                from,
+                to: p.controls.len(),
+            });
+        }
+        p
+    }
+
+    /// The least `Σ fuel·Δt + terminal penalty` over every control sequence, the SOC kept in
+    /// the window.
+    fn brute_force(p: &Problem) -> f64 {
+        fn go(p: &Problem, k: usize, soc: f64, fuel: f64, best: &mut f64) {
+            if !(0.0..=1.0).contains(&soc) {
+                return;
+            }
+            if k == p.steps.len() {
+                let pen = TERMINAL_PENALTY * p.battery.energy_capacity_j() * (0.5 - soc).max(0.0);
+                *best = best.min(fuel + pen);
+                return;
+            }
+            let s = &p.steps[k];
+            for c in &p.controls[s.from..s.to] {
+                let ds = -c.battery_w / p.battery.energy_capacity_j() * s.dt_s;
+                go(p, k + 1, soc + ds, fuel + c.fuel_w * s.dt_s, best);
+            }
+        }
+        let mut best = f64::INFINITY;
+        go(p, 0, 0.5, 0.0, &mut best);
+        best
+    }
+
+    #[test]
+    fn dp_equals_brute_force_on_an_exact_grid() {
+        // A deterministic spread of fuel prices: charging (−900 W) costs fuel, holding costs a
+        // little, discharging (+900 W) is free; 7 steps of 3 controls, 2187 sequences.
+        let mut seed = 12345u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 33) % 1000) as f64
+        };
+        let steps: Vec<Vec<(f64, f64)>> = (0..7)
+            .map(|_| vec![(1000.0 + next(), -900.0), (next() * 0.3, 0.0), (0.0, 900.0)])
+            .collect();
+        let p = exact_problem(&steps);
+        let want = brute_force(&p);
+        for parallel in [false, true] {
+            let tables = backward(&p, parallel);
+            let got = tables[0][p.grid.i0];
+            assert_eq!(
+                got, want,
+                "DP cost-to-go vs brute force (parallel: {parallel})"
+            );
+            let (traj, soc_end, fuel_j) = forward(&p, &tables, 0.5);
+            assert_eq!(traj.len(), 7);
+            let pen = TERMINAL_PENALTY * 3600.0 * (0.5 - soc_end).max(0.0);
+            assert_eq!(fuel_j + pen, want, "the forward pass realises the optimum");
+        }
+    }
+
+    #[test]
+    fn the_window_is_a_hard_limit_and_the_end_a_priced_one() {
+        // Discharging is free and charging dear: the optimum discharges to the floor and
+        // charges back exactly to 0.5 at the end; it never leaves [0, 1].
+        let steps: Vec<Vec<(f64, f64)>> = (0..6)
+            .map(|_| vec![(2000.0, -900.0), (0.0, 900.0)])
+            .collect();
+        let p = exact_problem(&steps);
+        let tables = backward(&p, false);
+        let (traj, soc_end, fuel_j) = forward(&p, &tables, 0.5);
+        assert!(traj.iter().all(|s| (0.0..=1.0).contains(&s.soc)));
+        assert_eq!(soc_end, 0.5);
+        assert_eq!(
+            fuel_j,
+            3.0 * 2000.0,
+            "three charging steps pay back three discharging ones"
+        );
+        assert_eq!(brute_force(&p), fuel_j);
+    }
+
+    #[test]
+    fn interpolation_is_linear_and_infinite_next_to_an_infinite_node() {
+        let g = Grid {
+            outside_j_per_soc: 1000.0,
+            ..Grid::new(0.5, 0.0, 1.0, 5)
+        };
+        let j = [f64::INFINITY, 4.0, 2.0, 0.0, 0.0];
+        assert_eq!(g.interpolate(&j, 0.375), 3.0);
+        assert_eq!(g.interpolate(&j, 0.25), 4.0);
+        assert_eq!(g.interpolate(&j, 0.1), f64::INFINITY);
+        assert_eq!(g.interpolate(&j, f64::NAN), f64::INFINITY);
+        // Outside: the edge node's cost plus the slope beyond it.
+        assert!((g.interpolate(&j, 1.01) - 10.0).abs() < 1e-9);
+        let j = [8.0, 4.0, 2.0, 0.0, 0.0];
+        assert!((g.interpolate(&j, -0.02) - 28.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_grid_has_the_initial_soc_as_a_node_within_the_window() {
+        for (soc0, lo, hi, n) in [
+            (0.6, 0.25, 0.95, 301),
+            (0.55, 0.2, 0.9, 101),
+            (0.2, 0.2, 0.9, 11),
+        ] {
+            let g = Grid::new(soc0, lo, hi, n);
+            assert!((g.soc(g.i0) - soc0).abs() < 1e-12);
+            assert!(g.lo >= lo - 1e-12 && g.soc(g.n - 1) <= hi + 1e-12);
+            assert!(g.n == n || g.n == n - 1, "{} points of {n}", g.n);
+        }
+    }
+
+    fn prius() -> (Model, DriveCycle) {
+        let cycle = DriveCycle::bundled("udds").expect("udds");
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/hev_prius.ron");
+        let load = LoadOptions {
+            cycle: Some(cycle.clone()),
+            ..LoadOptions::default()
+        };
+        (
+            topology::load(&path, &load).expect("hev_prius loads"),
+            cycle,
+        )
+    }
+
+    #[test]
+    fn more_controls_never_cost_more() {
+        // Nested control grids (11 ⊂ 21 ⊂ 41 powers): each DP minimises over a superset, and
+        // linear interpolation keeps the order, so the tabulated optimum cannot rise.
+        let (model, cycle) = prius();
+        let costs: Vec<f64> = [11, 21, 41]
+            .iter()
+            .map(|&controls| {
+                let opts = OptimumOptions {
+                    soc_points: 41,
+                    controls,
+                    parallel: false,
+                };
+                optimum(&model, &cycle, &opts).expect("optimum").cost_j
+            })
+            .collect();
+        assert!(costs[1] <= costs[0] && costs[2] <= costs[1], "{costs:?}");
+        assert!(costs[2] < costs[0], "refining does something: {costs:?}");
+    }
+
+    #[test]
+    fn an_infeasible_cycle_is_reported_with_its_time() {
+        let (model, _) = prius();
+        // 0 to 40 m/s in one second at t = 2 s: far beyond 71 kW + 53 kW.
+        let cycle = DriveCycle::from_points(
+            "launch",
+            &[(0.0, 0.0), (2.0, 0.0), (3.0, 40.0), (4.0, 40.0)],
+        )
+        .expect("a cycle");
+        let e = optimum(&model, &cycle, &OptimumOptions::default()).expect_err("infeasible");
+        assert!(
+            matches!(e, OptimumError::Infeasible { time_s, .. } if time_s == 2.0),
+            "{e}"
+        );
+        assert!(
+            e.to_string().contains("hev_prius.ron") && e.to_string().contains("t = 2 s"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn grid_sizes_out_of_range_are_refused() {
+        let (model, cycle) = prius();
+        for (soc_points, controls, field) in [
+            (2, 41, "soc_points"),
+            (301, 1, "controls"),
+            (301, 10_001, "controls"),
+        ] {
+            let opts = OptimumOptions {
+                soc_points,
+                controls,
+                parallel: false,
+            };
+            let e = optimum(&model, &cycle, &opts).expect_err("refused");
+            assert!(e.to_string().starts_with(field), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_vehicle_without_an_engine_is_not_a_hybrid() {
+        let cycle = DriveCycle::bundled("udds").expect("udds");
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/bev_bolt.ron");
+        let load = LoadOptions {
+            cycle: Some(cycle.clone()),
+            ..LoadOptions::default()
+        };
+        let model = topology::load(&path, &load).expect("bev_bolt loads");
+        let e = optimum(&model, &cycle, &OptimumOptions::default()).expect_err("not a hybrid");
+        assert!(
+            matches!(
+                e,
+                OptimumError::NotHybrid {
+                    missing: "no Engine",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+    }
+}
