@@ -10,6 +10,7 @@
 //! named by the loader after the component that offered them ([`Vehicle::offer_named`]).
 
 use super::physics::battery::BatteryModel;
+use super::physics::grade::GradeProfile;
 use super::physics::machine::{CombustionEngine, Converter, ElectricMachine};
 use super::physics::road_load::RoadLoad;
 
@@ -107,6 +108,11 @@ pub struct Vehicle {
     /// The Controller's `regen_min_speed_mps` \[m/s\]: the speed at or below which the
     /// motor does not generate.
     pub regen_min_speed_mps: Option<f64>,
+    /// The (first) Road's grade profile (none: no Road, grade 0).
+    pub road: Option<GradeProfile>,
+    /// The first DC network block (`DcBus`, `DcDc`) of the topology, if any: the DP optimum
+    /// plans a single pack wired to the inverter and refuses others.
+    pub dc_network: Option<&'static str>,
     /// How many `machines` and `packs` [`Vehicle::name_offers`] has named.
     named: (usize, usize),
 }

@@ -43,6 +43,7 @@ use rayon::prelude::*;
 use crate::cycle::DriveCycle;
 use crate::powertrain::controller::{Budget, Candidate, ControllerContext};
 use crate::powertrain::physics::battery::{BatteryModel, BatteryState};
+use crate::powertrain::physics::grade::{piecewise_at, GradeProfile};
 use crate::powertrain::physics::road_load::grade_angle;
 use crate::powertrain::vehicle::{BatteryFacts, Vehicle};
 use crate::topology::Model;
@@ -55,6 +56,8 @@ pub const DEFAULT_CONTROLS: usize = 41;
 pub const MIN_SOC_POINTS: usize = 3;
 /// Most SOC grid points.
 pub const MAX_SOC_POINTS: usize = 100_001;
+/// Most cost-to-go entries (cycle points × SOC points, 8 bytes each: 1.6 GB).
+pub const MAX_TABLE_ENTRIES: f64 = 2e8;
 /// Fewest engine powers per step.
 pub const MIN_CONTROLS: usize = 2;
 /// Most engine powers per step.
@@ -100,11 +103,21 @@ pub enum OptimumError {
         /// Largest allowed.
         max: usize,
     },
-    /// The cycle has fewer than two points.
-    #[error("cycle \"{cycle}\": the DP optimum needs at least two points")]
-    ShortCycle {
-        /// The cycle.
-        cycle: String,
+    /// The topology has a part the DP does not plan.
+    #[error("{}: the DP optimum plans one battery pack wired to the inverter and one traction motor; this topology has {what}", path.display())]
+    Unsupported {
+        /// The topology file.
+        path: PathBuf,
+        /// What it has.
+        what: String,
+    },
+    /// The cost-to-go tables would not fit in memory.
+    #[error("{steps} cycle steps x {soc_points} SOC points: more than {MAX_TABLE_ENTRIES:e} cost-to-go entries (8 bytes each); use fewer --soc-points or a coarser cycle")]
+    TooLarge {
+        /// Cycle steps.
+        steps: usize,
+        /// SOC points.
+        soc_points: usize,
     },
     /// A step of the cycle asks for more than the powertrain can give.
     #[error("{}: infeasible cycle \"{cycle}\": at t = {time_s} s it asks {demand_kw:.1} kW at the wheels (speed {speed_mps:.2} m/s), beyond what the engine, motor and battery limits allow", path.display())]
@@ -209,6 +222,8 @@ pub struct Optimum {
     pub distance_m: f64,
     /// The optimal trajectory, one entry per cycle step.
     pub trajectory: Vec<OptimumStep>,
+    /// What the caller should say about the result (a final SOC well above the initial).
+    pub warnings: Vec<String>,
 }
 
 /// One feasible control of a step.
@@ -297,19 +312,44 @@ struct Problem {
     grid: Grid,
     steps: Vec<Step>,
     controls: Vec<Control>,
+    /// The energy bucket's `dSOC/dt` \[1/s\] of each control, which does not depend on the SOC
+    /// (NaN: infeasible); none for the other battery models, evaluated per SOC.
+    bucket_rates: Option<Vec<f64>>,
 }
 
 impl Problem {
-    /// The SOC change over step `s` of control `c` held from battery state `x`; `None` beyond
-    /// the resistance limit.
-    fn transition(&self, s: &Step, c: &Control, x: &BatteryState) -> Option<f64> {
+    /// Tabulates the bucket's SOC rates ([`Problem::bucket_rates`]) when the battery is one.
+    fn with_bucket_rates(mut self) -> Problem {
+        if self.battery.is_bucket() {
+            let x = BatteryState {
+                temp_c: self.temp_c,
+                ..self.battery.initial_state(0.5)
+            };
+            let rate = |c: &Control| {
+                self.battery
+                    .held_power_rates(&x, c.battery_w, self.q_ah)
+                    .map_or(f64::NAN, |(r, _)| r)
+            };
+            self.bucket_rates = Some(self.controls.iter().map(rate).collect());
+        }
+        self
+    }
+
+    /// The SOC change over step `s` of control number `i` held from battery state `x`; `None`
+    /// beyond the resistance limit.
+    fn transition(&self, s: &Step, i: usize, x: &BatteryState) -> Option<f64> {
+        if let Some(r) = &self.bucket_rates {
+            let rate = r[i];
+            return (!rate.is_nan()).then_some(rate * s.dt_s);
+        }
+        let c = &self.controls[i];
         let (rate, _) = self.battery.held_power_rates(x, c.battery_w, self.q_ah)?;
         Some(rate * s.dt_s)
     }
 
     /// The least `fuel·Δt + J_next(soc + ΔSOC)` over the step's controls from `soc`, with the
-    /// control's index; `(∞, None)` when none is feasible.
-    fn best(&self, s: &Step, j_next: &[f64], soc: f64) -> (f64, Option<usize>) {
+    /// control's index and its `ΔSOC`; `(∞, None)` when none is feasible.
+    fn best(&self, s: &Step, j_next: &[f64], soc: f64) -> (f64, Option<(usize, f64)>) {
         let x = BatteryState {
             soc,
             ..self.battery.initial_state(soc)
@@ -319,13 +359,13 @@ impl Problem {
             ..x
         };
         let mut best = (f64::INFINITY, None);
-        for (k, c) in self.controls[s.from..s.to].iter().enumerate() {
-            let Some(ds) = self.transition(s, c, &x) else {
+        for i in s.from..s.to {
+            let Some(ds) = self.transition(s, i, &x) else {
                 continue;
             };
-            let j = c.fuel_w * s.dt_s + self.grid.interpolate(j_next, soc + ds);
+            let j = self.controls[i].fuel_w * s.dt_s + self.grid.interpolate(j_next, soc + ds);
             if j < best.0 {
-                best = (j, Some(s.from + k));
+                best = (j, Some((i, ds)));
             }
         }
         best
@@ -347,26 +387,18 @@ pub fn optimum(
     )?;
     check_grid("controls", opts.controls, MIN_CONTROLS, MAX_CONTROLS)?;
     let path = model.path.clone();
-    let not = |missing| OptimumError::NotHybrid {
-        path: path.clone(),
-        missing,
-    };
     let v = &model.vehicle;
-    let wheels = v.wheels.as_ref().ok_or_else(|| not("no Wheels"))?;
-    let facts = v.battery.clone().ok_or_else(|| not("no Battery"))?;
-    if v.engine.is_none() {
-        return Err(not("no Engine"));
-    }
-    if v.fuel.is_none() {
-        return Err(not("no FuelTank"));
-    }
-    if cycle.num_points() < 2 {
-        return Err(OptimumError::ShortCycle {
-            cycle: cycle.name().to_string(),
+    let (wheels, facts) = plannable(v, &path)?;
+    let tables_len = (cycle.num_points() as f64) * opts.soc_points as f64;
+    if tables_len > MAX_TABLE_ENTRIES {
+        return Err(OptimumError::TooLarge {
+            steps: cycle.num_points() - 1,
+            soc_points: opts.soc_points,
         });
     }
     let ctx = ControllerContext::for_vehicle(v);
-    let problem = prepare(v, &ctx, &facts, wheels, cycle, opts).map_err(|(k, s)| {
+    let grades = step_grades(v.road.as_ref(), cycle);
+    let problem = prepare(v, &ctx, &facts, wheels, cycle, &grades, opts).map_err(|(k, s)| {
         OptimumError::Infeasible {
             path: path.clone(),
             cycle: cycle.name().to_string(),
@@ -377,24 +409,32 @@ pub fn optimum(
     })?;
     let tables = backward(&problem, opts.parallel);
     let g = problem.grid;
-    if tables[0][g.i0].is_infinite() {
-        return Err(OptimumError::NotSustainable {
-            path,
-            cycle: cycle.name().to_string(),
-            soc_min: facts.model.soc_min,
-            soc_max: facts.model.soc_max,
-            soc_initial: facts.initial_soc,
-        });
+    let not_sustainable = || OptimumError::NotSustainable {
+        path: path.clone(),
+        cycle: cycle.name().to_string(),
+        soc_min: facts.model.soc_min,
+        soc_max: facts.model.soc_max,
+        soc_initial: facts.initial_soc,
+    };
+    let (trajectory, soc_final, fuel_j) =
+        forward(&problem, &tables, facts.initial_soc).ok_or_else(not_sustainable)?;
+    let (lo, hi) = (facts.model.soc_min - g.h, facts.model.soc_max + g.h);
+    let in_window = trajectory
+        .iter()
+        .map(|t| t.soc)
+        .chain([soc_final])
+        .all(|x| x >= lo && x <= hi);
+    if soc_final < facts.initial_soc - g.h || !in_window {
+        return Err(not_sustainable());
     }
-    let (trajectory, soc_final, fuel_j) = forward(&problem, &tables, facts.initial_soc);
-    if soc_final < facts.initial_soc - g.h {
-        return Err(OptimumError::NotSustainable {
-            path,
-            cycle: cycle.name().to_string(),
-            soc_min: facts.model.soc_min,
-            soc_max: facts.model.soc_max,
-            soc_initial: facts.initial_soc,
-        });
+    let mut warnings = Vec::new();
+    if soc_final > facts.initial_soc + g.h {
+        warnings.push(format!(
+            "the optimum ends {:.4} above the initial SOC, more than one SOC spacing ({:.4}): \
+             its fuel includes charging that; refine --controls",
+            soc_final - facts.initial_soc,
+            g.h
+        ));
     }
     let lhv = ctx.engine.as_ref().map_or(1.0, |e| e.fuel_lhv_j_per_kg);
     let distance_m = cycle.distance_m();
@@ -416,7 +456,71 @@ pub fn optimum(
         seconds: start.elapsed().as_secs_f64(),
         distance_m,
         trajectory,
+        warnings,
     })
+}
+
+/// The wheels and the battery of a vehicle the DP can plan: wheels, an engine, a fuel tank,
+/// one traction motor, one battery pack wired to the inverter (no DC network).
+fn plannable<'v>(
+    v: &'v Vehicle,
+    path: &std::path::Path,
+) -> Result<(&'v crate::powertrain::vehicle::WheelFacts, BatteryFacts), OptimumError> {
+    let not = |missing| OptimumError::NotHybrid {
+        path: path.to_path_buf(),
+        missing,
+    };
+    let unsupported = |what: String| OptimumError::Unsupported {
+        path: path.to_path_buf(),
+        what,
+    };
+    let wheels = v.wheels.as_ref().ok_or_else(|| not("no Wheels"))?;
+    let facts = v.battery.clone().ok_or_else(|| not("no Battery"))?;
+    if v.engine.is_none() {
+        return Err(not("no Engine"));
+    }
+    if v.fuel.is_none() {
+        return Err(not("no FuelTank"));
+    }
+    if v.traction_machine().is_none() {
+        return Err(not("no Motor"));
+    }
+    if v.packs.len() > 1 {
+        return Err(unsupported(format!("{} battery packs", v.packs.len())));
+    }
+    if v.machines.len() > 1 {
+        return Err(unsupported(format!(
+            "{} traction machines",
+            v.machines.len()
+        )));
+    }
+    if let Some(n) = v.dc_network {
+        return Err(unsupported(format!("a {n}")));
+    }
+    Ok((wheels, facts))
+}
+
+/// The grade [-] of each cycle step as the forward model's Road gives it: `FromCycle`, the
+/// mean of the step's end grades (the Road's own rule); `ByTime`, the profile at the step's
+/// middle; `ByDistance`, at the position of the step's middle along the trace; `Flat` or no
+/// Road, 0.
+fn step_grades(road: Option<&GradeProfile>, cycle: &DriveCycle) -> Vec<f64> {
+    let (ts, vs, gs) = (cycle.time_s(), cycle.speed_mps(), cycle.grade());
+    let n = ts.len() - 1;
+    let mut x = 0.0;
+    (0..n)
+        .map(|k| {
+            let dt = ts[k + 1] - ts[k];
+            let x_mid = x + 0.25 * (vs[k] + 0.5 * (vs[k] + vs[k + 1])) * dt;
+            x += 0.5 * (vs[k] + vs[k + 1]) * dt;
+            match road {
+                Some(GradeProfile::FromCycle) => 0.5 * (gs[k] + gs[k + 1]),
+                Some(GradeProfile::ByTime(p)) => piecewise_at(p, 0.5 * (ts[k] + ts[k + 1])),
+                Some(GradeProfile::ByDistance(p)) => piecewise_at(p, x_mid),
+                Some(GradeProfile::Flat) | None => 0.0,
+            }
+        })
+        .collect()
 }
 
 fn check_grid(
@@ -444,11 +548,12 @@ fn prepare(
     facts: &BatteryFacts,
     wheels: &crate::powertrain::vehicle::WheelFacts,
     cycle: &DriveCycle,
+    grades: &[f64],
     opts: &OptimumOptions,
 ) -> Result<Problem, (f64, Step)> {
     let b = &facts.model;
     let regen_min = v.regen_min_speed_mps.unwrap_or(DEFAULT_REGEN_MIN_SPEED_MPS);
-    let (ts, vs, gs) = (cycle.time_s(), cycle.speed_mps(), cycle.grade());
+    let (ts, vs) = (cycle.time_s(), cycle.speed_mps());
     let rl = &wheels.road_load;
     let m_eff = rl.effective_mass_kg();
     let x0 = b.initial_state(facts.initial_soc);
@@ -461,7 +566,7 @@ fn prepare(
         let dt = ts[k + 1] - ts[k];
         let (v0, v1) = (vs[k], vs[k + 1]);
         let vm = 0.5 * (v0 + v1);
-        let theta = grade_angle(gs[k]);
+        let theta = grade_angle(grades[k]);
         let road = rl.aero_force_n(vm) + rl.rolling_force_n(theta) + rl.grade_force_n(theta);
         let demand =
             m_eff * (v1 * v1 - v0 * v0) / (2.0 * dt) + if vm > 0.0 { road * vm } else { 0.0 };
@@ -491,7 +596,9 @@ fn prepare(
         },
         steps,
         controls,
-    })
+        bucket_rates: None,
+    }
+    .with_bucket_rates())
 }
 
 /// Engine off and `m` engine powers over the step's useful range, the feasible ones.
@@ -560,21 +667,15 @@ fn backward(p: &Problem, parallel: bool) -> Vec<Vec<f64>> {
     tables
 }
 
-/// The optimal trajectory from `soc0`: `(steps, final SOC, fuel J)`.
-fn forward(p: &Problem, tables: &[Vec<f64>], soc0: f64) -> (Vec<OptimumStep>, f64, f64) {
+/// The optimal trajectory from `soc0`: `(steps, final SOC, fuel J)`; `None` when a step has
+/// no feasible control from the SOC reached (every one beyond the resistance limit).
+fn forward(p: &Problem, tables: &[Vec<f64>], soc0: f64) -> Option<(Vec<OptimumStep>, f64, f64)> {
     let mut soc = soc0;
     let mut fuel_j = 0.0;
     let mut out = Vec::with_capacity(p.steps.len());
     for (k, s) in p.steps.iter().enumerate() {
-        let (_, best) = p.best(s, &tables[k + 1], soc);
-        // The backward pass found a finite cost from every state the forward pass reaches
-        // from the initial node; the step's engine-off control is the fallback otherwise.
-        let c = p.controls[best.unwrap_or(s.from)];
-        let x = BatteryState {
-            temp_c: p.temp_c,
-            ..p.battery.initial_state(soc)
-        };
-        let ds = p.transition(s, &c, &x).unwrap_or(0.0);
+        let (i, ds) = p.best(s, &tables[k + 1], soc).1?;
+        let c = p.controls[i];
         out.push(OptimumStep {
             time_s: s.time_s,
             speed_mps: s.speed_mps,
@@ -589,7 +690,7 @@ fn forward(p: &Problem, tables: &[Vec<f64>], soc0: f64) -> (Vec<OptimumStep>, f6
         fuel_j += c.fuel_w * s.dt_s;
         soc += ds;
     }
-    (out, soc, fuel_j)
+    Some((out, soc, fuel_j))
 }
 
 #[cfg(test)]
@@ -619,6 +720,7 @@ mod tests {
             },
             steps: Vec::new(),
             controls: Vec::new(),
+            bucket_rates: None,
         };
         for (k, cs) in steps.iter().enumerate() {
             let from = p.controls.len();
@@ -680,16 +782,18 @@ mod tests {
         let steps: Vec<Vec<(f64, f64)>> = (0..7)
             .map(|_| vec![(1000.0 + next(), -900.0), (next() * 0.3, 0.0), (0.0, 900.0)])
             .collect();
-        let p = exact_problem(&steps);
-        let want = brute_force(&p);
-        for parallel in [false, true] {
-            let tables = backward(&p, parallel);
+        let general = exact_problem(&steps);
+        let want = brute_force(&general);
+        let bucket = exact_problem(&steps).with_bucket_rates();
+        assert!(bucket.bucket_rates.is_some());
+        for (p, parallel) in [(&general, false), (&general, true), (&bucket, false)] {
+            let tables = backward(p, parallel);
             let got = tables[0][p.grid.i0];
             assert_eq!(
                 got, want,
                 "DP cost-to-go vs brute force (parallel: {parallel})"
             );
-            let (traj, soc_end, fuel_j) = forward(&p, &tables, 0.5);
+            let (traj, soc_end, fuel_j) = forward(p, &tables, 0.5).expect("feasible");
             assert_eq!(traj.len(), 7);
             let pen = TERMINAL_PENALTY * 3600.0 * (0.5 - soc_end).max(0.0);
             assert_eq!(fuel_j + pen, want, "the forward pass realises the optimum");
@@ -705,7 +809,7 @@ mod tests {
             .collect();
         let p = exact_problem(&steps);
         let tables = backward(&p, false);
-        let (traj, soc_end, fuel_j) = forward(&p, &tables, 0.5);
+        let (traj, soc_end, fuel_j) = forward(&p, &tables, 0.5).expect("feasible");
         assert!(traj.iter().all(|s| (0.0..=1.0).contains(&s.soc)));
         assert_eq!(soc_end, 0.5);
         assert_eq!(

@@ -221,7 +221,7 @@ fn init_tracing(trace_json: Option<std::fs::File>) {
         .init();
 }
 
-fn models_dir(topology: &Path) -> PathBuf {
+pub(crate) fn models_dir(topology: &Path) -> PathBuf {
     topology
         .parent()
         .map(Path::to_path_buf)

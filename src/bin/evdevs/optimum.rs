@@ -1,5 +1,6 @@
 //! `evdevs optimum` (the DP optimum, its replay and comparisons) and `evdevs tune-ecms`.
 
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
@@ -82,21 +83,23 @@ fn soc_series(r: &evdevs::run::RunResult) -> (Vec<f64>, Vec<f64>) {
 }
 
 pub fn optimum_cmd(a: &OptimumArgs) -> Result<()> {
-    let mut outputs = Vec::new();
-    for (flag, p) in [("--out", &a.out), ("--plot", &a.plot)] {
-        if let Some(p) = p {
-            outputs.push((flag, OutputTarget::resolve(p)?));
-            check_writable(p)?;
-        }
+    if !(optimum::MIN_SOC_POINTS..=optimum::MAX_SOC_POINTS).contains(&a.soc_points) {
+        anyhow::bail!(
+            "--soc-points {}: must be in {}..={}",
+            a.soc_points,
+            optimum::MIN_SOC_POINTS,
+            optimum::MAX_SOC_POINTS
+        );
     }
-    let mut inputs = vec![("the topology", a.topology.as_path())];
-    inputs.extend(
-        a.compare
-            .iter()
-            .map(|p| ("a --compare topology", p.as_path())),
-    );
-    let outs: Vec<(&str, &OutputTarget)> = outputs.iter().map(|(f, t)| (*f, t)).collect();
-    check_distinct(&inputs, &outs)?;
+    if !(optimum::MIN_CONTROLS..=optimum::MAX_CONTROLS).contains(&a.controls) {
+        anyhow::bail!(
+            "--controls {}: must be in {}..={}",
+            a.controls,
+            optimum::MIN_CONTROLS,
+            optimum::MAX_CONTROLS
+        );
+    }
+    check_outputs(a)?;
     let cycle = cycle_for(&a.cycle, &a.topology)?;
     let load = LoadOptions {
         cycle: Some(cycle.clone()),
@@ -118,35 +121,84 @@ pub fn optimum_cmd(a: &OptimumArgs) -> Result<()> {
     std::fs::write(tmp.path(), &csv).context("writing the replay schedule")?;
     let file = topology::parse_file(&a.topology)?;
     let replayed = ems::replay(&file, &a.topology, &cycle, tmp.path())?;
-    let mut lines = vec![("replay of the DP".to_string(), soc_series(&replayed))];
     let mut compared = Vec::new();
     for p in &a.compare {
         let f = topology::parse_file(p)?;
-        let s = ems::run_sustained(&f, p, &cycle)?;
-        compared.push((p.clone(), s));
+        compared.push((p.clone(), ems::run_sustained(&f, p, &cycle)?));
     }
+    let svg = match &a.plot {
+        Some(_) => Some(soc_plot(&o, &replayed, &a.compare, &cycle)?),
+        None => None,
+    };
+    // Everything computed: write the outputs, then report.
     if let Some(out) = &a.out {
         write_string_atomic(out, &csv).with_context(|| format!("writing {}", out.display()))?;
     }
-    if let Some(plot) = &a.plot {
-        for (p, _) in &compared {
-            let f = topology::parse_file(p)?;
-            let r = ems::run_full(&f, p, &cycle)?;
-            lines.push((format!("{} (one run)", p.display()), soc_series(&r)));
-        }
-        let others: Vec<_> = lines.into_iter().map(|(l, (t, s))| (l, t, s)).collect();
-        let svg = ems::render_soc_svg(&o, &others)?;
-        write_string_atomic(plot, &svg).with_context(|| format!("writing {}", plot.display()))?;
+    if let (Some(plot), Some(svg)) = (&a.plot, &svg) {
+        write_string_atomic(plot, svg).with_context(|| format!("writing {}", plot.display()))?;
+    }
+    // Not eprintln!: a closed stderr must not turn a result into a panic.
+    let mut err = std::io::stderr();
+    for w in &o.warnings {
+        let _ = writeln!(err, "warning: {}: {w}", a.topology.display());
+    }
+    for w in &replayed.summary.warnings {
+        let _ = writeln!(
+            err,
+            "warning: {}: the replay: {}",
+            a.topology.display(),
+            w.message
+        );
     }
     if a.json {
-        crate::outln!(
-            "{}",
-            serde_json::to_string_pretty(&to_json(&o, &replayed.summary, &compared))?
-        )?;
+        let v = to_json(&o, &replayed.summary, &compared);
+        crate::outln!("{}", serde_json::to_string_pretty(&v)?)?;
     } else {
         print_optimum(&o, &replayed.summary, &compared)?;
     }
     Ok(())
+}
+
+/// `--out` and `--plot` are writable and none of them is an input (the topology, a compared
+/// topology, the cycle file) or the other.
+fn check_outputs(a: &OptimumArgs) -> Result<()> {
+    let mut outputs = Vec::new();
+    for (flag, p) in [("--out", &a.out), ("--plot", &a.plot)] {
+        if let Some(p) = p {
+            outputs.push((flag, OutputTarget::resolve(p)?));
+            check_writable(p)?;
+        }
+    }
+    let cycle_path = DriveCycle::resolve_path(&a.cycle, Some(&crate::models_dir(&a.topology)));
+    let mut inputs = vec![("the topology", a.topology.as_path())];
+    inputs.extend(
+        a.compare
+            .iter()
+            .map(|p| ("a --compare topology", p.as_path())),
+    );
+    if let Some(c) = &cycle_path {
+        inputs.push(("the cycle", c.as_path()));
+    }
+    let outs: Vec<(&str, &OutputTarget)> = outputs.iter().map(|(f, t)| (*f, t)).collect();
+    check_distinct(&inputs, &outs)?;
+    Ok(())
+}
+
+/// The SOC plot: the DP, its replay and one run of each compared topology from its own SOC.
+fn soc_plot(
+    o: &Optimum,
+    replayed: &evdevs::run::RunResult,
+    compare: &[PathBuf],
+    cycle: &DriveCycle,
+) -> Result<String> {
+    let mut lines = vec![("replay of the DP".to_string(), soc_series(replayed))];
+    for p in compare {
+        let f = topology::parse_file(p)?;
+        let r = ems::run_full(&f, p, cycle)?;
+        lines.push((format!("{} (one run)", p.display()), soc_series(&r)));
+    }
+    let others: Vec<_> = lines.into_iter().map(|(l, (t, s))| (l, t, s)).collect();
+    Ok(ems::render_soc_svg(o, &others)?)
 }
 
 fn to_json(o: &Optimum, replayed: &Summary, compared: &[(PathBuf, Summary)]) -> Value {
@@ -157,6 +209,7 @@ fn to_json(o: &Optimum, replayed: &Summary, compared: &[(PathBuf, Summary)]) -> 
                 "topology": p.display().to_string(),
                 "fuel_l_per_100km": s.fuel_l_per_100km,
                 "excess_pct": excess_pct(s.fuel_l_per_100km, o.fuel_l_per_100km),
+                "battery_to_fuel": s.charge_sustaining.as_ref().map(|c| c.battery_to_fuel),
                 "soc_initial": s.soc_initial,
                 "soc_final": s.soc_final,
             })
@@ -176,6 +229,8 @@ fn to_json(o: &Optimum, replayed: &Summary, compared: &[(PathBuf, Summary)]) -> 
         "replayed_fuel_l_per_100km": replayed.fuel_l_per_100km,
         "replayed_soc_final": replayed.soc_final,
         "replay_excess_pct": excess_pct(replayed.fuel_l_per_100km, o.fuel_l_per_100km),
+        "replay_warnings": replayed.warnings.iter().map(|w| w.code).collect::<Vec<_>>(),
+        "warnings": o.warnings,
         "compare": cmp,
     })
 }
@@ -208,8 +263,14 @@ fn print_optimum(o: &Optimum, replayed: &Summary, compared: &[(PathBuf, Summary)
             .map_or("-".to_string(), |s| format!("{s:.4}"))
     )?;
     for (p, s) in compared {
+        let net = s.charge_sustaining.as_ref().map_or(String::new(), |c| {
+            format!(
+                ", net battery energy {:+.2} % of the fuel's",
+                c.battery_to_fuel * 100.0
+            )
+        });
         crate::outln!(
-            "  {:<25} {:>10.4} L/100km ({:+.2} % above the optimum, charge-sustaining)",
+            "  {:<25} {:>10.4} L/100km ({:+.2} % vs the optimum; charge-sustaining{net})",
             p.display(),
             s.fuel_l_per_100km,
             excess_pct(s.fuel_l_per_100km, o.fuel_l_per_100km)

@@ -413,7 +413,10 @@ impl BlockType for DcBus {
     fn validate(params: &DcBusParams) -> Result<(), BlockError> {
         check(params).map_err(BlockError::invalid)
     }
-    fn describe(_params: &DcBusParams, _vehicle: &mut Vehicle) {}
+    /// Offers that the topology has a DC network.
+    fn describe(_params: &DcBusParams, vehicle: &mut Vehicle) {
+        Vehicle::offer(&mut vehicle.dc_network, || Self::NAME);
+    }
     fn build(params: &DcBusParams, ctx: &BuildContext<'_>) -> Result<Self, BlockError> {
         let caps = params
             .packs

@@ -22,6 +22,7 @@ use crate::powertrain::block::{Block, BlockError, BlockType, BuildContext, Need,
 use crate::powertrain::ledger::Ledger;
 use crate::powertrain::physics::machine::{DcDcConverter, MachineError};
 use crate::powertrain::signal::{Msg, POWER_W};
+use crate::powertrain::vehicle::Vehicle;
 
 use super::held::{Emitted, HeldFlows};
 
@@ -161,6 +162,10 @@ impl BlockType for DcDc {
     type Params = DcDcParams;
     fn validate(params: &DcDcParams) -> Result<(), BlockError> {
         params.validate().map_err(BlockError::invalid)
+    }
+    /// Offers that the topology has a DC network.
+    fn describe(_params: &DcDcParams, vehicle: &mut Vehicle) {
+        Vehicle::offer(&mut vehicle.dc_network, || Self::NAME);
     }
     fn build(params: &DcDcParams, _ctx: &BuildContext<'_>) -> Result<Self, BlockError> {
         DcDc::new(params.clone()).map_err(BlockError::invalid)

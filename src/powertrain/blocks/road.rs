@@ -53,19 +53,8 @@ const BY_DISTANCE_NEEDS: [Need; Road::PORTS.inputs.len()] = {
 /// alarm to 1e-9 s).
 const ALARM_TOL_M: f64 = 1e-6;
 
-/// The grade along the run; see the [module docs](self).
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub enum GradeProfile {
-    /// Grade 0 throughout.
-    #[default]
-    Flat,
-    /// `(t [s], grade [-])` points, times ≥ 0 strictly increasing; piecewise constant.
-    ByTime(Vec<(f64, f64)>),
-    /// `(x [m], grade [-])` points, positions ≥ 0 strictly increasing; piecewise constant.
-    ByDistance(Vec<(f64, f64)>),
-    /// The drive cycle's grade column (the loader passes the cycle to [`Road::new`]).
-    FromCycle,
-}
+pub use crate::powertrain::physics::grade::GradeProfile;
+use crate::powertrain::vehicle::Vehicle;
 
 /// Parameters of the [`Road`] block (RON, `deny_unknown_fields`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -327,6 +316,10 @@ impl BlockType for Road {
     type Params = RoadParams;
     fn validate(params: &RoadParams) -> Result<(), BlockError> {
         params.validate().map_err(BlockError::invalid)
+    }
+    /// Offers its grade profile (the DP optimum follows it).
+    fn describe(params: &RoadParams, vehicle: &mut Vehicle) {
+        Vehicle::offer(&mut vehicle.road, || params.profile.clone());
     }
     /// Needs the drive cycle for a `FromCycle` profile.
     fn build(params: &RoadParams, ctx: &BuildContext<'_>) -> Result<Self, BlockError> {

@@ -19,6 +19,7 @@
 //! [`crate::table`] and [`param`](super::param).
 
 pub mod battery;
+pub mod grade;
 pub mod machine;
 pub mod map;
 pub mod road_load;

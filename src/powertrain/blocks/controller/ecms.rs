@@ -107,7 +107,8 @@ pub(super) fn ecms(s: &Situation<'_>, equivalence: f64, n: usize) -> Requests {
 }
 
 /// A-ECMS: the equivalence `s0 + gain_p·e + gain_i·∫e dt` (`e = soc_target − soc`, clamped at
-/// 0), the integral kept in the controller state.
+/// 0), the integral kept in the controller state, bounded so that `|gain_i·∫e dt| ≤ s0` and
+/// frozen while the equivalence is clamped (anti-windup).
 pub(super) fn adaptive_ecms(s: &Situation<'_>, a: &Adaptive) -> Requests {
     let (equivalence, integral, time) = if s.soc.is_finite() {
         let e = a.soc_target - s.soc;
@@ -115,8 +116,20 @@ pub(super) fn adaptive_ecms(s: &Situation<'_>, a: &Adaptive) -> Requests {
             Some(t0) if s.t > t0 => s.prev.soc_error_integral_s + e * (s.t - t0),
             _ => s.prev.soc_error_integral_s,
         };
+        // Anti-windup: the integral term stays within ±s0, and does not grow while the
+        // equivalence is clamped at 0.
+        let bound = if a.gain_i > 0.0 {
+            a.equivalence / a.gain_i
+        } else {
+            f64::INFINITY
+        };
+        let integral = integral.clamp(-bound, bound);
         let eq = a.equivalence + a.gain_p * e + a.gain_i * integral;
-        (nonneg_or_zero(eq), integral, Some(s.t))
+        if eq < 0.0 {
+            (0.0, s.prev.soc_error_integral_s, Some(s.t))
+        } else {
+            (eq, integral, Some(s.t))
+        }
     } else {
         (
             a.equivalence,

@@ -38,8 +38,10 @@
 //!
 //! A traction demand that cannot be met is simply not requested (the vehicle gets less; the
 //! missing wheel power is reported as `shortfall_w`); a braking demand not covered by regen goes
-//! to `brake_w`. Regeneration (any negative motor power) only happens at speeds strictly above
-//! `regen_min_speed_mps` and the Wheels' `v_min_mps` ([`ControllerContext::wheels_v_min_mps`]),
+//! to `brake_w`. Regeneration (negative motor power from braking) only happens at speeds
+//! strictly above `regen_min_speed_mps` and the Wheels' `v_min_mps`
+//! ([`ControllerContext::wheels_v_min_mps`]) — so does engine-driven generating, except in
+//! [`Strategy::GreedyBuffers`], whose running engine charges through the motor at standstill too —
 //! and is capped at [`REGEN_TRACTION_MARGIN`] × the tyre force limit × the speed
 //! ([`ControllerContext::traction_limit_n`]): beyond either the Wheels cannot give up the power
 //! (the ledger's `regen_shortfall`). The Wheels emit a state event at `v_min`, at the stop and
@@ -79,6 +81,14 @@ pub use params::{ControllerError, ControllerParams, Strategy, MAX_CANDIDATES, MI
 pub use replay::{EngineSchedule, ScheduleError};
 
 use decision::Situation;
+
+/// An engine-planning strategy (`Ecms`, `AdaptiveEcms`, `Replay`) in a topology without an
+/// Engine or a Motor.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "strategy: Ecms, AdaptiveEcms and Replay plan an engine and a motor; this topology lacks one"
+)]
+pub struct NeedsEngineAndMotor;
 
 /// The Controller block.
 #[derive(Clone, Debug)]
@@ -407,6 +417,13 @@ impl BlockType for Controller {
         let mut c = Controller::new(params.clone()).map_err(BlockError::invalid)?;
         c.set_context(ControllerContext::for_vehicle(ctx.vehicle))
             .map_err(BlockError::invalid)?;
+        let plans_engine = matches!(
+            params.strategy,
+            Strategy::Ecms { .. } | Strategy::AdaptiveEcms { .. } | Strategy::Replay { .. }
+        );
+        if plans_engine && (ctx.vehicle.engine.is_none() || c.ctx.motor.is_none()) {
+            return Err(BlockError::invalid(NeedsEngineAndMotor));
+        }
         if let Strategy::Replay { file } = &params.strategy {
             let path = ctx.resolve(file);
             let schedule = EngineSchedule::load(&path).map_err(BlockError::invalid)?;

@@ -165,7 +165,8 @@ pub enum Strategy {
     },
     /// Adaptive ECMS (A-ECMS): as [`Strategy::Ecms`] with the equivalence corrected from the SOC
     /// error, `s = s0 + gain_p·(soc_target − soc) + gain_i·∫(soc_target − soc) dt`, clamped
-    /// at 0 — no knowledge of the cycle. Before a SOC has been received, `s = s0`.
+    /// at 0 — no knowledge of the cycle. Before a SOC has been received, `s = s0`. Anti-windup:
+    /// `|gain_i·∫| ≤ s0`, and the integral is frozen while `s` is clamped at 0.
     AdaptiveEcms {
         /// Equivalence factor `s0` [-] at the target, ≥ 0.
         equivalence: f64,
