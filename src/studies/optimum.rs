@@ -922,6 +922,78 @@ mod tests {
         }
     }
 
+    fn model(name: &str, cycle: &DriveCycle) -> Model {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("models")
+            .join(name);
+        let load = LoadOptions {
+            cycle: Some(cycle.clone()),
+            ..LoadOptions::default()
+        };
+        topology::load(&path, &load).expect("the model loads")
+    }
+
+    /// Regression (review of issue 14): the DP took the cycle's grade whatever the Road said,
+    /// so a `Flat` road was planned uphill.
+    #[test]
+    fn the_dp_follows_the_roads_grade_profile() {
+        let flat = DriveCycle::bundled("udds").expect("udds");
+        let pts: Vec<(f64, f64, f64)> = flat
+            .time_s()
+            .iter()
+            .zip(flat.speed_mps())
+            .map(|(&t, &v)| (t, v, 0.02))
+            .collect();
+        let csv: String = std::iter::once("time_s,speed_mps,grade\n".to_string())
+            .chain(pts.iter().map(|(t, v, g)| format!("{t},{v},{g}\n")))
+            .collect();
+        let uphill = DriveCycle::from_csv_str("udds_2pct", &csv).expect("a graded cycle");
+        let opts = OptimumOptions {
+            soc_points: 41,
+            controls: 11,
+            parallel: false,
+        };
+        let run = |name: &str, c: &DriveCycle| optimum(&model(name, c), c, &opts).expect("optimum");
+        // parallel_hybrid's Road is Flat: the grade column changes nothing.
+        let (a, b) = (
+            run("parallel_hybrid.ron", &flat),
+            run("parallel_hybrid.ron", &uphill),
+        );
+        assert_eq!(a.fuel_kg, b.fuel_kg);
+        // hev_prius's Road follows the cycle: 2 % uphill costs fuel.
+        let (a, b) = (run("hev_prius.ron", &flat), run("hev_prius.ron", &uphill));
+        assert!(
+            b.fuel_kg > 1.2 * a.fuel_kg,
+            "{} vs {}",
+            b.fuel_kg,
+            a.fuel_kg
+        );
+    }
+
+    /// Regression (review of issue 14): a conventional car with an ECMS strategy did not move
+    /// (no motor to plan); it is now refused when the model loads.
+    #[test]
+    fn ecms_without_a_motor_is_refused_at_load() {
+        let cycle = DriveCycle::bundled("udds").expect("udds");
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/conv_fusion.ron");
+        let file = topology::parse_file(&path).expect("parses");
+        let ecms = crate::powertrain::controller::Strategy::Ecms {
+            equivalence: 2.5,
+            candidates: 41,
+        };
+        let file = crate::studies::ems::with_strategy(&file, &path, ecms).expect("a controller");
+        let load = LoadOptions {
+            cycle: Some(cycle),
+            ..LoadOptions::default()
+        };
+        let e = topology::build(file, &path, &load).err().expect("refused");
+        assert!(
+            e.to_string().contains("Engine and a Motor")
+                || e.to_string().contains("engine and a motor"),
+            "{e}"
+        );
+    }
+
     #[test]
     fn a_vehicle_without_an_engine_is_not_a_hybrid() {
         let cycle = DriveCycle::bundled("udds").expect("udds");

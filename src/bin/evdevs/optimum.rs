@@ -66,6 +66,15 @@ fn cycle_for(name: &str, topology: &Path) -> Result<DriveCycle> {
     crate::resolve_cycle(name, topology)
 }
 
+/// A net battery energy over fuel energy as a percentage, or what it means when not finite.
+fn balance_text(b: f64) -> String {
+    if b.is_finite() {
+        format!("{:+.3} % of the fuel energy", b * 100.0)
+    } else {
+        "from the battery alone (no fuel burnt)".to_string()
+    }
+}
+
 /// Excess of `fuel` over the optimum `opt` in %.
 fn excess_pct(fuel: f64, opt: f64) -> f64 {
     if opt > 0.0 {
@@ -294,7 +303,7 @@ pub fn tune_cmd(a: &TuneArgs) -> Result<()> {
             "cycle": cycle.name(),
             "equivalence": t.equivalence,
             "delta_soc": delta_soc,
-            "battery_to_fuel": t.battery_to_fuel,
+            "battery_to_fuel": t.battery_to_fuel.is_finite().then_some(t.battery_to_fuel),
             "balanced": balanced,
             "fuel_l_per_100km": t.summary.fuel_l_per_100km,
             "runs": t.runs,
@@ -302,25 +311,25 @@ pub fn tune_cmd(a: &TuneArgs) -> Result<()> {
         crate::outln!("{}", serde_json::to_string_pretty(&v)?)?;
     } else {
         crate::outln!(
-            "ECMS equivalence for {} on {}: s = {:.5} (final - initial SOC {:+.2e}, net battery energy {:+.3} % of the fuel energy, {:.4} L/100km, {} runs)",
+            "ECMS equivalence for {} on {}: s = {:.5} (final - initial SOC {:+.2e}, net battery energy {}, {:.4} L/100km, {} runs)",
             a.topology.display(),
             cycle.name(),
             t.equivalence,
             delta_soc,
-            t.battery_to_fuel * 100.0,
+            balance_text(t.battery_to_fuel),
             t.summary.fuel_l_per_100km,
             t.runs
         )?;
     }
     if !balanced {
         anyhow::bail!(
-            "{}: no equivalence in [0, {}] makes the run on {} charge-sustaining within {} % (closest: s = {}, net battery energy {:+.3} % of the fuel energy)",
+            "{}: no equivalence in [0, {}] makes the run on {} charge-sustaining within {} % (closest: s = {}, net battery energy {})",
             a.topology.display(),
             ems::TUNE_S_MAX,
             cycle.name(),
             evdevs::run::SOC_BALANCE_TOL * 100.0,
             t.equivalence,
-            t.battery_to_fuel * 100.0
+            balance_text(t.battery_to_fuel)
         );
     }
     Ok(())

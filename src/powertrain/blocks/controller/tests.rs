@@ -1363,6 +1363,34 @@ mod ecms {
         assert_eq!(r.state.soc_time_s, Some(6.0));
     }
 
+    /// Regression (review of issue 14): the A-ECMS integral wound up while the SOC sat at a
+    /// window edge with the equivalence clamped at 0, then drained the battery for minutes.
+    #[test]
+    fn adaptive_integral_does_not_wind_up() {
+        let mut c = ctl(adaptive());
+        let at = |soc: f64, t: f64| Inputs {
+            soc,
+            time_s: t,
+            ..inp(5e3, 10.0)
+        };
+        step(&mut c, at(0.6, 0.0));
+        // SOC far above the target: 2.5 + 10·(−0.35) < 0, clamped; the integral is frozen.
+        let mut r = step(&mut c, at(0.95, 100.0));
+        for k in 2..50 {
+            r = step(&mut c, at(0.95, 100.0 * k as f64));
+        }
+        assert_eq!(r.state.soc_error_integral_s, 0.0, "frozen while clamped");
+        // Slightly above the target (not clamped): it integrates, but |gain_i·∫| ≤ s0.
+        for k in 50..5000 {
+            r = step(&mut c, at(0.65, 100.0 * k as f64));
+        }
+        let term = 0.01 * r.state.soc_error_integral_s;
+        assert!(
+            term < 0.0 && term >= -2.5 - 1e-12,
+            "bounded integral term {term}"
+        );
+    }
+
     #[test]
     fn schedule_holds_each_power_until_the_next_time() {
         let s = EngineSchedule::new(vec![1.0, 5.0, 20.0], vec![10.0, 20e3, 60e3]).unwrap();
