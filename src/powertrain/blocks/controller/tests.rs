@@ -1386,7 +1386,7 @@ mod ecms {
         }
         let term = 0.01 * r.state.soc_error_integral_s;
         assert!(
-            term < 0.0 && term >= -2.5 - 1e-12,
+            (-2.5 - 1e-12..0.0).contains(&term),
             "bounded integral term {term}"
         );
     }
