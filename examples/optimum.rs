@@ -52,5 +52,9 @@ fn main() -> Result<ExitCode, Box<dyn std::error::Error>> {
         && excess(rows[1].1).abs() <= 3.0
         && tuned.balanced
         && rows.iter().all(|(_, f)| excess(*f) >= -2.0);
-    Ok(if ok { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+    Ok(if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
 }

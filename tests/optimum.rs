@@ -242,17 +242,7 @@ fn the_trajectory_is_consistent_with_the_cycle_and_the_battery() {
         for (k, s) in traj.iter().enumerate() {
             let at = format!("{model}, step {k} (t = {} s): {s:?}", s.time_s);
             assert_eq!(s.time_s, ts[k], "{at}");
-            let values = [
-                s.time_s,
-                s.speed_mps,
-                s.demand_w,
-                s.soc,
-                s.engine_w,
-                s.motor_w,
-                s.brake_w,
-                s.battery_w,
-                s.fuel_w,
-            ];
+            let values = s.values();
             assert!(values.iter().all(|v| v.is_finite()), "{at}");
             assert!(
                 (s.speed_mps - 0.5 * (vs[k] + vs[k + 1])).abs() <= 1e-9,
@@ -337,20 +327,7 @@ fn the_parallel_pass_is_bit_identical_to_the_sequential_one() {
             seq.fuel_l_per_100km.to_bits()
         );
         assert_eq!(par.trajectory.len(), seq.trajectory.len());
-        let bits = |s: &evdevs::studies::optimum::OptimumStep| {
-            [
-                s.time_s,
-                s.speed_mps,
-                s.demand_w,
-                s.soc,
-                s.engine_w,
-                s.motor_w,
-                s.brake_w,
-                s.battery_w,
-                s.fuel_w,
-            ]
-            .map(f64::to_bits)
-        };
+        let bits = |s: &evdevs::studies::optimum::OptimumStep| s.values().map(f64::to_bits);
         for (k, (a, b)) in par.trajectory.iter().zip(&seq.trajectory).enumerate() {
             assert_eq!(bits(a), bits(b), "{model}, step {k}: {a:?} vs {b:?}");
         }

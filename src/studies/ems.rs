@@ -82,18 +82,7 @@ pub fn trajectory_csv(o: &Optimum, end_time_s: f64) -> String {
     let mut s = TRAJECTORY_COLUMNS.join(",");
     s.push('\n');
     for t in &o.trajectory {
-        let row = [
-            t.time_s,
-            t.speed_mps,
-            t.demand_w,
-            t.soc,
-            t.engine_w,
-            t.motor_w,
-            t.brake_w,
-            t.battery_w,
-            t.fuel_w,
-        ];
-        let cells: Vec<String> = row.iter().map(|v| format!("{}", v + 0.0)).collect();
+        let cells: Vec<String> = t.values().iter().map(|v| format!("{}", v + 0.0)).collect();
         s.push_str(&cells.join(","));
         s.push('\n');
     }

@@ -194,6 +194,24 @@ pub struct OptimumStep {
     pub fuel_w: f64,
 }
 
+impl OptimumStep {
+    /// The values in the order of the trajectory CSV's columns
+    /// ([`TRAJECTORY_COLUMNS`](super::ems::TRAJECTORY_COLUMNS)).
+    pub fn values(&self) -> [f64; 9] {
+        [
+            self.time_s,
+            self.speed_mps,
+            self.demand_w,
+            self.soc,
+            self.engine_w,
+            self.motor_w,
+            self.brake_w,
+            self.battery_w,
+            self.fuel_w,
+        ]
+    }
+}
+
 /// The DP optimum of a cycle.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Optimum {
