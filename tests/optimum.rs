@@ -79,7 +79,7 @@ fn grid(soc_points: usize, controls: usize) -> OptimumOptions {
     OptimumOptions {
         soc_points,
         controls,
-        parallel: false,
+        ..OptimumOptions::default()
     }
 }
 

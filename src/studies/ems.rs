@@ -156,6 +156,22 @@ pub fn replay(
     run_full(&f, path, cycle)
 }
 
+/// The finite SOC range of the optimum and the other series.
+fn soc_range(o: &Optimum, others: &[(String, Vec<f64>, Vec<f64>)]) -> (f64, f64) {
+    let (mut lo, mut hi) = (
+        o.soc_final.min(o.soc_initial),
+        o.soc_final.max(o.soc_initial),
+    );
+    let socs = o.trajectory.iter().map(|s| s.soc);
+    for x in socs.chain(others.iter().flat_map(|(_, _, s)| s.iter().copied())) {
+        if x.is_finite() {
+            lo = lo.min(x);
+            hi = hi.max(x);
+        }
+    }
+    (lo, hi)
+}
+
 /// An SVG of the SOC against time: the DP optimum and each `(label, time_s, soc)` series
 /// given (the replay, other strategies).
 pub fn render_soc_svg(
@@ -168,15 +184,7 @@ pub fn render_soc_svg(
         message: e.to_string(),
     };
     let t_end = o.trajectory.last().map_or(1.0, |s| s.time_s).max(1.0);
-    let mut lo = o.soc_final.min(o.soc_initial);
-    let mut hi = o.soc_final.max(o.soc_initial);
-    let socs = o.trajectory.iter().map(|s| s.soc);
-    for x in socs.chain(others.iter().flat_map(|(_, _, s)| s.iter().copied())) {
-        if x.is_finite() {
-            lo = lo.min(x);
-            hi = hi.max(x);
-        }
-    }
+    let (lo, hi) = soc_range(o, others);
     let pad = ((hi - lo) * 0.05).max(0.005);
     let mut buf = String::new();
     {
@@ -287,44 +295,20 @@ pub fn tune_ecms(
     candidates: usize,
 ) -> Result<Tuned, EmsError> {
     let tol = crate::run::SOC_BALANCE_TOL;
-    let mut runs = 0;
-    let mut at = |s: f64| -> Result<Tuned, EmsError> {
-        runs += 1;
-        let f = with_strategy(
-            file,
-            path,
-            Strategy::Ecms {
-                equivalence: s,
-                candidates,
-            },
-        )?;
-        let r = run_full(&f, path, cycle)?;
-        let no_fuel = r.ledger.fuel <= 0.0 && s >= TUNE_S_MAX;
-        if r.summary.soc_initial.is_none() || no_fuel {
-            return Err(EmsError::Tune {
-                path: path.to_path_buf(),
-                message: format!(
-                    "the run has no battery SOC, or burns no fuel even at s = {TUNE_S_MAX}: \
-                     no equivalence to tune"
-                ),
-            });
-        }
-        let b = crate::run::sustain::battery_to_fuel(&r.ledger);
-        Ok(Tuned {
-            equivalence: s,
-            summary: r.summary,
-            battery_to_fuel: b,
-            balanced: b.abs() <= tol,
-            runs,
-        })
-    };
+    let at = |s: f64| ecms_run(file, path, cycle, s, candidates);
     let lo_run = at(0.0)?;
     if lo_run.battery_to_fuel <= tol {
-        return Ok(lo_run);
+        return Ok(lo_run.tuned(1));
     }
     let hi_run = at(TUNE_S_MAX)?;
+    if hi_run.ledger_fuel_j <= 0.0 {
+        return Err(EmsError::Tune {
+            path: path.to_path_buf(),
+            message: format!("burns no fuel even at s = {TUNE_S_MAX}: no equivalence to tune"),
+        });
+    }
     if hi_run.battery_to_fuel >= -tol {
-        return Ok(hi_run);
+        return Ok(hi_run.tuned(2));
     }
     let (mut lo, mut hi) = (0.0, TUNE_S_MAX);
     let mut best = hi_run;
@@ -341,6 +325,52 @@ pub fn tune_ecms(
             hi = mid;
         }
     }
-    best.runs = runs;
-    Ok(best)
+    Ok(best.tuned(2 + TUNE_STEPS))
+}
+
+/// One run of [`tune_ecms`].
+struct EcmsRun {
+    equivalence: f64,
+    summary: Summary,
+    battery_to_fuel: f64,
+    ledger_fuel_j: f64,
+}
+
+impl EcmsRun {
+    fn tuned(self, runs: usize) -> Tuned {
+        Tuned {
+            equivalence: self.equivalence,
+            battery_to_fuel: self.battery_to_fuel,
+            balanced: self.battery_to_fuel.abs() <= crate::run::SOC_BALANCE_TOL,
+            summary: self.summary,
+            runs,
+        }
+    }
+}
+
+/// `file` run once with `Ecms(equivalence, candidates)`; an error without a battery SOC.
+fn ecms_run(
+    file: &TopologyFile,
+    path: &Path,
+    cycle: &DriveCycle,
+    equivalence: f64,
+    candidates: usize,
+) -> Result<EcmsRun, EmsError> {
+    let strategy = Strategy::Ecms {
+        equivalence,
+        candidates,
+    };
+    let r = run_full(&with_strategy(file, path, strategy)?, path, cycle)?;
+    if r.summary.soc_initial.is_none() {
+        return Err(EmsError::Tune {
+            path: path.to_path_buf(),
+            message: "the run reports no battery SOC: no equivalence to tune".into(),
+        });
+    }
+    Ok(EcmsRun {
+        equivalence,
+        battery_to_fuel: crate::run::sustain::battery_to_fuel(&r.ledger),
+        ledger_fuel_j: r.ledger.fuel,
+        summary: r.summary,
+    })
 }

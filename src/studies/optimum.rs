@@ -120,7 +120,7 @@ pub enum OptimumError {
         soc_points: usize,
     },
     /// A step of the cycle asks for more than the powertrain can give.
-    #[error("{}: infeasible cycle \"{cycle}\": at t = {time_s} s it asks {demand_kw:.1} kW at the wheels (speed {speed_mps:.2} m/s), beyond what the engine, motor and battery limits allow", path.display())]
+    #[error("{}: infeasible cycle \"{cycle}\": at t = {time_s} s it asks {demand_kw:.1} kW at the wheels (speed {speed_mps:.2} m/s), beyond what the engine, motor and battery limits allow (--allow-infeasible plans the most they give there)", path.display())]
     Infeasible {
         /// The topology file.
         path: PathBuf,
@@ -159,6 +159,10 @@ pub struct OptimumOptions {
     pub controls: usize,
     /// Spread each step's SOC grid over the rayon pool (results identical either way).
     pub parallel: bool,
+    /// Plan a step that asks more than the powertrain can give at the most it can give (the
+    /// forward model then misses the trace there), with a warning and the shortfall reported,
+    /// instead of failing with [`OptimumError::Infeasible`].
+    pub allow_infeasible: bool,
 }
 
 impl Default for OptimumOptions {
@@ -167,6 +171,7 @@ impl Default for OptimumOptions {
             soc_points: DEFAULT_SOC_POINTS,
             controls: DEFAULT_CONTROLS,
             parallel: false,
+            allow_infeasible: false,
         }
     }
 }
@@ -240,7 +245,12 @@ pub struct Optimum {
     pub distance_m: f64,
     /// The optimal trajectory, one entry per cycle step.
     pub trajectory: Vec<OptimumStep>,
-    /// What the caller should say about the result (a final SOC well above the initial).
+    /// Steps planned at less than the cycle asks ([`OptimumOptions::allow_infeasible`]).
+    pub infeasible_steps: usize,
+    /// Wheel energy those steps miss \[J\].
+    pub shortfall_j: f64,
+    /// What the caller should say about the result (a final SOC well above the initial, steps
+    /// beyond the powertrain).
     pub warnings: Vec<String>,
 }
 
@@ -333,6 +343,9 @@ struct Problem {
     /// The energy bucket's `dSOC/dt` \[1/s\] of each control, which does not depend on the SOC
     /// (NaN: infeasible); none for the other battery models, evaluated per SOC.
     bucket_rates: Option<Vec<f64>>,
+    /// Steps planned below their demand, the first one's `(t [s], shortfall [W])`, and the
+    /// wheel energy missed \[J\] ([`OptimumOptions::allow_infeasible`]).
+    relaxed: (usize, Option<(f64, f64)>, f64),
 }
 
 impl Problem {
@@ -404,11 +417,9 @@ pub fn optimum(
         MAX_SOC_POINTS,
     )?;
     check_grid("controls", opts.controls, MIN_CONTROLS, MAX_CONTROLS)?;
-    let path = model.path.clone();
     let v = &model.vehicle;
-    let (wheels, facts) = plannable(v, &path)?;
-    let tables_len = (cycle.num_points() as f64) * opts.soc_points as f64;
-    if tables_len > MAX_TABLE_ENTRIES {
+    let (wheels, facts) = plannable(v, &model.path)?;
+    if (cycle.num_points() as f64) * opts.soc_points as f64 > MAX_TABLE_ENTRIES {
         return Err(OptimumError::TooLarge {
             steps: cycle.num_points() - 1,
             soc_points: opts.soc_points,
@@ -416,19 +427,18 @@ pub fn optimum(
     }
     let ctx = ControllerContext::for_vehicle(v);
     let grades = step_grades(v.road.as_ref(), cycle);
-    let problem = prepare(v, &ctx, &facts, wheels, cycle, &grades, opts).map_err(|(k, s)| {
+    let problem = prepare(v, &ctx, &facts, wheels, cycle, &grades, opts).map_err(|(t, s)| {
         OptimumError::Infeasible {
-            path: path.clone(),
+            path: model.path.clone(),
             cycle: cycle.name().to_string(),
-            time_s: k,
+            time_s: t,
             demand_kw: s.demand_w / 1000.0,
             speed_mps: s.speed_mps,
         }
     })?;
     let tables = backward(&problem, opts.parallel);
-    let g = problem.grid;
     let not_sustainable = || OptimumError::NotSustainable {
-        path: path.clone(),
+        path: model.path.clone(),
         cycle: cycle.name().to_string(),
         soc_min: facts.model.soc_min,
         soc_max: facts.model.soc_max,
@@ -436,22 +446,17 @@ pub fn optimum(
     };
     let (trajectory, soc_final, fuel_j) =
         forward(&problem, &tables, facts.initial_soc).ok_or_else(not_sustainable)?;
-    let (lo, hi) = (facts.model.soc_min - g.h, facts.model.soc_max + g.h);
-    let in_window = trajectory
-        .iter()
-        .map(|t| t.soc)
-        .chain([soc_final])
-        .all(|x| x >= lo && x <= hi);
-    if soc_final < facts.initial_soc - g.h || !in_window {
-        return Err(not_sustainable());
-    }
-    let mut warnings = Vec::new();
-    if soc_final > facts.initial_soc + g.h {
+    let g = problem.grid;
+    let mut warnings =
+        end_check(&facts, &trajectory, soc_final, g.h).ok_or_else(not_sustainable)?;
+    let (infeasible_steps, first, shortfall_j) = problem.relaxed;
+    if let Some((t, w)) = first {
         warnings.push(format!(
-            "the optimum ends {:.4} above the initial SOC, more than one SOC spacing ({:.4}): \
-             its fuel includes charging that; refine --controls",
-            soc_final - facts.initial_soc,
-            g.h
+            "the cycle asks more than the powertrain gives at {infeasible_steps} steps (first at \
+             t = {t} s, {:.1} kW short; {:.4} kWh at the wheels in all): there the optimum plans \
+             the most the limits give, and the forward model misses the trace",
+            w / 1000.0,
+            shortfall_j / 3.6e6
         ));
     }
     let lhv = ctx.engine.as_ref().map_or(1.0, |e| e.fuel_lhv_j_per_kg);
@@ -474,8 +479,38 @@ pub fn optimum(
         seconds: start.elapsed().as_secs_f64(),
         distance_m,
         trajectory,
+        infeasible_steps,
+        shortfall_j,
         warnings,
     })
+}
+
+/// The warnings of a trajectory that ends at or above the initial SOC within one spacing `h`
+/// and stays in the window (to `h`); `None` when it does not.
+fn end_check(
+    facts: &BatteryFacts,
+    trajectory: &[OptimumStep],
+    soc_final: f64,
+    h: f64,
+) -> Option<Vec<String>> {
+    let (lo, hi) = (facts.model.soc_min - h, facts.model.soc_max + h);
+    let in_window = trajectory
+        .iter()
+        .map(|t| t.soc)
+        .chain([soc_final])
+        .all(|x| x >= lo && x <= hi);
+    if soc_final < facts.initial_soc - h || !in_window {
+        return None;
+    }
+    let mut warnings = Vec::new();
+    if soc_final > facts.initial_soc + h {
+        warnings.push(format!(
+            "the optimum ends {:.4} above the initial SOC, more than one SOC spacing ({h:.4}): \
+             its fuel includes charging that; refine --controls",
+            soc_final - facts.initial_soc,
+        ));
+    }
+    Some(warnings)
 }
 
 /// The wheels and the battery of a vehicle the DP can plan: wheels, an engine, a fuel tank,
@@ -580,6 +615,7 @@ fn prepare(
     let n = ts.len() - 1;
     let mut steps = Vec::with_capacity(n);
     let mut controls = Vec::with_capacity(n * (opts.controls + 1));
+    let mut relaxed = (0, None, 0.0);
     for k in 0..n {
         let dt = ts[k + 1] - ts[k];
         let (v0, v1) = (vs[k], vs[k + 1]);
@@ -591,6 +627,14 @@ fn prepare(
         let budget = ctx.budget(regen_min, vm, max_dis, max_chg, facts.aux_w.max(0.0));
         let from = controls.len();
         push_controls(ctx, demand, &budget, opts.controls, &mut controls);
+        if controls.len() == from && opts.allow_infeasible && demand > 0.0 {
+            if let Some(d) = most_deliverable(ctx, demand, &budget, opts.controls) {
+                push_controls(ctx, d, &budget, opts.controls, &mut controls);
+                relaxed.0 += 1;
+                relaxed.1 = relaxed.1.or(Some((ts[k], demand - d)));
+                relaxed.2 += (demand - d) * dt;
+            }
+        }
         let step = Step {
             time_s: ts[k],
             dt_s: dt,
@@ -615,8 +659,33 @@ fn prepare(
         steps,
         controls,
         bucket_rates: None,
+        relaxed,
     }
     .with_bucket_rates())
+}
+
+/// The largest wheel power \[W\] below `demand` with a feasible control (bisection to 1 W);
+/// none when not even 0 has one. Only for steps beyond the powertrain.
+fn most_deliverable(ctx: &ControllerContext, demand: f64, b: &Budget, m: usize) -> Option<f64> {
+    let mut probe = Vec::with_capacity(m + 2);
+    let mut feasible = |d: f64| {
+        probe.clear();
+        push_controls(ctx, d, b, m, &mut probe);
+        !probe.is_empty()
+    };
+    if !feasible(0.0) {
+        return None;
+    }
+    let (mut lo, mut hi) = (0.0, demand);
+    while hi - lo > 1.0 {
+        let mid = 0.5 * (lo + hi);
+        if feasible(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(lo)
 }
 
 /// Engine off and `m` engine powers over the step's useful range, the feasible ones.
@@ -739,6 +808,7 @@ mod tests {
             steps: Vec::new(),
             controls: Vec::new(),
             bucket_rates: None,
+            relaxed: (0, None, 0.0),
         };
         for (k, cs) in steps.iter().enumerate() {
             let from = p.controls.len();
@@ -894,6 +964,7 @@ mod tests {
                     soc_points: 41,
                     controls,
                     parallel: false,
+                    allow_infeasible: false,
                 };
                 optimum(&model, &cycle, &opts).expect("optimum").cost_j
             })
@@ -923,6 +994,44 @@ mod tests {
     }
 
     #[test]
+    fn allow_infeasible_plans_the_most_the_powertrain_gives() {
+        let (model, _) = prius();
+        let cycle = DriveCycle::from_points(
+            "launch",
+            &[
+                (0.0, 0.0),
+                (2.0, 0.0),
+                (3.0, 40.0),
+                (4.0, 40.0),
+                (60.0, 40.0),
+                (90.0, 0.0),
+            ],
+        )
+        .expect("a cycle");
+        let opts = OptimumOptions {
+            soc_points: 41,
+            controls: 11,
+            allow_infeasible: true,
+            ..OptimumOptions::default()
+        };
+        let o = optimum(&model, &cycle, &opts).expect("planned");
+        assert_eq!(o.infeasible_steps, 1);
+        // 0 → 40 m/s in 1 s asks ~1.3 MW; the Prius gives ~120 kW of it.
+        let asked = o.trajectory[1].demand_w;
+        assert!(
+            o.shortfall_j > 0.8 * asked && o.shortfall_j < asked,
+            "{} of {asked}",
+            o.shortfall_j
+        );
+        assert!(
+            o.warnings.iter().any(|w| w.contains("t = 2 s")),
+            "{:?}",
+            o.warnings
+        );
+        assert!(o.fuel_kg.is_finite() && o.fuel_kg > 0.0);
+    }
+
+    #[test]
     fn grid_sizes_out_of_range_are_refused() {
         let (model, cycle) = prius();
         for (soc_points, controls, field) in [
@@ -933,7 +1042,7 @@ mod tests {
             let opts = OptimumOptions {
                 soc_points,
                 controls,
-                parallel: false,
+                ..OptimumOptions::default()
             };
             let e = optimum(&model, &cycle, &opts).expect_err("refused");
             assert!(e.to_string().starts_with(field), "{e}");
@@ -969,7 +1078,7 @@ mod tests {
         let opts = OptimumOptions {
             soc_points: 41,
             controls: 11,
-            parallel: false,
+            ..OptimumOptions::default()
         };
         let run = |name: &str, c: &DriveCycle| optimum(&model(name, c), c, &opts).expect("optimum");
         // parallel_hybrid's Road is Flat: the grade column changes nothing.

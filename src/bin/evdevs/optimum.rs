@@ -31,6 +31,10 @@ pub struct OptimumArgs {
     /// Spread each step over every core (the same result).
     #[arg(long)]
     pub parallel: bool,
+    /// Plan the steps that ask more than the powertrain gives at the most it gives (a
+    /// warning, `infeasible_steps` and `shortfall_kwh`), instead of failing.
+    #[arg(long)]
+    pub allow_infeasible: bool,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -92,22 +96,7 @@ fn soc_series(r: &evdevs::run::RunResult) -> (Vec<f64>, Vec<f64>) {
 }
 
 pub fn optimum_cmd(a: &OptimumArgs) -> Result<()> {
-    if !(optimum::MIN_SOC_POINTS..=optimum::MAX_SOC_POINTS).contains(&a.soc_points) {
-        anyhow::bail!(
-            "--soc-points {}: must be in {}..={}",
-            a.soc_points,
-            optimum::MIN_SOC_POINTS,
-            optimum::MAX_SOC_POINTS
-        );
-    }
-    if !(optimum::MIN_CONTROLS..=optimum::MAX_CONTROLS).contains(&a.controls) {
-        anyhow::bail!(
-            "--controls {}: must be in {}..={}",
-            a.controls,
-            optimum::MIN_CONTROLS,
-            optimum::MAX_CONTROLS
-        );
-    }
+    check_grid_flags(a)?;
     check_outputs(a)?;
     let cycle = cycle_for(&a.cycle, &a.topology)?;
     let load = LoadOptions {
@@ -119,6 +108,7 @@ pub fn optimum_cmd(a: &OptimumArgs) -> Result<()> {
         soc_points: a.soc_points,
         controls: a.controls,
         parallel: a.parallel,
+        allow_infeasible: a.allow_infeasible,
     };
     let o = optimum::optimum(&model, &cycle, &opts)?;
     let csv = ems::trajectory_csv(&o, cycle.duration_s());
@@ -146,19 +136,7 @@ pub fn optimum_cmd(a: &OptimumArgs) -> Result<()> {
     if let (Some(plot), Some(svg)) = (&a.plot, &svg) {
         write_string_atomic(plot, svg).with_context(|| format!("writing {}", plot.display()))?;
     }
-    // Not eprintln!: a closed stderr must not turn a result into a panic.
-    let mut err = std::io::stderr();
-    for w in &o.warnings {
-        let _ = writeln!(err, "warning: {}: {w}", a.topology.display());
-    }
-    for w in &replayed.summary.warnings {
-        let _ = writeln!(
-            err,
-            "warning: {}: the replay: {}",
-            a.topology.display(),
-            w.message
-        );
-    }
+    print_warnings(&a.topology, &o, &replayed.summary);
     if a.json {
         let v = to_json(&o, &replayed.summary, &compared);
         crate::outln!("{}", serde_json::to_string_pretty(&v)?)?;
@@ -166,6 +144,36 @@ pub fn optimum_cmd(a: &OptimumArgs) -> Result<()> {
         print_optimum(&o, &replayed.summary, &compared)?;
     }
     Ok(())
+}
+
+/// `--soc-points` and `--controls` within their ranges.
+fn check_grid_flags(a: &OptimumArgs) -> Result<()> {
+    let (lo, hi) = (optimum::MIN_SOC_POINTS, optimum::MAX_SOC_POINTS);
+    if !(lo..=hi).contains(&a.soc_points) {
+        anyhow::bail!("--soc-points {}: must be in {lo}..={hi}", a.soc_points);
+    }
+    let (lo, hi) = (optimum::MIN_CONTROLS, optimum::MAX_CONTROLS);
+    if !(lo..=hi).contains(&a.controls) {
+        anyhow::bail!("--controls {}: must be in {lo}..={hi}", a.controls);
+    }
+    Ok(())
+}
+
+/// The optimum's and the replay's warnings on stderr.
+fn print_warnings(topology: &Path, o: &Optimum, replayed: &Summary) {
+    // Not eprintln!: a closed stderr must not turn a result into a panic.
+    let mut err = std::io::stderr();
+    for w in &o.warnings {
+        let _ = writeln!(err, "warning: {}: {w}", topology.display());
+    }
+    for w in &replayed.warnings {
+        let _ = writeln!(
+            err,
+            "warning: {}: the replay: {}",
+            topology.display(),
+            w.message
+        );
+    }
 }
 
 /// `--out` and `--plot` are writable and none of them is an input (the topology, a compared
@@ -235,6 +243,8 @@ fn to_json(o: &Optimum, replayed: &Summary, compared: &[(PathBuf, Summary)]) -> 
         "controls": o.controls,
         "seconds": o.seconds,
         "distance_km": o.distance_m / 1000.0,
+        "infeasible_steps": o.infeasible_steps,
+        "shortfall_kwh": o.shortfall_j / 3.6e6,
         "replayed_fuel_l_per_100km": replayed.fuel_l_per_100km,
         "replayed_soc_final": replayed.soc_final,
         "replay_excess_pct": excess_pct(replayed.fuel_l_per_100km, o.fuel_l_per_100km),
