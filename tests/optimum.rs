@@ -547,3 +547,24 @@ fn a_replay_schedule_is_resolved_next_to_the_topology() {
         o.fuel_kg
     );
 }
+
+/// At a steady load a fixed equivalence drains or charges the battery: the tuning says so, with
+/// the bracket where the balance jumps, instead of returning an unbalanced `s` as if tuned.
+#[test]
+fn ecms_tuning_reports_the_jump_on_a_steady_cruise() {
+    let points: Vec<(f64, f64)> = (0..=300)
+        .map(|t| (t as f64, (t as f64 / 12.0).min(1.0) * 25.0))
+        .collect();
+    let c = DriveCycle::from_points("cruise", &points).unwrap();
+    let t = ems::tune_ecms(&file("series_hybrid"), &model_path("series_hybrid"), &c, 11).unwrap();
+    assert!(
+        !t.balanced,
+        "a steady cruise does not balance: {}",
+        t.battery_to_fuel
+    );
+    let ((a, ba), (b, bb)) = t.bracket.expect("the bracket of the jump");
+    assert!(
+        ba > 0.0 && bb < 0.0 && b > a && b - a < 1e-3,
+        "{a} {ba} {b} {bb}"
+    );
+}

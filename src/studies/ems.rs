@@ -279,15 +279,19 @@ pub struct Tuned {
     pub balanced: bool,
     /// Runs made.
     pub runs: usize,
+    /// The last bracket of the bisection, `(s, battery_to_fuel)` at each end (none when a
+    /// bound itself balanced): two close `s` with balances of opposite sign far from 0 mean
+    /// the balance jumps — a fixed equivalence drains or charges the battery on this cycle.
+    pub bracket: Option<((f64, f64), (f64, f64))>,
 }
 
 /// The ECMS equivalence factor that makes one run of `file` on `cycle` from its initial SOC
 /// charge-sustaining (net battery energy within [`SOC_BALANCE_TOL`](crate::run::SOC_BALANCE_TOL)
 /// of the fuel energy), by bisection on `[0, TUNE_S_MAX]` (the battery gives less as `s`
-/// grows), at most [`TUNE_STEPS`] steps. The topology's strategy is replaced by
-/// `Ecms(equivalence, candidates)`. The balance may jump with `s` (a candidate switching):
-/// the run closest to balance over all [`TUNE_STEPS`] is returned, `balanced` saying whether
-/// it is within the tolerance.
+/// grows), [`TUNE_STEPS`] steps, returning the balanced run closest to zero. The topology's
+/// strategy is replaced by `Ecms(equivalence, candidates)`. The balance may jump with `s` (at a
+/// steady load every decision flips at once): when no run balances, the end of the last
+/// bracket closest to balance is returned, `balanced: false`, with the bracket.
 pub fn tune_ecms(
     file: &TopologyFile,
     path: &Path,
@@ -310,25 +314,45 @@ pub fn tune_ecms(
     if hi_run.battery_to_fuel >= -tol {
         return Ok(hi_run.tuned(2));
     }
-    let (mut lo, mut hi) = (0.0, TUNE_S_MAX);
-    let mut best = hi_run;
+    // The bracket's ends (the battery gives at `lo`, takes at `hi`) and the run closest to
+    // balance so far (the bisection goes on to refine it).
+    let (mut lo, mut hi) = (lo_run, hi_run);
+    let mut best: Option<EcmsRun> = None;
     for _ in 0..TUNE_STEPS {
-        let mid = 0.5 * (lo + hi);
-        let t = at(mid)?;
-        let b = t.battery_to_fuel;
-        if b.abs() < best.battery_to_fuel.abs() {
-            best = t;
+        let t = at(0.5 * (lo.equivalence + hi.equivalence))?;
+        if t.battery_to_fuel.abs() <= tol
+            && best
+                .as_ref()
+                .map_or(true, |b| t.battery_to_fuel.abs() < b.battery_to_fuel.abs())
+        {
+            best = Some(t.clone());
         }
-        if b > 0.0 {
-            lo = mid;
+        if t.battery_to_fuel > 0.0 {
+            lo = t;
         } else {
-            hi = mid;
+            hi = t;
         }
     }
-    Ok(best.tuned(2 + TUNE_STEPS))
+    if let Some(b) = best {
+        return Ok(b.tuned(2 + TUNE_STEPS));
+    }
+    let bracket = Some((
+        (lo.equivalence, lo.battery_to_fuel),
+        (hi.equivalence, hi.battery_to_fuel),
+    ));
+    let closest = if lo.battery_to_fuel.abs() < hi.battery_to_fuel.abs() {
+        lo
+    } else {
+        hi
+    };
+    Ok(Tuned {
+        bracket,
+        ..closest.tuned(2 + TUNE_STEPS)
+    })
 }
 
 /// One run of [`tune_ecms`].
+#[derive(Clone)]
 struct EcmsRun {
     equivalence: f64,
     summary: Summary,
@@ -344,6 +368,7 @@ impl EcmsRun {
             balanced: self.battery_to_fuel.abs() <= crate::run::SOC_BALANCE_TOL,
             summary: self.summary,
             runs,
+            bracket: None,
         }
     }
 }

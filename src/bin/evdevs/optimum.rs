@@ -332,8 +332,17 @@ pub fn tune_cmd(a: &TuneArgs) -> Result<()> {
         )?;
     }
     if !balanced {
+        let jump = t.bracket.map_or(String::new(), |((a, ba), (b, bb))| {
+            format!(
+                "; the balance jumps between s = {a:.5} ({}) and s = {b:.5} ({}): at a steady \
+                 load a fixed equivalence either drains or charges the battery — use \
+                 AdaptiveEcms, whose SOC feedback balances it",
+                balance_text(ba),
+                balance_text(bb)
+            )
+        });
         anyhow::bail!(
-            "{}: no equivalence in [0, {}] makes the run on {} charge-sustaining within {} % (closest: s = {}, net battery energy {})",
+            "{}: no equivalence in [0, {}] makes the run on {} charge-sustaining within {} % (closest: s = {}, net battery energy {}){jump}",
             a.topology.display(),
             ems::TUNE_S_MAX,
             cycle.name(),
