@@ -374,3 +374,52 @@ fn run_replays_the_optimum_written_by_optimum() {
         "final SOC {soc}: {v}"
     );
 }
+
+#[test]
+fn pareto_keeps_the_non_dominated_rows_of_a_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let table = dir.path().join("t.csv");
+    std::fs::write(
+        &table,
+        "point,cycle,status,fuel,t60\n0,udds,ok,5,9\n1,udds,ok,4,10\n2,udds,ok,4.5,10.5\n3,udds,failed,1,1\n",
+    )
+    .unwrap();
+    let front = dir.path().join("front.csv");
+    let t = table.to_str().unwrap();
+    let out = evdevs(&[
+        "pareto",
+        t,
+        "--minimize",
+        "fuel",
+        "--minimize",
+        "t60",
+        "--out",
+        front.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&front).unwrap();
+    assert_eq!(
+        text,
+        "point,cycle,status,fuel,t60\n0,udds,ok,5,9\n1,udds,ok,4,10\n"
+    );
+    // A misspelt column: an error naming the file and the column, nothing written.
+    let bad = dir.path().join("bad.csv");
+    let out = evdevs(&[
+        "pareto",
+        t,
+        "--minimize",
+        "fule",
+        "--out",
+        bad.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("t.csv") && err.contains("did you mean fuel"),
+        "{err}"
+    );
+    assert!(!bad.exists());
+}

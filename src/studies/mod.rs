@@ -12,6 +12,7 @@ pub mod label;
 pub mod merge;
 pub mod optimum;
 pub mod output;
+pub mod pareto;
 pub mod parquet;
 pub mod perf;
 pub mod plot;

@@ -9,6 +9,7 @@ use clap::{Parser, Subcommand};
 
 mod bench;
 mod optimum;
+mod pareto;
 mod rating;
 mod signals;
 mod sweep;
@@ -91,6 +92,8 @@ enum Command {
     Optimum(optimum::OptimumArgs),
     /// Find the ECMS equivalence factor that makes a run on a cycle charge-sustaining.
     TuneEcms(optimum::TuneArgs),
+    /// The non-dominated (Pareto) rows of a sweep's table for the objectives given.
+    Pareto(pareto::ParetoArgs),
     /// Run the DEVStone kernel benchmark (zero transition delays).
     Devstone {
         /// Variant: li, hi, ho or homod.
@@ -883,6 +886,7 @@ fn main() -> ExitCode {
         Command::Label(a) => rating::label_cmd(&a),
         Command::Optimum(a) => optimum::optimum_cmd(&a),
         Command::TuneEcms(a) => optimum::tune_cmd(&a),
+        Command::Pareto(a) => pareto::pareto_cmd(&a),
         Command::Devstone {
             kind,
             depth,
