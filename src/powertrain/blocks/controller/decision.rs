@@ -283,6 +283,24 @@ impl<'a> Situation<'a> {
         }
     }
 
+    /// Parallel, engine on, traction: the engine aims at `target_w` \[W\] (shaft); the motor
+    /// takes `S − target` within its assist limit (discharge net of aux) and, generating, the
+    /// charge limit (only above the regeneration speed); the engine is turned down when the
+    /// motor cannot absorb its surplus. Returns `(motor_w, engine_w, shortfall_w)`.
+    pub fn parallel_traction(&self, target_w: f64) -> (f64, f64, f64) {
+        let shaft = nonneg_or_zero(self.d) / self.eta_d();
+        let assist_cap = self.motoring_cap_w(nonneg_or_zero(self.max_dis - self.aux));
+        let gen_cap = if self.regen_ok {
+            self.generating_cap_w(self.max_chg + self.aux)
+        } else {
+            0.0
+        };
+        let motor_w = (shaft - target_w).clamp(-gen_cap, assist_cap);
+        let engine_w = target_w.min(shaft - motor_w).max(0.0);
+        let shortfall_w = nonneg_or_zero((shaft - motor_w - engine_w) * self.eta_d());
+        (motor_w, engine_w, shortfall_w)
+    }
+
     /// Battery only: the motor takes the demand within the discharge (net of aux) and motor
     /// limits, regeneration within the charge limit (plus aux); the engine off.
     pub fn bev(&self, charging: bool, mode: Mode) -> Requests {

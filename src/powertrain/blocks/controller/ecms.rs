@@ -174,22 +174,18 @@ pub(super) fn with_engine(s: &Situation<'_>, engine_w: f64, mode: Mode) -> Reque
     if ctx.layout() == Layout::Series {
         return series::series(s, true, engine_w, s.prev.charging, mode);
     }
-    let gen_cap = if s.regen_ok {
-        s.generating_cap_w(s.max_chg + s.aux)
-    } else {
-        0.0
-    };
     let (motor_w, engine_w, brake_w, shortfall_w) = if s.d < 0.0 {
+        let gen_cap = if s.regen_ok {
+            s.generating_cap_w(s.max_chg + s.aux)
+        } else {
+            0.0
+        };
         let e = s.electric(s.d, s.regen_cap, 0.0, s.max_chg + s.aux);
         let spare = nonneg_or_zero(gen_cap + e.motor_w);
         let engine = engine_w.min(spare);
         (e.motor_w - engine, engine, e.brake_w, 0.0)
     } else {
-        let shaft = nonneg_or_zero(s.d) / s.eta_d();
-        let assist_cap = s.motoring_cap_w(nonneg_or_zero(s.max_dis - s.aux));
-        let motor = (shaft - engine_w).clamp(-gen_cap, assist_cap);
-        let engine = engine_w.min(shaft - motor).max(0.0);
-        let short = nonneg_or_zero((shaft - motor - engine) * s.eta_d());
+        let (motor, engine, short) = s.parallel_traction(engine_w);
         (motor, engine, 0.0, short)
     };
     Requests {

@@ -63,24 +63,18 @@ pub(super) fn parallel_split(s: &Situation<'_>, p: &Split) -> Requests {
             wake_at_s,
         };
     }
-    let gen_cap = if s.regen_ok {
-        s.generating_cap_w(s.max_chg + s.aux)
-    } else {
-        0.0
-    };
     let charge = if charging { p.charge_power_w } else { 0.0 };
     let target = (shaft + charge)
         .max(p.engine_min_power_w)
         .min(ctx.engine_max_w());
-    let motor_w = (shaft - target).clamp(-gen_cap, assist_cap);
-    let engine_w = target.min(shaft - motor_w).max(0.0);
+    let (motor_w, engine_w, shortfall_w) = s.parallel_traction(target);
     Requests {
         motor_w,
         brake_w: 0.0,
         engine_w,
         engine_on: true,
         mode,
-        shortfall_w: nonneg_or_zero((shaft - motor_w - engine_w) * s.eta_d()),
+        shortfall_w,
         state,
         wake_at_s,
     }
