@@ -337,7 +337,6 @@ impl Grid {
 /// The prepared problem: the steps of the cycle with their feasible controls.
 struct Problem {
     battery: BatteryModel,
-    temp_c: f64,
     q_ah: f64,
     grid: Grid,
     steps: Vec<Step>,
@@ -354,10 +353,8 @@ impl Problem {
     /// Tabulates the bucket's SOC rates ([`Problem::bucket_rates`]) when the battery is one.
     fn with_bucket_rates(mut self) -> Problem {
         if self.battery.is_bucket() {
-            let x = BatteryState {
-                temp_c: self.temp_c,
-                ..self.battery.initial_state(0.5)
-            };
+            // The bucket's rate depends on the temperature only (the start one).
+            let x = self.battery.initial_state(0.5);
             let rate = |c: &Control| {
                 self.battery
                     .held_power_rates(&x, c.battery_w, self.q_ah)
@@ -383,14 +380,8 @@ impl Problem {
     /// The least `fuel·Δt + J_next(soc + ΔSOC)` over the step's controls from `soc`, with the
     /// control's index and its `ΔSOC`; `(∞, None)` when none is feasible.
     fn best(&self, s: &Step, j_next: &[f64], soc: f64) -> (f64, Option<(usize, f64)>) {
-        let x = BatteryState {
-            soc,
-            ..self.battery.initial_state(soc)
-        };
-        let x = BatteryState {
-            temp_c: self.temp_c,
-            ..x
-        };
+        // V₁ relaxed, the start temperature.
+        let x = self.battery.initial_state(soc);
         let mut best = (f64::INFINITY, None);
         for i in s.from..s.to {
             let Some(ds) = self.transition(s, i, &x) else {
@@ -611,7 +602,6 @@ fn prepare(
     let (ts, vs) = (cycle.time_s(), cycle.speed_mps());
     let rl = &wheels.road_load;
     let m_eff = rl.effective_mass_kg();
-    let x0 = b.initial_state(facts.initial_soc);
     let max_dis = b.max_discharge_power_w.unwrap_or(f64::INFINITY);
     let max_chg = b.max_charge_power_w.unwrap_or(f64::INFINITY);
     let n = ts.len() - 1;
@@ -652,7 +642,6 @@ fn prepare(
     }
     Ok(Problem {
         battery: b.clone(),
-        temp_c: x0.temp_c,
         q_ah: b.charge_capacity_ah(),
         grid: Grid::new(
             facts.initial_soc,

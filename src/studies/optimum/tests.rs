@@ -15,10 +15,8 @@ fn bucket() -> BatteryModel {
 /// 5-point grid from SOC 0.5.
 fn exact_problem(steps: &[Vec<(f64, f64)>]) -> Problem {
     let battery = bucket();
-    let x0 = battery.initial_state(0.5);
     let mut p = Problem {
         q_ah: battery.charge_capacity_ah(),
-        temp_c: x0.temp_c,
         battery,
         grid: Grid::new(0.5, 0.0, 1.0, 5, WINDOW_PENALTY * 3600.0),
         steps: Vec::new(),

@@ -2,7 +2,6 @@
 //! from the [`Vehicle`] facts of its topology, and the limits it derives from it.
 
 use crate::powertrain::param::{efficiency, non_negative};
-use crate::powertrain::physics::battery::BatteryState;
 use crate::powertrain::physics::machine::{CombustionEngine, ElectricMachine};
 use crate::powertrain::vehicle::{BatteryFacts, PackFacts, Vehicle};
 
@@ -200,10 +199,7 @@ impl ControllerContext {
         let Some(b) = &self.battery else {
             return Some(battery_w);
         };
-        let x = BatteryState {
-            soc,
-            ..b.model.initial_state(soc)
-        };
-        b.model.held_chemical_power_w(&x, battery_w)
+        b.model
+            .held_chemical_power_w(&b.model.initial_state(soc), battery_w)
     }
 }
