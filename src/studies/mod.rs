@@ -10,6 +10,7 @@
 pub mod ems;
 pub mod label;
 pub mod merge;
+pub mod optimize;
 pub mod optimum;
 pub mod output;
 pub mod pareto;

@@ -203,7 +203,7 @@ impl Points {
 
 /// A Latin hypercube of `n` points over `ranges` (`(min, max)` each): for each parameter in
 /// order, a random permutation of the strata, then one uniform draw per point.
-fn latin_hypercube(ranges: &[(f64, f64)], n: u64, seed: u64) -> Vec<Vec<f64>> {
+pub(crate) fn latin_hypercube(ranges: &[(f64, f64)], n: u64, seed: u64) -> Vec<Vec<f64>> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let n = n as usize;
     let mut strata: Vec<usize> = (0..n).collect();

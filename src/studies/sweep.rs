@@ -229,6 +229,11 @@ impl Sweep {
             .collect()
     }
 
+    /// The load options (the cycle) of the study's cycle `i`.
+    pub(crate) fn load(&self, i: usize) -> &LoadOptions {
+        &self.loads[i]
+    }
+
     /// The cycle names, in order (one row each per point).
     pub fn cycle_names(&self) -> &[String] {
         &self.study.cycles
@@ -236,7 +241,12 @@ impl Sweep {
 
     /// Runs point `i` on every cycle: one row per cycle.
     pub fn run_point(&self, i: u64) -> Vec<Row> {
-        let values = self.study.points.point(i);
+        self.run_values(i, &self.study.points.point(i))
+    }
+
+    /// Runs the parameter values `values` (one per parameter, in order) on every cycle: one
+    /// row per cycle, numbered `i` (what an optimiser asks for, a point of no sampling).
+    pub fn run_values(&self, i: u64, values: &[ParamValue]) -> Vec<Row> {
         let params: Vec<String> = values.iter().map(ParamValue::cell).collect();
         let set: Vec<(&str, &str)> = self
             .parameters

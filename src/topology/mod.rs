@@ -18,6 +18,7 @@ pub mod overrides;
 mod parse;
 mod registry;
 mod wiring;
+pub mod write;
 
 use std::path::{Path, PathBuf};
 

@@ -8,7 +8,9 @@
 //! A key names a component of the file (or, through sub-topologies, a component inside one:
 //! `genset.engine.max_power_w`), then a field path inside the block's parameters as written in
 //! RON (`battery.capacity`, `strategy.soc_low`, `efficiency.eff.3` for an element of a list).
-//! `Some(…)` and newtype variants are looked through. The value is one RON expression, read with
+//! `Some(…)` and newtype variants are looked through; a bare value for an optional field means
+//! `Some(value)`, and for a newtype-variant field keeps the variant (`battery.capacity =
+//! 60000.0` where it is `EnergyWh(…)`). The value is one RON expression, read with
 //! the type of the field it replaces: the block's parameters are serialised to a tree that keeps
 //! every struct, enum variant and option, the field is replaced by the value's text, and the
 //! whole is deserialised again through the block type (so unknown fields inside the value are
@@ -235,6 +237,10 @@ pub fn apply(file: &mut TopologyFile, o: &Override) -> Result<(), OverrideError>
             let slot = locate(&mut tree, fields, b.type_name(), o)?;
             check_one_value(o)?;
             let optional = matches!(slot, Node::None | Node::Some(_));
+            let variant = match slot {
+                Node::NewtypeVariant(v, _) => Some(*v),
+                _ => None,
+            };
             *slot = Node::Raw(o.value.clone());
             let mut text = String::new();
             tree.print(&mut text);
@@ -244,6 +250,17 @@ pub fn apply(file: &mut TopologyFile, o: &Override) -> Result<(), OverrideError>
                 // A bare value for an optional field means `Some(value)`.
                 let slot = locate(&mut tree, fields, b.type_name(), o)?;
                 *slot = Node::Raw(format!("Some({bare})"));
+                let mut text = String::new();
+                tree.print(&mut text);
+                if let Ok(wrapped) = b.with_params_ron(&text) {
+                    edited = Ok(wrapped);
+                }
+            }
+            if let (true, Some(v)) = (edited.is_err(), variant) {
+                // A bare value for a newtype variant keeps the variant: `capacity = 60000.0`
+                // is `EnergyWh(60000.0)` where the field is `EnergyWh(…)`.
+                let slot = locate(&mut tree, fields, b.type_name(), o)?;
+                *slot = Node::Raw(format!("{v}({bare})"));
                 let mut text = String::new();
                 tree.print(&mut text);
                 if let Ok(wrapped) = b.with_params_ron(&text) {

@@ -259,6 +259,7 @@ trait ErasedSpec: fmt::Debug + Send + Sync {
         into: &mut Coupled<Msg>,
     ) -> Result<Built, BlockError>;
     fn to_ron(&self) -> Result<String, ron::Error>;
+    fn to_ron_pretty(&self) -> Result<String, ron::Error>;
     fn to_tree(&self) -> Result<Node, TreeError>;
     fn with_params_ron(&self, text: &str) -> Result<Box<dyn ErasedSpec>, ron::error::SpannedError>;
     fn clone_box(&self) -> Box<dyn ErasedSpec>;
@@ -348,6 +349,18 @@ impl<B: BlockType> ErasedSpec for Typed<B> {
     fn to_ron(&self) -> Result<String, ron::Error> {
         Ok(format!("{}({})", B::NAME, ron::to_string(&self.params)?))
     }
+    fn to_ron_pretty(&self) -> Result<String, ron::Error> {
+        let config = ron::ser::PrettyConfig::new()
+            .indentor("    ")
+            .struct_names(false)
+            .separate_tuple_members(false)
+            .compact_arrays(true);
+        Ok(format!(
+            "{}({})",
+            B::NAME,
+            ron::ser::to_string_pretty(&self.params, config)?
+        ))
+    }
     fn to_tree(&self) -> Result<Node, TreeError> {
         super::overrides::to_tree(&self.params)
     }
@@ -424,6 +437,10 @@ impl BlockSpec {
     /// The component as RON, `Name((…))`.
     pub fn to_ron(&self) -> Result<String, ron::Error> {
         self.0.to_ron()
+    }
+    /// The component as RON, `Name((…))`, one field per line (indented by four spaces).
+    pub fn to_ron_pretty(&self) -> Result<String, ron::Error> {
+        self.0.to_ron_pretty()
     }
     /// The parameters as a tree that keeps structs, variants and options (for overrides).
     pub(crate) fn params_tree(&self) -> Result<Node, TreeError> {

@@ -8,6 +8,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 
 mod bench;
+mod optimize;
 mod optimum;
 mod pareto;
 mod rating;
@@ -94,6 +95,9 @@ enum Command {
     TuneEcms(optimum::TuneArgs),
     /// The non-dominated (Pareto) rows of a sweep's table for the objectives given.
     Pareto(pareto::ParetoArgs),
+    /// Design optimisation: a topology's variables searched for the best objective under
+    /// constraints (particle swarm, Nelder-Mead, simulated annealing or a Latin hypercube).
+    Optimize(optimize::OptimizeArgs),
     /// Run the DEVStone kernel benchmark (zero transition delays).
     Devstone {
         /// Variant: li, hi, ho or homod.
@@ -887,6 +891,7 @@ fn main() -> ExitCode {
         Command::Optimum(a) => optimum::optimum_cmd(&a),
         Command::TuneEcms(a) => optimum::tune_cmd(&a),
         Command::Pareto(a) => pareto::pareto_cmd(&a),
+        Command::Optimize(a) => optimize::optimize_cmd(&a),
         Command::Devstone {
             kind,
             depth,
