@@ -375,3 +375,26 @@ fn failed_points_rank_last_and_maximize_works() {
     assert_eq!(failed.status, "no figures here");
     assert!(!failed.feasible);
 }
+
+/// Every bundled study reads: as a sweep, or as an optimisation whose variables and keys the
+/// topology has.
+#[test]
+fn every_bundled_study_reads_and_prepares() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/studies");
+    let mut optimisations = 0;
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ron"))
+        .collect();
+    entries.sort();
+    for p in entries {
+        if evdevs::studies::Study::load(&p).is_ok() {
+            continue;
+        }
+        let s = OptimizeStudy::load(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        Optimizer::prepare(s).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        optimisations += 1;
+    }
+    assert!(optimisations >= 2);
+}

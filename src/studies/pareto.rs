@@ -69,7 +69,8 @@ pub struct Front {
     pub values: Vec<Vec<f64>>,
     /// Every candidate row's objective values (front or not), for a plot.
     pub all: Vec<Vec<f64>>,
-    /// Rows left out: status not `ok`, another cycle, or an objective cell not a finite number.
+    /// Rows left out: status not `ok`, another cycle, an objective cell not a finite number,
+    /// or (in an optimisation's history) infeasible or a repeat.
     pub skipped: usize,
 }
 
@@ -89,7 +90,9 @@ pub fn non_dominated(values: &[Vec<f64>]) -> Vec<usize> {
 
 /// The front of the CSV table `csv` (read from `path`, for messages) for `objectives`,
 /// considering the rows whose `status` (if the table has one) is `ok`, whose `cycle` is
-/// `cycle` (when given) and whose objective cells are finite numbers.
+/// `cycle` (when given) and whose objective cells are finite numbers; in an optimisation's
+/// history, only the feasible rows (`feasible` is `true`) that are not repeats (`repeat_of`
+/// empty).
 pub fn pareto_front(
     csv: &mut dyn Read,
     path: &Path,
@@ -116,6 +119,8 @@ pub fn pareto_front(
         .map(|o| column(&o.column))
         .collect::<Result<Vec<_>, _>>()?;
     let status = header.iter().position(|h| h == "status");
+    let feasible = header.iter().position(|h| h == "feasible");
+    let repeat_of = header.iter().position(|h| h == "repeat_of");
     let cycle_col = match cycle {
         Some(_) => Some(column("cycle")?),
         None => None,
@@ -124,6 +129,8 @@ pub fn pareto_front(
     for rec in rd.records() {
         let rec = rec.map_err(read_err)?;
         let ok = status.map_or(true, |i| rec.get(i) == Some("ok"))
+            && feasible.map_or(true, |i| rec.get(i) == Some("true"))
+            && repeat_of.map_or(true, |i| rec.get(i) == Some(""))
             && cycle_col.map_or(true, |i| rec.get(i) == cycle);
         let v: Option<Vec<f64>> = cols
             .iter()
@@ -308,6 +315,21 @@ mod tests {
         assert!(front_csv(&f)
             .unwrap()
             .starts_with("point,cycle,mass,status,fuel,t60\n1,udds"));
+    }
+
+    #[test]
+    fn an_optimisation_history_gives_its_feasible_first_evaluations() {
+        let history = "evaluation,x,status,repeat_of,feasible,violation,fuel,t60\n\
+            0,1,ok,,true,0,5.0,9.0\n\
+            1,2,ok,,false,0.2,1.0,1.0\n\
+            2,3,ok,,true,0,4.0,10.0\n\
+            3,3,ok,2,true,0,4.0,10.0\n";
+        let objs = [obj("fuel", Sense::Minimize), obj("t60", Sense::Minimize)];
+        let f = pareto_front(&mut history.as_bytes(), Path::new("h.csv"), &objs, None).unwrap();
+        let points: Vec<&str> = f.rows.iter().map(|r| r[0].as_str()).collect();
+        // 1 is infeasible and 3 repeats 2: both left out.
+        assert_eq!(points, ["0", "2"]);
+        assert_eq!(f.skipped, 2);
     }
 
     #[test]

@@ -843,6 +843,30 @@ mod tests {
         );
     }
 
+    /// Regression (issue 15): `battery.battery.capacity = 11000` was refused ("invalid std
+    /// identifier") where the field is `EnergyWh(…)`; a bare number keeps the variant, so a
+    /// numeric sweep or optimisation variable can size a pack.
+    #[test]
+    fn a_bare_value_keeps_a_newtype_variant() {
+        let mut f = hybrid();
+        apply_overrides(&mut f, &[("edrive.battery.battery.capacity", "11000")]).unwrap();
+        let b = edrive(&f)
+            .component("battery")
+            .unwrap()
+            .params::<Battery>()
+            .unwrap();
+        let text = format!("{b:?}");
+        assert!(text.contains("EnergyWh(11000.0)"), "{text}");
+        // The variant written out still works, and a value of no variant is still refused.
+        apply_overrides(
+            &mut f,
+            &[("edrive.battery.battery.capacity", "EnergyWh(9000.0)")],
+        )
+        .unwrap();
+        let e = apply_overrides(&mut f, &[("edrive.battery.battery.capacity", "\"big\"")]);
+        assert!(matches!(e, Err(OverrideError::BadValue { .. })), "{e:?}");
+    }
+
     #[test]
     fn keys_reach_into_inline_sub_topologies_and_lists() {
         let mut f = hybrid();

@@ -75,18 +75,19 @@ pub fn optimize_cmd(a: &OptimizeArgs) -> Result<()> {
         Some(out) => optimize::optimize_to_file(&opt, out, &opts, &progress, &cancel),
         None => {
             let mut discard = |_: &[Evaluation]| Ok(());
-            opt.run(jobs, Vec::new(), &mut discard, &progress, &cancel)
-                .and_then(|(o, cancelled)| {
-                    if cancelled {
-                        Err(evdevs::studies::StudyError::Interrupted {
-                            done: o.history.len() as u64,
-                            total: opt.study.budget.evaluations,
-                            partial: PathBuf::from("(no --out: nothing kept)"),
-                        })
-                    } else {
-                        Ok(o)
-                    }
-                })
+            match opt.run(jobs, Vec::new(), &mut discard, &progress, &cancel) {
+                Ok((o, true)) => {
+                    bar.finish();
+                    bail!(
+                        "interrupted after {} of {} evaluations; nothing kept (without --out \
+                         there is no history to --resume from)",
+                        o.history.len(),
+                        opt.study.budget.evaluations
+                    );
+                }
+                Ok((o, false)) => Ok(o),
+                Err(e) => Err(e),
+            }
         }
     };
     bar.finish();

@@ -78,7 +78,7 @@ pub fn pareto_cmd(a: &ParetoArgs) -> Result<()> {
     let _ = std::io::Write::write_fmt(
         &mut err,
         format_args!(
-            "{} non-dominated rows of {} ({} left out: status not ok, another cycle, or no number)\n",
+            "{} non-dominated rows of {} ({} left out: status not ok, another cycle, no number, infeasible or a repeat)\n",
             f.rows.len(),
             f.all.len(),
             f.skipped

@@ -126,12 +126,15 @@ pub(crate) struct Columns {
     constraints: Vec<(usize, bool)>,
 }
 
+/// A function giving a point's figures from the variables' values.
+pub(crate) type FigureFn = dyn Fn(&[f64]) -> super::Figures + Send + Sync;
+
 /// Where the figures of a point come from.
 pub(crate) enum Source {
     /// Runs of the topology, as a sweep's rows.
     Runs(Box<Sweep>, Columns),
     /// A function of the variables' values.
-    Function(Box<dyn Fn(&[f64]) -> super::Figures + Send + Sync>),
+    Function(Box<FigureFn>),
 }
 
 /// The sweep that runs the study's points: the variables as Range parameters, the metrics the
@@ -172,7 +175,7 @@ pub(crate) fn prepare_sweep(study: &OptimizeStudy) -> Result<(Sweep, Columns), S
     let sweep = Sweep::prepare(sweep_study)?;
     // A value of the wrong type fails at every point: an error of the study, said once.
     let base = crate::topology::parse_file(&study.topology)?;
-    for (i, (path, x)) in set.iter().enumerate() {
+    for (path, x) in &set {
         let mut file = base.clone();
         let value = crate::studies::table::number(*x);
         if let Err(e) =
@@ -191,7 +194,6 @@ pub(crate) fn prepare_sweep(study: &OptimizeStudy) -> Result<(Sweep, Columns), S
                 ),
             });
         }
-        let _ = i;
     }
     let find = |i: usize, key: &str| -> Result<(usize, bool), StudyError> {
         match sweep.metrics.iter().position(|m| m == key) {
@@ -255,27 +257,17 @@ pub(crate) fn evaluate(
     }
 }
 
-fn from_function(
-    study: &OptimizeStudy,
-    f: &(dyn Fn(&[f64]) -> super::Figures + Send + Sync),
-    index: u64,
-    values: Vec<f64>,
-) -> Evaluation {
-    let figures = f(&values);
-    let (status, get): (String, Box<dyn Fn(&str) -> Option<f64>>) = match figures {
-        Ok(fig) => (
-            "ok".into(),
-            Box::new(move |k: &str| {
-                fig.iter()
-                    .find(|(n, _)| n == k)
-                    .map(|(_, v)| *v)
-                    .filter(|v| v.is_finite())
-            }),
-        ),
-        Err(e) => (
-            crate::studies::table::one_line(&e),
-            Box::new(|_: &str| None),
-        ),
+fn from_function(study: &OptimizeStudy, f: &FigureFn, index: u64, values: Vec<f64>) -> Evaluation {
+    let (status, figures) = match f(&values) {
+        Ok(fig) => ("ok".to_string(), fig),
+        Err(e) => (crate::studies::table::one_line(&e), Vec::new()),
+    };
+    let get = |k: &str| {
+        figures
+            .iter()
+            .find(|(n, _)| n == k)
+            .map(|(_, v)| *v)
+            .filter(|v| v.is_finite())
     };
     let objective = get(study.objective.key());
     let constraints: Vec<Option<f64>> = study.constraints.iter().map(|c| get(&c.key)).collect();

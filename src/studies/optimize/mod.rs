@@ -445,11 +445,11 @@ fn best_header(opt: &Optimizer, outcome: &Outcome, e: &Evaluation) -> String {
     } else {
         ""
     };
-    let cycles: Vec<&str> = s.cycles.iter().map(|(c, _)| c.as_str()).collect();
-    h.push_str(&format!(
-        "// Reproduce: evdevs run <this file> --cycle {{{}}}{cs}; evdevs perf <this file>\n",
-        cycles.join(",")
-    ));
+    h.push_str("// Reproduce:");
+    for (c, _) in &s.cycles {
+        h.push_str(&format!(" evdevs run <this file> --cycle {c}{cs};"));
+    }
+    h.push_str(" evdevs perf <this file>\n");
     h.push_str(
         "// (written by the loader: every parameter, defaults included; comments dropped)\n",
     );

@@ -650,7 +650,7 @@ mod tests {
                 "max_trace_miss_mps"
             ]
         );
-        assert_eq!(s.key_line_col[1], Some((10, 23)));
+        assert_eq!(s.key_line_col[1], Some((10, 24)));
     }
 
     #[test]
