@@ -218,3 +218,51 @@ fn bad_studies_fail_cleanly_naming_the_place() {
     assert!(!out.status.success());
     assert!(stderr(&out).contains("ok.ron"), "{}", stderr(&out));
 }
+
+/// Regression (adversarial review): with a `Sub(File(…))` include, `--best` elsewhere than the
+/// topology failed ("reads back different"), a variable inside the included part was written
+/// with the including file's prefix, and a key the inclusion already set was written twice.
+#[test]
+fn best_ron_of_a_topology_with_an_included_part_runs_anywhere() {
+    let dir = tmp("included");
+    let topology = repo("tests/data/parts/series_genset.ron");
+    let study = file(
+        &dir,
+        "s.ron",
+        &format!(
+            r#"(
+    topology: {topology:?},
+    cycles: ["udds"],
+    variables: [
+        (path: "genset.engine.max_power_w", range: (min: 40000.0, max: 90000.0)),
+        (path: "genset.generator.efficiency", range: (min: 0.85, max: 0.95)),
+    ],
+    objective: Minimize("fuel_l_per_100km"),
+    algorithm: LatinHypercube(seed: 3),
+    budget: (evaluations: 3),
+)"#
+        ),
+    );
+    let (h, best) = (dir.join("h.csv"), dir.join("best.ron"));
+    let out = evdevs(&["optimize", s(&study), "--out", s(&h), "--best", s(&best)]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let (header, rows) = table(&h);
+    let f = |r: &Vec<String>| r[col(&header, "fuel_l_per_100km")].parse::<f64>().unwrap();
+    let best_row = rows.iter().min_by(|a, b| f(a).total_cmp(&f(b))).unwrap();
+    let summary = dir.join("s.json");
+    let out = evdevs(&["run", s(&best), "--cycle", "udds", "--summary", s(&summary)]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = std::fs::read_to_string(&summary).unwrap();
+    assert_eq!(json_number(&text, "fuel_l_per_100km"), f(best_row));
+    // The history's partial file may not be an input either.
+    let partial_named = file(&dir, "x.csv.partial", "not a history");
+    let out = evdevs(&[
+        "optimize",
+        s(&study),
+        "--out",
+        s(&dir.join("x.csv")),
+        "--best",
+        s(&partial_named),
+    ]);
+    assert!(!out.status.success());
+}

@@ -172,6 +172,9 @@ fn the_history_is_the_same_whatever_the_thread_count() {
     assert_ne!(std::fs::read(&out).unwrap(), files[0]);
 }
 
+/// Rows a resume runs again to check the history (its first and last evaluated rows).
+const RESUME_PROBES: u64 = 2;
+
 /// A counting quadratic: how many points it was asked for.
 fn counted(algorithm: &str, budget: u64, calls: Arc<AtomicU64>) -> Optimizer {
     let s = quadratic(algorithm, budget).study.clone();
@@ -227,9 +230,15 @@ fn resume_continues_without_repeating_evaluations() {
         assert!(matches!(err, StudyError::Interrupted { .. }), "{err}");
         assert!(!cut.exists());
         let partial = dir.join("cut.csv.partial");
-        let kept = std::fs::read_to_string(&partial).unwrap().lines().count() - 1;
+        let kept_text = std::fs::read_to_string(&partial).unwrap();
+        let kept = kept_text.lines().count() - 1;
+        // The kept rows that were run (not repeats: `repeat_of`, the 5th cell, empty).
+        let kept_runs = kept_text
+            .lines()
+            .skip(1)
+            .filter(|l| l.split(',').nth(4) == Some(""))
+            .count() as u64;
         assert!(kept > 0 && kept < 60, "{kept}");
-        let before = calls.load(Ordering::SeqCst);
 
         // Resumed: the same history as the uninterrupted search, and the kept evaluations are
         // not asked for again.
@@ -253,11 +262,12 @@ fn resume_continues_without_repeating_evaluations() {
         );
         assert!(!partial.exists());
         let after = calls.load(Ordering::SeqCst);
+        // What was kept is not run again: the rest of the search, and the two rows the resume
+        // runs again to check that the history is this study's.
         assert!(
-            after + before <= runs_whole + before.saturating_sub(kept as u64),
-            "{algorithm}: {before} + {after} vs {runs_whole}"
+            after <= runs_whole - kept_runs + RESUME_PROBES,
+            "{algorithm}: {after} runs after resuming {kept} of {runs_whole}"
         );
-        assert!(after < runs_whole, "{algorithm}");
 
         // A larger budget continues a finished history.
         let calls = Arc::new(AtomicU64::new(0));
@@ -271,7 +281,7 @@ fn resume_continues_without_repeating_evaluations() {
         .unwrap();
         assert_eq!(o.resumed, 60);
         assert_eq!(o.history.len(), 80);
-        assert!(calls.load(Ordering::SeqCst) <= 20);
+        assert!(calls.load(Ordering::SeqCst) <= 20 + RESUME_PROBES);
     }
 }
 
@@ -397,4 +407,68 @@ fn every_bundled_study_reads_and_prepares() {
         optimisations += 1;
     }
     assert!(optimisations >= 2);
+}
+
+/// Regression (adversarial review): Nelder–Mead panicked inside argmin when the budget or a
+/// cancel stopped its first simplex (budgets 1–2, or integer repeats on odd budgets).
+#[test]
+fn nelder_mead_stops_cleanly_during_its_set_up() {
+    for budget in 1..=7 {
+        let o = run(&quadratic("NelderMead(step: 0.25)", budget), 1);
+        assert_eq!(o.history.len() as u64, budget);
+        let s = study(
+            "(path: \"a.k\", integer: (min: 40, max: 100), scale: 1000.0, start: 50000.0)",
+            "Minimize(\"f\")",
+            "",
+            "NelderMead(step: 0.25)",
+            budget,
+        );
+        let opt = Optimizer::with_function(s, |v| Ok(vec![("f".into(), (v[0] - 61000.0).abs())]));
+        assert_eq!(run(&opt, 1).history.len() as u64, budget);
+    }
+    // Cancelled at once: no panic, an orderly stop.
+    let mut discard = |_: &[Evaluation]| Ok(());
+    let (o, cancelled) = quadratic("NelderMead(step: 0.25)", 50)
+        .run(1, Vec::new(), &mut discard, &|_| {}, &|| true)
+        .unwrap();
+    assert!(cancelled);
+    assert!(o.history.is_empty());
+}
+
+/// Regression (adversarial review): `--resume` took rows of a study whose figures had changed
+/// (another cycle, `charge_sustaining`, a link, the topology) as long as the values matched.
+#[test]
+fn resume_refuses_a_history_whose_figures_changed_or_that_exceeds_the_budget() {
+    let dir = tmp("changed");
+    let out = dir.join("h.csv");
+    let opts = OptimizeOptions {
+        jobs: 1,
+        resume: false,
+    };
+    let pso = "ParticleSwarm(particles: 4, seed: 1)";
+    optimize_to_file(&quadratic(pso, 12), &out, &opts, &|_| {}, &|| false).unwrap();
+    let shifted = Optimizer::with_function(quadratic(pso, 20).study.clone(), |v| {
+        Ok(vec![
+            (
+                "f".into(),
+                (v[0] - 3.0).powi(2) + (v[1] - 2.0).powi(2) + 1.0,
+            ),
+            ("g".into(), v[0] + v[1]),
+        ])
+    });
+    let resume = OptimizeOptions {
+        jobs: 1,
+        resume: true,
+    };
+    let err = optimize_to_file(&shifted, &out, &resume, &|_| {}, &|| false)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("does not come out the same"), "{err}");
+    let err = optimize_to_file(&quadratic(pso, 8), &out, &resume, &|_| {}, &|| false)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("more than the budget of 8"), "{err}");
+    // The file is untouched by the refusals and still continues.
+    let o = optimize_to_file(&quadratic(pso, 16), &out, &resume, &|_| {}, &|| false).unwrap();
+    assert_eq!((o.resumed, o.history.len()), (12, 16));
 }

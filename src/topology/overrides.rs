@@ -60,6 +60,13 @@ impl Override {
     fn segments(&self) -> Vec<&str> {
         self.key.split('.').skip(self.skip).collect()
     }
+
+    /// The key as the file it was handed to sees it: without the leading segments the
+    /// including files resolved (`engine.max_power_w` for `genset.engine.max_power_w` handed to
+    /// the `genset` inclusion).
+    pub fn relative_key(&self) -> String {
+        self.segments().join(".")
+    }
 }
 
 /// Why an override could not be applied. Each message names the key as written.
@@ -207,6 +214,10 @@ pub fn apply(file: &mut TopologyFile, o: &Override) -> Result<(), OverrideError>
     match spec {
         ComponentSpec::Sub(SubSpec::Inline(f)) if segs.len() > 1 => apply(f, &inner),
         ComponentSpec::Sub(SubSpec::File { set, .. }) if segs.len() > 1 => {
+            // A later value of the same key replaces the earlier one (the file's `set` is a
+            // map: a key once).
+            let key = inner.relative_key();
+            set.retain(|o| o.relative_key() != key);
             set.push(inner);
             Ok(())
         }

@@ -12,14 +12,25 @@ use std::fmt::Write as _;
 
 use super::{ComponentSpec, PortSpec, SubSpec, TopologyFile};
 
-/// `file` as RON text. `rebase` maps the path of each included sub-topology file (as written,
-/// relative to the file that includes it) to the path to write: the identity when the text is
-/// written beside the original, an absolute path otherwise.
-pub fn to_ron(file: &TopologyFile, rebase: &dyn Fn(&str) -> String) -> Result<String, ron::Error> {
+/// `file` as RON text.
+pub fn to_ron(file: &TopologyFile) -> Result<String, ron::Error> {
     let mut out = String::new();
-    write_file(&mut out, file, 0, rebase)?;
+    write_file(&mut out, file, 0)?;
     out.push('\n');
     Ok(out)
+}
+
+/// Replaces the path of every sub-topology file `file` includes (through inline
+/// sub-topologies too) by `rebase(path)`: to write the file elsewhere than where it was read,
+/// with the includes made absolute.
+pub fn rebase_includes(file: &mut TopologyFile, rebase: &dyn Fn(&str) -> String) {
+    for (_, spec) in &mut file.components {
+        match spec {
+            ComponentSpec::Sub(SubSpec::File { path, .. }) => *path = rebase(path),
+            ComponentSpec::Sub(SubSpec::Inline(inner)) => rebase_includes(inner, rebase),
+            ComponentSpec::Block(_) => {}
+        }
+    }
 }
 
 fn quote(s: &str) -> Result<String, ron::Error> {
@@ -59,12 +70,7 @@ fn write_ports(
     Ok(())
 }
 
-fn write_file(
-    out: &mut String,
-    file: &TopologyFile,
-    depth: usize,
-    rebase: &dyn Fn(&str) -> String,
-) -> Result<(), ron::Error> {
+fn write_file(out: &mut String, file: &TopologyFile, depth: usize) -> Result<(), ron::Error> {
     let _ = writeln!(out, "(");
     let d = depth + 1;
     let _ = writeln!(out, "{}name: {},", pad(d), quote(&file.name)?);
@@ -85,14 +91,19 @@ fn write_file(
             }
             ComponentSpec::Sub(SubSpec::Inline(inner)) => {
                 let _ = write!(out, "Sub(Inline(");
-                write_file(out, inner, d + 1, rebase)?;
+                write_file(out, inner, d + 1)?;
                 let _ = write!(out, "))");
             }
             ComponentSpec::Sub(SubSpec::File { path, set }) => {
-                let _ = write!(out, "Sub(File(path: {}, set: {{", quote(&rebase(path))?);
+                let _ = write!(out, "Sub(File(path: {}, set: {{", quote(path)?);
                 for (i, o) in set.iter().enumerate() {
                     let sep = if i == 0 { "" } else { ", " };
-                    let _ = write!(out, "{sep}{}: {}", quote(&o.key)?, quote(&o.value)?);
+                    let _ = write!(
+                        out,
+                        "{sep}{}: {}",
+                        quote(&o.relative_key())?,
+                        quote(&o.value)?
+                    );
                 }
                 let _ = write!(out, "}}))");
             }
@@ -143,9 +154,9 @@ pub fn equivalent(a: &TopologyFile, b: &TopologyFile) -> bool {
                         ) => {
                             p == q
                                 && s.len() == t.len()
-                                && s.iter()
-                                    .zip(t)
-                                    .all(|(o, u)| o.key == u.key && o.value == u.value)
+                                && s.iter().zip(t).all(|(o, u)| {
+                                    o.relative_key() == u.relative_key() && o.value == u.value
+                                })
                         }
                         _ => false,
                     }
@@ -179,7 +190,7 @@ mod tests {
         assert!(models.len() >= 5);
         for m in models {
             let file = super::super::parse_file(&m).unwrap();
-            let text = to_ron(&file, &|p| p.to_string()).unwrap();
+            let text = to_ron(&file).unwrap();
             let back = super::super::parse_str(&text, &m)
                 .unwrap_or_else(|e| panic!("{}: {e}\n{text}", m.display()));
             same(&file, &back);
@@ -195,11 +206,48 @@ mod tests {
             &[("controller.strategy.soc_low", "0.4123456789012345")],
         )
         .unwrap();
-        let text = to_ron(&file, &|p| format!("/abs/{p}")).unwrap();
+        let text = to_ron(&file).unwrap();
         assert!(text.contains("0.4123456789012345"), "{text}");
         let back = super::super::parse_str(&text, &m).unwrap();
         same(&file, &back);
         let unchanged = super::super::parse_file(&m).unwrap();
         assert!(!equivalent(&unchanged, &back));
+    }
+
+    /// Regression (issue 15, adversarial review): a key handed to a `Sub(File(…))` inclusion
+    /// was written with the including file's prefix (`genset.engine.max_power_w` inside the
+    /// part, which has no component `genset`), and a rebased include did not compare equal.
+    #[test]
+    fn keys_handed_to_an_included_file_are_written_as_it_sees_them() {
+        let dir = std::env::temp_dir().join(format!("evdevs-write-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("parts")).unwrap();
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        std::fs::copy(
+            root.join("models/parts/genset.ron"),
+            dir.join("parts/genset.ron"),
+        )
+        .unwrap();
+        let top = r#"(name: "t", components: [("genset", Sub(File(path: "parts/genset.ron", set: {"engine.idle_fuel_w": "900.0", "engine.max_power_w": "50000.0"})))])"#;
+        let path = dir.join("top.ron");
+        let mut file = super::super::parse_str(top, &path).unwrap();
+        super::super::apply_overrides(&mut file, &[("genset.engine.max_power_w", "70000.0")])
+            .unwrap();
+        let text = to_ron(&file).unwrap();
+        assert!(
+            text.contains(r#""engine.max_power_w": "70000.0""#),
+            "{text}"
+        );
+        assert!(!text.contains("genset.engine"), "{text}");
+        assert!(!text.contains("50000.0"), "{text}");
+        let back = super::super::parse_str(&text, &path).unwrap();
+        same(&file, &back);
+        let mut moved = file.clone();
+        let abs = dir.display().to_string();
+        rebase_includes(&mut moved, &|p| format!("{abs}/{p}"));
+        let back = super::super::parse_str(&to_ron(&moved).unwrap(), Path::new("/elsewhere/b.ron"))
+            .unwrap();
+        same(&moved, &back);
+        assert!(!equivalent(&file, &back));
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -57,6 +57,12 @@ pub fn optimize_cmd(a: &OptimizeArgs) -> Result<()> {
             check_writable(p)?;
         }
     }
+    // The history is streamed into `<out>.partial`: that file is an output too.
+    if let Some(out) = &a.out {
+        let target = OutputTarget::resolve(out)?;
+        let partial = evdevs::studies::output::partial_path(&target.resolved);
+        outs.push(("--out (its .partial)", OutputTarget::resolve(&partial)?));
+    }
     let inputs = opt.inputs();
     let named: Vec<(&'static str, &std::path::Path)> =
         inputs.iter().map(|p| ("an input", p.as_path())).collect();
@@ -94,6 +100,18 @@ pub fn optimize_cmd(a: &OptimizeArgs) -> Result<()> {
     let outcome = res.with_context(|| format!("optimizing {}", a.study.display()))?;
     let secs = wall.elapsed().as_secs_f64();
     report(&opt, &outcome, secs, a)?;
+    if outcome.best.is_none() {
+        bail!(
+            "every evaluation failed; the first: {}",
+            outcome
+                .history
+                .first()
+                .map_or("(none)", |e| e.status.as_str())
+        );
+    }
+    if let Some(w) = optimize::constant_objective(&opt.study, &outcome.history) {
+        let _ = writeln!(std::io::stderr(), "warning: {w}");
+    }
     // Everything is computed before anything but the history is written.
     let best_text = match (&a.best, outcome.best()) {
         (Some(path), Some(e)) => Some((path, optimize::best_topology(&opt, &outcome, e, path)?)),
@@ -113,15 +131,6 @@ pub fn optimize_cmd(a: &OptimizeArgs) -> Result<()> {
     }
     if let Some((path, svg)) = svg {
         write_string_atomic(path, &svg)?;
-    }
-    if outcome.best.is_none() {
-        bail!(
-            "every evaluation failed; the first: {}",
-            outcome
-                .history
-                .first()
-                .map_or("(none)", |e| e.status.as_str())
-        );
     }
     Ok(())
 }

@@ -159,8 +159,8 @@ pub(crate) fn prepare_sweep(study: &OptimizeStudy) -> Result<(Sweep, Columns), S
         })
         .collect();
     let first: Vec<Vec<f64>> = set.iter().map(|(_, x)| vec![*x]).collect();
-    let mut line_col = study.variable_line_col.clone();
-    line_col.resize(set.len(), None);
+    let line_col: Vec<Option<(usize, usize)>> =
+        set.iter().map(|(p, _)| study.line_col_of(p)).collect();
     let sweep_study = Study {
         path: study.path.clone(),
         topology: study.topology.clone(),
@@ -172,27 +172,65 @@ pub(crate) fn prepare_sweep(study: &OptimizeStudy) -> Result<(Sweep, Columns), S
         points: Points::Lhs(first),
         param_line_col: line_col,
     };
-    let sweep = Sweep::prepare(sweep_study)?;
-    // A value of the wrong type fails at every point: an error of the study, said once.
-    let base = crate::topology::parse_file(&study.topology)?;
-    for (path, x) in &set {
-        let mut file = base.clone();
-        let value = crate::studies::table::number(*x);
-        if let Err(e) =
-            crate::topology::apply_overrides(&mut file, &[(path.as_str(), value.as_str())])
-        {
-            let var = study
-                .variables
-                .iter()
-                .position(|v| v.path == *path || v.links.iter().any(|l| l.path == *path));
-            return Err(StudyError::Invalid {
+    let sweep = Sweep::prepare(sweep_study).map_err(|e| match e {
+        StudyError::Cycle { name, error, .. } => {
+            let i = study.cycles.iter().position(|(c, _)| *c == name);
+            StudyError::Invalid {
                 path: study.path.clone(),
-                line_col: var.and_then(|j| study.variable_line_col.get(j).copied().flatten()),
-                message: format!(
-                    "at the middle of the ranges, {}: {e}",
-                    study.topology.display()
-                ),
-            });
+                line_col: i.and_then(|i| study.cycle_line_col.get(i).copied().flatten()),
+                message: format!("cycle \"{name}\": {error}"),
+            }
+        }
+        e => e,
+    })?;
+    // A value of the wrong type fails at every point: an error of the study, said once. Tried
+    // at the middle, and at 0.3 of the ranges (a Range over a field of whole numbers fails
+    // there).
+    let base = crate::topology::parse_file(&study.topology)?;
+    let probe: Vec<f64> = study.variables.iter().map(|v| v.value_at(0.3)).collect();
+    for (at, values) in [
+        ("the middle of the ranges", &middle),
+        ("0.3 of the ranges", &probe),
+    ] {
+        for (path, x) in study.assignments(values) {
+            let mut file = base.clone();
+            let value = crate::studies::table::number(x);
+            if let Err(e) =
+                crate::topology::apply_overrides(&mut file, &[(path.as_str(), value.as_str())])
+            {
+                let whole = matches!(
+                    study
+                        .variables
+                        .iter()
+                        .find(|v| v.path == path)
+                        .map(|v| v.domain),
+                    Some(super::spec::Domain::Continuous(_))
+                ) && x.fract() != 0.0;
+                // Away from the middle only a value of the wrong type is the study's fault
+                // (another may break a rule between fields that the search is to find out).
+                let wrong_type = matches!(
+                    &e,
+                    crate::topology::OverrideError::BadValue { message, .. }
+                        if message.starts_with("not a value for")
+                );
+                if !std::ptr::eq(values, &middle) && !wrong_type {
+                    continue;
+                }
+                return Err(StudyError::Invalid {
+                    path: study.path.clone(),
+                    line_col: study.line_col_of(&path),
+                    message: format!(
+                        "at {at}, {}: {e}{}",
+                        study.topology.display(),
+                        if whole {
+                            " (if the field takes whole numbers, give the variable \
+                             `integer: (min: .., max: ..)`)"
+                        } else {
+                            ""
+                        }
+                    ),
+                });
+            }
         }
     }
     let find = |i: usize, key: &str| -> Result<(usize, bool), StudyError> {
@@ -326,7 +364,13 @@ fn from_runs(
     if status == "ok" && !warnings.is_empty() {
         status = format!("warning: {}", warnings.join("; ").replace("warning: ", ""));
     }
-    let key_missing = |key: &str, cycle: &str| format!("no value of {key} on {cycle}");
+    let key_missing = |key: &str, cycle: &str| {
+        if key.starts_with("perf.") || key.starts_with("label.") || rows.len() == 1 {
+            format!("no value of {key}")
+        } else {
+            format!("no value of {key} on {cycle}")
+        }
+    };
     let (per_cycle, single) = if columns.objective_per_cycle && rows.len() > 1 {
         (
             rows.iter().map(|r| cell(r, columns.objective)).collect(),

@@ -164,8 +164,9 @@ pub fn read(study: &OptimizeStudy, path: &Path, header: &[String]) -> Result<Res
         e.repeat_of = repeat_of;
         if cells(&e).iter().ne(rec.iter()) {
             return Err(bad(format!(
-                "line {line}: the row does not read back as written (edited by hand, or written \
-                 by another version): remove the file, or run without --resume"
+                "line {line}: the row does not read back as written (edited by hand, written by \
+                 another version, or the study's constraints changed): run afresh without \
+                 --resume"
             )));
         }
         evaluations.push(e);

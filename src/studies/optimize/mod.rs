@@ -185,6 +185,7 @@ impl Optimizer {
         cancel: &(dyn Fn() -> bool + Sync),
     ) -> Result<(Outcome, bool), StudyError> {
         let n_resumed = resumed.len() as u64;
+        self.check_resumed(&resumed)?;
         let mut ledger = search::Ledger::new(resumed, write);
         progress(Progress::of(
             &self.study,
@@ -206,6 +207,49 @@ impl Optimizer {
             },
             cancelled,
         ))
+    }
+
+    /// A history to be continued must be this study's: no more rows than the budget, and its
+    /// first and last evaluated rows run again to the same cells (a changed cycle, topology,
+    /// link or `charge_sustaining` shows there; the values the search asks for are checked
+    /// row by row as it goes).
+    fn check_resumed(&self, resumed: &[Evaluation]) -> Result<(), StudyError> {
+        let budget = self.study.budget.evaluations;
+        let bad = |message: String| StudyError::Table {
+            path: self.study.path.clone(),
+            message,
+        };
+        if resumed.len() as u64 > budget {
+            return Err(bad(format!(
+                "--resume: the history holds {} evaluations, more than the budget of {budget}: \
+                 raise `budget` to continue it, or run afresh without --resume",
+                resumed.len()
+            )));
+        }
+        let ran: Vec<&Evaluation> = resumed.iter().filter(|e| e.repeat_of.is_none()).collect();
+        let mut probes: Vec<&Evaluation> = ran.first().copied().into_iter().collect();
+        if let Some(last) = ran.last() {
+            if ran.len() > 1 {
+                probes.push(last);
+            }
+        }
+        for e in probes {
+            let again = self.evaluate(e.index, e.values.clone());
+            if history::cells(&again) != history::cells(e) {
+                return Err(bad(format!(
+                    "--resume: evaluation {} of the history does not come out the same when run \
+                     again (the study, its topology, its cycles or evdevs changed since it was \
+                     written): {} then, {} now; run afresh without --resume",
+                    e.index,
+                    e.objective
+                        .map_or_else(|| e.status.clone(), super::table::number),
+                    again
+                        .objective
+                        .map_or_else(|| again.status.clone(), super::table::number)
+                )));
+            }
+        }
+        Ok(())
     }
 
     /// The topology with the values of evaluation `e` applied.
@@ -255,6 +299,26 @@ pub fn best_of(study: &OptimizeStudy, history: &[Evaluation]) -> (Option<u64>, b
             .map(|e| (e, e.violation)),
     );
     (least, false)
+}
+
+/// A warning when the objective takes the same value at every point that ran (at least
+/// three distinct ones): it does not depend on the variables, or is not a figure of this model
+/// (`fuel_l_per_100km` of a battery-electric car is 0 everywhere).
+pub fn constant_objective(study: &OptimizeStudy, history: &[Evaluation]) -> Option<String> {
+    let ran: Vec<&Evaluation> = history
+        .iter()
+        .filter(|e| e.ran() && e.repeat_of.is_none())
+        .collect();
+    let first = ran.first()?.objective?;
+    (ran.len() >= 3 && ran.iter().all(|e| e.objective == Some(first))).then(|| {
+        format!(
+            "the objective {} is {} at all {} points that ran: it does not depend on the \
+             variables (is it a figure of this model?)",
+            study.objective.key(),
+            super::table::number(first),
+            ran.len()
+        )
+    })
 }
 
 /// Runs `opt` with its history in `out` (streamed to `<out>.partial`, renamed when the search
@@ -349,7 +413,7 @@ pub fn best_topology(
     e: &Evaluation,
     dest: &Path,
 ) -> Result<String, StudyError> {
-    let file = opt.topology_at(e)?;
+    let mut file = opt.topology_at(e)?;
     let topo_dir = opt
         .study
         .topology
@@ -365,16 +429,17 @@ pub fn best_topology(
         };
         std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf())
     };
-    let same_dir = canon(&topo_dir) == canon(&dest_dir);
-    let abs_topo_dir = canon(&topo_dir);
-    let rebase = |p: &str| -> String {
-        if same_dir || Path::new(p).is_absolute() {
-            p.to_string()
-        } else {
-            abs_topo_dir.join(p).to_string_lossy().into_owned()
-        }
-    };
-    let body = topology::write::to_ron(&file, &rebase).map_err(|err| StudyError::Test {
+    if canon(&topo_dir) != canon(&dest_dir) {
+        let abs_topo_dir = canon(&topo_dir);
+        topology::write::rebase_includes(&mut file, &|p: &str| {
+            if Path::new(p).is_absolute() {
+                p.to_string()
+            } else {
+                abs_topo_dir.join(p).to_string_lossy().into_owned()
+            }
+        });
+    }
+    let body = topology::write::to_ron(&file).map_err(|err| StudyError::Test {
         path: opt.study.topology.clone(),
         message: format!("cannot write the topology: {err}"),
     })?;

@@ -92,6 +92,32 @@ fn key(values: &[f64]) -> Vec<u64> {
     values.iter().map(|v| v.to_bits()).collect()
 }
 
+/// Evaluations after which a key no point has a value of ends the search.
+const MISSING_KEY_EVALUATIONS: usize = 10;
+
+/// The error ending a search whose first [`MISSING_KEY_EVALUATIONS`] points that ran all lack
+/// the same key: a figure this model does not have (a label's mpgge of a battery car).
+fn missing_key(study: &super::spec::OptimizeStudy, history: &[Evaluation]) -> Option<StudyError> {
+    let ran: Vec<&Evaluation> = history
+        .iter()
+        .filter(|e| e.repeat_of.is_none())
+        .take(MISSING_KEY_EVALUATIONS)
+        .collect();
+    let first = ran.first()?;
+    let same = ran.len() == MISSING_KEY_EVALUATIONS
+        && first.status.starts_with("no value of ")
+        && ran.iter().all(|e| e.status == first.status);
+    same.then(|| StudyError::Invalid {
+        path: study.path.clone(),
+        line_col: None,
+        message: format!(
+            "the first {MISSING_KEY_EVALUATIONS} evaluations all have {}: the model does not \
+             give that figure; the search is stopped",
+            first.status
+        ),
+    })
+}
+
 /// The cost function the optimisers call.
 struct Problem<'a, 'w> {
     opt: &'a Optimizer,
@@ -104,6 +130,9 @@ struct Problem<'a, 'w> {
     cancel: &'a (dyn Fn() -> bool + Sync),
     /// Simulated annealing's moves: their random numbers and the initial temperature.
     anneal: Option<(Mutex<ChaCha8Rng>, f64)>,
+    /// Ranks of points already evaluated and recorded, answered once without a new row (the
+    /// first simplex of Nelder–Mead, whose set-up cannot be stopped).
+    known: Mutex<HashMap<Vec<u64>, f64>>,
 }
 
 fn stopped() -> ArgminError {
@@ -149,7 +178,14 @@ impl Problem<'_, '_> {
                         message: format!(
                             "--resume: evaluation {index} of the history has other values than \
                              the search asks for now (the study, its topology or evdevs \
-                             changed): run it afresh without --resume"
+                             changed{}): run it afresh without --resume",
+                            if matches!(self.opt.study.algorithm, Algorithm::LatinHypercube { .. })
+                            {
+                                "; a LatinHypercube design depends on its budget, so its \
+                                 history cannot be continued with another"
+                            } else {
+                                ""
+                            }
                         ),
                     });
                     ledger.stop = Some(Stop::Failed);
@@ -221,6 +257,12 @@ impl Problem<'_, '_> {
             ledger.seen.entry(key(&e.values)).or_insert(index);
             ledger.history.push(e);
         }
+        if let Some(e) = missing_key(&self.opt.study, &ledger.history) {
+            let _ = (ledger.write)(&new);
+            ledger.error = Some(e);
+            ledger.stop = Some(Stop::Failed);
+            return Err(stopped());
+        }
         if let Err(e) = (ledger.write)(&new) {
             ledger.error = Some(e);
             ledger.stop = Some(Stop::Failed);
@@ -246,6 +288,9 @@ impl CostFunction for Problem<'_, '_> {
     type Output = f64;
 
     fn cost(&self, x: &Vec<f64>) -> Result<f64, ArgminError> {
+        if let Some(r) = self.known.lock().ok().and_then(|mut k| k.remove(&key(x))) {
+            return Ok(r);
+        }
         let r = self.batch(&[x])?;
         r.into_iter().next().ok_or_else(stopped)
     }
@@ -315,6 +360,7 @@ impl<'a> Context<'a> {
             progress: self.progress,
             cancel: self.cancel,
             anneal,
+            known: Mutex::new(HashMap::new()),
         }
     }
 }
@@ -439,8 +485,24 @@ fn nelder_mead(
             v[i] += step;
             simplex.push(v);
         }
+        // The simplex is evaluated here, as one batch: argmin's set-up of Nelder–Mead cannot
+        // be stopped by the budget or a cancel (it would panic), so it gets known ranks.
+        let refs: Vec<&Vec<f64>> = simplex.iter().collect();
+        let ranks = match ctx.problem(ledger, Mapping::Folded, None).batch(&refs) {
+            Ok(r) if ledger.stop.is_none() => r,
+            Ok(_) => return Ok(()),
+            Err(e) if ledger.stop.is_some() => {
+                let _ = e;
+                return Ok(());
+            }
+            Err(e) => return Err(e),
+        };
+        let problem = ctx.problem(ledger, Mapping::Folded, None);
+        if let Ok(mut known) = problem.known.lock() {
+            known.extend(simplex.iter().map(|v| key(v)).zip(ranks));
+        }
         let solver = NelderMead::new(simplex).with_sd_tolerance(1e-12)?;
-        let run = Executor::new(ctx.problem(ledger, Mapping::Folded, None), solver)
+        let run = Executor::new(problem, solver)
             .configure(|s| s.max_iters(u64::MAX))
             .run()
             .map(|_| ());

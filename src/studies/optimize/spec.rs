@@ -301,6 +301,9 @@ pub struct OptimizeStudy {
     /// constraints), when found.
     pub(crate) variable_line_col: Vec<Option<(usize, usize)>>,
     pub(crate) key_line_col: Vec<Option<(usize, usize)>>,
+    /// Line and column of each cycle's name, and of each linked path (first named).
+    pub(crate) cycle_line_col: Vec<Option<(usize, usize)>>,
+    pub(crate) link_line_col: Vec<(String, Option<(usize, usize)>)>,
 }
 
 impl OptimizeStudy {
@@ -428,6 +431,12 @@ impl OptimizeStudy {
             ));
         }
         let dir = path.parent().unwrap_or(Path::new(""));
+        let cycle_line_col = cycles.iter().map(|(c, _)| locate(text, c, 0)).collect();
+        let link_line_col = variables
+            .iter()
+            .flat_map(|v| v.links.iter())
+            .map(|l| (l.path.clone(), locate(text, &l.path, 0)))
+            .collect();
         Ok(OptimizeStudy {
             path: path.to_path_buf(),
             topology: dir.join(&file.topology),
@@ -438,6 +447,8 @@ impl OptimizeStudy {
             constraints,
             algorithm: file.algorithm,
             budget: file.budget,
+            cycle_line_col,
+            link_line_col,
             variable_line_col,
             key_line_col,
         })
@@ -446,6 +457,18 @@ impl OptimizeStudy {
     /// The directory relative paths are resolved against.
     pub fn dir(&self) -> &Path {
         self.path.parent().unwrap_or(Path::new(""))
+    }
+
+    /// Line and column in the study file of what sets `path` (a variable or a link).
+    pub(crate) fn line_col_of(&self, path: &str) -> Option<(usize, usize)> {
+        match self.variables.iter().position(|v| v.path == path) {
+            Some(i) => self.variable_line_col.get(i).copied().flatten(),
+            None => self
+                .link_line_col
+                .iter()
+                .find(|(p, _)| p == path)
+                .and_then(|(_, lc)| *lc),
+        }
     }
 
     /// What a point sets: each variable's path and value, then each linked path (in the order
@@ -500,7 +523,7 @@ fn check_cycles(cycles: &[CycleSpec]) -> Result<Vec<(String, f64)>, String> {
                 "cycle \"{name}\": the weight must be a positive finite number, got {w}"
             ));
         }
-        if out.iter().any(|(n, _)| *n == name) {
+        if out.iter().any(|(n, _)| n.eq_ignore_ascii_case(&name)) {
             return Err(format!("cycle \"{name}\" is listed twice"));
         }
         out.push((name, w));
@@ -565,6 +588,31 @@ fn check_variable(v: &VariableFile) -> Result<Variable, String> {
         };
         if !(s.is_finite() && lo <= s && s <= hi) {
             return Err(format!("start {s} is outside [{lo}, {hi}]"));
+        }
+        if let Domain::Integer(_, scale) = domain {
+            if (s / scale).fract() != 0.0 {
+                return Err(format!(
+                    "start {s} is not a whole multiple of the scale {scale}"
+                ));
+            }
+        }
+    }
+    let (lo, hi) = match domain {
+        Domain::Continuous(r) => (r.min, r.max),
+        Domain::Integer(r, scale) => (r.min as f64 * scale, r.max as f64 * scale),
+    };
+    if !(lo.is_finite() && hi.is_finite()) {
+        return Err(format!(
+            "its values reach {lo} .. {hi}: not finite numbers (scale too large)"
+        ));
+    }
+    for l in &v.links {
+        let (a, b) = (l.offset + l.slope * lo, l.offset + l.slope * hi);
+        if !(a.is_finite() && b.is_finite()) {
+            return Err(format!(
+                "link \"{}\" reaches {a} .. {b}: not finite numbers",
+                l.path
+            ));
         }
     }
     Ok(Variable {
