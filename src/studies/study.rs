@@ -196,17 +196,7 @@ pub struct Study {
 impl Study {
     /// Reads and checks the study file at `path`.
     pub fn load(path: &Path) -> Result<Study, StudyError> {
-        let bytes = crate::text::read_input(path).map_err(|error| StudyError::Io {
-            path: path.to_path_buf(),
-            error,
-        })?;
-        let text = crate::text::utf8(&bytes).map_err(|(offset, line, col)| StudyError::Syntax {
-            path: path.to_path_buf(),
-            line,
-            col,
-            message: format!("invalid UTF-8 (byte offset {offset})"),
-        })?;
-        Study::parse(text, path)
+        Study::parse(&read_study_text(path)?, path)
     }
 
     /// Reads and checks study text; `path` is where it came from (errors, relative paths).
@@ -307,6 +297,23 @@ impl Study {
     pub fn is_empty(&self) -> bool {
         self.points.len() == 0
     }
+}
+
+/// The text of a study file: an unreadable file or invalid UTF-8 is an error naming it (and
+/// the line and column of the first invalid byte).
+pub(crate) fn read_study_text(path: &Path) -> Result<String, StudyError> {
+    let bytes = crate::text::read_input(path).map_err(|error| StudyError::Io {
+        path: path.to_path_buf(),
+        error,
+    })?;
+    crate::text::utf8(&bytes)
+        .map(str::to_string)
+        .map_err(|(offset, line, col)| StudyError::Syntax {
+            path: path.to_path_buf(),
+            line,
+            col,
+            message: format!("invalid UTF-8 (byte offset {offset})"),
+        })
 }
 
 /// Checks one parameter's values.

@@ -11,6 +11,7 @@ mod bench;
 mod optimize;
 mod optimum;
 mod pareto;
+mod progress;
 mod rating;
 mod signals;
 mod sweep;

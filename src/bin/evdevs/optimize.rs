@@ -1,8 +1,7 @@
 //! `evdevs optimize STUDY.ron …`: design optimisation (`docs/STUDIES.md`).
 
-use std::io::{IsTerminal, Write as _};
+use std::io::Write as _;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
@@ -14,6 +13,7 @@ use evdevs::studies::optimize::{
 };
 use evdevs::studies::table::number;
 
+use crate::progress::Bar;
 use crate::signals;
 
 /// `evdevs optimize` arguments.
@@ -70,8 +70,14 @@ pub fn optimize_cmd(a: &OptimizeArgs) -> Result<()> {
     check_distinct(&named, &targets)?;
 
     let wall = Instant::now();
-    let bar = Bar::new(opt.study.budget.evaluations);
-    let progress = |p: Progress| bar.update(p);
+    let bar = Bar::new("optimize", "evaluations", opt.study.budget.evaluations);
+    let progress = |p: Progress| {
+        let best = p.best.map_or_else(
+            || "no feasible point yet".to_string(),
+            |b| format!("best {}", short(b)),
+        );
+        bar.update(p.done, Some(best))
+    };
     let cancel = || signals::caught().is_some();
     let opts = OptimizeOptions {
         jobs,
@@ -210,72 +216,6 @@ fn report(opt: &Optimizer, o: &Outcome, secs: f64, a: &OptimizeArgs) -> Result<(
         )?;
     }
     Ok(())
-}
-
-/// Progress on stderr: a bar with the best so far on a terminal, a line per 10 % otherwise.
-struct Bar {
-    bar: Option<indicatif::ProgressBar>,
-    total: u64,
-    tenth: AtomicU64,
-    start: Instant,
-}
-
-impl Bar {
-    fn new(total: u64) -> Bar {
-        let bar = std::io::stderr().is_terminal().then(|| {
-            let b = indicatif::ProgressBar::new(total);
-            b.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "{spinner} [{bar:40}] {pos}/{len} evaluations, ETA {eta}, {msg}",
-                )
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-            );
-            b
-        });
-        Bar {
-            bar,
-            total,
-            tenth: AtomicU64::new(0),
-            start: Instant::now(),
-        }
-    }
-
-    fn best(p: &Progress) -> String {
-        p.best.map_or_else(
-            || "no feasible point yet".into(),
-            |b| format!("best {}", short(b)),
-        )
-    }
-
-    fn update(&self, p: Progress) {
-        if let Some(b) = &self.bar {
-            b.set_position(p.done);
-            b.set_message(Bar::best(&p));
-            return;
-        }
-        if self.total == 0 {
-            return;
-        }
-        let tenth = p.done * 10 / self.total;
-        let before = self.tenth.fetch_max(tenth, Ordering::Relaxed);
-        if tenth > before {
-            let secs = self.start.elapsed().as_secs_f64();
-            let _ = writeln!(
-                std::io::stderr(),
-                "optimize: {}% ({}/{} evaluations, {secs:.0} s, {})",
-                tenth * 10,
-                p.done,
-                self.total,
-                Bar::best(&p)
-            );
-        }
-    }
-
-    fn finish(&self) {
-        if let Some(b) = &self.bar {
-            b.finish_and_clear();
-        }
-    }
 }
 
 /// Six significant digits.

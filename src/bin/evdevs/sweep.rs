@@ -1,14 +1,13 @@
 //! `evdevs sweep STUDY.ron …` and `evdevs sweep merge PARTS… --out FILE`.
 
-use std::io::{IsTerminal, Write as _};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use evdevs::report;
 use evdevs::studies::{self, Format, Progress, Shard, Study, Sweep, SweepOptions};
 
+use crate::progress::Bar;
 use crate::signals;
 
 /// Run a study (`docs/STUDIES.md`): every point on every cycle, on every core.
@@ -124,10 +123,14 @@ pub fn sweep_cmd(a: SweepArgs) -> Result<()> {
         format: format_of(a.format, &out),
     };
     let wall = Instant::now();
-    let bar = Bar::new(opts.shard.len(sweep.study.len()));
-    let res = studies::sweep_to_file(&sweep, &out, &opts, &|p| bar.update(p), &|| {
-        signals::caught().is_some()
-    });
+    let bar = Bar::new("sweep", "points", opts.shard.len(sweep.study.len()));
+    let res = studies::sweep_to_file(
+        &sweep,
+        &out,
+        &opts,
+        &|p: Progress| bar.update(p.done, None),
+        &|| signals::caught().is_some(),
+    );
     bar.finish();
     let outcome = res.with_context(|| format!("sweeping {}", study_path.display()))?;
     if outcome.points > 0 && outcome.resumed == outcome.points {
@@ -292,64 +295,4 @@ fn merge_cmd(
         out.display()
     )?;
     Ok(())
-}
-
-/// Progress on stderr: a bar with rate and ETA on a terminal, a line per 10 % otherwise.
-struct Bar {
-    bar: Option<indicatif::ProgressBar>,
-    total: u64,
-    /// Last tenth reported (plain lines).
-    tenth: AtomicU64,
-    start: Instant,
-}
-
-impl Bar {
-    fn new(total: u64) -> Bar {
-        let bar = std::io::stderr().is_terminal().then(|| {
-            let b = indicatif::ProgressBar::new(total);
-            b.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "{spinner} [{bar:40}] {pos}/{len} points, {per_sec}, ETA {eta}",
-                )
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-            );
-            b
-        });
-        Bar {
-            bar,
-            total,
-            tenth: AtomicU64::new(0),
-            start: Instant::now(),
-        }
-    }
-
-    fn update(&self, p: Progress) {
-        if let Some(b) = &self.bar {
-            b.set_position(p.done);
-            return;
-        }
-        if self.total == 0 {
-            return;
-        }
-        let tenth = p.done * 10 / self.total;
-        let before = self.tenth.fetch_max(tenth, Ordering::Relaxed);
-        if tenth > before {
-            let secs = self.start.elapsed().as_secs_f64();
-            let rate = p.done as f64 / secs.max(1e-9);
-            let eta = (self.total - p.done) as f64 / rate.max(1e-9);
-            let _ = writeln!(
-                std::io::stderr(),
-                "sweep: {}% ({}/{} points, {rate:.0} points/s, ETA {eta:.0} s)",
-                tenth * 10,
-                p.done,
-                self.total
-            );
-        }
-    }
-
-    fn finish(&self) {
-        if let Some(b) = &self.bar {
-            b.finish_and_clear();
-        }
-    }
 }

@@ -309,17 +309,7 @@ pub struct OptimizeStudy {
 impl OptimizeStudy {
     /// Reads and checks the study file at `path`.
     pub fn load(path: &Path) -> Result<OptimizeStudy, StudyError> {
-        let bytes = crate::text::read_input(path).map_err(|error| StudyError::Io {
-            path: path.to_path_buf(),
-            error,
-        })?;
-        let text = crate::text::utf8(&bytes).map_err(|(offset, line, col)| StudyError::Syntax {
-            path: path.to_path_buf(),
-            line,
-            col,
-            message: format!("invalid UTF-8 (byte offset {offset})"),
-        })?;
-        OptimizeStudy::parse(text, path)
+        OptimizeStudy::parse(&crate::studies::study::read_study_text(path)?, path)
     }
 
     /// Reads and checks study text; `path` is where it came from (errors, relative paths).
