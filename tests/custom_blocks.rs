@@ -95,7 +95,7 @@ impl BlockType for Solar {
             Err(BlockError::invalid(ParamError::Invalid {
                 field: "power_w",
                 value: p.power_w,
-                requirement: "must be finite and ≥ 0",
+                requirement: "must be finite and ≥ 0".into(),
             }))
         }
     }

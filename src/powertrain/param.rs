@@ -12,8 +12,8 @@ pub enum ParamError {
         field: &'static str,
         /// Its value.
         value: f64,
-        /// What it must satisfy.
-        requirement: &'static str,
+        /// What it must satisfy (with the bounds' values where they are other fields).
+        requirement: std::borrow::Cow<'static, str>,
     },
 }
 
@@ -33,7 +33,7 @@ pub(crate) fn require(
     field: &'static str,
     value: f64,
     ok: bool,
-    requirement: &'static str,
+    requirement: impl Into<std::borrow::Cow<'static, str>>,
 ) -> Result<(), ParamError> {
     if ok && value.is_finite() {
         Ok(())
@@ -41,7 +41,7 @@ pub(crate) fn require(
         Err(ParamError::Invalid {
             field,
             value,
-            requirement,
+            requirement: requirement.into(),
         })
     }
 }

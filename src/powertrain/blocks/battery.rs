@@ -166,7 +166,10 @@ impl BatteryParams {
             "initial_soc",
             self.initial_soc,
             self.initial_soc >= b.soc_min && self.initial_soc <= b.soc_max,
-            "must be in [battery.soc_min, battery.soc_max]",
+            format!(
+                "must be in [battery.soc_min, battery.soc_max] = [{}, {}]",
+                b.soc_min, b.soc_max
+            ),
         )?;
         require(
             "aux_w",
@@ -943,6 +946,16 @@ mod tests {
         };
         assert_eq!(field(|q| q.initial_soc = 0.01), "initial_soc");
         assert_eq!(field(|q| q.initial_soc = 1.5), "initial_soc");
+        // Regression (issue 16): the message gives the bounds' values, not only their names.
+        let mut q = p.clone();
+        q.initial_soc = 0.01;
+        let msg = Battery::new(q).err().unwrap().to_string();
+        assert!(
+            msg.contains(
+                "initial_soc = 0.01: must be in [battery.soc_min, battery.soc_max] = [0.05, 1]"
+            ),
+            "{msg}"
+        );
         assert_eq!(field(|q| q.aux_w = -1.0), "aux_w");
         assert_eq!(field(|q| q.sample_period_s = 0.0), "sample_period_s");
         assert_eq!(field(|q| q.h_max_s = f64::NAN), "h_max_s");

@@ -56,7 +56,7 @@ impl FuelTankParams {
             return Err(MachineError::Invalid {
                 field: "fuel_energy_density_j_per_l",
                 value: d,
-                requirement: "a finite number > 0",
+                requirement: "a finite number > 0".into(),
             });
         }
         let lhv = self.fuel_lhv_j_per_kg;
@@ -64,7 +64,7 @@ impl FuelTankParams {
             return Err(MachineError::Invalid {
                 field: "fuel_lhv_j_per_kg",
                 value: lhv,
-                requirement: "must be finite and > 0",
+                requirement: "must be finite and > 0".into(),
             });
         }
         if let Some(m) = self.initial_fuel_kg {
@@ -72,7 +72,7 @@ impl FuelTankParams {
                 return Err(MachineError::Invalid {
                     field: "initial_fuel_kg",
                     value: m,
-                    requirement: "must be finite and ≥ 0",
+                    requirement: "must be finite and ≥ 0".into(),
                 });
             }
         }

@@ -72,7 +72,7 @@ impl MotorParams {
             return Err(MachineError::Invalid {
                 field: "min_speed_mps",
                 value: v,
-                requirement: "a finite number > 0",
+                requirement: "a finite number > 0".into(),
             });
         }
         self.machine().validate()

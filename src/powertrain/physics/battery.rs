@@ -419,7 +419,7 @@ impl BatteryModel {
             "soc_max",
             self.soc_max,
             self.soc_max > self.soc_min && self.soc_max <= 1.0,
-            "must be in (soc_min, 1]",
+            format!("must be in (soc_min, 1] = ({}, 1]", self.soc_min),
         )?;
         if let Some(p) = self.max_discharge_power_w {
             positive("max_discharge_power_w", p)?;

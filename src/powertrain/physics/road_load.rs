@@ -223,7 +223,13 @@ impl RoadLoad {
                 f > 0.0 && f <= 1.0,
                 "must be in (0, 1]",
             )?;
-            non_negative("traction.cg_height_m", t.cg_height_m)?;
+            require(
+                "traction.cg_height_m",
+                t.cg_height_m,
+                t.cg_height_m >= 0.0,
+                "must be finite and ≥ 0 (the height of the centre of gravity; FASTSim writes a \
+                 rear-wheel-drive car's as negative: give its magnitude and `drive: RWD`)",
+            )?;
             if let Some(f) = t.front_weight_frac {
                 require(
                     "traction.front_weight_frac",
@@ -589,6 +595,19 @@ mod tests {
         let mut free = rl.clone();
         free.traction = None;
         assert_eq!(free.traction_accel_limit_mps2(), None);
+    }
+
+    /// Regression (issue 16): FASTSim's negative `cg_height_m` (its rear-wheel-drive
+    /// convention) was refused with no hint of `drive: RWD`.
+    #[test]
+    fn a_negative_cg_height_points_to_the_rwd_convention() {
+        let mut rl = bolt();
+        if let Some(t) = rl.traction.as_mut() {
+            t.cg_height_m = -0.53;
+        }
+        let msg = rl.validate().unwrap_err().to_string();
+        assert!(msg.contains("traction.cg_height_m = -0.53"), "{msg}");
+        assert!(msg.contains("drive: RWD"), "{msg}");
     }
 
     /// Drag, rolling and wheel-inertia power per FASTSim step (step-average speed, see the

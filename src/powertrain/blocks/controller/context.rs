@@ -105,7 +105,7 @@ impl ControllerContext {
             return Err(ControllerError::Invalid {
                 field: "traction_limit_n",
                 value: f,
-                requirement: "must be > 0 (∞: none)",
+                requirement: "must be > 0 (∞: none)".into(),
             });
         }
         non_negative("wheels_v_min_mps", self.wheels_v_min_mps)?;
@@ -120,14 +120,14 @@ impl ControllerContext {
             m.validate().map_err(|_| ControllerError::Invalid {
                 field: "motor",
                 value: m.max_power_w,
-                requirement: "must be a valid ElectricMachine",
+                requirement: "must be a valid ElectricMachine".into(),
             })?;
         }
         if let Some(e) = &self.engine {
             e.validate().map_err(|_| ControllerError::Invalid {
                 field: "engine",
                 value: e.max_power_w,
-                requirement: "must be a valid CombustionEngine",
+                requirement: "must be a valid CombustionEngine".into(),
             })?;
         }
         Ok(())

@@ -253,7 +253,7 @@ impl ControllerParams {
                     "strategy.max_power_w",
                     *max_power_w,
                     max_power_w >= min_power_w,
-                    "must be ≥ min_power_w",
+                    format!("must be ≥ min_power_w = {min_power_w}"),
                 )?;
             }
             Strategy::ParallelSplit {
@@ -339,6 +339,6 @@ fn soc_band(soc_low: f64, soc_high: f64) -> Result<(), ControllerError> {
         "strategy.soc_high",
         soc_high,
         soc_high > soc_low,
-        "must be > soc_low",
+        format!("must be > soc_low = {soc_low}"),
     )
 }

@@ -376,7 +376,7 @@ impl Driver {
         let cycle_end = Time::from_secs(cycle_end_s).map_err(|_| DriverError::Invalid {
             field: "cycle.duration_s",
             value: cycle_end_s,
-            requirement: "must be within the scheduler horizon",
+            requirement: "must be within the scheduler horizon".into(),
         })?;
         let look_ticks = Duration::from_secs(params.lookahead_s)
             .ok()
@@ -385,7 +385,7 @@ impl Driver {
             .ok_or(DriverError::Invalid {
                 field: "lookahead_s",
                 value: params.lookahead_s,
-                requirement: "must be within the scheduler horizon and ≥ 1 ps",
+                requirement: "must be within the scheduler horizon and ≥ 1 ps".into(),
             })?;
         let vehicle = nominal_vehicle();
         Ok(Driver {

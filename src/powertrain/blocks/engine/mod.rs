@@ -87,7 +87,7 @@ impl EngineParams {
             return Err(MachineError::Invalid {
                 field: "aux_w",
                 value: self.aux_w,
-                requirement: "must be finite and ≥ 0",
+                requirement: "must be finite and ≥ 0".into(),
             });
         }
         match &self.power_ramp {

@@ -53,7 +53,7 @@ impl PowerRamp {
                 "power_ramp.initial_power_w",
                 p,
                 (0.0..=max_power_w).contains(&p),
-                "must be in [0, max_power_w]",
+                format!("must be in [0, max_power_w] = [0, {max_power_w}]"),
             )?;
         }
         positive("power_ramp.step_s", self.step_s)?;
@@ -62,7 +62,7 @@ impl PowerRamp {
             .ok_or(ParamError::Invalid {
                 field: "power_ramp.step_s",
                 value: self.step_s,
-                requirement: "must be at least 1 ps and within the scheduler's horizon",
+                requirement: "must be at least 1 ps and within the scheduler's horizon".into(),
             })
     }
 
