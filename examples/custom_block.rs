@@ -125,7 +125,7 @@ impl BlockType for Chopper {
             Err(BlockError::invalid(ParamError::Invalid {
                 field: "efficiency",
                 value: p.efficiency,
-                requirement: "must be in (0, 1]",
+                requirement: "must be in (0, 1]".into(),
             }))
         }
     }
