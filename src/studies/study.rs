@@ -358,7 +358,7 @@ fn check_values(p: &Parameter) -> Result<(), String> {
 }
 
 /// Line and column of the `nth` (0-based) string literal `"needle"` in `text`.
-fn locate(text: &str, needle: &str, nth: usize) -> Option<(usize, usize)> {
+pub(crate) fn locate(text: &str, needle: &str, nth: usize) -> Option<(usize, usize)> {
     let quoted = format!("\"{needle}\"");
     text.match_indices(&quoted)
         .nth(nth)

@@ -229,6 +229,11 @@ impl Sweep {
             .collect()
     }
 
+    /// The topology as parsed (before any point's overrides).
+    pub(crate) fn base(&self) -> &TopologyFile {
+        &self.base
+    }
+
     /// The load options (the cycle) of the study's cycle `i`.
     pub(crate) fn load(&self, i: usize) -> &LoadOptions {
         &self.loads[i]

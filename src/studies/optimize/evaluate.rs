@@ -186,7 +186,7 @@ pub(crate) fn prepare_sweep(study: &OptimizeStudy) -> Result<(Sweep, Columns), S
     // A value of the wrong type fails at every point: an error of the study, said once. Tried
     // at the middle, and at 0.3 of the ranges (a Range over a field of whole numbers fails
     // there).
-    let base = crate::topology::parse_file(&study.topology)?;
+    let base = sweep.base();
     let probe: Vec<f64> = study.variables.iter().map(|v| v.value_at(0.3)).collect();
     for (at, values) in [
         ("the middle of the ranges", &middle),

@@ -25,7 +25,7 @@ pub use evaluate::{status_ok, Evaluation, FAILED, INFEASIBLE};
 pub use plot::render_convergence_svg;
 pub use spec::{Algorithm, Bound, Constraint, Domain, Objective, OptimizeStudy, Variable};
 
-use crate::report::{self, OutputTarget};
+use crate::report::OutputTarget;
 use crate::topology::{self, TopologyFile};
 
 use super::output::partial_path;
@@ -187,11 +187,11 @@ impl Optimizer {
         let n_resumed = resumed.len() as u64;
         self.check_resumed(&resumed)?;
         let mut ledger = search::Ledger::new(resumed, write);
-        progress(Progress::of(
-            &self.study,
-            &[],
-            self.study.budget.evaluations,
-        ));
+        progress(Progress {
+            done: 0,
+            total: self.study.budget.evaluations,
+            best: None,
+        });
         search::search(self, jobs, &mut ledger, progress, cancel)?;
         let cancelled = ledger.stop == Some(search::Stop::Cancelled);
         let converged = ledger.stop.is_none();
@@ -254,8 +254,7 @@ impl Optimizer {
 
     /// The topology with the values of evaluation `e` applied.
     pub fn topology_at(&self, e: &Evaluation) -> Result<TopologyFile, StudyError> {
-        self.sweep()?;
-        let mut file = topology::parse_file(&self.study.topology)?;
+        let mut file = self.sweep()?.base().clone();
         let set: Vec<(String, String)> = self
             .study
             .assignments(&e.values)
@@ -519,9 +518,4 @@ fn best_header(opt: &Optimizer, outcome: &Outcome, e: &Evaluation) -> String {
         "// (written by the loader: every parameter, defaults included; comments dropped)\n",
     );
     h
-}
-
-/// Writes `text` to `dest` atomically.
-pub fn write_best(dest: &Path, text: &str) -> Result<(), StudyError> {
-    report::write_string_atomic(dest, text).map_err(StudyError::from)
 }

@@ -64,6 +64,9 @@ pub(crate) struct Ledger<'w> {
     pub resumed: Vec<Evaluation>,
     /// Index of the first evaluation of each set of values.
     seen: HashMap<Vec<u64>, u64>,
+    /// Rank and objective of the best feasible evaluation so far (kept as they come, for the
+    /// progress display).
+    best: Option<(f64, f64)>,
     /// Why the search was stopped, if it was.
     pub stop: Option<Stop>,
     /// The error that stopped it.
@@ -81,6 +84,7 @@ impl<'w> Ledger<'w> {
             history: Vec::new(),
             resumed,
             seen: HashMap::new(),
+            best: None,
             stop: None,
             error: None,
             write,
@@ -253,7 +257,13 @@ impl Problem<'_, '_> {
                     break;
                 }
             };
-            ranks.push(e.rank(&self.opt.study.objective));
+            let rank = e.rank(&self.opt.study.objective);
+            ranks.push(rank);
+            if let (true, Some(f)) = (e.feasible, e.objective) {
+                if ledger.best.map_or(true, |(r, _)| rank < r) {
+                    ledger.best = Some((rank, f));
+                }
+            }
             ledger.seen.entry(key(&e.values)).or_insert(index);
             ledger.history.push(e);
         }
@@ -268,7 +278,11 @@ impl Problem<'_, '_> {
             ledger.stop = Some(Stop::Failed);
             return Err(stopped());
         }
-        (self.progress)(Progress::of(&self.opt.study, &ledger.history, self.budget));
+        (self.progress)(Progress {
+            done: ledger.history.len() as u64,
+            total: self.budget,
+            best: ledger.best.map(|(_, f)| f),
+        });
         if cancelled {
             ledger.stop = Some(Stop::Cancelled);
             return Err(stopped());
@@ -523,28 +537,5 @@ fn nelder_mead(
             return Ok(());
         };
         centre = coordinates(ctx.opt, &best.values, Mapping::Folded);
-    }
-}
-
-impl Progress {
-    /// The progress after `history`.
-    pub(crate) fn of(
-        study: &super::spec::OptimizeStudy,
-        history: &[Evaluation],
-        budget: u64,
-    ) -> Progress {
-        let best = history
-            .iter()
-            .filter(|e| e.feasible)
-            .min_by(|a, b| {
-                a.rank(&study.objective)
-                    .total_cmp(&b.rank(&study.objective))
-            })
-            .and_then(|e| e.objective);
-        Progress {
-            done: history.len() as u64,
-            total: budget,
-            best,
-        }
     }
 }

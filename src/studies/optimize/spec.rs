@@ -21,6 +21,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
+use crate::studies::study::locate;
 use crate::studies::StudyError;
 
 /// Most evaluations a study may ask for.
@@ -640,14 +641,6 @@ fn check_algorithm(a: &Algorithm) -> Result<(), String> {
         Algorithm::LatinHypercube { .. } => {}
     }
     Ok(())
-}
-
-/// Line and column of the `nth` (0-based) string literal `"needle"` in `text`.
-fn locate(text: &str, needle: &str, nth: usize) -> Option<(usize, usize)> {
-    let quoted = format!("\"{needle}\"");
-    text.match_indices(&quoted)
-        .nth(nth)
-        .map(|(at, _)| crate::text::line_col(text.as_bytes(), at))
 }
 
 #[cfg(test)]
