@@ -122,6 +122,7 @@
 pub mod cycle;
 pub mod devs;
 pub mod devstone;
+pub mod import;
 pub mod ode;
 pub mod powertrain;
 pub mod report;

@@ -1,6 +1,6 @@
 //! The architecture invariants of `docs/ARCHITECTURE.md` §1, checked on the sources: each
 //! layer names only the layers below it (kernel → ode → table → cycle → physics → protocol →
-//! blocks → topology → report → run → studies), a block never names another block, and the run loop and
+//! blocks → topology → import → report → run → studies), a block never names another block, and the run loop and
 //! the command line never test a block's kind or a probe's name. Test modules (`mod tests`) are
 //! not checked: they may build whatever they test against.
 
@@ -91,7 +91,7 @@ fn only(dir: &str, allowed: &[&str]) {
 }
 
 /// The layers, lowest first.
-const LAYERS: [&str; 10] = [
+const LAYERS: [&str; 11] = [
     "devs",
     "ode",
     "table",
@@ -99,6 +99,7 @@ const LAYERS: [&str; 10] = [
     "cycle",
     "powertrain",
     "topology",
+    "import",
     "report",
     "run",
     "studies",

@@ -38,10 +38,72 @@ fn report() -> &'static ValidationReport {
         )
         .expect("validation runs");
         if std::env::var_os("EVDEVS_WRITE_VALIDATION_DOCS").is_some() {
-            validate::write_docs(&rep, &r.join("docs")).expect("docs written");
+            validate::write_docs(&rep, fleet(), &r.join("docs")).expect("docs written");
         }
         rep
     })
+}
+
+/// The imported FASTSim fleet, as `evdevs validate` runs it.
+fn fleet() -> &'static validate::FleetReport {
+    static F: OnceLock<validate::FleetReport> = OnceLock::new();
+    F.get_or_init(|| {
+        let d = root().join("tests/data");
+        let cycles = [
+            DriveCycle::bundled("udds").expect("udds"),
+            DriveCycle::bundled("hwfet").expect("hwfet"),
+            DriveCycle::from_path(d.join("cycles/launches.csv")).expect("launches"),
+            DriveCycle::from_path(d.join("cycles/aggressive.csv")).expect("aggressive"),
+        ];
+        validate::validate_fleet(
+            &d.join("fastsim_fleet"),
+            &d.join("fastsim_fleet_reference.json"),
+            &cycles,
+        )
+        .expect("the fleet runs")
+    })
+}
+
+/// Every imported vehicle within its tolerance (BEV 1 %, HEV 3 %, Conv 2 %) on UDDS and HWFET,
+/// and on the other cycles wherever FASTSim follows them.
+#[test]
+fn the_imported_fastsim_fleet_matches_fastsim() {
+    let f = fleet();
+    let mut graded = 0;
+    for v in &f.vehicles {
+        if v.refused.is_some() {
+            continue;
+        }
+        for c in &v.checks {
+            if ["udds", "hwfet"].contains(&c.cycle.as_str()) {
+                assert!(c.pass.is_some(), "{} {}: graded", v.file, c.cycle);
+            }
+            if let Some(p) = c.pass {
+                graded += 1;
+                assert!(
+                    p,
+                    "{} on {}: {} vs FASTSim {:?} (±{})",
+                    v.file, c.cycle, c.ours, c.fastsim, c.tol
+                );
+            }
+        }
+    }
+    assert!(graded >= 14, "{graded} graded checks");
+    // Only start-stop and fuel cut-off are refused; the engine thermal model is dropped.
+    let refused: Vec<&str> = f
+        .vehicles
+        .iter()
+        .filter(|v| v.refused.is_some())
+        .map(|v| v.file.as_str())
+        .collect();
+    assert_eq!(
+        refused,
+        [
+            "2026_Chrysler_Pacifica_Select.yaml",
+            "2026_Chrysler_Pacifica_Select_thrml.yaml"
+        ]
+    );
+    assert!(f.vehicles.iter().any(|v| v.dropped_engine_thermal));
 }
 
 fn check(model: &str, cycle: &str, quantity: &str) -> validate::Check {

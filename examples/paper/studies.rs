@@ -68,7 +68,7 @@ pub fn table2_engine() -> CombustionEngine {
 pub fn bucket(e_max_j: f64) -> BatteryModel {
     BatteryModel {
         capacity: Capacity::EnergyWh(e_max_j / 3600.0),
-        ocv: Ocv::Constant(360.0),
+        ocv: Some(Ocv::Constant(360.0)),
         r0_ohm: 0.0,
         rc: None,
         thermal: None,
@@ -433,7 +433,9 @@ pub fn fig5_battery(r0_ohm: f64) -> BatteryModel {
             charge_ah: 50.0,
             nominal_voltage_v: 360.0,
         },
-        ocv: Ocv::Table(Table1D::new(vec![0.0, 1.0], vec![320.0, 400.0]).expect("table")),
+        ocv: Some(Ocv::Table(
+            Table1D::new(vec![0.0, 1.0], vec![320.0, 400.0]).expect("table"),
+        )),
         r0_ohm,
         rc: None,
         thermal: None,

@@ -8,6 +8,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 
 mod bench;
+mod import;
 mod optimize;
 mod optimum;
 mod pareto;
@@ -46,6 +47,8 @@ enum Command {
         #[arg(long)]
         events: Option<PathBuf>,
     },
+    /// Import another tool's vehicle file as a topology: `evdevs import fastsim VEHICLE.yaml`.
+    Import(import::ImportArgs),
     /// Run the bundled FASTSim vehicles and regenerate docs/VALIDATION.md (exit 1 if a check fails).
     Validate {
         /// Directory with bev_bolt.ron, hev_prius.ron and conv_fusion.ron.
@@ -587,7 +590,18 @@ fn validate_cmd(models: &Path, data: &Path, out: &Path) -> Result<()> {
         &data.join("fastsim_label_reference.json"),
         &cycles,
     )?;
-    validate::write_docs(&r, out)?;
+    let fleet_cycles = [
+        DriveCycle::bundled("udds")?,
+        DriveCycle::bundled("hwfet")?,
+        DriveCycle::from_path(data.join("cycles/launches.csv"))?,
+        DriveCycle::from_path(data.join("cycles/aggressive.csv"))?,
+    ];
+    let fleet = validate::validate_fleet(
+        &data.join("fastsim_fleet"),
+        &data.join("fastsim_fleet_reference.json"),
+        &fleet_cycles,
+    )?;
+    validate::write_docs(&r, &fleet, out)?;
     for (run, check, pass) in r.verdicts() {
         let reference = check
             .reference
@@ -612,8 +626,24 @@ fn validate_cmd(models: &Path, data: &Path, out: &Path) -> Result<()> {
             if pass { "pass" } else { "FAIL" }
         )?;
     }
+    for v in &fleet.vehicles {
+        if let Some(why) = &v.refused {
+            outln!("fleet={} result=not_imported reason={why:?}", v.file)?;
+        }
+        for c in &v.checks {
+            outln!(
+                "fleet={} cycle={} ours={:.6} fastsim={} result={}",
+                v.file,
+                c.cycle,
+                c.ours,
+                c.fastsim.map_or("-".to_string(), |x| format!("{x:.6}")),
+                c.pass.map_or("info", |p| if p { "pass" } else { "FAIL" })
+            )?;
+        }
+    }
     outln!("wrote {}", out.join("VALIDATION.md").display())?;
-    if !r.all_pass() {
+    let (graded, passed) = fleet.counts();
+    if !r.all_pass() || passed < graded {
         bail!(
             "validation: some checks failed (see {})",
             out.join("VALIDATION.md").display()
@@ -886,6 +916,7 @@ fn main() -> ExitCode {
             sample,
         } => bench_cmd(&topology, &cycle, runs, sample),
         Command::Graph { topology, out } => graph_cmd(&topology, out.as_deref()),
+        Command::Import(a) => import::import_cmd(a),
         Command::Sweep(a) => sweep::sweep_cmd(a),
         Command::Perf(a) => rating::perf_cmd(&a),
         Command::Label(a) => rating::label_cmd(&a),

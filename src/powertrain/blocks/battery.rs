@@ -144,6 +144,7 @@ impl BatteryError {
                 BatteryModelError::Invalid(ParamError::Invalid { field, .. })
                 | BatteryModelError::Table { field, .. },
             ) => format!("battery.{field}"),
+            BatteryError::Battery(BatteryModelError::MissingOcv) => "battery.ocv".into(),
             BatteryError::Invalid(ParamError::Invalid { field, .. }) => field.to_string(),
             BatteryError::Hybrid(_) => "method".into(),
         }
@@ -297,7 +298,7 @@ impl BatterySystem {
         let bs = bstate(x);
         let p_req = self.bounded_request_w(at_min, at_max);
         if self.bucket {
-            let ocv = self.p.ocv.eval(bs.soc);
+            let ocv = self.p.ocv_v(bs.soc);
             let chem = self.chem.get([p_req, bs.temp_c], || {
                 self.p.bucket_chemical_power_w(p_req, bs.temp_c)
             });
@@ -379,8 +380,11 @@ impl BatterySystem {
     ) {
         let op = self.operating(x, op_bounds.0, op_bounds.1);
         out.send(Battery::SOC_OUT, Msg::Value(x[X_SOC]));
-        out.send(Battery::VOLTAGE_OUT, Msg::Value(op.voltage_v));
-        out.send(Battery::CURRENT_OUT, Msg::Value(op.current_a));
+        // Without an OCV (a bucket in power alone) there is no voltage nor current to report.
+        if self.p.ocv.is_some() {
+            out.send(Battery::VOLTAGE_OUT, Msg::Value(op.voltage_v));
+            out.send(Battery::CURRENT_OUT, Msg::Value(op.current_a));
+        }
         out.send(
             Battery::MAX_DISCHARGE_W,
             Msg::Value(self.max_discharge_w(x, lim_bounds.0)),
@@ -598,8 +602,10 @@ impl Block for Battery {
         let op = s.operating(&x, s.at_min, s.at_max);
         out.column("soc", x[X_SOC]);
         out.weighted(Quantity::Soc, x[X_SOC], s.params().energy_capacity_j());
-        out.column("voltage_v", op.voltage_v);
-        out.column("current_a", op.current_a);
+        if s.params().ocv.is_some() {
+            out.column("voltage_v", op.voltage_v);
+            out.column("current_a", op.current_a);
+        }
         out.column("power_w", op.power_w);
         out.quantity(Quantity::BatteryPower, op.power_w);
         out.column("temperature_c", x[X_TEMP]);
@@ -668,7 +674,7 @@ mod tests {
     fn bucket(e_wh: f64, eta: f64, soc_min: f64) -> BatteryModel {
         BatteryModel {
             capacity: Capacity::EnergyWh(e_wh),
-            ocv: Ocv::Constant(350.0),
+            ocv: Some(Ocv::Constant(350.0)),
             r0_ohm: 0.0,
             rc: None,
             thermal: None,
@@ -751,7 +757,7 @@ mod tests {
                 charge_ah: 50.0,
                 nominal_voltage_v: 360.0,
             },
-            ocv: Ocv::Constant(360.0),
+            ocv: Some(Ocv::Constant(360.0)),
             r0_ohm: 0.1,
             ..bucket(1.0, 1.0, 0.0)
         };
@@ -785,7 +791,9 @@ mod tests {
                 charge_ah: 50.0,
                 nominal_voltage_v: 360.0,
             },
-            ocv: Ocv::Table(Table1D::new(vec![0.0, 1.0], vec![320.0, 400.0]).unwrap()),
+            ocv: Some(Ocv::Table(
+                Table1D::new(vec![0.0, 1.0], vec![320.0, 400.0]).unwrap(),
+            )),
             r0_ohm: 0.05,
             rc: Some(RcBranch {
                 r1_ohm: r1,
@@ -895,7 +903,9 @@ mod tests {
                 charge_ah: 1.0,
                 nominal_voltage_v: 150.0,
             },
-            ocv: Ocv::Table(Table1D::new(vec![0.0, 1.0], vec![100.0, 200.0]).unwrap()),
+            ocv: Some(Ocv::Table(
+                Table1D::new(vec![0.0, 1.0], vec![100.0, 200.0]).unwrap(),
+            )),
             r0_ohm: 1.0,
             ..bucket(1.0, 1.0, 0.0)
         };

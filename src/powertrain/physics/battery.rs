@@ -51,6 +51,12 @@ pub enum BatteryModelError {
     /// A scalar parameter violates its requirement.
     #[error(transparent)]
     Invalid(#[from] ParamError),
+    /// No `ocv`, although the battery is not an energy bucket.
+    #[error(
+        "ocv: missing; only an energy bucket (r0_ohm: 0, no rc, capacity: EnergyWh(...)) may \
+         leave it out"
+    )]
+    MissingOcv,
     /// A table parameter is invalid.
     #[error("{field}: {error}")]
     Table {
@@ -197,8 +203,16 @@ fn default_soc_max() -> f64 {
 pub struct BatteryModel {
     /// Capacity, as energy \[Wh\] or charge \[Ah\] with a nominal voltage.
     pub capacity: Capacity,
-    /// Open-circuit voltage OCV(SOC) \[V\].
-    pub ocv: Ocv,
+    /// Open-circuit voltage OCV(SOC) \[V\]; optional for the energy bucket (`r0_ohm: 0`, no
+    /// `rc`, capacity in Wh), which works in power alone: without it the battery reports no
+    /// voltage and no current. RON: `ocv: Constant(350.0)`, or no `ocv` field.
+    #[serde(
+        default,
+        deserialize_with = "present_ocv",
+        serialize_with = "write_ocv",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub ocv: Option<Ocv>,
     /// Series (ohmic) resistance `R₀` \[Ω\], ≥ 0 (0 = no resistance limit, e.g. the bucket).
     #[serde(default)]
     pub r0_ohm: f64,
@@ -224,6 +238,23 @@ pub struct BatteryModel {
     #[serde(default)]
     pub max_charge_power_w: Option<f64>,
 }
+
+/// `ocv: Constant(350.0)` reads as `Some(…)`; an absent field is `None` (serde's default).
+fn present_ocv<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<Ocv>, D::Error> {
+    Ocv::deserialize(d).map(Some)
+}
+
+/// The inverse of [`present_ocv`] (a `None` is skipped).
+fn write_ocv<S: serde::Serializer>(ocv: &Option<Ocv>, s: S) -> Result<S::Ok, S::Error> {
+    match ocv {
+        Some(o) => o.serialize(s),
+        None => s.serialize_none(),
+    }
+}
+
+/// The OCV \[V\] a battery without one computes with: a unit voltage, which cancels out of
+/// the bucket's power balance (`I = P/V`, `P_terminal = V·I`) and is never reported.
+const UNIT_OCV_V: f64 = 1.0;
 
 /// The battery state `x = [SOC, V₁, T]`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -352,10 +383,18 @@ impl BatteryModel {
         }
         let ocv_ok = |v: f64| (MIN_OCV_V..=MAX_OCV_V).contains(&v);
         match &self.ocv {
-            Ocv::Constant(v) => require("ocv", *v, ocv_ok(*v), "must be in [1, 1e4] V")?,
-            Ocv::Table(t) => {
+            Some(Ocv::Constant(v)) => require("ocv", *v, ocv_ok(*v), "must be in [1, 1e4] V")?,
+            Some(Ocv::Table(t)) => {
                 for &v in t.y() {
                     require("ocv.y", v, ocv_ok(v), "must be in [1, 1e4] V")?;
+                }
+            }
+            None => {
+                let bucket = self.r0_ohm == 0.0
+                    && self.rc.is_none()
+                    && matches!(self.capacity, Capacity::EnergyWh(_));
+                if !bucket {
+                    return Err(BatteryModelError::MissingOcv);
                 }
             }
         }
@@ -449,7 +488,7 @@ impl BatteryModel {
     /// Charge capacity `Q` \[Ah\] (see [`Capacity`] for the energy form).
     pub fn charge_capacity_ah(&self) -> f64 {
         match self.capacity {
-            Capacity::EnergyWh(e) => e / self.ocv.mean_v(),
+            Capacity::EnergyWh(e) => e / self.ocv.as_ref().map_or(UNIT_OCV_V, Ocv::mean_v),
             Capacity::ChargeAh { charge_ah, .. } => charge_ah,
         }
     }
@@ -556,7 +595,13 @@ impl BatteryModel {
 
     /// Effective open-circuit voltage `V_oc = OCV(SOC) − V₁` \[V\].
     pub fn effective_ocv_v(&self, x: &BatteryState) -> f64 {
-        self.ocv.eval(x.soc) - x.v1_v
+        self.ocv_v(x.soc) - x.v1_v
+    }
+
+    /// OCV(SOC) \[V\] at `soc` [-]; a unit voltage without an OCV (the bucket's power balance
+    /// does not depend on it).
+    pub fn ocv_v(&self, soc: f64) -> f64 {
+        self.ocv.as_ref().map_or(UNIT_OCV_V, |o| o.eval(soc))
     }
 
     /// The largest terminal power the resistance allows, `V_oc²/(4R₀)` \[W\] (∞ for `R₀ = 0`,
@@ -718,7 +763,7 @@ impl BatteryModel {
 
     /// The power balance and the one-way factor `f` it used.
     fn balance_and_factor(&self, x: &BatteryState, current_a: f64) -> (PowerBalance, f64) {
-        let ocv = self.ocv.eval(x.soc);
+        let ocv = self.ocv_v(x.soc);
         // = terminal_voltage(x, I)·I, with the OCV looked up once.
         let terminal_w = (ocv - x.v1_v - current_a * self.r0_ohm) * current_a;
         let f = Self::one_way_factor(self.efficiency(terminal_w, x.temp_c), current_a);
@@ -758,7 +803,9 @@ mod tests {
                 charge_ah: 50.0,
                 nominal_voltage_v: 360.0,
             },
-            ocv: Ocv::Table(Table1D::new(vec![0.0, 1.0], vec![320.0, 400.0]).unwrap()),
+            ocv: Some(Ocv::Table(
+                Table1D::new(vec![0.0, 1.0], vec![320.0, 400.0]).unwrap(),
+            )),
             r0_ohm: 0.1,
             rc: None,
             thermal: None,
@@ -952,7 +999,7 @@ mod tests {
             let d = b.derivative(&x, i);
             assert_relative_eq!(
                 pb.chemical_w,
-                -b.ocv.eval(x.soc) * b.charge_capacity_ah() * SECONDS_PER_HOUR * d.soc,
+                -b.ocv_v(x.soc) * b.charge_capacity_ah() * SECONDS_PER_HOUR * d.soc,
                 max_relative = 1e-10
             );
             // RC storage term is ½C₁·d(V₁²)/dt.
@@ -968,7 +1015,7 @@ mod tests {
     fn energy_bucket_one_way_efficiency() {
         let b = BatteryModel {
             capacity: Capacity::EnergyWh(750.0),
-            ocv: Ocv::Constant(200.0),
+            ocv: Some(Ocv::Constant(200.0)),
             r0_ohm: 0.0,
             rc: None,
             thermal: None,
@@ -1026,7 +1073,7 @@ mod tests {
         let table = Table2D::new(f(&g[0]), f(&g[1]), vals).unwrap();
         let b = BatteryModel {
             capacity: Capacity::EnergyWh(66_000.0),
-            ocv: Ocv::Constant(350.0),
+            ocv: Some(Ocv::Constant(350.0)),
             r0_ohm: 0.0,
             rc: None,
             thermal: None,
@@ -1066,7 +1113,11 @@ mod tests {
         .unwrap();
         b.validate().unwrap();
         assert_eq!(b.initial_state(0.5).temp_c, 30.0);
-        assert_relative_eq!(b.ocv.mean_v(), 220.0, max_relative = EXACT);
+        assert_relative_eq!(
+            b.ocv.as_ref().unwrap().mean_v(),
+            220.0,
+            max_relative = EXACT
+        );
         assert!(ron::from_str::<BatteryModel>(
             "(capacity: EnergyWh(1.0), ocv: Constant(3.0), r_ohm: 0.1)"
         )

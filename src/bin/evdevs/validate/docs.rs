@@ -460,7 +460,11 @@ fn soc_svg(t: &SocTrace) -> Result<String, String> {
 }
 
 /// Writes `VALIDATION.md` and [`BOLT_SOC_SVG`] into `docs_dir` (creating `img/`), atomically.
-pub fn write_docs(report: &ValidationReport, docs_dir: &Path) -> Result<(), ValidateError> {
+pub fn write_docs(
+    report: &ValidationReport,
+    fleet: &super::FleetReport,
+    docs_dir: &Path,
+) -> Result<(), ValidateError> {
     if let Some(svg) = report.bolt_soc_svg()? {
         let img = docs_dir.join(BOLT_SOC_SVG);
         if let Some(dir) = img.parent() {
@@ -471,6 +475,7 @@ pub fn write_docs(report: &ValidationReport, docs_dir: &Path) -> Result<(), Vali
         }
         write_string_atomic(&img, &svg)?;
     }
-    write_string_atomic(docs_dir.join("VALIDATION.md"), &report.to_markdown())?;
+    let md = report.to_markdown() + &super::fleet::fleet_markdown(fleet);
+    write_string_atomic(docs_dir.join("VALIDATION.md"), &md)?;
     Ok(())
 }

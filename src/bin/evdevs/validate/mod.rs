@@ -26,7 +26,9 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 mod docs;
+mod fleet;
 pub use docs::write_docs;
+pub use fleet::{validate_fleet, FleetReport};
 
 use evdevs::cycle::{CycleError, DriveCycle};
 use evdevs::powertrain::Ledger;
