@@ -925,6 +925,26 @@ mod tests {
         assert!(r.block::<Battery>().unserved_j(t(100.0)) > 0.0);
     }
 
+    /// Regression (issue 16): the bucket needs no OCV; without one it reports no voltage and
+    /// no current, and its energy is that of the same bucket with an OCV.
+    #[test]
+    fn a_bucket_without_ocv_works_in_power_alone() {
+        let mut no_ocv = bucket(10_000.0, 0.95, 0.1);
+        no_ocv.ocv = None;
+        let mut with = Rig::new(Battery::new(block(bucket(10_000.0, 0.95, 0.1), 0.8)).unwrap());
+        let mut without = Rig::new(Battery::new(block(no_ocv, 0.8)).unwrap());
+        for r in [&mut with, &mut without] {
+            r.value(0.0, "load_w", 3_600.0).value(2.0, "load_w", -1_800.0).run_until(4.0);
+        }
+        let (a, b) = (with.ledger::<Battery>(4.0), without.ledger::<Battery>(4.0));
+        assert_eq!(a.battery_chemical_out.to_bits(), b.battery_chemical_out.to_bits());
+        assert_eq!(a.battery_loss.to_bits(), b.battery_loss.to_bits());
+        let outs = without.outputs();
+        assert!(on(&outs, "voltage_v").is_empty() && on(&outs, "current_a").is_empty());
+        assert!(!on(&outs, "soc").is_empty());
+        assert!(!on(&with.outputs(), "voltage_v").is_empty());
+    }
+
     #[test]
     fn ledger_extrapolates_between_transitions() {
         let mut r = Rig::new(Battery::new(block(bucket(10_000.0, 1.0, 0.1), 0.8)).unwrap());

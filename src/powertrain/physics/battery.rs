@@ -1130,6 +1130,7 @@ mod tests {
         let field = |e: BatteryModelError| match e {
             BatteryModelError::Invalid(ParamError::Invalid { field, .. })
             | BatteryModelError::Table { field, .. } => field,
+            BatteryModelError::MissingOcv => "ocv",
         };
         assert_eq!(field(bad(|b| b.r0_ohm = -1.0)), "r0_ohm");
         assert_eq!(field(bad(|b| b.soc_max = 0.05)), "soc_max");
@@ -1138,7 +1139,9 @@ mod tests {
             field(bad(|b| b.efficiency = ChargeEfficiency::Constant(1.2))),
             "efficiency"
         );
-        assert_eq!(field(bad(|b| b.ocv = Ocv::Constant(0.0))), "ocv");
+        assert_eq!(field(bad(|b| b.ocv = Some(Ocv::Constant(0.0)))), "ocv");
+        // Without an OCV only the bucket is accepted (`cell()` has a resistance).
+        assert!(matches!(bad(|b| b.ocv = None), BatteryModelError::MissingOcv));
         assert_eq!(
             field(bad(|b| b.max_charge_power_w = Some(0.0))),
             "max_charge_power_w"
