@@ -1,18 +1,38 @@
-//! Validated lookup tables, used by the drive cycles and the powertrain physics alike: the
-//! piecewise-linear [`Table1D`] (e.g. OCV(SOC)), the bilinear [`Table2D`] (e.g. battery
-//! efficiency over C-rate × temperature), and the clamped linear interpolation under both.
+//! Validated lookup tables, used by the drive cycles and the powertrain physics alike: the 1-D
+//! [`Table1D`] (e.g. OCV(SOC)), the bilinear [`Table2D`] (e.g. battery efficiency over
+//! C-rate × temperature), and the clamped linear interpolation under both.
 //!
 //! Tables are validated when they are built (and when they are deserialised, through
-//! `#[serde(try_from = ...)]`, so a RON loader reports the error at the table's position) and
-//! **clamp** outside their grid: a query below the first grid point returns the first value,
-//! above the last returns the last (FASTSim's `Extrapolate::Clamp`). A NaN query returns NaN.
+//! `#[serde(try_from = ...)]`, so a RON loader reports the error at the table's position).
+//!
+//! **Interpolation** ([`Interpolation`], FASTSim's names in brackets): a [`Table1D`] is
+//! piecewise linear by default (`Linear`), or a step function: `LeftNearest` takes the value at
+//! the largest grid point `≤ x` (FASTSim `Step: Lower`), `RightNearest` the value at the
+//! smallest grid point `≥ x` (`Step: Upper`), `Nearest` the value at the nearest grid point,
+//! a tie (a query exactly half-way) going to the **upper** point, as in FASTSim's `ninterp`
+//! (the lower point is taken only when `x − x[i] < x[i+1] − x`). At a grid point every
+//! strategy gives that point's value.
+//!
+//! **Extrapolation** ([`Extrapolate`]): every table **clamps** outside its grid — a query below
+//! the first grid point returns the first value, above the last returns the last
+//! (`Extrapolate::Clamp`, the default and FASTSim's `Extrapolate::Clamp`). With
+//! `Extrapolate::Error` the table promises never to be queried outside its grid: the block
+//! that owns it checks at load time that the grid covers the domain it will query
+//! ([`Table1D::uncovered`]) and refuses the model otherwise, so at run time an out-of-grid
+//! query is a bug (a `debug_assert` in debug builds; it clamps in release builds). A NaN query
+//! returns NaN. [`Table2D`] is always bilinear and clamped.
 //!
 //! ```
-//! use evdevs::table::Table1D;
+//! use evdevs::table::{Interpolation, Table1D};
 //!
 //! let ocv = Table1D::new(vec![0.0, 1.0], vec![3.0, 4.2])?; // OCV(SOC) \[V\]
 //! assert!((ocv.eval(0.5) - 3.6).abs() < 1e-12);
 //! assert_eq!(ocv.eval(2.0), 4.2); // clamped
+//! let steps = Table1D::new(vec![0.0, 1.0, 2.0], vec![10.0, 20.0, 30.0])?
+//!     .with_strategy(Interpolation::LeftNearest);
+//! assert_eq!(steps.eval(1.9), 20.0); // the value at 1.0, the largest grid point ≤ 1.9
+//! let t: Table1D = ron::from_str("(x: [0.0, 1.0], y: [3.0, 4.2], strategy: RightNearest)")?;
+//! assert_eq!(t.eval(0.1), 4.2);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
@@ -51,7 +71,11 @@ pub enum TableError {
         value: f64,
     },
     /// A grid is not strictly increasing.
-    #[error("grid must be strictly increasing: {at} = {value} does not exceed the previous point {previous}")]
+    #[error(
+        "grid must be strictly increasing: {at} = {value} does not exceed the previous point \
+         {previous} (a step function needs no repeated x: give each step once and set \
+         `strategy: LeftNearest` or `strategy: RightNearest`)"
+    )]
     NotIncreasing {
         /// Location of the offending point.
         at: String,
@@ -183,26 +207,122 @@ pub(crate) fn interp_clamped(xs: &[f64], ys: &[f64], x: f64) -> f64 {
     (1.0 - w) * ys[i] + w * ys[i + 1]
 }
 
-/// Serde form of [`Table1D`]: `(x: [...], y: [...])`.
+/// How a [`Table1D`] gives values between its grid points (see the module doc; FASTSim's
+/// names in brackets). RON: `Linear`, `LeftNearest`, `RightNearest`, `Nearest`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Interpolation {
+    /// Piecewise linear between the grid points (FASTSim `Linear`). The default.
+    #[default]
+    Linear,
+    /// The value at the largest grid point `≤ x`: a step function continuous from the right
+    /// (FASTSim `Step: Lower`, formerly `LeftNearest`).
+    LeftNearest,
+    /// The value at the smallest grid point `≥ x`: a step function continuous from the left
+    /// (FASTSim `Step: Upper`, formerly `RightNearest`).
+    RightNearest,
+    /// The value at the nearest grid point; half-way between two points the **upper** one
+    /// (FASTSim `Nearest`, whose `ninterp` takes the lower point only when
+    /// `x − x[i] < x[i+1] − x`).
+    Nearest,
+}
+
+impl Interpolation {
+    /// Whether this is a step function (every strategy but [`Interpolation::Linear`]).
+    pub fn is_step(self) -> bool {
+        self != Interpolation::Linear
+    }
+}
+
+/// What a [`Table1D`] does outside its grid (see the module doc). RON: `Clamp`, `Error`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Extrapolate {
+    /// Outside the grid, the value at the nearest end (FASTSim `Clamp`). The default.
+    #[default]
+    Clamp,
+    /// The table is never queried outside its grid: the block owning it checks at load time
+    /// that the grid covers the domain it queries ([`Table1D::uncovered`]). An out-of-grid
+    /// query is then a bug: a `debug_assert` fails in debug builds, release builds clamp.
+    Error,
+}
+
+/// The part of a query domain `[lo, hi]` a grid `[x₀, xₙ]` does not cover (see
+/// [`Table1D::uncovered`]); the domain's units are the grid's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Uncovered {
+    /// The grid's first and last points `[x₀, xₙ]`.
+    pub grid: [f64; 2],
+    /// The domain the block queries `[lo, hi]`.
+    pub domain: [f64; 2],
+}
+
+impl std::fmt::Display for Uncovered {
+    /// `"the grid [0.1, 0.9] does not cover [0, 0.1) and (0.9, 1] of the domain [0, 1]"`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let ([g0, gn], [lo, hi]) = (self.grid, self.domain);
+        let mut gaps = Vec::new();
+        if lo < g0 {
+            gaps.push(format!("[{lo}, {})", g0.min(hi)));
+        }
+        if hi > gn {
+            gaps.push(format!("({}, {hi}]", gn.max(lo)));
+        }
+        write!(
+            f,
+            "the grid [{g0}, {gn}] does not cover {} of the domain [{lo}, {hi}]",
+            gaps.join(" and ")
+        )
+    }
+}
+
+/// Serde form of [`Table1D`]: `(x: [...], y: [...], strategy: ..., extrapolate: ...)`, the
+/// last two optional (and left out when they are the defaults).
 #[derive(Serialize, Deserialize)]
 #[serde(rename = "Table1D", deny_unknown_fields)]
 struct Table1DSpec {
     x: Vec<f64>,
     y: Vec<f64>,
+    #[serde(default, skip_serializing_if = "is_default")]
+    strategy: Interpolation,
+    #[serde(default, skip_serializing_if = "is_default")]
+    extrapolate: Extrapolate,
 }
 
-/// A piecewise-linear function `y(x)` (e.g. open-circuit voltage \[V\] over SOC [-]), clamped
-/// outside `[x₀, xₙ]`. Invariants: ≥ 2 points, `x` finite and strictly increasing, `y` finite
-/// and of the same length. RON: `(x: [0.0, 1.0], y: [3.0, 4.2])`.
+/// Whether `v` is its type's default (for `skip_serializing_if`).
+pub(crate) fn is_default<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
+}
+
+/// One step of a step table: on the interval between `lo` and `hi` (grid units; ±∞ at the
+/// ends, where the table clamps) the table's value is `value`. Which end belongs to the step
+/// is the strategy's ([`Interpolation::LeftNearest`] and [`Interpolation::Nearest`]: `[lo, hi)`;
+/// [`Interpolation::RightNearest`]: `(lo, hi]`); the steps of a table are in increasing order and
+/// tile the real line.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Step {
+    pub lo: f64,
+    pub hi: f64,
+    pub value: f64,
+}
+
+/// A function `y(x)` over a grid (e.g. open-circuit voltage \[V\] over SOC [-]): piecewise
+/// linear by default, or a step function ([`Interpolation`]), clamped outside `[x₀, xₙ]`
+/// ([`Extrapolate`]). Invariants: ≥ 2 points, `x` finite and strictly increasing, `y` finite
+/// and of the same length.
+///
+/// RON: `(x: [0.0, 1.0], y: [3.0, 4.2])`, with optional `strategy: LeftNearest` (default
+/// `Linear`) and `extrapolate: Error` (default `Clamp`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "Table1DSpec", into = "Table1DSpec")]
 pub struct Table1D {
     x: Vec<f64>,
     y: Vec<f64>,
+    strategy: Interpolation,
+    extrapolate: Extrapolate,
 }
 
 impl Table1D {
-    /// Builds and validates a table from its grid `x` and values `y` (any unit).
+    /// Builds and validates a linear, clamped table from its grid `x` and values `y` (any
+    /// unit); see [`Table1D::with_strategy`] and [`Table1D::with_extrapolate`].
     pub fn new(x: Vec<f64>, y: Vec<f64>) -> Result<Self, TableError> {
         Self::with_names(x, y, "x", "y")
     }
@@ -216,12 +336,80 @@ impl Table1D {
         check_grid(xn, &x)?;
         check_len(yn, y.len(), xn, x.len())?;
         check_finite(yn, &y)?;
-        Ok(Table1D { x, y })
+        Ok(Table1D {
+            x,
+            y,
+            strategy: Interpolation::Linear,
+            extrapolate: Extrapolate::Clamp,
+        })
     }
 
-    /// The value at `x`, linearly interpolated, clamped at the ends.
+    /// The table with interpolation `strategy` (any strategy suits any valid grid).
+    pub fn with_strategy(mut self, strategy: Interpolation) -> Self {
+        self.strategy = strategy;
+        self
+    }
+
+    /// The table with extrapolation rule `extrapolate`.
+    pub fn with_extrapolate(mut self, extrapolate: Extrapolate) -> Self {
+        self.extrapolate = extrapolate;
+        self
+    }
+
+    /// The value at `x` by the table's [`Interpolation`], clamped outside the grid; NaN for a NaN
+    /// `x`. Under [`Extrapolate::Error`] an `x` outside the grid is a bug of the caller (the
+    /// owner checked at load time that its domain is covered): a `debug_assert` fails in debug
+    /// builds, release builds clamp.
     pub fn eval(&self, x: f64) -> f64 {
-        interp_clamped(&self.x, &self.y, x)
+        debug_assert!(
+            self.extrapolate == Extrapolate::Clamp || !self.outside(x),
+            "a table with `extrapolate: Error` queried at {x}, outside its grid [{}, {}]",
+            self.x[0],
+            self.x[self.x.len() - 1]
+        );
+        match self.strategy {
+            Interpolation::Linear => interp_clamped(&self.x, &self.y, x),
+            _ if x.is_nan() => f64::NAN,
+            s => self.y[step_index(s, &self.x, x)],
+        }
+    }
+
+    /// [`Table1D::eval`] for a block whose domain is `[lo, hi]`: under
+    /// [`Extrapolate::Error`] the query is first confined to `[lo, hi]` (the domain the table
+    /// was checked to cover), so a numerical excursion of a state just past a bound — a
+    /// Runge–Kutta stage a hair below `soc_min` — reads the value at the bound instead of
+    /// failing the debug check; under [`Extrapolate::Clamp`] it is `eval(x)` exactly.
+    pub fn eval_within(&self, x: f64, lo: f64, hi: f64) -> f64 {
+        match self.extrapolate {
+            Extrapolate::Clamp => self.eval(x),
+            Extrapolate::Error => self.eval(confine(x, lo, hi)),
+        }
+    }
+
+    /// [`Table1D::eval`] without the debug check of [`Extrapolate::Error`]: clamped outside
+    /// the grid whatever the rule (bit for bit `eval(x)` under [`Extrapolate::Clamp`]). For a
+    /// caller that reads the clamped continuation beyond the grid on purpose: an inverse
+    /// looking past the last grid point, an integral of the clamped table.
+    pub(crate) fn eval_clamped(&self, x: f64) -> f64 {
+        let (g0, gn) = (self.x[0], self.x[self.x.len() - 1]);
+        self.eval(confine(x, g0, gn))
+    }
+
+    /// Whether `x` (not NaN) is outside the grid.
+    fn outside(&self, x: f64) -> bool {
+        x < self.x[0] || x > self.x[self.x.len() - 1]
+    }
+
+    /// Under [`Extrapolate::Error`], what of the domain `[lo, hi]` the grid does not cover
+    /// (`None` when it covers it all, and always under [`Extrapolate::Clamp`], which accepts
+    /// any query). Blocks call it at load time with the domain they query.
+    pub fn uncovered(&self, lo: f64, hi: f64) -> Option<Uncovered> {
+        let (g0, gn) = (self.x[0], self.x[self.x.len() - 1]);
+        let covered = g0 <= lo && hi <= gn;
+        (self.extrapolate == Extrapolate::Error && !covered).then_some(Uncovered {
+            grid: [g0, gn],
+            domain: [lo, hi],
+        })
     }
 
     /// The grid points (strictly increasing).
@@ -234,22 +422,125 @@ impl Table1D {
         &self.y
     }
 
-    /// The grid and the values, consumed.
-    pub(crate) fn into_parts(self) -> (Vec<f64>, Vec<f64>) {
-        (self.x, self.y)
+    /// The interpolation strategy.
+    pub fn strategy(&self) -> Interpolation {
+        self.strategy
+    }
+
+    /// The extrapolation rule.
+    pub fn extrapolate(&self) -> Extrapolate {
+        self.extrapolate
+    }
+
+    /// The value at the last grid point, which a clamped table gives for every `x ≥ xₙ`.
+    pub fn last_value(&self) -> f64 {
+        self.y[self.y.len() - 1]
+    }
+
+    /// The steps of a step table in increasing order (see [`Step`]); for a linear table, the
+    /// steps of its [`Interpolation::LeftNearest`] reading (callers branch on the strategy first).
+    /// [`Interpolation::Nearest`]'s steps change at the midpoints `(x[i] + x[i+1])/2`.
+    pub(crate) fn steps(&self) -> impl Iterator<Item = Step> + '_ {
+        let n = self.x.len();
+        let g = &self.x;
+        let strategy = self.strategy;
+        (0..n).map(move |k| {
+            let (lo, hi) = match strategy {
+                Interpolation::Linear | Interpolation::LeftNearest => (
+                    if k == 0 { f64::NEG_INFINITY } else { g[k] },
+                    if k + 1 == n { f64::INFINITY } else { g[k + 1] },
+                ),
+                Interpolation::RightNearest => (
+                    if k == 0 { f64::NEG_INFINITY } else { g[k - 1] },
+                    if k + 1 == n { f64::INFINITY } else { g[k] },
+                ),
+                Interpolation::Nearest => (
+                    if k == 0 {
+                        f64::NEG_INFINITY
+                    } else {
+                        0.5 * (g[k - 1] + g[k])
+                    },
+                    if k + 1 == n {
+                        f64::INFINITY
+                    } else {
+                        0.5 * (g[k] + g[k + 1])
+                    },
+                ),
+            };
+            Step {
+                lo,
+                hi,
+                value: self.y[k],
+            }
+        })
+    }
+
+    /// The grid, the values, the strategy and the extrapolation rule, consumed.
+    pub(crate) fn into_parts(self) -> (Vec<f64>, Vec<f64>, Interpolation, Extrapolate) {
+        (self.x, self.y, self.strategy, self.extrapolate)
+    }
+}
+
+/// `x` confined to `[lo, hi]` (`lo ≤ hi`); NaN stays NaN (unlike `f64::clamp`, no panic).
+fn confine(x: f64, lo: f64, hi: f64) -> f64 {
+    if x < lo {
+        lo
+    } else if x > hi {
+        hi
+    } else {
+        x
+    }
+}
+
+/// The index of the grid value a step strategy `s` takes at `x` (not NaN), clamped: see
+/// [`Interpolation`]. `g` is a valid grid.
+fn step_index(s: Interpolation, g: &[f64], x: f64) -> usize {
+    let n = g.len();
+    match s {
+        // x ≥ g[0]: at least one point ≤ x.
+        Interpolation::Linear | Interpolation::LeftNearest => {
+            if x < g[0] {
+                0
+            } else {
+                g.partition_point(|&gi| gi <= x) - 1
+            }
+        }
+        Interpolation::RightNearest => g.partition_point(|&gi| gi < x).min(n - 1),
+        Interpolation::Nearest => {
+            if x <= g[0] {
+                0
+            } else if x >= g[n - 1] {
+                n - 1
+            } else {
+                // g[u − 1] ≤ x < g[u], 1 ≤ u ≤ n − 1; ninterp's rule: lower only if closer.
+                let u = g.partition_point(|&gi| gi <= x);
+                if x - g[u - 1] < g[u] - x {
+                    u - 1
+                } else {
+                    u
+                }
+            }
+        }
     }
 }
 
 impl TryFrom<Table1DSpec> for Table1D {
     type Error = TableError;
     fn try_from(s: Table1DSpec) -> Result<Self, TableError> {
-        Table1D::new(s.x, s.y)
+        Ok(Table1D::new(s.x, s.y)?
+            .with_strategy(s.strategy)
+            .with_extrapolate(s.extrapolate))
     }
 }
 
 impl From<Table1D> for Table1DSpec {
     fn from(t: Table1D) -> Self {
-        Table1DSpec { x: t.x, y: t.y }
+        Table1DSpec {
+            x: t.x,
+            y: t.y,
+            strategy: t.strategy,
+            extrapolate: t.extrapolate,
+        }
     }
 }
 
@@ -262,7 +553,8 @@ struct Table2DSpec {
     values: Vec<Vec<f64>>,
 }
 
-/// A bilinear table `z(x, y)` over a rectangular grid, clamped outside it on each axis —
+/// A bilinear table `z(x, y)` over a rectangular grid, clamped outside it on each axis (always
+/// linear and clamped: no strategy or extrapolation field) —
 /// e.g. the Bolt's battery efficiency over C-rate [1/h] × temperature [°C].
 /// `values[i][j]` is the value at `(x[i], y[j])`. Invariants: both grids valid (≥ 2 points,
 /// finite, strictly increasing), `values` is `x.len()` rows of `y.len()` finite numbers.
@@ -513,5 +805,251 @@ mod tests {
         }
         let mut hint = 3;
         assert!(interp_clamped_hinted(&xs, &ys, f64::NAN, &mut hint).is_nan());
+    }
+
+    /// The grid of the strategy tests: uneven spacing, a fall and a rise.
+    fn steps_table(s: Interpolation) -> Table1D {
+        Table1D::new(vec![0.0, 1.0, 2.0, 4.0], vec![1.0, 3.0, 2.0, 6.0])
+            .unwrap()
+            .with_strategy(s)
+    }
+
+    #[test]
+    fn every_strategy_gives_the_grid_values_at_the_grid_points() {
+        for s in [
+            Interpolation::Linear,
+            Interpolation::LeftNearest,
+            Interpolation::RightNearest,
+            Interpolation::Nearest,
+        ] {
+            for e in [Extrapolate::Clamp, Extrapolate::Error] {
+                let t = steps_table(s).with_extrapolate(e);
+                for (&x, &y) in t.x().iter().zip(t.y()) {
+                    assert_eq!(t.eval(x), y, "{s:?} {e:?} at {x}");
+                }
+                assert!(t.eval(f64::NAN).is_nan(), "{s:?}");
+            }
+        }
+    }
+
+    /// Hand values: `(x, expected)` between the grid points and outside both ends.
+    #[test]
+    fn step_strategies_against_hand_values() {
+        let check = |s: Interpolation, cases: &[(f64, f64)]| {
+            let t = steps_table(s);
+            for &(x, want) in cases {
+                assert_eq!(t.eval(x), want, "{s:?} at {x}");
+            }
+        };
+        // The value at the largest grid point ≤ x.
+        check(
+            Interpolation::LeftNearest,
+            &[
+                (0.5, 1.0),
+                (0.999, 1.0),
+                (1.5, 3.0),
+                (3.9, 2.0),
+                (-1.0, 1.0),
+                (f64::NEG_INFINITY, 1.0),
+                (5.0, 6.0),
+                (f64::INFINITY, 6.0),
+            ],
+        );
+        // The value at the smallest grid point ≥ x.
+        check(
+            Interpolation::RightNearest,
+            &[
+                (0.001, 3.0),
+                (0.5, 3.0),
+                (1.5, 2.0),
+                (2.1, 6.0),
+                (3.9, 6.0),
+                (-1.0, 1.0),
+                (f64::NEG_INFINITY, 1.0),
+                (5.0, 6.0),
+                (f64::INFINITY, 6.0),
+            ],
+        );
+        // The nearest grid point; a tie (exactly half-way) goes to the upper point.
+        check(
+            Interpolation::Nearest,
+            &[
+                (0.4, 1.0),
+                (0.5, 3.0), // tie between 0 and 1
+                (0.6, 3.0),
+                (1.49, 3.0),
+                (1.5, 2.0), // tie between 1 and 2
+                (2.9, 2.0),
+                (3.0, 6.0), // tie between 2 and 4
+                (3.1, 6.0),
+                (-1.0, 1.0),
+                (5.0, 6.0),
+            ],
+        );
+        // Linear, for comparison (and unchanged).
+        check(
+            Interpolation::Linear,
+            &[(0.5, 2.0), (1.5, 2.5), (3.0, 4.0), (-1.0, 1.0), (5.0, 6.0)],
+        );
+    }
+
+    #[test]
+    fn clamp_accepts_every_domain_and_error_names_what_is_uncovered() {
+        let clamp = steps_table(Interpolation::Linear);
+        assert_eq!(clamp.extrapolate(), Extrapolate::Clamp);
+        assert_eq!(clamp.uncovered(-10.0, 10.0), None);
+        let err = clamp.clone().with_extrapolate(Extrapolate::Error);
+        assert_eq!(err.uncovered(0.0, 4.0), None);
+        assert_eq!(err.uncovered(0.5, 3.0), None);
+        let u = err.uncovered(-1.0, 5.0).unwrap();
+        assert_eq!(
+            u,
+            Uncovered {
+                grid: [0.0, 4.0],
+                domain: [-1.0, 5.0]
+            }
+        );
+        assert_eq!(
+            u.to_string(),
+            "the grid [0, 4] does not cover [-1, 0) and (4, 5] of the domain [-1, 5]"
+        );
+        assert_eq!(
+            err.uncovered(0.0, 4.5).unwrap().to_string(),
+            "the grid [0, 4] does not cover (4, 4.5] of the domain [0, 4.5]"
+        );
+        assert_eq!(
+            err.uncovered(-0.5, 1.0).unwrap().to_string(),
+            "the grid [0, 4] does not cover [-0.5, 0) of the domain [-0.5, 1]"
+        );
+    }
+
+    /// Inside the grid both rules give the same values; outside, `Clamp` clamps and `Error`
+    /// is a caller's bug (a failed debug assertion, see the next test), which
+    /// `eval_within` avoids by confining the query to the block's domain.
+    #[test]
+    fn both_extrapolation_rules_agree_inside_the_grid_and_eval_within_confines() {
+        for s in [
+            Interpolation::Linear,
+            Interpolation::LeftNearest,
+            Interpolation::Nearest,
+        ] {
+            let clamp = steps_table(s);
+            let err = clamp.clone().with_extrapolate(Extrapolate::Error);
+            for k in 0..=40 {
+                let x = 0.1 * k as f64;
+                assert_eq!(clamp.eval(x).to_bits(), err.eval(x).to_bits(), "{s:?} {x}");
+            }
+            // Clamp reads its own grid; Error reads the domain's edge.
+            assert_eq!(clamp.eval_within(-1.0, 0.5, 3.0), clamp.eval(-1.0));
+            assert_eq!(err.eval_within(-1.0, 0.5, 3.0), err.eval(0.5));
+            assert_eq!(err.eval_within(9.0, 0.5, 3.0), err.eval(3.0));
+            assert_eq!(err.eval_within(1.7, 0.5, 3.0), err.eval(1.7));
+            assert!(err.eval_within(f64::NAN, 0.5, 3.0).is_nan());
+            // The clamped reading, without the debug check.
+            assert_eq!(err.eval_clamped(-1.0), clamp.eval(-1.0));
+            assert_eq!(err.eval_clamped(7.0), clamp.eval(7.0));
+        }
+        // Bit for bit eval() under Clamp, wherever the query is.
+        let clamp = steps_table(Interpolation::Linear);
+        for x in [-3.0, 0.0, 0.3, 3.999, 4.0, 8.0] {
+            assert_eq!(clamp.eval_clamped(x).to_bits(), clamp.eval(x).to_bits());
+            assert_eq!(
+                clamp.eval_within(x, 1.0, 2.0).to_bits(),
+                clamp.eval(x).to_bits()
+            );
+        }
+    }
+
+    #[cfg(debug_assertions)]
+    #[test]
+    #[should_panic(expected = "outside its grid")]
+    fn an_error_table_queried_outside_its_grid_fails_in_debug_builds() {
+        let t = steps_table(Interpolation::LeftNearest).with_extrapolate(Extrapolate::Error);
+        let _ = t.eval(4.5);
+    }
+
+    #[test]
+    fn steps_tile_the_line_as_eval_reads_it() {
+        for s in [
+            Interpolation::LeftNearest,
+            Interpolation::RightNearest,
+            Interpolation::Nearest,
+        ] {
+            let t = steps_table(s);
+            let steps: Vec<Step> = t.steps().collect();
+            assert_eq!(steps.len(), 4);
+            assert_eq!(steps[0].lo, f64::NEG_INFINITY);
+            assert_eq!(steps[3].hi, f64::INFINITY);
+            for w in steps.windows(2) {
+                assert_eq!(w[0].hi, w[1].lo, "{s:?}");
+            }
+            for st in &steps {
+                // Strictly inside each step the table gives its value.
+                let mid = if st.lo.is_finite() && st.hi.is_finite() {
+                    0.5 * (st.lo + st.hi)
+                } else if st.lo.is_finite() {
+                    st.lo + 1.0
+                } else {
+                    st.hi - 1.0
+                };
+                assert_eq!(t.eval(mid), st.value, "{s:?} at {mid}");
+            }
+        }
+        let nearest: Vec<Step> = steps_table(Interpolation::Nearest).steps().collect();
+        assert_eq!(
+            nearest.iter().map(|s| s.hi).collect::<Vec<_>>(),
+            [0.5, 1.5, 3.0, f64::INFINITY]
+        );
+    }
+
+    #[test]
+    fn strategies_and_rules_in_ron_round_trip_and_defaults_are_left_out() {
+        let t: Table1D = ron::from_str(
+            "(x: [0.0, 1.0], y: [3.0, 4.2], strategy: LeftNearest, extrapolate: Error)",
+        )
+        .unwrap();
+        assert_eq!(t.strategy(), Interpolation::LeftNearest);
+        assert_eq!(t.extrapolate(), Extrapolate::Error);
+        let text = ron::to_string(&t).unwrap();
+        assert_eq!(ron::from_str::<Table1D>(&text).unwrap(), t);
+        for s in [Interpolation::RightNearest, Interpolation::Nearest] {
+            let u = t.clone().with_strategy(s);
+            assert_eq!(
+                ron::from_str::<Table1D>(&ron::to_string(&u).unwrap()).unwrap(),
+                u
+            );
+        }
+        // Defaults: not written, and the old form reads as Linear + Clamp.
+        let plain = Table1D::new(vec![0.0, 1.0], vec![3.0, 4.2]).unwrap();
+        let text = ron::to_string(&plain).unwrap();
+        assert!(
+            !text.contains("strategy") && !text.contains("extrapolate"),
+            "{text}"
+        );
+        let read: Table1D = ron::from_str("(x: [0.0, 1.0], y: [3.0, 4.2])").unwrap();
+        assert_eq!(
+            (read.strategy(), read.extrapolate()),
+            (Interpolation::Linear, Extrapolate::Clamp)
+        );
+        assert_eq!(read, plain);
+        // Unknown names: serde's error, with the position.
+        let err = ron::from_str::<Table1D>("(x: [0.0, 1.0],\n y: [3.0, 4.2],\n strategy: Cubic)")
+            .unwrap_err();
+        assert!(err.to_string().contains("Cubic"), "{err}");
+        assert_eq!(err.span.start.line, 3, "{err}");
+        let err = ron::from_str::<Table1D>("(x: [0.0, 1.0], y: [3.0, 4.2], extrapolate: Fill)")
+            .unwrap_err();
+        assert!(err.to_string().contains("Fill"), "{err}");
+    }
+
+    #[test]
+    fn a_repeated_x_hints_at_the_step_strategies() {
+        let err = Table1D::new(vec![0.0, 0.5, 0.5, 1.0], vec![1.0; 4]).unwrap_err();
+        let msg = err.to_string();
+        assert!(msg.contains("x[2] = 0.5"), "{msg}");
+        assert!(
+            msg.contains("strategy: LeftNearest") && msg.contains("strategy: RightNearest"),
+            "{msg}"
+        );
     }
 }

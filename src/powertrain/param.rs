@@ -15,6 +15,47 @@ pub enum ParamError {
         /// What it must satisfy (with the bounds' values where they are other fields).
         requirement: std::borrow::Cow<'static, str>,
     },
+    /// A table with `extrapolate: Error` whose grid does not cover the domain its block
+    /// queries (see [`crate::table::Extrapolate::Error`]).
+    #[error(
+        "{field}: with `extrapolate: Error` the grid must cover the {quantity} the block \
+         queries, but {uncovered}; extend the grid or use `extrapolate: Clamp`"
+    )]
+    Uncovered {
+        /// The table's field path (`efficiency`, `ocv`).
+        field: &'static str,
+        /// What the table is queried at, with its unit (`output-power fraction P_out/P_max
+        /// [-]`).
+        quantity: std::borrow::Cow<'static, str>,
+        /// The grid, the domain and so the part left uncovered.
+        uncovered: crate::table::Uncovered,
+    },
+}
+
+impl ParamError {
+    /// The field path the error is about.
+    pub fn field(&self) -> &'static str {
+        match self {
+            ParamError::Invalid { field, .. } | ParamError::Uncovered { field, .. } => field,
+        }
+    }
+}
+
+/// `Ok` when the table covers its block's domain (`uncovered` is `None`, as
+/// [`crate::table::Table1D::uncovered`] gives it), else [`ParamError::Uncovered`].
+pub(crate) fn covered(
+    field: &'static str,
+    quantity: impl Into<std::borrow::Cow<'static, str>>,
+    uncovered: Option<crate::table::Uncovered>,
+) -> Result<(), ParamError> {
+    match uncovered {
+        None => Ok(()),
+        Some(uncovered) => Err(ParamError::Uncovered {
+            field,
+            quantity: quantity.into(),
+            uncovered,
+        }),
+    }
 }
 
 /// `value` as written in RON, in scientific notation when plain digits would be unreadable

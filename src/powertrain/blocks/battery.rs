@@ -140,11 +140,13 @@ impl BatteryError {
     /// The field path the error is about (`battery.soc_min`, `initial_soc`, `method`).
     pub fn field(&self) -> String {
         match self {
-            BatteryError::Battery(
-                BatteryModelError::Invalid(ParamError::Invalid { field, .. })
-                | BatteryModelError::Table { field, .. },
-            ) => format!("battery.{field}"),
-            BatteryError::Invalid(ParamError::Invalid { field, .. }) => field.to_string(),
+            BatteryError::Battery(BatteryModelError::Invalid(e)) => {
+                format!("battery.{}", e.field())
+            }
+            BatteryError::Battery(BatteryModelError::Table { field, .. }) => {
+                format!("battery.{field}")
+            }
+            BatteryError::Invalid(e) => e.field().to_string(),
             BatteryError::Hybrid(_) => "method".into(),
         }
     }
@@ -297,7 +299,7 @@ impl BatterySystem {
         let bs = bstate(x);
         let p_req = self.bounded_request_w(at_min, at_max);
         if self.bucket {
-            let ocv = self.p.ocv.eval(bs.soc);
+            let ocv = self.p.ocv_v(bs.soc);
             let chem = self.chem.get([p_req, bs.temp_c], || {
                 self.p.bucket_chemical_power_w(p_req, bs.temp_c)
             });
@@ -847,6 +849,46 @@ mod tests {
         let expect = 0.2 + (5e3 * 10.0 - 1e3 * 10.0) / 3.6e6;
         assert!((s - expect).abs() < 1e-8, "{s} vs {expect}");
         ledger_closes(&r, 170.0);
+    }
+
+    /// An OCV table with `extrapolate: Error` whose grid is exactly `[soc_min, soc_max]`: the
+    /// battery runs into both bounds (RK4 stages past them before the events are located)
+    /// without an out-of-grid query, and a grid short of the range is refused, naming the
+    /// field.
+    #[test]
+    fn an_error_ocv_table_covering_exactly_the_soc_range_runs_into_both_bounds() {
+        use crate::table::Extrapolate;
+        let table = |lo: f64, hi: f64| {
+            Ocv::Table(
+                Table1D::new(vec![lo, hi], vec![330.0, 390.0])
+                    .unwrap()
+                    .with_extrapolate(Extrapolate::Error),
+            )
+        };
+        let cell = |ocv: Ocv| BatteryModel {
+            capacity: Capacity::ChargeAh {
+                charge_ah: 3.0,
+                nominal_voltage_v: 360.0,
+            },
+            ocv,
+            r0_ohm: 0.05,
+            ..bucket(1.0, 1.0, 0.2)
+        };
+        let mut r = Rig::new(Battery::new(block(cell(table(0.2, 0.95)), 0.3)).unwrap());
+        r.value(0.0, "load_w", 20_000.0)
+            .value(40.0, "load_w", -30_000.0)
+            .run_until(200.0);
+        let outs = r.outputs();
+        assert!(on(&outs, "max_discharge_w").iter().any(|&(_, p)| p == 0.0));
+        assert!(on(&outs, "max_charge_w").iter().any(|&(_, p)| p == 0.0));
+        let soc = r.probe::<Battery>(200.0, "soc");
+        assert!((soc - 0.95).abs() < 1e-8, "{soc}");
+        ledger_closes(&r, 200.0);
+        let err = Battery::new(block(cell(table(0.25, 0.95)), 0.3))
+            .err()
+            .unwrap();
+        assert_eq!(err.field(), "battery.ocv");
+        assert!(err.to_string().contains("[0.2, 0.25)"), "{err}");
     }
 
     #[test]

@@ -334,9 +334,7 @@ mod tests {
 
     #[test]
     fn bad_params_name_the_field() {
-        let field = |p: FuelTankParams| match FuelTank::new(p).unwrap_err() {
-            MachineError::Invalid { field, .. } => field,
-        };
+        let field = |p: FuelTankParams| FuelTank::new(p).unwrap_err().field();
         assert_eq!(
             field(FuelTankParams {
                 fuel_lhv_j_per_kg: 0.0,

@@ -112,7 +112,7 @@ mod tests {
     fn block_tolerances_must_be_resolvable() {
         let field = |rtol: f64, atol: f64| match check_method(&Method::Rk45 { rtol, atol }) {
             Ok(()) => "ok",
-            Err(ParamError::Invalid { field, .. }) => field,
+            Err(e) => e.field(),
         };
         assert_eq!(field(1e-6, 1e-6), "ok");
         assert_eq!(field(MIN_RTOL, MIN_ATOL), "ok");

@@ -35,7 +35,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::map::{MapError, Table1D, Table2D};
-use crate::powertrain::param::{positive, require, ParamError};
+use crate::powertrain::param::{covered, positive, require, ParamError};
 
 /// Seconds per hour [s/h]: converts A·h to coulombs and W·h to joules.
 pub const SECONDS_PER_HOUR: f64 = 3600.0;
@@ -86,13 +86,16 @@ pub enum Capacity {
 pub enum Ocv {
     /// A constant OCV \[V\], > 0. RON: `Constant(360.0)`.
     Constant(f64),
-    /// OCV(SOC): `x` = SOC [-], `y` = OCV \[V\] (each > 0), clamped outside the grid.
+    /// OCV(SOC): `x` = SOC [-], `y` = OCV \[V\] (each > 0), linear or a step function
+    /// (`strategy:`), clamped outside the grid or, with `extrapolate: Error`, checked to cover
+    /// the SOC the battery reaches (see [`BatteryModel::validate`]).
     /// RON: `Table((x: [0.0, 1.0], y: [320.0, 400.0]))`.
     Table(Table1D),
 }
 
 impl Ocv {
-    /// OCV \[V\] at `soc` [-].
+    /// OCV \[V\] at `soc` [-] (the table's own reading; the battery reads it through
+    /// [`BatteryModel::ocv_v`], which keeps an `extrapolate: Error` table within its domain).
     pub fn eval(&self, soc: f64) -> f64 {
         match self {
             Ocv::Constant(v) => *v,
@@ -100,15 +103,28 @@ impl Ocv {
         }
     }
 
-    /// Mean OCV over SOC ∈ [0, 1] \[V\] (exact trapezoidal integral of the clamped table).
+    /// Mean OCV over SOC ∈ [0, 1] \[V\]: the exact integral of the clamped table, by the
+    /// trapezoidal rule between the breakpoints of a linear table, and as the sum of
+    /// value × width over the steps of a step table.
     pub fn mean_v(&self) -> f64 {
         match self {
             Ocv::Constant(v) => *v,
+            Ocv::Table(t) if t.strategy().is_step() => t
+                .steps()
+                .map(|s| {
+                    let width = s.hi.min(1.0) - s.lo.max(0.0);
+                    if width > 0.0 {
+                        s.value * width
+                    } else {
+                        0.0
+                    }
+                })
+                .sum(),
             Ocv::Table(t) => {
                 // Breakpoints: 0, the grid points inside (0, 1), 1; OCV is linear between them.
                 let mut acc = 0.0;
                 let mut prev = 0.0;
-                let mut prev_v = t.eval(0.0);
+                let mut prev_v = t.eval_clamped(0.0);
                 for s in t
                     .x()
                     .iter()
@@ -116,7 +132,7 @@ impl Ocv {
                     .filter(|&s| s > 0.0 && s < 1.0)
                     .chain([1.0])
                 {
-                    let v = t.eval(s);
+                    let v = t.eval_clamped(s);
                     acc += 0.5 * (prev_v + v) * (s - prev);
                     prev = s;
                     prev_v = v;
@@ -323,7 +339,8 @@ pub const MIN_RC_TAU_S: f64 = 1e-3;
 impl BatteryModel {
     /// Checks every parameter, naming the field: capacity, OCV values and RC/thermal
     /// constants > 0; `R₀ ≥ 0`; efficiencies in (0, 1]; `0 ≤ soc_min < soc_max ≤ 1`; power
-    /// limits > 0; all finite.
+    /// limits > 0; all finite; an OCV table with `extrapolate: Error` covering
+    /// `[soc_min, soc_max]` (`[0, 1]` with an `EnergyWh` capacity, see [`Capacity::EnergyWh`]).
     pub fn validate(&self) -> Result<(), BatteryModelError> {
         match self.capacity {
             Capacity::EnergyWh(e) => require(
@@ -421,6 +438,10 @@ impl BatteryModel {
             self.soc_max > self.soc_min && self.soc_max <= 1.0,
             format!("must be in (soc_min, 1] = ({}, 1]", self.soc_min),
         )?;
+        if let Ocv::Table(t) = &self.ocv {
+            let (lo, hi, quantity) = self.ocv_domain();
+            covered("ocv", quantity, t.uncovered(lo, hi))?;
+        }
         if let Some(p) = self.max_discharge_power_w {
             positive("max_discharge_power_w", p)?;
         }
@@ -428,6 +449,32 @@ impl BatteryModel {
             positive("max_charge_power_w", p)?;
         }
         Ok(())
+    }
+
+    /// The SOC range `[lo, hi]` [-] the battery reads its OCV table over, and its name for
+    /// errors: `[soc_min, soc_max]`, where the state stays; with an `EnergyWh` capacity
+    /// `[0, 1]`, because the charge capacity divides by the mean OCV over all of it
+    /// ([`Capacity::EnergyWh`]).
+    fn ocv_domain(&self) -> (f64, f64, &'static str) {
+        match self.capacity {
+            Capacity::EnergyWh(_) => (
+                0.0,
+                1.0,
+                "SOC [-] (all of it: an EnergyWh capacity divides by the mean OCV over [0, 1])",
+            ),
+            Capacity::ChargeAh { .. } => (self.soc_min, self.soc_max, "SOC [soc_min, soc_max] [-]"),
+        }
+    }
+
+    /// OCV \[V\] at `soc` [-] as the battery reads it: [`Ocv::eval`], except that a table with
+    /// `extrapolate: Error` is read within `[soc_min, soc_max]` (the domain it was checked to
+    /// cover), so that an integrator stage a hair past a SOC bound, before the bound's state
+    /// event is located, reads the value at the bound.
+    pub fn ocv_v(&self, soc: f64) -> f64 {
+        match &self.ocv {
+            Ocv::Constant(v) => *v,
+            Ocv::Table(t) => t.eval_within(soc, self.soc_min, self.soc_max),
+        }
     }
 
     /// Energy capacity `E_max` \[Wh\].
@@ -556,7 +603,7 @@ impl BatteryModel {
 
     /// Effective open-circuit voltage `V_oc = OCV(SOC) − V₁` \[V\].
     pub fn effective_ocv_v(&self, x: &BatteryState) -> f64 {
-        self.ocv.eval(x.soc) - x.v1_v
+        self.ocv_v(x.soc) - x.v1_v
     }
 
     /// The largest terminal power the resistance allows, `V_oc²/(4R₀)` \[W\] (∞ for `R₀ = 0`,
@@ -718,7 +765,7 @@ impl BatteryModel {
 
     /// The power balance and the one-way factor `f` it used.
     fn balance_and_factor(&self, x: &BatteryState, current_a: f64) -> (PowerBalance, f64) {
-        let ocv = self.ocv.eval(x.soc);
+        let ocv = self.ocv_v(x.soc);
         // = terminal_voltage(x, I)·I, with the OCV looked up once.
         let terminal_w = (ocv - x.v1_v - current_a * self.r0_ohm) * current_a;
         let f = Self::one_way_factor(self.efficiency(terminal_w, x.temp_c), current_a);
@@ -744,6 +791,8 @@ impl BatteryModel {
 mod tests {
     use super::*;
     use approx::assert_relative_eq;
+
+    use crate::table::{Extrapolate, Interpolation};
 
     /// The quadratic solve is a few flops: `V·I` must reproduce `P` to rounding.
     const SOLVE_TOL: f64 = 1e-12;
@@ -1077,8 +1126,8 @@ mod tests {
             b.validate().unwrap_err()
         };
         let field = |e: BatteryModelError| match e {
-            BatteryModelError::Invalid(ParamError::Invalid { field, .. })
-            | BatteryModelError::Table { field, .. } => field,
+            BatteryModelError::Invalid(e) => e.field(),
+            BatteryModelError::Table { field, .. } => field,
         };
         assert_eq!(field(bad(|b| b.r0_ohm = -1.0)), "r0_ohm");
         assert_eq!(field(bad(|b| b.soc_max = 0.05)), "soc_max");
@@ -1110,5 +1159,127 @@ mod tests {
             )
         });
         assert!(e.to_string().starts_with("efficiency: values[1][0]"), "{e}");
+    }
+
+    fn ocv_table(x: Vec<f64>, y: Vec<f64>, s: Interpolation, e: Extrapolate) -> Ocv {
+        Ocv::Table(
+            Table1D::new(x, y)
+                .unwrap()
+                .with_strategy(s)
+                .with_extrapolate(e),
+        )
+    }
+
+    /// The mean OCV of a step table is the exact integral of its steps over SOC ∈ [0, 1].
+    #[test]
+    fn mean_ocv_of_step_tables_against_hand_values() {
+        let two = |s| ocv_table(vec![0.0, 0.5], vec![300.0, 400.0], s, Extrapolate::Clamp);
+        // [0, 0.5): 300 V, [0.5, 1]: 400 V.
+        assert_eq!(two(Interpolation::LeftNearest).mean_v(), 350.0);
+        // (−∞, 0]: 300 V, (0, 1]: 400 V.
+        assert_eq!(two(Interpolation::RightNearest).mean_v(), 400.0);
+        // [0, 0.25): 300 V, [0.25, 1]: 400 V (the switch at the midpoint).
+        assert_eq!(two(Interpolation::Nearest).mean_v(), 375.0);
+        // Linear: 0.5·350 + 0.5·400.
+        assert_eq!(two(Interpolation::Linear).mean_v(), 375.0);
+        // A grid reaching beyond [0, 1]: [0, 0.2): 1, [0.2, 0.7): 2, [0.7, 1]: 3.
+        let wide = ocv_table(
+            vec![-0.5, 0.2, 0.7, 1.5],
+            vec![1.0, 2.0, 3.0, 4.0],
+            Interpolation::LeftNearest,
+            Extrapolate::Clamp,
+        );
+        assert_relative_eq!(wide.mean_v(), 0.2 + 1.0 + 0.9, max_relative = EXACT);
+        // And the charge capacity of an energy capacity follows it.
+        let b = BatteryModel {
+            capacity: Capacity::EnergyWh(700.0),
+            ocv: two(Interpolation::LeftNearest),
+            ..cell()
+        };
+        assert_relative_eq!(b.charge_capacity_ah(), 2.0, max_relative = EXACT);
+    }
+
+    /// `extrapolate: Error` on the OCV is a load-time promise: the table covers
+    /// `[soc_min, soc_max]` = [0.1, 0.95] here (`[0, 1]` with an energy capacity).
+    #[test]
+    fn an_error_ocv_table_must_cover_the_soc_range() {
+        let with = |ocv: Ocv, capacity: Option<Capacity>| BatteryModel {
+            ocv,
+            capacity: capacity.unwrap_or(cell().capacity),
+            ..cell()
+        };
+        let err_table = |lo: f64, hi: f64| {
+            ocv_table(
+                vec![lo, hi],
+                vec![320.0, 400.0],
+                Interpolation::Linear,
+                Extrapolate::Error,
+            )
+        };
+        let e = with(err_table(0.2, 0.9), None).validate().unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            matches!(&e, BatteryModelError::Invalid(p) if p.field() == "ocv"),
+            "{e:?}"
+        );
+        assert!(
+            msg.contains("SOC [soc_min, soc_max]")
+                && msg.contains(
+                    "does not cover [0.1, 0.2) and (0.9, 0.95] of the domain [0.1, 0.95]"
+                ),
+            "{msg}"
+        );
+        with(err_table(0.1, 0.95), None).validate().unwrap();
+        with(err_table(0.0, 1.0), None).validate().unwrap();
+        // Clamped, any grid is accepted.
+        with(
+            ocv_table(
+                vec![0.2, 0.9],
+                vec![320.0, 400.0],
+                Interpolation::Linear,
+                Extrapolate::Clamp,
+            ),
+            None,
+        )
+        .validate()
+        .unwrap();
+        // An energy capacity integrates the OCV over all SOC: [0, 1] must be covered.
+        let msg = with(err_table(0.1, 0.95), Some(Capacity::EnergyWh(20_000.0)))
+            .validate()
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("[0, 0.1) and (0.95, 1]"), "{msg}");
+        with(err_table(0.0, 1.0), Some(Capacity::EnergyWh(20_000.0)))
+            .validate()
+            .unwrap();
+    }
+
+    /// The battery reads an `Error` table within `[soc_min, soc_max]` (an integrator stage past
+    /// a bound reads the bound); a clamped table as before, bit for bit.
+    #[test]
+    fn the_ocv_is_read_within_the_soc_range_under_error() {
+        let b = BatteryModel {
+            ocv: ocv_table(
+                vec![0.1, 0.95],
+                vec![320.0, 400.0],
+                Interpolation::Linear,
+                Extrapolate::Error,
+            ),
+            ..cell()
+        };
+        b.validate().unwrap();
+        assert_eq!(b.ocv_v(0.1), 320.0);
+        assert_eq!(b.ocv_v(0.0999), 320.0);
+        assert_eq!(b.ocv_v(0.951), 400.0);
+        let x = BatteryState {
+            soc: 0.0999,
+            v1_v: 0.0,
+            temp_c: DEFAULT_TEMPERATURE_C,
+        };
+        assert_eq!(b.effective_ocv_v(&x), 320.0);
+        let c = cell();
+        for soc in [-0.1, 0.05, 0.5, 0.97, 1.2] {
+            assert_eq!(c.ocv_v(soc).to_bits(), c.ocv.eval(soc).to_bits());
+        }
     }
 }

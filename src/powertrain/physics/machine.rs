@@ -25,12 +25,12 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::map::EfficiencyMap;
+use super::map::{EfficiencyMap, Table1D};
 
 /// An invalid machine parameter (field path as in `torque_limit.gear_ratio`).
 pub type MachineError = crate::powertrain::param::ParamError;
 
-use crate::powertrain::param::{efficiency, positive, require};
+use crate::powertrain::param::{covered, efficiency, positive, require};
 
 /// A power after clamping to a limit.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -56,10 +56,14 @@ fn clamp_sym(p: f64, max: f64) -> Clamped {
 /// the last breakpoint η is constant, so `g → ∞` and a root always exists. We scan the
 /// intervals in order and solve the first one with a sign change exactly (linear), so the
 /// result is exact to rounding, allocation-free, and well defined even where `P/η(P)` is not
-/// monotonic (the lowest-output solution is taken).
+/// monotonic (the lowest-output solution is taken). A step map is inverted by
+/// [`invert_step_map`].
 fn invert_output_map(map: &EfficiencyMap, p_max: f64, p_in: f64) -> f64 {
     if p_in <= 0.0 {
         return 0.0;
+    }
+    if let Some(t) = map.as_table().filter(|t| t.strategy().is_step()) {
+        return invert_step_map(t, p_max, p_in);
     }
     let y = p_in / p_max;
     let g = |x: f64| x - y * map.eval(x);
@@ -77,7 +81,48 @@ fn invert_output_map(map: &EfficiencyMap, p_max: f64, p_in: f64) -> f64 {
         }
     }
     // Constant map, or beyond the last breakpoint, where η is constant: x = y·η.
-    p_in * map.eval(f64::INFINITY)
+    p_in * map.last_value()
+}
+
+/// Most one-ulp steps down [`invert_step_map`] takes to bring its result within the budget
+/// (it needs one or two: the result is a breakpoint or an exact root, rounded).
+const STEP_INVERSE_ULPS: usize = 64;
+
+/// [`invert_output_map`] for a step map (`p_in > 0`): the largest output `P_out` \[W\] reached
+/// from 0 without the input `h(P) = P/η(P/P_max)` ever exceeding `p_in` \[W\].
+///
+/// On each step of the map η is a constant `η_k`, so `h` is linear and increasing there and
+/// jumps at the steps' ends. In increasing order, the first step whose end the budget does not
+/// pass holds the answer: the root `P = p_in·η_k` if it lies on the step, else the step's start
+/// — the budget falls in a jump of `h` (η steps *down* there, so `P/η` jumps up): no output
+/// draws exactly `p_in`, and the answer is the last output before the jump, which draws less.
+/// The result is then lowered by ulps until the forward map, evaluated exactly as
+/// [`ElectricMachine::electrical_power_for_mech`] evaluates it, draws at most `p_in`: a step's
+/// end belongs to one side only, and `(P_max·x)/P_max` need not round back to `x`.
+fn invert_step_map(t: &Table1D, p_max: f64, p_in: f64) -> f64 {
+    let y = p_in / p_max;
+    let mut p = p_in * t.last_value();
+    for s in t.steps().filter(|s| s.hi > 0.0) {
+        let r = y * s.value;
+        if r < s.lo {
+            // A jump at s.lo > 0 (the first step kept contains 0 < r): its start.
+            p = p_max * s.lo;
+            break;
+        }
+        if r < s.hi {
+            p = p_in * s.value;
+            break;
+        }
+    }
+    let draws = |p: f64| p / t.eval_clamped(p / p_max);
+    for _ in 0..STEP_INVERSE_ULPS {
+        if !(p > 0.0 && draws(p) > p_in) {
+            break;
+        }
+        // The next float below a positive p.
+        p = f64::from_bits(p.to_bits() - 1);
+    }
+    p
 }
 
 /// Speed-dependent force limit of a machine with a maximum torque, through a fixed gear.
@@ -116,10 +161,16 @@ pub struct ElectricMachine {
 }
 
 impl ElectricMachine {
-    /// Checks the parameters (power > 0, regen η in (0, 1], torque-limit values > 0), naming
-    /// the field. The map is validated when built.
+    /// Checks the parameters (power > 0, regen η in (0, 1], torque-limit values > 0, a map
+    /// with `extrapolate: Error` covering the output-power fraction [0, 1]), naming the
+    /// field. The map is validated when built.
     pub fn validate(&self) -> Result<(), MachineError> {
         positive("max_power_w", self.max_power_w)?;
+        covered(
+            "efficiency",
+            "output-power fraction P_mech/P_max [-]",
+            self.efficiency.uncovered(0.0, 1.0),
+        )?;
         if let Some(e) = self.regen_efficiency {
             efficiency("regen_efficiency", e)?;
         }
@@ -156,7 +207,9 @@ impl ElectricMachine {
     /// Mechanical output \[W\] for electrical input `p_elec_w` \[W\], the inverse of
     /// [`ElectricMachine::electrical_power_for_mech`]: regen `P_mech = P_elec/η_regen`;
     /// motoring solves `P_mech/η(P_mech/P_max) = P_elec` exactly per linear segment of the map
-    /// (smallest root; see the module doc).
+    /// (smallest root; see the module doc); for a step map, the largest output reached from 0
+    /// without drawing more than `P_elec` (where η steps down, no output draws exactly
+    /// `P_elec`: the output just before the step).
     pub fn mech_power_for_electrical(&self, p_elec_w: f64) -> f64 {
         if p_elec_w >= 0.0 {
             invert_output_map(&self.efficiency, self.max_power_w, p_elec_w)
@@ -209,9 +262,15 @@ pub struct CombustionEngine {
 }
 
 impl CombustionEngine {
-    /// Checks the parameters, naming the field.
+    /// Checks the parameters (a map with `extrapolate: Error` must cover the output-power
+    /// fraction [0, 1]), naming the field.
     pub fn validate(&self) -> Result<(), MachineError> {
         positive("max_power_w", self.max_power_w)?;
+        covered(
+            "efficiency",
+            "output-power fraction P_shaft/P_max [-]",
+            self.efficiency.uncovered(0.0, 1.0),
+        )?;
         require(
             "idle_fuel_w",
             self.idle_fuel_w,
@@ -331,9 +390,15 @@ pub struct DcDcConverter {
 const DCDC_BISECTIONS: usize = 60;
 
 impl DcDcConverter {
-    /// Checks `max_power_w > 0` (the map is checked when deserialised).
+    /// Checks `max_power_w > 0` and that a map with `extrapolate: Error` covers the load
+    /// fraction [0, 1] (the map itself is checked when deserialised).
     pub fn validate(&self) -> Result<(), MachineError> {
-        positive("max_power_w", self.max_power_w)
+        positive("max_power_w", self.max_power_w)?;
+        covered(
+            "efficiency",
+            "bus-side load fraction |P_bus|/P_max [-]",
+            self.efficiency.uncovered(0.0, 1.0),
+        )
     }
 
     /// Efficiency [-] at bus-side power `p_bus_w` \[W\].
@@ -390,6 +455,7 @@ impl DcDcConverter {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::table::{Extrapolate, Interpolation};
     use approx::assert_relative_eq;
 
     #[test]
@@ -645,5 +711,211 @@ mod tests {
         let r: Converter = ron::from_str("(efficiency: 0.98)").unwrap();
         assert_eq!(r.efficiency, 0.98);
         assert!(ron::from_str::<Converter>("(eta: 0.98)").is_err());
+    }
+
+    /// A 100 kW machine over `x = [0, 0.5, 1]`, `η = [0.8, 0.95, 0.9]` read as `strategy`:
+    /// η rises (the input `P/η` falls at the step) then falls (the input jumps up).
+    fn stepped(strategy: Interpolation) -> ElectricMachine {
+        ElectricMachine {
+            max_power_w: 100_000.0,
+            efficiency: EfficiencyMap::map(vec![0.0, 0.5, 1.0], vec![0.8, 0.95, 0.9])
+                .unwrap()
+                .with_strategy(strategy),
+            regen_efficiency: None,
+            torque_limit: None,
+        }
+    }
+
+    /// The inverse of a step map against hand values: the root `p_in·η` on its step, the
+    /// smallest where there are two, and where the input jumps over the budget the output just
+    /// before the jump.
+    #[test]
+    fn step_maps_invert_exactly_and_stay_within_the_budget() {
+        let left = stepped(Interpolation::LeftNearest);
+        left.validate().unwrap();
+        // Steps [0, 50k): η 0.8, inputs up to 62.5 kW; [50k, 100k): 0.95, 52.6…105.3 kW;
+        // [100 kW, ∞): 0.9, from 111.1 kW.
+        assert_eq!(left.mech_power_for_electrical(40_000.0), 32_000.0);
+        // 55 kW is drawn both at 44 kW (η 0.8) and at 52.25 kW (η 0.95): the smaller.
+        assert_eq!(left.mech_power_for_electrical(55_000.0), 44_000.0);
+        // 70 kW is beyond the first step: on the second.
+        assert_relative_eq!(
+            left.mech_power_for_electrical(70_000.0),
+            66_500.0,
+            max_relative = EXACT
+        );
+        // 108 kW falls in the jump at 100 kW (105.3 → 111.1 kW): the output just below it.
+        let p = left.mech_power_for_electrical(108_000.0);
+        assert!(p < 100_000.0 && p > 100_000.0 * (1.0 - 1e-14), "{p}");
+        assert_eq!(left.motoring_efficiency(p), 0.95);
+        assert!(left.electrical_power_for_mech(p) <= 108_000.0);
+        assert!(left.electrical_power_for_mech(100_000.0) > 108_000.0);
+        assert_relative_eq!(
+            left.mech_power_for_electrical(120_000.0),
+            108_000.0,
+            max_relative = EXACT
+        );
+
+        // RightNearest: (−∞, 0]: 0.8, (0, 50k]: 0.95, (50 kW, ∞): 0.9. The output at a step's
+        // end belongs to the step before: 54 kW falls in the jump at 50 kW, which is reached.
+        let right = stepped(Interpolation::RightNearest);
+        assert_relative_eq!(
+            right.mech_power_for_electrical(38_000.0),
+            36_100.0,
+            max_relative = EXACT
+        );
+        assert_eq!(right.mech_power_for_electrical(54_000.0), 50_000.0);
+        assert_relative_eq!(
+            right.mech_power_for_electrical(60_000.0),
+            54_000.0,
+            max_relative = EXACT
+        );
+
+        // Nearest: [0, 25k): 0.8, [25k, 75k): 0.95, [75 kW, ∞): 0.9 (ties upward). 80 kW falls
+        // in the jump at 75 kW (78.9 → 83.3 kW).
+        let near = stepped(Interpolation::Nearest);
+        assert_relative_eq!(
+            near.mech_power_for_electrical(30_000.0),
+            24_000.0,
+            max_relative = EXACT
+        );
+        let p = near.mech_power_for_electrical(80_000.0);
+        assert!(p < 75_000.0 && p > 75_000.0 * (1.0 - 1e-14), "{p}");
+        assert!(near.electrical_power_for_mech(p) <= 80_000.0);
+
+        // Everywhere: within the budget, and nothing larger reachable without exceeding it.
+        for m in [&left, &right, &near] {
+            for k in 1..=300 {
+                let p_in = 500.0 * k as f64;
+                let p = m.mech_power_for_electrical(p_in);
+                assert!(m.electrical_power_for_mech(p) <= p_in, "{p_in}: {p}");
+                // Every output up to p draws at most p_in (sampled), and a bit more does not.
+                for j in 0..=50 {
+                    let q = p * j as f64 / 50.0;
+                    assert!(m.electrical_power_for_mech(q) <= p_in * (1.0 + 1e-12));
+                }
+                assert!(m.electrical_power_for_mech(p * (1.0 + 1e-9) + 1e-6) > p_in);
+            }
+            assert_eq!(m.mech_power_for_electrical(0.0), 0.0);
+            assert_eq!(m.mech_power_for_electrical(-1.0), -1.0 / 0.8);
+        }
+    }
+
+    #[test]
+    fn an_engine_step_map_inverts_too() {
+        let e = CombustionEngine {
+            max_power_w: 50_000.0,
+            efficiency: EfficiencyMap::map(vec![0.0, 0.4, 1.0], vec![0.2, 0.36, 0.3])
+                .unwrap()
+                .with_strategy(Interpolation::LeftNearest),
+            idle_fuel_w: 1000.0,
+            fuel_lhv_j_per_kg: 42.6e6,
+            fuel_density_kg_per_l: 0.75,
+        };
+        e.validate().unwrap();
+        // [0, 20 kW): η 0.2, fuel up to 100 kW; then 0.36 from 55.6 kW: 50 kW of fuel is 10 kW.
+        assert_relative_eq!(
+            e.shaft_power_for_fuel(50_000.0),
+            10_000.0,
+            max_relative = EXACT
+        );
+        assert_relative_eq!(
+            e.fuel_power_for_shaft(10_000.0),
+            50_000.0,
+            max_relative = EXACT
+        );
+        assert_eq!(e.efficiency_at(30_000.0), 0.36);
+    }
+
+    /// `extrapolate: Error` is a load-time promise: the map must cover the output fraction
+    /// [0, 1] the machine queries.
+    #[test]
+    fn an_error_map_must_cover_the_output_fraction() {
+        let narrow = |lo: f64, hi: f64| {
+            EfficiencyMap::map(vec![lo, hi], vec![0.9, 0.95])
+                .unwrap()
+                .with_extrapolate(Extrapolate::Error)
+        };
+        let motor = |eff: EfficiencyMap| ElectricMachine {
+            max_power_w: 100_000.0,
+            efficiency: eff,
+            regen_efficiency: None,
+            torque_limit: None,
+        };
+        let err = motor(narrow(0.1, 1.0)).validate().unwrap_err();
+        assert_eq!(err.field(), "efficiency");
+        let msg = err.to_string();
+        assert!(
+            msg.contains("efficiency: with `extrapolate: Error`")
+                && msg.contains("output-power fraction P_mech/P_max")
+                && msg.contains("does not cover [0, 0.1) of the domain [0, 1]"),
+            "{msg}"
+        );
+        let err = motor(narrow(0.0, 0.8)).validate().unwrap_err();
+        assert!(err.to_string().contains("(0.8, 1]"), "{err}");
+        motor(narrow(0.0, 1.0)).validate().unwrap();
+        motor(narrow(-0.5, 1.5)).validate().unwrap();
+        // The same map clamped is accepted.
+        motor(narrow(0.1, 0.8).with_extrapolate(Extrapolate::Clamp))
+            .validate()
+            .unwrap();
+        // The engine and the DC/DC converter check the same domain.
+        let engine = CombustionEngine {
+            max_power_w: 50_000.0,
+            efficiency: narrow(0.05, 1.0),
+            idle_fuel_w: 0.0,
+            fuel_lhv_j_per_kg: 42.6e6,
+            fuel_density_kg_per_l: 0.75,
+        };
+        let msg = engine.validate().unwrap_err().to_string();
+        assert!(
+            msg.contains("P_shaft/P_max") && msg.contains("[0, 0.05)"),
+            "{msg}"
+        );
+        let dcdc = DcDcConverter {
+            max_power_w: 50_000.0,
+            efficiency: narrow(0.0, 0.9),
+        };
+        let msg = dcdc.validate().unwrap_err().to_string();
+        assert!(
+            msg.contains("|P_bus|/P_max") && msg.contains("(0.9, 1]"),
+            "{msg}"
+        );
+    }
+
+    /// A covering `Error` map behaves as the clamped one, bit for bit, including the inverse
+    /// that reads past its grid (no debug assertion fails).
+    #[test]
+    fn a_covering_error_map_runs_as_the_clamped_one() {
+        for s in [
+            Interpolation::Linear,
+            Interpolation::LeftNearest,
+            Interpolation::Nearest,
+        ] {
+            let clamp = stepped(s);
+            let err = ElectricMachine {
+                efficiency: clamp
+                    .efficiency
+                    .clone()
+                    .with_extrapolate(Extrapolate::Error),
+                ..clamp.clone()
+            };
+            err.validate().unwrap();
+            for p in [
+                0.0, 1.0, 30_000.0, 99_999.0, 100_000.0, 150_000.0, 400_000.0,
+            ] {
+                assert_eq!(
+                    clamp.mech_power_for_electrical(p).to_bits(),
+                    err.mech_power_for_electrical(p).to_bits(),
+                    "{s:?} {p}"
+                );
+            }
+            for p in [-5_000.0, 0.0, 20_000.0, 100_000.0] {
+                assert_eq!(
+                    clamp.electrical_power_for_mech(p).to_bits(),
+                    err.electrical_power_for_mech(p).to_bits()
+                );
+            }
+        }
     }
 }

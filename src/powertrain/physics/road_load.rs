@@ -669,7 +669,7 @@ mod tests {
     fn validation_names_the_field() {
         let base = bolt();
         let field = |rl: RoadLoad| match rl.validate() {
-            Err(RoadLoadError::Invalid { field, .. }) => field,
+            Err(e) => e.field(),
             Ok(()) => "ok",
         };
         let mut r = base.clone();

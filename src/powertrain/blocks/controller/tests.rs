@@ -607,7 +607,7 @@ fn params_serde_and_validation() {
     )
     .is_err());
     let field = |s: Strategy| match ControllerParams::new(s).validate() {
-        Err(ControllerError::Invalid { field, .. }) => field,
+        Err(e) => e.field(),
         Ok(()) => "ok",
     };
     assert_eq!(field(thermostat()), "ok");

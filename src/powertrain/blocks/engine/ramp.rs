@@ -215,9 +215,7 @@ mod tests {
 
     #[test]
     fn bad_ramps_name_the_field() {
-        let bad = |r: PowerRamp| match r.validate(1000.0).unwrap_err() {
-            ParamError::Invalid { field, .. } => field,
-        };
+        let bad = |r: PowerRamp| r.validate(1000.0).unwrap_err().field();
         let ok = PowerRamp {
             time_to_peak_s: 6.0,
             initial_power_w: None,

@@ -75,9 +75,7 @@ fn bad_params_name_the_field() {
     let bad = |f: fn(&mut EngineParams)| {
         let mut p = params();
         f(&mut p);
-        match Engine::new(p).unwrap_err() {
-            MachineError::Invalid { field, .. } => field,
-        }
+        Engine::new(p).unwrap_err().field()
     };
     assert_eq!(bad(|p| p.max_power_w = -1.0), "max_power_w");
     assert_eq!(bad(|p| p.idle_fuel_w = f64::NAN), "idle_fuel_w");
@@ -341,9 +339,10 @@ fn available_power_is_probed_with_a_ramp_only() {
 fn bad_ramp_params_name_the_field() {
     let mut p = ramped(0.0);
     p.power_ramp.as_mut().unwrap().initial_power_w = Some(2.0 * P_MAX);
-    match Engine::new(p).unwrap_err() {
-        MachineError::Invalid { field, .. } => assert_eq!(field, "power_ramp.initial_power_w"),
-    }
+    assert_eq!(
+        Engine::new(p).unwrap_err().field(),
+        "power_ramp.initial_power_w"
+    );
     let mut p = ramped(0.0);
     p.power_ramp.as_mut().unwrap().time_to_peak_s = -6.0;
     let e = <Engine as BlockType>::validate(&p).unwrap_err().to_string();

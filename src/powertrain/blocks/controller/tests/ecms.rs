@@ -377,7 +377,7 @@ fn replay_requests_the_scheduled_power_and_wakes_at_its_changes() {
 #[test]
 fn ecms_params_validation_and_defaults() {
     let field = |s: Strategy| match ControllerParams::new(s).validate() {
-        Err(ControllerError::Invalid { field, .. }) => field,
+        Err(e) => e.field(),
         Ok(()) => "ok",
     };
     let e = |equivalence: f64, candidates: usize| Strategy::Ecms {
