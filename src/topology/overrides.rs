@@ -378,6 +378,9 @@ pub(crate) enum Node {
     Raw(String),
     /// `None`.
     None,
+    /// A field left out of the RON because it has its default (`skip_serializing_if`):
+    /// printed as nothing, but a key can still name it (`motor.efficiency.strategy`).
+    Skipped,
     /// `Some(x)`.
     Some(Box<Node>),
     /// `[a, b]`.
@@ -457,7 +460,8 @@ impl Node {
         }
         fn fields(out: &mut String, fs: &[(&'static str, Node)]) {
             out.push('(');
-            for (i, (n, v)) in fs.iter().enumerate() {
+            let written = fs.iter().filter(|(_, v)| *v != Node::Skipped);
+            for (i, (n, v)) in written.enumerate() {
                 if i > 0 {
                     out.push_str(", ");
                 }
@@ -475,6 +479,7 @@ impl Node {
                 out.push('\n');
             }
             Node::None => out.push_str("None"),
+            Node::Skipped => {}
             Node::Some(n) => {
                 out.push_str("Some(");
                 n.print(out);
@@ -713,6 +718,16 @@ impl Compound {
             _ => Err(TreeError("internal: field outside a struct".into())),
         }
     }
+    /// A field serde leaves out (at its default), kept as [`Node::Skipped`].
+    fn skipped(&mut self, name: &'static str) -> Result<(), TreeError> {
+        match self {
+            Compound::Struct(fs) | Compound::StructVariant(_, fs) => {
+                fs.push((name, Node::Skipped));
+                Ok(())
+            }
+            _ => Err(TreeError("internal: field outside a struct".into())),
+        }
+    }
     fn finish(self) -> Result<Node, TreeError> {
         Ok(match self {
             Compound::Seq(items) => Node::Seq(items),
@@ -788,6 +803,9 @@ impl ser::SerializeStruct for Compound {
     ) -> Result<(), TreeError> {
         self.field(name, v)
     }
+    fn skip_field(&mut self, name: &'static str) -> Result<(), TreeError> {
+        self.skipped(name)
+    }
     fn end(self) -> Result<Node, TreeError> {
         self.finish()
     }
@@ -801,6 +819,9 @@ impl ser::SerializeStructVariant for Compound {
         v: &T,
     ) -> Result<(), TreeError> {
         self.field(name, v)
+    }
+    fn skip_field(&mut self, name: &'static str) -> Result<(), TreeError> {
+        self.skipped(name)
     }
     fn end(self) -> Result<Node, TreeError> {
         self.finish()

@@ -250,4 +250,44 @@ mod tests {
         assert!(!equivalent(&file, &back));
         let _ = std::fs::remove_dir_all(&dir);
     }
+
+    /// Interpolation fields are written when they are not the defaults and read back equal;
+    /// the defaults are left out, so a model without them is written as before. An override
+    /// reaches a field left out.
+    #[test]
+    fn interpolation_fields_are_written_only_when_set() {
+        let m = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/bev_bolt.ron");
+        let plain = super::super::parse_file(&m).unwrap();
+        let text = to_ron(&plain).unwrap();
+        // (The controller has a `strategy: Bev` of its own.)
+        assert_eq!(text.matches("strategy:").count(), 1, "{text}");
+        assert!(!text.contains("extrapolate:"), "{text}");
+        let mut file = plain.clone();
+        super::super::apply_overrides(
+            &mut file,
+            &[
+                ("motor.efficiency.strategy", "Nearest"),
+                ("motor.efficiency.extrapolate", "Error"),
+            ],
+        )
+        .unwrap();
+        let text = to_ron(&file).unwrap();
+        assert!(
+            text.contains("strategy: Nearest") && text.contains("extrapolate: Error"),
+            "{text}"
+        );
+        let back = super::super::parse_str(&text, &m).unwrap();
+        same(&file, &back);
+        assert!(!equivalent(&plain, &back));
+        // Back to the defaults: written as the plain model.
+        super::super::apply_overrides(
+            &mut file,
+            &[
+                ("motor.efficiency.strategy", "Linear"),
+                ("motor.efficiency.extrapolate", "Clamp"),
+            ],
+        )
+        .unwrap();
+        assert_eq!(to_ron(&file).unwrap(), to_ron(&plain).unwrap());
+    }
 }
