@@ -374,3 +374,99 @@ fn include_loops_through_dotdot_are_detected_and_missing_subs_name_their_compone
         "{e}"
     );
 }
+
+// ---------------------------------------------------------------------------------------------
+// Interpolation strategies on a whole model.
+
+/// `models/bev_bolt.ron` with `fields` added to the motor's efficiency map.
+fn bolt_with_motor_map(fields: &str) -> (PathBuf, String) {
+    let path = models_dir().join("bev_bolt.ron");
+    let text = std::fs::read_to_string(&path).expect("bev_bolt.ron is readable");
+    let end = "0.9772379861203567, 0.9668753265851735],\n            ),";
+    assert!(text.contains(end), "the Bolt's motor map ends as expected");
+    let edited = text.replacen(
+        end,
+        &format!(
+            "0.9772379861203567, 0.9668753265851735],\n                {fields}\n            ),"
+        ),
+        1,
+    );
+    (path, edited)
+}
+
+fn bolt_wh_per_km(text: &str, path: &Path, overrides: &[(&str, &str)]) -> f64 {
+    let file = topology::parse_str(text, path).expect("the edited Bolt parses");
+    let mut model = topology::build_with_overrides(&file, path, &udds(), overrides)
+        .unwrap_or_else(|e| panic!("the edited Bolt builds: {e}"));
+    let r = evdevs::run::run(&mut model, &evdevs::run::RunOptions::default())
+        .unwrap_or_else(|e| panic!("the edited Bolt runs udds: {e}"));
+    assert!(
+        r.summary.energy_balance_rel_error.abs() < BALANCE_REL_TOL,
+        "ledger: {}",
+        r.summary.energy_balance_rel_error
+    );
+    r.summary.battery_wh_per_km
+}
+
+/// The Bolt's motor map read as a step function (FASTSim `Step: Lower`) runs on UDDS through
+/// the library and gives a different, finite consumption; with `extrapolate: Error` (its grid
+/// covers [0, 1]) the same, bit for bit, and no out-of-grid query (a debug assertion) on the
+/// way; `--set motor.efficiency.strategy=…` reaches the field although it is left out.
+#[test]
+fn the_bolt_with_a_left_nearest_motor_map_runs_udds() {
+    let (path, linear_text) = bolt_with_motor_map("");
+    let linear = bolt_wh_per_km(&linear_text, &path, &[]);
+    let (_, step_text) = bolt_with_motor_map("strategy: LeftNearest,");
+    let step = bolt_wh_per_km(&step_text, &path, &[]);
+    assert!(step.is_finite() && step > 0.0, "{step}");
+    assert!(linear.is_finite(), "{linear}");
+    // A left-nearest reading of an efficiency that rises from 0.874 to 0.988 over the first
+    // 40 % of the load takes the lower efficiency of each step: more energy.
+    assert!(
+        step > linear * 1.001,
+        "step {step} Wh/km vs linear {linear} Wh/km"
+    );
+    let (_, error_text) = bolt_with_motor_map("strategy: LeftNearest, extrapolate: Error,");
+    assert_eq!(
+        bolt_wh_per_km(&error_text, &path, &[]).to_bits(),
+        step.to_bits()
+    );
+    let set = bolt_wh_per_km(
+        &linear_text,
+        &path,
+        &[("motor.efficiency.strategy", "LeftNearest")],
+    );
+    assert_eq!(set.to_bits(), step.to_bits());
+}
+
+/// `extrapolate: Error` on a grid that does not reach zero load is refused at load time,
+/// naming the component, the field and the uncovered range.
+#[test]
+fn an_error_motor_map_that_does_not_cover_the_load_is_refused_at_load() {
+    let path = models_dir().join("bev_bolt.ron");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let bad = text.replacen(
+        "x:   [0.0, 0.02,",
+        "extrapolate: Error,\n                x:   [0.01, 0.02,",
+        1,
+    );
+    assert_ne!(bad, text);
+    let file = topology::parse_str(&bad, &path).unwrap();
+    let err = topology::build(file, &path, &udds())
+        .err()
+        .expect("an uncovered Error map");
+    match &err {
+        topology::TopologyError::Invalid {
+            component, message, ..
+        } => {
+            assert_eq!(component, "bev_bolt.motor", "{err}");
+            assert!(
+                message.contains("efficiency")
+                    && message.contains("extrapolate: Error")
+                    && message.contains("[0, 0.01)"),
+                "{err}"
+            );
+        }
+        other => panic!("expected Invalid, got {other}"),
+    }
+}
