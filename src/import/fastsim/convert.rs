@@ -927,37 +927,28 @@ fn hev_controller(
         &k("speed_soc_fc_on_buffer_coeff"),
         r.speed_soc_fc_on_buffer_coeff,
     )?;
-    for (f, x) in [
-        (
-            "speed_soc_disch_buffer_meters_per_second",
-            r.speed_soc_disch_buffer_meters_per_second,
-        ),
-        (
-            "speed_soc_disch_buffer_coeff",
-            r.speed_soc_disch_buffer_coeff,
-        ),
-        (
-            "speed_soc_regen_buffer_meters_per_second",
-            r.speed_soc_regen_buffer_meters_per_second,
-        ),
-        (
-            "speed_soc_regen_buffer_coeff",
-            r.speed_soc_regen_buffer_coeff,
-        ),
-    ] {
-        cx.given(&k(f), x)?;
-    }
+    let disch_speed = cx.given(
+        &k("speed_soc_disch_buffer_meters_per_second"),
+        r.speed_soc_disch_buffer_meters_per_second,
+    )?;
+    let disch_coeff = cx.given(
+        &k("speed_soc_disch_buffer_coeff"),
+        r.speed_soc_disch_buffer_coeff,
+    )?;
+    let regen_speed = cx.given(
+        &k("speed_soc_regen_buffer_meters_per_second"),
+        r.speed_soc_regen_buffer_meters_per_second,
+    )?;
+    let regen_coeff = cx.given(
+        &k("speed_soc_regen_buffer_coeff"),
+        r.speed_soc_regen_buffer_coeff,
+    )?;
     if r.temp_fc_forced_on_kelvin.is_some() || r.temp_fc_allowed_off_kelvin.is_some() {
         cx.note(
             "RGWDB's engine temperature thresholds (temp_fc_forced_on_kelvin, \
              temp_fc_allowed_off_kelvin): not modelled (no engine temperature).",
         );
     }
-    cx.note(
-        "RGWDB's speed-dependent discharge and regen SOC buffers (speed_soc_disch_buffer_*, \
-         speed_soc_regen_buffer_*): not modelled; they derate the battery only near its SOC \
-         limits.",
-    );
     let fc_max = h.fc.pwr_out_max_watts;
     let em_max = h.em.pwr_out_max_watts;
     let on_w = frac_on * (em_max + h.fc.pwr_out_max_init_watts);
@@ -1005,6 +996,29 @@ fn hev_controller(
         4,
         &format!("soc_fc_on_buffer_coeff: {},", num(buf_coeff)),
         "speed_soc_fc_on_buffer_coeff",
+    );
+    body.comment(
+        4,
+        "The discharge and regen buffers derate the battery's limits near its SOC bounds \
+         (FASTSim's set_pwr_disch_max / set_pwr_charge_max).",
+    );
+    body.comment_line(
+        4,
+        &format!(
+            "soc_disch_buffer: Some((speed_mps: {}, coeff: {})),",
+            num(disch_speed),
+            num(disch_coeff)
+        ),
+        "speed_soc_disch_buffer_*",
+    );
+    body.comment_line(
+        4,
+        &format!(
+            "soc_regen_buffer: Some((speed_mps: {}, coeff: {})),",
+            num(regen_speed),
+            num(regen_coeff)
+        ),
+        "speed_soc_regen_buffer_*",
     );
     body.line(3, "),");
     body.line(2, "))),");

@@ -878,7 +878,7 @@ mod tests {
                 charge_ah: 3.0,
                 nominal_voltage_v: 360.0,
             },
-            ocv,
+            ocv: Some(ocv),
             r0_ohm: 0.05,
             ..bucket(1.0, 1.0, 0.2)
         };
@@ -976,10 +976,15 @@ mod tests {
         let mut with = Rig::new(Battery::new(block(bucket(10_000.0, 0.95, 0.1), 0.8)).unwrap());
         let mut without = Rig::new(Battery::new(block(no_ocv, 0.8)).unwrap());
         for r in [&mut with, &mut without] {
-            r.value(0.0, "load_w", 3_600.0).value(2.0, "load_w", -1_800.0).run_until(4.0);
+            r.value(0.0, "load_w", 3_600.0)
+                .value(2.0, "load_w", -1_800.0)
+                .run_until(4.0);
         }
         let (a, b) = (with.ledger::<Battery>(4.0), without.ledger::<Battery>(4.0));
-        assert_eq!(a.battery_chemical_out.to_bits(), b.battery_chemical_out.to_bits());
+        assert_eq!(
+            a.battery_chemical_out.to_bits(),
+            b.battery_chemical_out.to_bits()
+        );
         assert_eq!(a.battery_loss.to_bits(), b.battery_loss.to_bits());
         let outs = without.outputs();
         assert!(on(&outs, "voltage_v").is_empty() && on(&outs, "current_a").is_empty());

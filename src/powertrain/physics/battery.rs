@@ -1187,7 +1187,10 @@ mod tests {
         );
         assert_eq!(field(bad(|b| b.ocv = Some(Ocv::Constant(0.0)))), "ocv");
         // Without an OCV only the bucket is accepted (`cell()` has a resistance).
-        assert!(matches!(bad(|b| b.ocv = None), BatteryModelError::MissingOcv));
+        assert!(matches!(
+            bad(|b| b.ocv = None),
+            BatteryModelError::MissingOcv
+        ));
         assert_eq!(
             field(bad(|b| b.max_charge_power_w = Some(0.0))),
             "max_charge_power_w"
@@ -1244,7 +1247,7 @@ mod tests {
         // And the charge capacity of an energy capacity follows it.
         let b = BatteryModel {
             capacity: Capacity::EnergyWh(700.0),
-            ocv: two(Interpolation::LeftNearest),
+            ocv: Some(two(Interpolation::LeftNearest)),
             ..cell()
         };
         assert_relative_eq!(b.charge_capacity_ah(), 2.0, max_relative = EXACT);
@@ -1255,7 +1258,7 @@ mod tests {
     #[test]
     fn an_error_ocv_table_must_cover_the_soc_range() {
         let with = |ocv: Ocv, capacity: Option<Capacity>| BatteryModel {
-            ocv,
+            ocv: Some(ocv),
             capacity: capacity.unwrap_or(cell().capacity),
             ..cell()
         };
@@ -1310,12 +1313,12 @@ mod tests {
     #[test]
     fn the_ocv_is_read_within_the_soc_range_under_error() {
         let b = BatteryModel {
-            ocv: ocv_table(
+            ocv: Some(ocv_table(
                 vec![0.1, 0.95],
                 vec![320.0, 400.0],
                 Interpolation::Linear,
                 Extrapolate::Error,
-            ),
+            )),
             ..cell()
         };
         b.validate().unwrap();
@@ -1330,7 +1333,8 @@ mod tests {
         assert_eq!(b.effective_ocv_v(&x), 320.0);
         let c = cell();
         for soc in [-0.1, 0.05, 0.5, 0.97, 1.2] {
-            assert_eq!(c.ocv_v(soc).to_bits(), c.ocv.eval(soc).to_bits());
+            let table = c.ocv.as_ref().unwrap();
+            assert_eq!(c.ocv_v(soc).to_bits(), table.eval(soc).to_bits());
         }
     }
 }

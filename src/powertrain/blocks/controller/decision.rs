@@ -132,6 +132,7 @@ pub(super) fn finite_or_zero(v: f64) -> f64 {
 /// One decision's inputs, cleaned up, and what every strategy derives from them: the wheel
 /// demand `d` \[W\], speed `v` \[m/s\], the battery's limits net of nothing yet, and whether (and
 /// how much) the motor may regenerate.
+#[derive(Clone)]
 pub(super) struct Situation<'a> {
     ctl: &'a Controller,
     /// Wheel power demand \[W\] (0 if not finite; negative: braking).

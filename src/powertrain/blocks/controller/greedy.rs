@@ -4,6 +4,7 @@
 
 use super::context::ControllerContext;
 use super::decision::{nonneg_or_zero, ControlState, Mode, Requests, Situation};
+use super::params::SpeedBuffer;
 
 /// Time slack of the minimum on-time check \[s\] (as in the parallel split): the block wakes
 /// at the end of the on-time rounded to the kernel's ticks and must then see the hold as over.
@@ -17,6 +18,55 @@ pub(super) struct Greedy {
     pub engine_forced_on_speed_mps: Option<f64>,
     pub buffer_speed_mps: f64,
     pub buffer_coeff: f64,
+    pub disch_buffer: Option<SpeedBuffer>,
+    pub regen_buffer: Option<SpeedBuffer>,
+}
+
+/// The SOC width [-] of `coeff·½·m·e_v` (`e_v` a difference of squared speeds \[m²/s²\], 0
+/// below 0) over the pack's usable energy; `None` without a pack or with an empty window.
+fn buffer_width(ctx: &ControllerContext, coeff: f64, e_v: f64) -> Option<(f64, f64, f64)> {
+    let pack = ctx.pack?;
+    let usable_j = pack.capacity_j * (pack.soc_max - pack.soc_min);
+    if usable_j.is_nan() || usable_j <= 0.0 {
+        return None;
+    }
+    Some((
+        coeff * nonneg_or_zero(0.5 * ctx.mass_kg * e_v) / usable_j,
+        pack.soc_min,
+        pack.soc_max,
+    ))
+}
+
+/// The factor [0, 1] on the battery's discharge limit at `soc` and `v_mps` (FASTSim's
+/// `set_pwr_disch_max`): 1 above `soc_min + Δ`, `(soc − soc_min)/Δ` within, 0 at `soc_min`.
+pub(super) fn disch_factor(ctx: &ControllerContext, b: &SpeedBuffer, soc: f64, v_mps: f64) -> f64 {
+    let vb = b.speed_mps;
+    match buffer_width(ctx, b.coeff, vb * vb - v_mps * v_mps) {
+        Some((delta, lo, _)) if soc.is_finite() && soc <= lo + delta => {
+            if soc > lo && delta > 0.0 {
+                (soc - lo) / delta
+            } else {
+                0.0
+            }
+        }
+        _ => 1.0,
+    }
+}
+
+/// The factor [0, 1] on the battery's charge limit (FASTSim's `set_pwr_charge_max`): 1 below
+/// `soc_max − Δ`, `(soc_max − soc)/Δ` within, 0 at `soc_max`.
+pub(super) fn regen_factor(ctx: &ControllerContext, b: &SpeedBuffer, soc: f64, v_mps: f64) -> f64 {
+    let vb = b.speed_mps;
+    match buffer_width(ctx, b.coeff, v_mps * v_mps - vb * vb) {
+        Some((delta, _, hi)) if soc.is_finite() && soc >= hi - delta => {
+            if soc < hi && delta > 0.0 {
+                (hi - soc) / delta
+            } else {
+                0.0
+            }
+        }
+        _ => 1.0,
+    }
 }
 
 /// SOC [-] below which the engine is forced on at speed `v_mps`: the pack's `soc_min` plus
@@ -37,6 +87,21 @@ pub(super) fn soc_fc_on_buffer(ctx: &ControllerContext, v_mps: f64, p: &Greedy) 
 
 /// The greedy split; see [`Strategy::GreedyBuffers`](super::Strategy::GreedyBuffers).
 pub(super) fn greedy_buffers(s: &Situation<'_>, p: &Greedy) -> Requests {
+    // The battery's limits as RGWDB's buffers derate them.
+    let derated;
+    let s = if p.disch_buffer.is_some() || p.regen_buffer.is_some() {
+        let mut d = s.clone();
+        if let Some(b) = &p.disch_buffer {
+            d.max_dis *= disch_factor(s.ctx(), b, s.soc, s.v);
+        }
+        if let Some(b) = &p.regen_buffer {
+            d.max_chg *= regen_factor(s.ctx(), b, s.soc, s.v);
+        }
+        derated = d;
+        &derated
+    } else {
+        s
+    };
     let prev = s.prev;
     let low_soc = s.soc < soc_fc_on_buffer(s.ctx(), s.v, p);
     let shaft = nonneg_or_zero(s.d) / s.eta_d();

@@ -77,7 +77,9 @@ use super::memo::Memo;
 pub use candidate::{Budget, Candidate, Layout};
 pub use context::{ControllerContext, REGEN_TRACTION_MARGIN};
 pub use decision::{ControlState, Inputs, Mode, Requests};
-pub use params::{ControllerError, ControllerParams, Strategy, MAX_CANDIDATES, MIN_CANDIDATES};
+pub use params::{
+    ControllerError, ControllerParams, SpeedBuffer, Strategy, MAX_CANDIDATES, MIN_CANDIDATES,
+};
 pub use replay::{EngineSchedule, ScheduleError};
 
 use decision::Situation;
@@ -256,6 +258,8 @@ impl Controller {
                 engine_forced_on_speed_mps,
                 soc_fc_on_buffer_speed_mps,
                 soc_fc_on_buffer_coeff,
+                soc_disch_buffer,
+                soc_regen_buffer,
             } => greedy::greedy_buffers(
                 &s,
                 &greedy::Greedy {
@@ -265,6 +269,8 @@ impl Controller {
                     engine_forced_on_speed_mps,
                     buffer_speed_mps: soc_fc_on_buffer_speed_mps,
                     buffer_coeff: soc_fc_on_buffer_coeff,
+                    disch_buffer: soc_disch_buffer,
+                    regen_buffer: soc_regen_buffer,
                 },
             ),
             &Strategy::Ecms {

@@ -24,6 +24,18 @@ pub const MIN_CANDIDATES: usize = 2;
 /// Most engine powers an equivalent-consumption strategy may compare per decision.
 pub const MAX_CANDIDATES: usize = 10_000;
 
+/// A speed-dependent SOC buffer of [`Strategy::GreedyBuffers`] (FASTSim's RGWDB): a speed
+/// `speed_mps` \[m/s\] and a scale `coeff` [-] (default 1) of the kinetic energy it reserves.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpeedBuffer {
+    /// The buffer's speed \[m/s\], ≥ 0.
+    pub speed_mps: f64,
+    /// Its scale [-], ≥ 0.
+    #[serde(default = "one")]
+    pub coeff: f64,
+}
+
 /// The energy-management strategy. Powers in \[W\], SOC as a fraction [-] in 0..1.
 ///
 /// In every strategy, braking (`demand_w < 0`) regenerates through the motor as far as the
@@ -123,8 +135,8 @@ pub enum Strategy {
     ///   charges with what the motor could still absorb, up to `engine_power_w`.
     /// * **Engine off**: as [`Strategy::Bev`].
     ///
-    /// FASTSim's discharge and regen buffers (that derate the battery's power near its SOC
-    /// limits) are not modelled.
+    /// RGWDB's discharge and regen buffers derate the battery's limits near its SOC bounds
+    /// when given (`soc_disch_buffer`, `soc_regen_buffer`; default none).
     GreedyBuffers {
         /// Shaft demand \[W\] above which the engine turns on, ≥ 0 (FASTSim:
         /// `frac_pwr_demand_fc_forced_on` × (motor + engine available power)).
@@ -145,6 +157,17 @@ pub enum Strategy {
         /// Scale of that buffer [-], ≥ 0 (`speed_soc_fc_on_buffer_coeff`); default 1.
         #[serde(default = "one")]
         soc_fc_on_buffer_coeff: f64,
+        /// RGWDB's discharge buffer (`speed_soc_disch_buffer`, `…_coeff`): the SOC width
+        /// `Δ = coeff·½·m·(v_b² − v²)⁺ / E_usable` above `soc_min` within which the discharge
+        /// limit falls linearly to 0 at `soc_min` (FASTSim's `set_pwr_disch_max`); default
+        /// none. RON: `Some((speed_mps: 22.352, coeff: 1.0))`.
+        #[serde(default)]
+        soc_disch_buffer: Option<SpeedBuffer>,
+        /// RGWDB's regen buffer (`speed_soc_regen_buffer`, `…_coeff`): the SOC width
+        /// `Δ = coeff·½·m·(v² − v_b²)⁺ / E_usable` below `soc_max` within which the charge
+        /// limit falls linearly to 0 at `soc_max`; default none.
+        #[serde(default)]
+        soc_regen_buffer: Option<SpeedBuffer>,
     },
     /// Equivalent consumption minimisation (ECMS), series or parallel (the layout follows the
     /// vehicle: series when it has a generator). At each decision the engine power is chosen
@@ -281,6 +304,8 @@ impl ControllerParams {
                 engine_forced_on_speed_mps,
                 soc_fc_on_buffer_speed_mps,
                 soc_fc_on_buffer_coeff,
+                soc_disch_buffer,
+                soc_regen_buffer,
             } => {
                 non_negative("strategy.engine_on_power_w", *engine_on_power_w)?;
                 non_negative("strategy.engine_power_w", *engine_power_w)?;
@@ -293,6 +318,14 @@ impl ControllerParams {
                     *soc_fc_on_buffer_speed_mps,
                 )?;
                 non_negative("strategy.soc_fc_on_buffer_coeff", *soc_fc_on_buffer_coeff)?;
+                if let Some(b) = soc_disch_buffer {
+                    non_negative("strategy.soc_disch_buffer.speed_mps", b.speed_mps)?;
+                    non_negative("strategy.soc_disch_buffer.coeff", b.coeff)?;
+                }
+                if let Some(b) = soc_regen_buffer {
+                    non_negative("strategy.soc_regen_buffer.speed_mps", b.speed_mps)?;
+                    non_negative("strategy.soc_regen_buffer.coeff", b.coeff)?;
+                }
             }
             Strategy::Ecms {
                 equivalence,

@@ -954,6 +954,8 @@ fn greedy() -> Strategy {
         engine_forced_on_speed_mps: Some(35.0),
         soc_fc_on_buffer_speed_mps: V_BUF,
         soc_fc_on_buffer_coeff: 1.0,
+        soc_disch_buffer: None,
+        soc_regen_buffer: None,
     }
 }
 
@@ -1105,6 +1107,8 @@ fn greedy_without_a_pack_has_no_buffer_and_rejects_bad_settings() {
         engine_forced_on_speed_mps: None,
         soc_fc_on_buffer_speed_mps: -1.0,
         soc_fc_on_buffer_coeff: 1.0,
+        soc_disch_buffer: None,
+        soc_regen_buffer: None,
     });
     let e = bad.validate().unwrap_err().to_string();
     assert!(e.contains("strategy.soc_fc_on_buffer_speed_mps"), "{e}");
@@ -1118,6 +1122,37 @@ fn greedy_without_a_pack_has_no_buffer_and_rejects_bad_settings() {
         Strategy::GreedyBuffers { soc_fc_on_buffer_coeff, engine_min_on_s, .. }
             if soc_fc_on_buffer_coeff == 1.0 && engine_min_on_s == 0.0
     ));
+}
+
+/// RGWDB's discharge and regen buffers against hand values: the pack (3 MJ, SOC 0.2–0.8, so
+/// 1.8 MJ usable) and 1500 kg; at rest a 20 m/s discharge buffer reserves ½·1500·400 = 300 kJ,
+/// a SOC width of 1/6 above 0.2.
+#[test]
+fn rgwdb_buffers_derate_the_battery_limits_linearly() {
+    let c = greedy_ctl();
+    let ctx = &c.ctx;
+    let b = SpeedBuffer {
+        speed_mps: 20.0,
+        coeff: 1.0,
+    };
+    let width = 300e3 / 1.8e6;
+    assert_eq!(greedy::disch_factor(ctx, &b, 0.9, 0.0), 1.0);
+    assert!((greedy::disch_factor(ctx, &b, 0.2 + width / 2.0, 0.0) - 0.5).abs() < 1e-12);
+    assert_eq!(greedy::disch_factor(ctx, &b, 0.2, 0.0), 0.0);
+    // At the buffer's speed there is no buffer; a coefficient scales it.
+    assert_eq!(greedy::disch_factor(ctx, &b, 0.21, 20.0), 1.0);
+    let b2 = SpeedBuffer { coeff: 2.0, ..b };
+    assert!((greedy::disch_factor(ctx, &b2, 0.2 + width, 0.0) - 0.5).abs() < 1e-12);
+    // The regen buffer grows with speed above its own: at 30 m/s, ½·1500·(900 − 400) = 375 kJ.
+    let r = SpeedBuffer {
+        speed_mps: 20.0,
+        coeff: 1.0,
+    };
+    let w = 375e3 / 1.8e6;
+    assert_eq!(greedy::regen_factor(ctx, &r, 0.5, 30.0), 1.0);
+    assert!((greedy::regen_factor(ctx, &r, 0.8 - w / 4.0, 30.0) - 0.25).abs() < 1e-12);
+    assert_eq!(greedy::regen_factor(ctx, &r, 0.8, 30.0), 0.0);
+    assert_eq!(greedy::regen_factor(ctx, &r, 0.79, 10.0), 1.0);
 }
 
 // ---- equivalent consumption and replay ----------------------------------------------------
