@@ -25,6 +25,9 @@ const BOLT: &str = "2020_Chevrolet_Bolt_EV_thrml.yaml";
 const PRIUS: &str = "2016_TOYOTA_Prius_Two.yaml";
 const FUSION: &str = "2012_Ford_Fusion.yaml";
 
+/// The relative difference the bundled Prius's rounded controller powers make.
+const PRIUS_ROUNDING: f64 = 1e-8;
+
 fn run_ron(ron: &str, path: &Path, cycle: &str) -> evdevs::report::Summary {
     let file = topology::parse_str(ron, path).unwrap();
     let opts = LoadOptions {
@@ -88,14 +91,17 @@ fn every_resource_vehicle_imports_loads_and_runs() {
     assert_eq!(imported, 7);
 }
 
-/// Importing the three vehicles the bundled models were written from gives their results
-/// exactly: the same blocks, parameters and numerics.
+/// Importing the three vehicles the bundled models were written from gives their results:
+/// exactly for the Bolt and the Fusion (the same blocks, parameters and numerics); for the
+/// Prius to [`PRIUS_ROUNDING`], because `hev_prius.ron` rounds RGWDB's derived powers
+/// (`engine_on_power_w: 36490.0` for 0.5645… × 64.639 kW = 36489.95 W, `engine_power_w:
+/// 9940.0` for 0.14 × 71 kW = 9940.000000000002 W).
 #[test]
 fn the_bolt_prius_and_fusion_import_as_the_bundled_models() {
-    for (yaml, bundled, bev) in [
-        (BOLT, "bev_bolt.ron", true),
-        (PRIUS, "hev_prius.ron", false),
-        (FUSION, "conv_fusion.ron", false),
+    for (yaml, bundled, bev, tol) in [
+        (BOLT, "bev_bolt.ron", true, 0.0),
+        (PRIUS, "hev_prius.ron", false, PRIUS_ROUNDING),
+        (FUSION, "conv_fusion.ron", false, 0.0),
     ] {
         let i = import_file(&fleet(yaml), &ImportOptions::default()).unwrap();
         for cycle in ["udds", "hwfet"] {
@@ -106,9 +112,18 @@ fn the_bolt_prius_and_fusion_import_as_the_bundled_models() {
             } else {
                 (ours.fuel_l_per_100km, theirs.fuel_l_per_100km)
             };
-            assert_eq!(a.to_bits(), b.to_bits(), "{yaml} {cycle}: {a} vs {b}");
-            assert_eq!(ours.distance_km.to_bits(), theirs.distance_km.to_bits());
-            assert_eq!(ours.soc_final.to_bits(), theirs.soc_final.to_bits());
+            if tol == 0.0 {
+                assert_eq!(a.to_bits(), b.to_bits(), "{yaml} {cycle}: {a} vs {b}");
+                assert_eq!(ours.distance_km.to_bits(), theirs.distance_km.to_bits());
+                let soc = |s: &evdevs::report::Summary| s.soc_final.map(f64::to_bits);
+                assert_eq!(soc(&ours), soc(&theirs));
+            } else {
+                assert!(((a - b) / b).abs() < tol, "{yaml} {cycle}: {a} vs {b}");
+                assert!(
+                    a != b,
+                    "{yaml} {cycle}: the rounding shows; else make this exact"
+                );
+            }
         }
     }
 }
@@ -218,8 +233,12 @@ fn unsupported_powertrains_and_features_are_refused_at_their_line() {
             "tire_code",
         ),
         (
-            fusion.replacen("mass_kilograms: 1644.2724500334996", "mass_kilograms: ~", 1),
-            "mass_kilograms: ~",
+            fusion.replacen(
+                "mass_kilograms: 1644.2724500334996",
+                "mass_kilograms: ~ # derived",
+                1,
+            ),
+            "# derived",
             "derive",
         ),
         (
@@ -294,7 +313,12 @@ fn values_that_mean_nothing_are_refused() {
     // An efficiency above 1 passes the YAML checks; the loader's error names the block field.
     let e = err(&fusion.replacen("            - 0.36\n", "            - 1.36\n", 1));
     assert!(matches!(e, ImportError::Rejected { .. }), "{e}");
-    assert!(e.to_string().contains("engine"), "{e}");
+    // Reported against the FASTSim field and the block parameter it became.
+    assert_eq!(
+        e.to_string(),
+        "bad.yaml: fc.eff_interp_from_pwr_out (engine.efficiency): eff[7] = 1.36: an \
+         efficiency must be in (0, 1]"
+    );
 }
 
 #[test]

@@ -272,8 +272,13 @@ fn markdown_has_tables_conventions_and_plot() {
     assert!(svg.starts_with("<svg") || svg.contains("<svg"));
     let dir = std::env::temp_dir().join(format!("evdevs-validate-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    validate::write_docs(rep, &dir).expect("write_docs");
-    assert!(dir.join("VALIDATION.md").is_file());
+    validate::write_docs(rep, fleet(), &dir).expect("write_docs");
+    let written = std::fs::read_to_string(dir.join("VALIDATION.md")).unwrap();
+    assert!(
+        written.contains("## The FASTSim fleet, imported"),
+        "{written}"
+    );
+    assert!(written.contains("| 2022_Tesla_Model_3_RWD_thrml.yaml | BEV | udds |"));
     assert!(dir.join(validate::BOLT_SOC_SVG).is_file());
     let _ = std::fs::remove_dir_all(&dir);
 }

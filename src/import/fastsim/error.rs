@@ -63,13 +63,15 @@ pub enum ImportError {
         requirement: String,
     },
     /// The topology the importer wrote was refused by the loader: a value that passes the
-    /// import checks but not a block's (the message names the component and field).
-    #[error("{}: the imported model does not load: {source}", path.display())]
+    /// import checks but not a block's. `field` is the FASTSim field the refused value came
+    /// from and the block parameter it became, where known.
+    #[error("{}: {field}: {message}", path.display())]
     Rejected {
         /// The FASTSim file.
         path: PathBuf,
-        /// The loader's error.
-        #[source]
-        source: Box<crate::topology::TopologyError>,
+        /// `fc.eff_interp_from_pwr_out (engine.efficiency)`, or `the imported model`.
+        field: String,
+        /// The loader's message.
+        message: String,
     },
 }

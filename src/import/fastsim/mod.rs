@@ -126,11 +126,20 @@ pub fn import_str(text: &str, path: &Path, opts: &ImportOptions) -> Result<Impor
     Ok(imported)
 }
 
-/// Parse and build the written topology on UDDS, as `evdevs run` would.
+/// Parse and build the written topology on UDDS, as `evdevs run` would. A refusal is
+/// reported against the FASTSim field the value came from (the comment of the RON line).
 fn check_loads(ron: &str, path: &Path) -> Result<(), ImportError> {
-    let rejected = |e: crate::topology::TopologyError| ImportError::Rejected {
-        path: path.to_path_buf(),
-        source: Box::new(e),
+    use crate::topology::TopologyError;
+    let rejected = |e: TopologyError| {
+        let (field, message) = match &e {
+            TopologyError::Syntax { line, message, .. } => (origin(ron, *line), message.clone()),
+            other => ("the imported model".to_string(), other.to_string()),
+        };
+        ImportError::Rejected {
+            path: path.to_path_buf(),
+            field,
+            message,
+        }
     };
     let ron_path = path.with_extension("ron");
     let file = crate::topology::parse_str(ron, &ron_path).map_err(rejected)?;
@@ -142,4 +151,27 @@ fn check_loads(ron: &str, path: &Path) -> Result<(), ImportError> {
     };
     crate::topology::build(file, &ron_path, &opts).map_err(rejected)?;
     Ok(())
+}
+
+/// `fc.eff_interp_from_pwr_out (engine.efficiency)`: the FASTSim field in the comment of the
+/// RON text's 1-based `line` and the component and parameter it is in.
+fn origin(ron: &str, line: usize) -> String {
+    let lines: Vec<&str> = ron.lines().collect();
+    let Some(text) = line.checked_sub(1).and_then(|i| lines.get(i)) else {
+        return "the imported model".into();
+    };
+    let param = text.trim_start().split(':').next().unwrap_or("").trim();
+    let component = lines[..line - 1]
+        .iter()
+        .rev()
+        .find_map(|l| l.trim_start().strip_prefix("(\"")?.split('"').next());
+    let place = match component {
+        Some(c) if !param.is_empty() => format!("{c}.{param}"),
+        Some(c) => c.to_string(),
+        None => "the imported model".into(),
+    };
+    match text.split_once("// ") {
+        Some((_, fastsim)) => format!("{} ({place})", fastsim.trim()),
+        None => place,
+    }
 }
