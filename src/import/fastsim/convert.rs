@@ -18,6 +18,10 @@ use super::{ImportOptions, Imported, Powertrain};
 /// FASTSim's air density \[kg/m³\] at its default elevation (180 m) and 22 °C
 /// (`Air::get_density`), which it uses when the cycle gives no elevation.
 pub(super) const AIR_DENSITY_KG_M3: f64 = 1.1728476932776806;
+/// The battery temperature \[°C\] FASTSim starts at and evdevs reads tables at.
+const BATTERY_TEMPERATURE_C: f64 = 22.0;
+/// FASTSim's default temperatures \[K\] (ambient, cabin, set points, thermal states).
+const DEFAULT_TEMPERATURE_K: f64 = 295.15;
 /// FASTSim's gravity \[m/s²\].
 const G_MPS2: f64 = 9.8;
 /// FASTSim's gasoline lower heating value \[J/kg\] when the file gives none.
@@ -445,20 +449,36 @@ fn efficiency_map(cx: &Ctx<'_>, keys: &[&str], m: &Interp1) -> Result<String, Im
             ))
         }
     };
+    // FASTSim's rule for these maps: the grid spans [0, 1] (or [-1, 1], a regen half, which
+    // evdevs's machines do not take: they regenerate at the zero-load efficiency).
+    let (first, last) = (grid.first().copied(), grid.last().copied());
+    if first == Some(-1.0) && last == Some(1.0) {
+        return Err(cx.unsupported(
+            keys,
+            "a map over [-1, 1] (its negative half is the regeneration efficiency)",
+            "evdevs's machines regenerate at one efficiency (`regen_efficiency`); give the map \
+             over [0, 1]",
+        ));
+    }
+    if first != Some(0.0) || last != Some(1.0) {
+        let mut k = keys.to_vec();
+        k.extend(["data", "grid"]);
+        return Err(cx.invalid(
+            &k,
+            format!("[{} .. {}]", first.map_or("?".into(), num), last.map_or("?".into(), num)),
+            "must range over [0, 1] (output-power fraction), as FASTSim requires",
+        ));
+    }
     let strategy = match m.strategy {
-        None | Some(Strategy1::Linear) => None,
-        Some(Strategy1::LeftNearest) | Some(Strategy1::Step(StepSide::Lower)) => {
-            Some("LeftNearest")
-        }
-        Some(Strategy1::RightNearest) | Some(Strategy1::Step(StepSide::Upper)) => {
-            Some("RightNearest")
-        }
-        Some(Strategy1::Nearest) | Some(Strategy1::Step(StepSide::Nearest)) => Some("Nearest"),
+        Strategy1::Linear => None,
+        Strategy1::LeftNearest | Strategy1::Step(StepSide::Lower) => Some("LeftNearest"),
+        Strategy1::RightNearest | Strategy1::Step(StepSide::Upper) => Some("RightNearest"),
+        Strategy1::Nearest | Strategy1::Step(StepSide::Nearest) => Some("Nearest"),
     };
     let extrapolate = match m.extrapolate {
-        None | Some(Extrapolate::Clamp) => None,
-        Some(Extrapolate::Error) => Some("Error"),
-        Some(other) => {
+        Extrapolate::Clamp => None,
+        Extrapolate::Error => Some("Error"),
+        other => {
             let mut k = keys.to_vec();
             k.push("extrapolate");
             return Err(cx.unsupported(
@@ -481,13 +501,13 @@ fn efficiency_map(cx: &Ctx<'_>, keys: &[&str], m: &Interp1) -> Result<String, Im
 
 fn strategy_comment(m: &Interp1) -> &'static str {
     match m.strategy {
-        Some(Strategy1::Step(StepSide::Lower)) | Some(Strategy1::LeftNearest) => {
+        Strategy1::Step(StepSide::Lower) | Strategy1::LeftNearest => {
             " FASTSim `Step: Lower` = LeftNearest: a step function, the value at the grid point at or below x."
         }
-        Some(Strategy1::Step(StepSide::Upper)) | Some(Strategy1::RightNearest) => {
+        Strategy1::Step(StepSide::Upper) | Strategy1::RightNearest => {
             " FASTSim `Step: Upper` = RightNearest: the value at the grid point at or above x."
         }
-        Some(Strategy1::Nearest) | Some(Strategy1::Step(StepSide::Nearest)) => {
+        Strategy1::Nearest | Strategy1::Step(StepSide::Nearest) => {
             " FASTSim `Nearest`: the value at the nearest grid point."
         }
         _ => " Linear between grid points (FASTSim `Linear`).",
@@ -634,7 +654,7 @@ fn c_rate_table(cx: &Ctx<'_>, keys: &[&str], t: &Interp2) -> Result<String, Impo
             ))
         }
     };
-    if let Some(Strategy2::Nearest) = t.strategy {
+    if t.strategy == Strategy2::Nearest {
         return Err(cx.unsupported(
             keys,
             "a Nearest 2-D battery table",
@@ -642,8 +662,22 @@ fn c_rate_table(cx: &Ctx<'_>, keys: &[&str], t: &Interp2) -> Result<String, Impo
         ));
     }
     match t.extrapolate {
-        None | Some(Extrapolate::Clamp) | Some(Extrapolate::Error) => {}
-        Some(other) => {
+        Extrapolate::Clamp => {}
+        // FASTSim fails a run that reads outside the grid; the temperature it reads is 22 °C.
+        Extrapolate::Error
+            if y.first().is_some_and(|&lo| lo > BATTERY_TEMPERATURE_C)
+                || y.last().is_some_and(|&hi| hi < BATTERY_TEMPERATURE_C) =>
+        {
+            let mut k = keys.to_vec();
+            k.push("extrapolate");
+            return Err(cx.unsupported(
+                &k,
+                "extrapolate: Error on a temperature grid without 22 °C",
+                "FASTSim reads the table at 22 °C and fails outside it; extend the grid or use Clamp",
+            ));
+        }
+        Extrapolate::Error => {}
+        other => {
             return Err(cx.unsupported(
                 keys,
                 &format!("extrapolate: {other:?}"),

@@ -33,7 +33,8 @@ pub(super) struct Vehicle {
     pub cabin: Option<Cabin>,
     #[serde(default)]
     pub hvac: Option<Hvac>,
-    #[serde(default)]
+    /// Required, possibly `~`.
+    #[serde(deserialize_with = "required")]
     pub mass_kilograms: Option<f64>,
     pub pwr_aux_base_watts: f64,
     #[serde(default)]
@@ -119,6 +120,11 @@ fn one() -> f64 {
     1.0
 }
 
+/// A field that must be present, though it may be `~`.
+fn required<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+    Option::<f64>::deserialize(d)
+}
+
 /// Rechargeable energy storage (the battery).
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -146,7 +152,7 @@ pub(super) struct Res {
 pub(super) enum ResThermal {
     None,
     #[serde(rename = "RESLumpedThermal")]
-    Lumped(IgnoredAny),
+    Lumped(serde_norway::Value),
 }
 
 #[derive(Debug, Deserialize)]
@@ -358,15 +364,15 @@ pub(super) enum DriveType {
 #[derive(Debug, Deserialize)]
 pub(super) enum Cabin {
     None,
-    LumpedCabin(IgnoredAny),
+    LumpedCabin(serde_norway::Value),
 }
 
 #[derive(Debug, Deserialize)]
 pub(super) enum Hvac {
     None,
-    LumpedCabin(IgnoredAny),
+    LumpedCabin(serde_norway::Value),
     #[serde(rename = "LumpedCabinAndRES")]
-    LumpedCabinAndRes(IgnoredAny),
+    LumpedCabinAndRes(serde_norway::Value),
 }
 
 /// A 1-D interpolator (`ninterp`'s `Interp1D`).
@@ -374,10 +380,8 @@ pub(super) enum Hvac {
 #[serde(deny_unknown_fields)]
 pub(super) struct Interp1 {
     pub data: Data1,
-    #[serde(default)]
-    pub strategy: Option<Strategy1>,
-    #[serde(default)]
-    pub extrapolate: Option<Extrapolate>,
+    pub strategy: Strategy1,
+    pub extrapolate: Extrapolate,
 }
 
 #[derive(Debug, Deserialize)]
@@ -419,10 +423,8 @@ pub(super) enum Extrapolate {
 #[serde(deny_unknown_fields)]
 pub(super) struct Interp2 {
     pub data: Data2,
-    #[serde(default)]
-    pub strategy: Option<Strategy2>,
-    #[serde(default)]
-    pub extrapolate: Option<Extrapolate>,
+    pub strategy: Strategy2,
+    pub extrapolate: Extrapolate,
 }
 
 #[derive(Debug, Deserialize)]
