@@ -79,6 +79,10 @@ pub struct AxleSplit {
     pub rear: String,
     /// Front share of a regenerating (braking) request [-], in [0, 1].
     pub regen_front_share: f64,
+    /// Front share of a motoring request [-], in [0, 1], when it is fixed (`Fixed` rule; the
+    /// Driver plans with the per-axle traction limit for it); `None` when it varies with the
+    /// operating point (`Optimal`).
+    pub front_share: Option<f64>,
 }
 
 /// The vehicle facts of one topology; every single field is the first offer, or `None`.

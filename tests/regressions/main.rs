@@ -5,3 +5,4 @@ mod events;
 mod numerics;
 mod outputs;
 mod support;
+mod traction;

@@ -296,6 +296,10 @@ impl BlockType for Splitter {
             front: params.front.clone(),
             rear: params.rear.clone(),
             regen_front_share: params.rule.regen_share(),
+            front_share: match params.rule {
+                SplitRule::Fixed { front_share, .. } => Some(front_share),
+                SplitRule::Optimal { .. } => None,
+            },
         });
     }
     fn build(params: &SplitterParams, ctx: &BuildContext<'_>) -> Result<Self, BlockError> {

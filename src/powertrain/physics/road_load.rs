@@ -379,6 +379,90 @@ impl RoadLoad {
             .map(|f| self.hub_force_limit_n(f, 0.0))
     }
 
+    /// The largest drive force at the hubs \[N\] (as a force on the vehicle, `P_wheel/v`) the
+    /// tyres pass on at road angle `theta` \[rad\]: the tyres' limit — the single limit
+    /// [`RoadLoad::traction_force_limit_n`], or with [`Traction::front_weight_frac`] the
+    /// per-axle limit for the front share `front_share` [-] of the drive force
+    /// ([`RoadLoad::axle_traction_limit_n`]; NaN: the static front weight) — times `cos θ`,
+    /// converted to the hubs against the rolling and grade load
+    /// ([`RoadLoad::hub_force_limit_n`]). This is the Wheels' traction limit while motoring
+    /// (the Driver plans with it). `None` without a traction limit.
+    pub fn drive_hub_limit_n(&self, theta: f64, front_share: f64) -> Option<f64> {
+        let t = self.traction.as_ref()?;
+        let tyre = if t.front_weight_frac.is_some() {
+            self.axle_traction_limit_n(front_share, false)?
+        } else {
+            self.traction_force_limit_n()?
+        };
+        let road = self.rolling_force_n(theta) + self.grade_force_n(theta);
+        Some(self.hub_force_limit_n(tyre * theta.cos(), road))
+    }
+
+    /// Time \[s\] for the speed to rise from `v0` to `v1` [m/s] under a held wheel power
+    /// `p_wheel_w` \[W\] > 0 with the Wheels' force law `F = P/max(v, v_min)` (`v_min` > 0
+    /// [m/s]; no traction limit: the caller keeps `F` within it), against rolling and grade at
+    /// `theta` \[rad\] and the aerodynamic drag at `v1`. The drag is largest there on the way
+    /// up, so the time is an upper bound of the true one. Closed form: below `v_min` a
+    /// constant force, `m_eff·Δv/(P/v_min − F_r)`; above, `m_eff·∫ v/(P − F_r·v) dv` (module
+    /// docs' dynamics with a constant resistance `F_r`). `None` when `v1 ≤ v0`, `P ≤ 0`, or
+    /// `v1` is not reached (`P ≤ F_r·v1`, or a force below `v_min` not above `F_r`).
+    ///
+    /// ```
+    /// use evdevs::powertrain::road_load::RoadLoad;
+    /// let rl: RoadLoad = ron::from_str(
+    ///     "(mass_kg: 1000.0, drag_coef: 0.0, frontal_area_m2: 0.0, rolling_coef: 0.0)",
+    /// )?;
+    /// // No resistance: ½·m·(v1² − v0²)/P = ½·1000·(4 − 1)/1500 = 1 s.
+    /// let t = rl.time_to_speed_s(1500.0, 1.0, 2.0, 0.0, 0.1).unwrap();
+    /// assert!((t - 1.0).abs() < 1e-12);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn time_to_speed_s(
+        &self,
+        p_wheel_w: f64,
+        v0: f64,
+        v1: f64,
+        theta: f64,
+        v_min: f64,
+    ) -> Option<f64> {
+        if !(p_wheel_w > 0.0 && p_wheel_w.is_finite() && v1 > v0 && v_min > 0.0) {
+            return None;
+        }
+        let m = self.effective_mass_kg();
+        let f_r = self.rolling_force_n(theta) + self.grade_force_n(theta) + self.aero_force_n(v1);
+        let mut v = v0.max(0.0);
+        let mut t = 0.0;
+        if v < v_min {
+            let f = p_wheel_w / v_min;
+            if f <= f_r {
+                return None;
+            }
+            let end = v1.min(v_min);
+            t += m * (end - v) / (f - f_r);
+            v = end;
+            if v1 <= v_min {
+                return Some(t);
+            }
+        }
+        // m·v·dv/dt = P − F_r·v: t = (m/P)·[G(v1) − G(v)], G(u) = H(x·u)/x², x = F_r/P,
+        // H(y) = −y − ln(1 − y) (G(u) = u²/2 at x = 0).
+        let x = f_r / p_wheel_w;
+        if x * v1 >= 1.0 {
+            return None;
+        }
+        let g = |u: f64| {
+            let y = x * u;
+            if y.abs() < 1e-3 {
+                // H(y)/x² = u²·(1/2 + y/3 + y²/4 + y³/5 + y⁴/6 …), to rounding here.
+                u * u * (0.5 + y * (1.0 / 3.0 + y * (0.25 + y * (0.2 + y / 6.0))))
+            } else {
+                (-y - (-y).ln_1p()) / (x * x)
+            }
+        };
+        t += m / p_wheel_w * (g(v1) - g(v));
+        t.is_finite().then_some(t)
+    }
+
     /// Closed-form coast-down on a flat road from `v0` [m/s] (no traction, no brakes).
     pub fn coast_down(&self, v0: f64) -> Result<CoastDown, RoadLoadError> {
         CoastDown::new(
@@ -795,5 +879,107 @@ mod tests {
         );
         assert!(CoastDown::new(0.0, 1.0, 1.0, 1.0).is_err());
         assert!(CoastDown::new(1.0, -1.0, 1.0, 1.0).is_err());
+    }
+
+    /// Time for the speed to rise from `v0` to `v1` under a held power, by the midpoint rule
+    /// on `dt = m_eff·v/(P − F(v)·v) dv` (`F = P/v_min` below `v_min`), with the full road load
+    /// at each speed.
+    fn time_to_speed_numeric(
+        rl: &RoadLoad,
+        p: f64,
+        v0: f64,
+        v1: f64,
+        theta: f64,
+        v_min: f64,
+    ) -> f64 {
+        let n = 200_000;
+        let dv = (v1 - v0) / n as f64;
+        let m = rl.effective_mass_kg();
+        (0..n)
+            .map(|i| {
+                let v = v0 + (i as f64 + 0.5) * dv;
+                let f = p / v.max(v_min) - rl.road_load_n(v, theta);
+                m * dv / f
+            })
+            .sum()
+    }
+
+    #[test]
+    fn time_to_speed_is_the_closed_form_and_an_upper_bound_with_drag() {
+        let mut rl = bolt();
+        let (p, v_min) = (20_000.0, 0.1);
+        // Without drag the resistance is constant: the closed form is exact (midpoint rule
+        // to ~1e-9 here), below and across v_min, uphill and downhill.
+        rl.drag_coef = 0.0;
+        for (v0, v1, grade) in [
+            (0.0, 0.05, 0.0),
+            (0.0, 3.0, 0.0),
+            (2.0, 9.0, 0.05),
+            (5.0, 12.0, -0.03),
+        ] {
+            let theta = grade_angle(grade);
+            let t = rl.time_to_speed_s(p, v0, v1, theta, v_min).unwrap();
+            let n = time_to_speed_numeric(&rl, p, v0, v1, theta, v_min);
+            assert_relative_eq!(t, n, max_relative = 1e-8);
+        }
+        // The series branch (tiny resistance) agrees with the logarithm.
+        let t_small = rl
+            .time_to_speed_s(p, 1.0, 2.0, grade_angle(-0.00774), v_min)
+            .unwrap();
+        assert_relative_eq!(
+            t_small,
+            rl.effective_mass_kg() * 1.5 / p,
+            max_relative = 1e-4
+        );
+        // With drag (taken at v1) the time is an upper bound, and close at low speed.
+        let rl = bolt();
+        for (v0, v1) in [(0.0, 0.3), (1.0, 1.2), (10.0, 10.5), (20.0, 21.0)] {
+            let t = rl.time_to_speed_s(p, v0, v1, 0.0, v_min).unwrap();
+            let n = time_to_speed_numeric(&rl, p, v0, v1, 0.0, v_min);
+            assert!(t >= n && t <= 1.2 * n, "{v0} → {v1}: {t} vs {n}");
+        }
+        // Not reached: beyond the balance speed, a force below v_min under the resistance,
+        // no power, no rise.
+        assert_eq!(rl.time_to_speed_s(p, 10.0, 60.0, 0.0, v_min), None);
+        assert_eq!(rl.time_to_speed_s(10.0, 0.0, 1.0, 0.0, v_min), None);
+        assert_eq!(rl.time_to_speed_s(0.0, 0.0, 1.0, 0.0, v_min), None);
+        assert_eq!(rl.time_to_speed_s(p, 2.0, 2.0, 0.0, v_min), None);
+    }
+
+    #[test]
+    fn drive_hub_limit_is_the_tyre_limit_at_the_hubs_on_the_grade() {
+        let rl = bolt();
+        let theta = grade_angle(0.1);
+        let tyre = rl.traction_force_limit_n().unwrap() * theta.cos();
+        let road = rl.rolling_force_n(theta) + rl.grade_force_n(theta);
+        assert_eq!(
+            rl.drive_hub_limit_n(theta, f64::NAN),
+            Some(rl.hub_force_limit_n(tyre, road))
+        );
+        // On the level: (m_eff·T − m_rot·F_roll)/m, the Bolt's 3.466 m/s² net at the grip.
+        let f = rl.drive_hub_limit_n(0.0, 0.5).unwrap();
+        let a = (f - rl.rolling_force_n(0.0)) / rl.effective_mass_kg();
+        assert!((a - 3.466).abs() < 1e-3, "{a}");
+        // Per axle: the limit for the given front share (NaN: the static front weight).
+        let mut awd = bolt();
+        let t = awd.traction.as_mut().unwrap();
+        t.front_weight_frac = Some(0.59);
+        t.drive_axle_weight_frac = 1.0;
+        t.drive = DriveType::Awd;
+        for share in [0.5, 0.59, 1.0] {
+            let tyre = awd.axle_traction_limit_n(share, false).unwrap();
+            let road = awd.rolling_force_n(0.0);
+            assert_eq!(
+                awd.drive_hub_limit_n(0.0, share),
+                Some(awd.hub_force_limit_n(tyre, road))
+            );
+        }
+        assert_eq!(
+            awd.drive_hub_limit_n(0.0, f64::NAN),
+            awd.drive_hub_limit_n(0.0, 0.59)
+        );
+        let mut none = bolt();
+        none.traction = None;
+        assert_eq!(none.drive_hub_limit_n(0.0, 0.5), None);
     }
 }

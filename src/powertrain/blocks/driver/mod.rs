@@ -5,7 +5,7 @@
 //!   speed_mps ─► v ─┐   v_tgt(t + Δ) (cycle, 0 after its end)
 //!   grade ──► θ ────┤   a = a_ff + k_p·e + k_i·I          (capped per style / parameters)
 //!   pedal, brake ─┐ │   F = m_eff·a + F_aero(v̄) + F_roll(θ) + F_grade(θ)
-//!   style ──────┐ │ └─► demand_w = F·max(v̄, v_min)  ─────────────────────────► demand_w
+//!   style ──────┐ │ └─► demand_w = min(F·max(v̄, v_min), F_grip·max(v, v_min)) ──► demand_w
 //!               │ └───► override: pedal f → f·P_drive,max; brake f → −f·P_brake,max
 //!               └─────► Eco / Normal / Aggressive
 //! ```
@@ -30,7 +30,7 @@
 //! * `v̄ = (v + v_next)/2`, `F = m_eff·a + F_aero(v̄) + F_roll(θ) + F_grade(θ)` with the road
 //!   load of the vehicle model and the held grade (all three only when `v̄ > 0`, i.e. moving or
 //!   about to move);
-//! * `demand_w = F·max(v̄, v_min)`.
+//! * `demand_w = F·max(v̄, v_min)`, within the traction bound (below).
 //!
 //! Holding the power `F·v̄` for `h` changes the kinetic energy by exactly `m_eff·a·v̄·h =
 //! ½·m_eff·(v_next² − v²)` when `a = a_ff`, so the feed-forward alone tracks a smooth trace
@@ -44,9 +44,43 @@
 //! # Vehicle model
 //!
 //! [`Driver::set_vehicle`] sets the feed-forward road load (normally the Wheels' own
-//! [`RoadLoad`]). Until it is called the Driver assumes a nominal 1500 kg vehicle without
-//! rotating mass, aerodynamic drag or rolling resistance (grade force only); the PI terms then
-//! have to make up the difference.
+//! [`RoadLoad`]; [`Driver::set_wheels`] also takes their `v_min`). Until it is called the
+//! Driver assumes a nominal 1500 kg vehicle without rotating mass, aerodynamic drag or rolling
+//! resistance (grade force only); the PI terms then have to make up the difference.
+//!
+//! # Traction bound
+//!
+//! A power held over a control period drives the wheels with the force `P/max(v, v_min)`
+//! (the Wheels' force law), which is largest at the start of an acceleration: a launch from
+//! rest planned as the constant `F·v̄` asks, at `v → 0`, for many times the grip (at 3.5 m/s²
+//! over 1 s, `v̄/v_min = 17` times the planned force). The tyres cannot pass that on; the
+//! Wheels booked the excess as slip and the vehicle fell behind the trace. When the Wheels
+//! describe their traction, the Driver therefore never plans a drive force beyond what the
+//! tyres pass on: with `F_grip` the tyres' limit at the hubs on the held grade
+//! ([`RoadLoad::drive_hub_limit_n`], the Wheels' own traction limit; per axle for a
+//! Splitter's fixed share, [`Driver::set_drive_front_share`]), the demand is at most
+//! `P_max = GRIP_PLAN_FRACTION·F_grip·max(v, v_min)` (`v_min` the Wheels'). Since the force
+//! of a held power falls as the speed rises, it then stays within the grip until the next
+//! plan. When the bound binds, the Driver plans the rest of the period as a **staircase**: the
+//! next step comes at the time the speed is predicted to reach `u = v' + max(δ, r·v')` (`v' =
+//! max(v, v_min)`, `δ` = [`STAIR_MIN_STEP_MPS`], `r` = [`STAIR_STEP_FRACTION`]) under the held
+//! power ([`RoadLoad::time_to_speed_s`]: the Wheels' dynamics with the drag at `u`, an upper
+//! bound of the time, so the speed is at least `u` then), and there the Driver plans again
+//! from `u` to the same grid point, with the PI terms of the last speed message, within the
+//! bound at `u`. A plan whose force `F` is below the grip may take a longer step, up to the
+//! speed where its power fits (`P/P_max·v'`) but at most `ρ·v'`, `ρ = 2·F_grip/F − 1`: over
+//! such a step the held `P_max` still gives on average the plan's acceleration, so a gentle
+//! launch takes a few steps and a launch at the grip fine ones. A speed message cancels the staircase and plans from the measured speed.
+//! So a launch the tyres allow follows the trace (the steps at the grip take the vehicle
+//! ahead of the linear trace early, the constant plan then re-aims at the grid point), and one
+//! they do not allow accelerates at the grip — `2/(2 + Δu/u)` of it on average over a step,
+//! 99.5 % above 2 m/s — without slip. The motor is never asked for power the tyres cannot
+//! use; overrides (a full pedal) are not bounded, so there the traction limit still binds in
+//! the Wheels and the excess is slip. The anti-windup treats a plan beyond what a constant
+//! force at the grip allows, `(F_grip − F_road)/m_eff`, as saturated. Below `v_min` the
+//! Wheels' force `P/v_min` still books `½·m_eff·v_min²` of slip per launch from rest (at
+//! `v < v_min`, `∫P dt = v_min·∫F dt = m_eff·v_min²` whatever the profile of `P`), 8 J for
+//! the Bolt at the default 0.1 m/s.
 //!
 //! # Braking bound
 //!
@@ -76,6 +110,8 @@
 //! * `demand_w` is emitted only when it changes: δext sets σ = 0, λ emits, δint goes passive.
 //! * An internal event at the cycle end commands 0 (unless overridden); stopping is then left
 //!   to the target 0 on the following speed messages.
+//! * The steps of the traction bound's staircase are internal events (δint plans the step and
+//!   sets σ = 0, λ emits it).
 //!
 //! The trace miss is `max |v_tgt(t) − v|` over the speed messages at `t ≤` the cycle end while
 //! not overridden ([`Driver::max_trace_miss_mps`], probe `trace_miss_mps`).
@@ -93,6 +129,7 @@ use crate::powertrain::physics::road_load::{
     grade_angle, RoadLoad, DEFAULT_AIR_DENSITY_KG_M3, STANDARD_GRAVITY_MPS2,
 };
 use crate::powertrain::signal::{DriverStyle, Msg, FRACTION, GRADE, POWER_W, SPEED_MPS, STYLE};
+use crate::powertrain::vehicle::WheelFacts;
 
 block_ports!(Driver {
     inputs: [
@@ -117,6 +154,18 @@ block_ports!(Driver {
 pub const ECO_ACCEL_CAP_MPS2: f64 = 1.5;
 /// Mass of the nominal vehicle used until [`Driver::set_vehicle`] \[kg\].
 pub const NOMINAL_MASS_KG: f64 = 1500.0;
+/// Fraction of the tyres' drive-force limit the traction bound plans up to [-] (module docs,
+/// "Traction bound"): just below 1, so that rounding and the integrator's error in the speed
+/// cannot put the planned force past the limit.
+pub const GRIP_PLAN_FRACTION: f64 = 1.0 - 1e-6;
+/// Smallest speed step of the traction bound's staircase [m/s]: each step of the held power
+/// is planned to last until the speed has grown by the larger of this and
+/// [`STAIR_STEP_FRACTION`] of the speed.
+pub const STAIR_MIN_STEP_MPS: f64 = 0.02;
+/// Relative speed step of the traction bound's staircase [-] (see [`STAIR_MIN_STEP_MPS`]): at
+/// the grip limit a step from `u` to `(1 + r)·u` uses on average `2/(2 + r)` of the grip
+/// (99.5 % at 1 %).
+pub const STAIR_STEP_FRACTION: f64 = 0.01;
 
 /// An invalid Driver parameter (the field is its RON path).
 pub type DriverError = crate::powertrain::param::ParamError;
@@ -332,6 +381,30 @@ fn nominal_vehicle() -> RoadLoad {
     }
 }
 
+/// The parts of a plan besides its PI terms ([`Driver::plan`]).
+struct Plan {
+    /// Target speed at the grid point aimed at [m/s].
+    v_next: f64,
+    /// Mean speed of the plan [m/s].
+    v_bar: f64,
+    /// Road load at `v_bar` \[N\] (0 at rest).
+    road: f64,
+    /// Caps on the acceleration and the deceleration [m/s², ≥ 0].
+    up: f64,
+    down: f64,
+    /// Feed-forward acceleration [m/s²].
+    a_ff: f64,
+}
+
+/// The Driver's next internal event.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Internal {
+    /// The step of the traction bound's staircase at this time.
+    Stair(Time),
+    /// The cycle end.
+    End(Time),
+}
+
 /// The Driver block; see the [module docs](self).
 pub struct Driver {
     params: DriverParams,
@@ -360,6 +433,18 @@ pub struct Driver {
     /// The start of the current control period: the last speed message on the lookahead grid
     /// (time, speed [m/s]), for the braking bound.
     period_start: Option<(Time, f64)>,
+    /// The Wheels' `v_min` [m/s] (their force law `F = P/max(v, v_min)`), for the traction
+    /// bound; the Driver's own `v_min_mps` until [`Driver::set_wheels`].
+    wheels_v_min: f64,
+    /// Front share [-] of the drive force on a two-machine drive with per-axle traction (NaN:
+    /// the static front weight), for the traction bound.
+    front_share: f64,
+    /// The PI terms `(k_p·e, k_i·I)` [m/s²] of the last plan from a speed message, held by
+    /// the steps of the traction bound's staircase.
+    held_pi: (f64, f64),
+    /// The next step of the traction bound's staircase: its time and the speed [m/s]
+    /// predicted there.
+    stair: Option<(Time, f64)>,
     /// Current demand, last emitted demand [W], and whether an emission is due now.
     demand: f64,
     emitted: f64,
@@ -388,6 +473,7 @@ impl Driver {
                 requirement: "must be within the scheduler horizon and ≥ 1 ps".into(),
             })?;
         let vehicle = nominal_vehicle();
+        let wheels_v_min = params.v_min_mps;
         Ok(Driver {
             look_ticks,
             cursor: Cell::new(0),
@@ -406,6 +492,10 @@ impl Driver {
             integral: 0.0,
             last_err: None,
             period_start: None,
+            wheels_v_min,
+            front_share: f64::NAN,
+            held_pi: (0.0, 0.0),
+            stair: None,
             demand: 0.0,
             emitted: 0.0,
             pending: false,
@@ -419,6 +509,21 @@ impl Driver {
     pub fn set_vehicle(&mut self, road_load: RoadLoad) {
         self.m_eff = road_load.effective_mass_kg();
         self.vehicle = road_load;
+    }
+
+    /// Sets the feed-forward vehicle model and the force law of the traction bound from the
+    /// Wheels' facts: their road load ([`Driver::set_vehicle`]) and their `v_min` [m/s] (the
+    /// drive force is `P/max(v, v_min)`; until called, the Driver's own `v_min_mps`).
+    pub fn set_wheels(&mut self, wheels: &WheelFacts) {
+        self.set_vehicle(wheels.road_load.clone());
+        self.wheels_v_min = wheels.v_min_mps;
+    }
+
+    /// Sets the front share [-] of the drive force that the traction bound assumes with
+    /// per-axle traction (`traction.front_weight_frac`, two machines): a Splitter's fixed
+    /// share; `None` (the default) plans with the static front weight.
+    pub fn set_drive_front_share(&mut self, share: Option<f64>) {
+        self.front_share = share.unwrap_or(f64::NAN);
     }
 
     /// The feed-forward vehicle model.
@@ -499,26 +604,12 @@ impl Driver {
         }
     }
 
-    /// The cycle-following demand \[W\] at `t` \[s\] with the held speed; `sample` updates the
-    /// PI integral and the trace miss (a speed message), otherwise (release of an override)
-    /// only the demand is computed.
-    fn cycle_demand(&mut self, now: Time, sample: bool) -> f64 {
+    /// The parts of a plan made at `now` with the speed `v` [m/s] (module docs, "Control
+    /// law"): everything but the PI terms.
+    fn plan(&self, now: Time, v: f64) -> Plan {
         let t = now.as_secs();
-        let v = self.v;
         let look = self.horizon_s(now);
         let v_next = self.target_at(t + look);
-        let v_now = self.target_at(t);
-        let err = v_now - v;
-        if sample && t <= self.cycle_end_s {
-            self.trace_miss = self.trace_miss.max(err.abs());
-        }
-        if v <= 0.0 && v_next <= 0.0 {
-            // At rest and staying there: nothing to track.
-            self.integral = 0.0;
-            self.last_err = sample.then_some((t, err));
-            return 0.0;
-        }
-        let (kp, ki) = self.gains();
         let v_bar = 0.5 * (v + v_next);
         let rl = &self.vehicle;
         let road = if v_bar > 0.0 {
@@ -530,14 +621,57 @@ impl Driver {
         let brake = self.brake_decel_mps2(road);
         let down = down.min(self.period_decel_mps2(now, v, look, brake));
         let a_ff = (v_next - v) / look;
+        Plan {
+            v_next,
+            v_bar,
+            road,
+            up,
+            down,
+            a_ff,
+        }
+    }
+
+    /// The force \[N\] and the wheel power \[W\] of plan `p` with the PI terms `(k_p·e, k_i·I)`
+    /// [m/s²], within the caps: `F = m_eff·a + F_road(v̄)`, `F·max(v̄, v_min)`.
+    fn plan_power_w(&self, p: &Plan, (p_term, i_term): (f64, f64)) -> (f64, f64) {
+        let a = (p.a_ff + p_term + i_term).clamp(-p.down, p.up);
+        let f = self.m_eff * a + p.road;
+        (f, f * p.v_bar.max(self.params.v_min_mps))
+    }
+
+    /// The cycle-following demand \[W\] at `t` \[s\] with the held speed; `sample` updates the
+    /// PI integral and the trace miss (a speed message), otherwise (release of an override)
+    /// only the demand is computed. Within the traction bound ([`Driver::traction_bound`]).
+    fn cycle_demand(&mut self, now: Time, sample: bool) -> f64 {
+        self.stair = None;
+        let t = now.as_secs();
+        let v = self.v;
+        let v_now = self.target_at(t);
+        let err = v_now - v;
+        if sample && t <= self.cycle_end_s {
+            self.trace_miss = self.trace_miss.max(err.abs());
+        }
+        let plan = self.plan(now, v);
+        if v <= 0.0 && plan.v_next <= 0.0 {
+            // At rest and staying there: nothing to track.
+            self.integral = 0.0;
+            self.last_err = sample.then_some((t, err));
+            return 0.0;
+        }
+        let (kp, ki) = self.gains();
+        let f_grip = self.grip_force_n();
+        let grip = f_grip.map_or(f64::INFINITY, |f| {
+            (GRIP_PLAN_FRACTION * f - plan.road) / self.m_eff
+        });
         let mut integral = self.integral;
         if sample {
             if let Some((t0, e0)) = self.last_err {
                 integral += 0.5 * (err + e0) * (t - t0).max(0.0);
             }
-            let raw = a_ff + kp * err + ki * integral;
-            // Conditional integration: freeze while saturated in the error's direction.
-            if (raw > up && err > 0.0) || (raw < -down && err < 0.0) {
+            let raw = plan.a_ff + kp * err + ki * integral;
+            // Conditional integration: freeze while saturated in the error's direction (the
+            // caps, and the acceleration the tyres' grip allows).
+            if ((raw > plan.up || raw > grip) && err > 0.0) || (raw < -plan.down && err < 0.0) {
                 integral = self.integral;
             }
             if ki > 0.0 {
@@ -547,9 +681,82 @@ impl Driver {
             self.integral = integral;
             self.last_err = Some((t, err));
         }
-        let a = (a_ff + kp * err + ki * integral).clamp(-down, up);
-        let f = self.m_eff * a + road;
-        f * v_bar.max(self.params.v_min_mps)
+        self.held_pi = (kp * err, ki * integral);
+        let (f, p) = self.plan_power_w(&plan, self.held_pi);
+        self.traction_bound(now, v, (f, p), f_grip)
+    }
+
+    /// A step of the traction bound's staircase at `now`, at the predicted held speed: the
+    /// plan to the same grid point with the PI terms of the last speed message.
+    fn stair_demand(&mut self, now: Time) -> f64 {
+        let v = self.v;
+        let plan = self.plan(now, v);
+        if v <= 0.0 && plan.v_next <= 0.0 {
+            return 0.0;
+        }
+        let fp = self.plan_power_w(&plan, self.held_pi);
+        self.traction_bound(now, v, fp, self.grip_force_n())
+    }
+
+    /// The tyres' drive-force limit at the hubs \[N\] on the held grade (the Wheels' traction
+    /// limit while motoring, [`RoadLoad::drive_hub_limit_n`]); `None` without traction facts.
+    fn grip_force_n(&self) -> Option<f64> {
+        self.vehicle.drive_hub_limit_n(self.theta, self.front_share)
+    }
+
+    /// The traction bound (module docs): the planned wheel power `p` \[W\] (of the planned
+    /// force `f` \[N\]) at `now` with the speed `v` [m/s], limited to `P_max =
+    /// GRIP_PLAN_FRACTION·F_grip·v'`, `v' = max(v, v_min)` (`f_grip` \[N\], none without
+    /// traction facts) so that the drive force `P/max(v, v_min)` stays within the grip as the
+    /// speed rises. When that limit binds, the next step of the staircase is scheduled at the
+    /// predicted time ([`RoadLoad::time_to_speed_s`], an upper bound) the speed reaches the
+    /// larger of `v' + max(STAIR_MIN_STEP_MPS, STAIR_STEP_FRACTION·v')` and, when the plan's
+    /// force is below the grip, `min(u_p, ρ·v')`: `u_p = p/(P_max/v')` the speed at which `p`
+    /// is within the grip, `ρ = 2·P_max/(v'·f) − 1` the largest step over which the held `P_max`
+    /// still gives on average the plan's acceleration (a gentle launch then takes one step, a
+    /// launch at the grip fine ones) — if that time is before the next grid point (and the
+    /// cycle end).
+    fn traction_bound(
+        &mut self,
+        now: Time,
+        v: f64,
+        (f, p): (f64, f64),
+        f_grip: Option<f64>,
+    ) -> f64 {
+        self.stair = None;
+        let Some(f_grip) = f_grip else {
+            return p;
+        };
+        let v_eff = v.max(self.wheels_v_min);
+        let cap = GRIP_PLAN_FRACTION * f_grip * v_eff;
+        if p <= cap || p.is_nan() {
+            return p;
+        }
+        let fine = v_eff + (STAIR_STEP_FRACTION * v_eff).max(STAIR_MIN_STEP_MPS);
+        let grip = GRIP_PLAN_FRACTION * f_grip;
+        let u = if f > 0.0 && f < grip {
+            let (fits_at, rho) = (p / grip, 2.0 * grip / f - 1.0);
+            fine.max(fits_at.min(rho * v_eff))
+        } else {
+            fine
+        };
+        let l = self.look_ticks;
+        let grid = (now.ticks() / l)
+            .checked_add(1)
+            .and_then(|k| k.checked_mul(l))
+            .map(Time::from_ticks);
+        let at = self
+            .vehicle
+            .time_to_speed_s(cap, v, u, self.theta, self.wheels_v_min)
+            .and_then(|dt| Duration::from_secs(dt).ok())
+            .filter(|d| *d > Duration::ZERO)
+            .and_then(|d| now.checked_add(d));
+        if let (Some(at), Some(grid)) = (at, grid) {
+            if at < grid && (self.end_done || at < self.cycle_end) {
+                self.stair = Some((at, u));
+            }
+        }
+        cap.max(0.0)
     }
 
     /// The hardest deceleration [m/s², ≥ 0] the Driver plans at once (module docs, "Braking
@@ -599,9 +806,20 @@ impl Driver {
         self.pending = d.to_bits() != self.emitted.to_bits();
     }
 
+    /// The next internal event besides a pending emission: a staircase step (always
+    /// scheduled before the cycle end while that is due) or the cycle end.
+    fn internal(&self) -> Option<Internal> {
+        match (self.stair, self.end_done) {
+            (Some((t, _)), true) => Some(Internal::Stair(t)),
+            (Some((t, _)), false) if t < self.cycle_end => Some(Internal::Stair(t)),
+            (_, false) => Some(Internal::End(self.cycle_end)),
+            (None, true) => None,
+        }
+    }
+
     /// Whether the cycle-end event is the next internal event (nothing pending).
     fn end_due(&self) -> bool {
-        !self.pending && !self.end_done
+        !self.pending && matches!(self.internal(), Some(Internal::End(_)))
     }
 }
 
@@ -617,27 +835,41 @@ impl Atomic for Driver {
 
     fn ta(&self) -> Duration {
         if self.pending {
-            Duration::ZERO
-        } else if !self.end_done {
-            self.cycle_end.since(self.t_last)
-        } else {
-            Duration::INFINITY
+            return Duration::ZERO;
+        }
+        match self.internal() {
+            Some(Internal::Stair(t) | Internal::End(t)) => t.since(self.t_last),
+            None => Duration::INFINITY,
         }
     }
 
     fn delta_int(&mut self) -> Result<(), ModelError> {
         let now = self.t_last + self.ta();
+        self.t_last = now;
         if self.pending {
             self.emitted = self.demand;
             self.pending = false;
-        } else if !self.end_done {
-            self.end_done = true;
-            if self.over.is_none() {
-                self.demand = 0.0;
-                self.emitted = 0.0;
-            }
+            return Ok(());
         }
-        self.t_last = now;
+        match self.internal() {
+            Some(Internal::Stair(_)) => {
+                // The next step of the staircase, at the speed predicted for it.
+                if let Some((_, u)) = self.stair.take() {
+                    self.v = u;
+                }
+                let d = self.stair_demand(now);
+                self.set_demand(d);
+            }
+            Some(Internal::End(_)) => {
+                self.end_done = true;
+                self.stair = None;
+                if self.over.is_none() {
+                    self.demand = 0.0;
+                    self.emitted = 0.0;
+                }
+            }
+            None => {}
+        }
         Ok(())
     }
 
@@ -678,6 +910,7 @@ impl Atomic for Driver {
         }
         if let Some(o) = self.over {
             // The cycle is ignored: the PI restarts from scratch on release.
+            self.stair = None;
             self.integral = 0.0;
             self.last_err = None;
             let d = self.override_demand(o);
@@ -725,13 +958,15 @@ impl BlockType for Driver {
     fn validate(params: &DriverParams) -> Result<(), BlockError> {
         params.validate().map_err(BlockError::invalid)
     }
-    /// Follows the run's drive cycle, with the Wheels' road load as its feed-forward model.
+    /// Follows the run's drive cycle, with the Wheels' road load as its feed-forward model and
+    /// their traction limit, `v_min` and a Splitter's fixed share for its traction bound.
     fn build(params: &DriverParams, ctx: &BuildContext<'_>) -> Result<Self, BlockError> {
         let cycle = ctx.cycle.ok_or(BlockError::NeedsCycle)?;
         let mut d = Driver::new(params.clone(), cycle.clone()).map_err(BlockError::invalid)?;
         if let Some(w) = &ctx.vehicle.wheels {
-            d.set_vehicle(w.road_load.clone());
+            d.set_wheels(w);
         }
+        d.set_drive_front_share(ctx.vehicle.split.as_ref().and_then(|s| s.front_share));
         Ok(d)
     }
 }

@@ -3,6 +3,7 @@
 use super::*;
 use crate::devs::{Coupled, Simulation};
 use crate::powertrain::wheels::{Wheels, WheelsParams};
+use approx::assert_relative_eq;
 
 /// Trapezoid (1.5 m/s² ramps, 15 m/s hold) with the Bolt-like road load: max trace miss.
 const TRAPEZOID_MISS_TOL_MPS: f64 = 0.1;
@@ -489,4 +490,247 @@ fn cycle_end_event_commands_zero_without_speed_messages() {
     assert!(d[0].1 < 0.0, "too fast: brakes");
     assert_eq!(d[1], (at(40.0), 0.0));
     assert!((driver(&sim).max_trace_miss_mps() - 1.5).abs() < 1e-12);
+}
+
+/// The Driver and Wheels `wp` in a loop as [`rig`], the driver's traction facts from the
+/// Wheels' (`set_wheels`).
+fn rig_wheels(params: DriverParams, cycle: DriveCycle, wp: WheelsParams) -> Simulation<Msg> {
+    let mut top = Coupled::new("top");
+    top.add_output("demand_w");
+    let mut d = Driver::new(params, cycle).unwrap();
+    d.set_wheels(&crate::powertrain::vehicle::WheelFacts {
+        road_load: wp.road_load.clone(),
+        driveline_eff: wp.driveline_eff,
+        v_min_mps: wp.v_min_mps,
+    });
+    top.add_atomic("d", d);
+    top.add_atomic("w", Wheels::new(&wp).unwrap());
+    top.connect("d.demand_w", "w.motor_w")
+        .connect("w.speed_mps", "d.speed_mps")
+        .connect("d.demand_w", "demand_w");
+    let mut sim = Simulation::new(top).unwrap();
+    sim.record_outputs(true);
+    sim
+}
+
+/// The Bolt's body with traction (μ, FWD, FASTSim's geometry), wheels sampled every 1 s and
+/// integrated by RK45, a Driver re-planning every 1 s: the bundled `bev_bolt` numerics.
+fn bolt_wheels(friction_coef: f64) -> (DriverParams, WheelsParams) {
+    let d = DriverParams {
+        lookahead_s: 1.0,
+        ..DriverParams::default()
+    };
+    let w = WheelsParams {
+        sample_period_s: 1.0,
+        h_max_s: 1.0,
+        method: crate::ode::Method::Rk45 {
+            rtol: 1e-6,
+            atol: 1e-6,
+        },
+        ..WheelsParams::new(bolt_with_traction(friction_coef))
+    };
+    (d, w)
+}
+
+/// Launches from rest at `a` m/s² to `top` m/s, held 5 s, stopped, twice.
+fn launches(a: f64, top: f64) -> DriveCycle {
+    let ramp = top / a;
+    let mut pts = vec![(0.0, 0.0)];
+    let mut t = 2.0;
+    for _ in 0..2 {
+        pts.extend([(t, 0.0), (t + ramp, top), (t + ramp + 5.0, top)]);
+        t += ramp + 5.0 + top / 2.0;
+        pts.push((t, 0.0));
+        t += 3.0;
+    }
+    pts.push((t, 0.0));
+    DriveCycle::from_points("launches", &pts).unwrap()
+}
+
+/// Regression (issue 16): a hard launch from rest planned as a constant power over the 1 s
+/// control period demanded F = P/v far beyond the grip at low speed; the excess was booked as
+/// slip and the vehicle fell behind. With the traction bound a launch the tyres allow is
+/// followed within 0.1 m/s, and the only slip left is the Wheels' regularisation below
+/// `v_min` (½·m_eff·v_min² per launch from rest, whatever the Driver does).
+#[test]
+fn a_launch_within_grip_is_followed_without_slip() {
+    // μ = 1: the tyres allow 4.9 m/s² (net of rolling resistance), the cycle asks 3.8.
+    let (dp, wp) = bolt_wheels(1.0);
+    let rl = wp.road_load.clone();
+    let grip = rl.drive_hub_limit_n(0.0, f64::NAN).unwrap();
+    assert!((grip - rl.rolling_force_n(0.0)) / rl.effective_mass_kg() > 4.5);
+    let cycle = launches(3.8, 15.2);
+    let end = cycle.duration_s();
+    let mut sim = rig_wheels(dp.clone(), cycle.clone(), wp.clone());
+    // The first launch and hold, up to the braking (the Driver's own trace miss, at every
+    // speed message: samples and the v_min event).
+    sim.run_until(at(11.0)).unwrap();
+    let miss = driver(&sim).max_trace_miss_mps();
+    // The second launch and hold, at the samples (the stop in between is another story:
+    // a held braking power stops early, module docs of the Wheels).
+    let mut miss_2 = 0.0_f64;
+    for t in 22..=30 {
+        let t = f64::from(t);
+        sim.run_until(at(t)).unwrap();
+        miss_2 = miss_2.max((wheels(&sim).speed_mps(at(t)) - driver(&sim).target_at(t)).abs());
+    }
+    sim.run_until(at(end)).unwrap();
+    let mut l = Ledger::default();
+    wheels(&sim).ledger(at(end), &mut l);
+    let floor = 2.0 * 0.5 * rl.effective_mass_kg() * wp.v_min_mps.powi(2);
+    eprintln!(
+        "within grip: miss {miss:.4} / {miss_2:.4} m/s, slip {:.3} J (floor {floor:.3} J)",
+        l.slip
+    );
+    assert!(miss <= 0.1 && miss_2 <= 0.1, "trace miss {miss}, {miss_2}");
+    assert!(l.slip <= 1.05 * floor, "slip {} J vs {floor} J", l.slip);
+    // The same run without the traction bound (the Driver not told about the grip): the
+    // constant-power plan slips by kilojoules per launch and misses the trace.
+    let mut no_grip = rl.clone();
+    no_grip.traction = None;
+    let mut top = Coupled::new("top");
+    let mut d = Driver::new(dp, cycle).unwrap();
+    d.set_vehicle(no_grip);
+    top.add_atomic("d", d);
+    top.add_atomic("w", Wheels::new(&wp).unwrap());
+    top.connect("d.demand_w", "w.motor_w")
+        .connect("w.speed_mps", "d.speed_mps");
+    let mut old = Simulation::new(top).unwrap();
+    old.run_until(at(end)).unwrap();
+    let mut l_old = Ledger::default();
+    wheels(&old).ledger(at(end), &mut l_old);
+    let miss_old = driver(&old).max_trace_miss_mps();
+    eprintln!(
+        "constant-power plan: miss {miss_old:.4} m/s, slip {:.0} J",
+        l_old.slip
+    );
+    assert!(
+        l_old.slip > 100.0 * floor && miss_old > 0.25,
+        "{} J, {miss_old} m/s",
+        l_old.slip
+    );
+}
+
+/// Beyond the grip (the Bolt's μ = 0.7 allows 3.47 m/s² net; the cycle asks 5): the vehicle
+/// accelerates at the grip without slip, and the integral does not wind up.
+#[test]
+fn a_launch_beyond_grip_accelerates_at_the_grip_without_slip() {
+    // The Driver's default numerics (0.1 s): with a 1 s period its P term (k_p·Δ = 1) does not
+    // damp the deficit the grip leaves (see the bundled bev_bolt).
+    let (_, wp) = bolt_wheels(0.7);
+    let wp = WheelsParams::new(wp.road_load);
+    let dp = DriverParams::default();
+    let rl = wp.road_load.clone();
+    let grip = rl.drive_hub_limit_n(0.0, f64::NAN).unwrap();
+    let a_grip = (grip - rl.rolling_force_n(0.0)) / rl.effective_mass_kg();
+    let cycle =
+        DriveCycle::from_points("hard", &[(0.0, 0.0), (1.0, 0.0), (4.0, 15.0), (30.0, 15.0)])
+            .unwrap();
+    let mut sim = rig_wheels(dp, cycle, wp.clone());
+    sim.run_until(at(4.0)).unwrap();
+    let v = wheels(&sim).speed_mps(at(4.0));
+    let mut l = Ledger::default();
+    wheels(&sim).ledger(at(4.0), &mut l);
+    let floor = 0.5 * rl.effective_mass_kg() * wp.v_min_mps.powi(2);
+    eprintln!(
+        "beyond grip: v(4 s) = {v:.3} m/s vs {:.3} at the grip, slip {:.3} J",
+        3.0 * a_grip,
+        l.slip
+    );
+    assert!(l.slip <= 1.05 * floor, "slip {} J", l.slip);
+    // The staircase uses at least 97 % of the grip (aero aside).
+    assert!(v >= 0.97 * 3.0 * a_grip && v <= 3.0 * a_grip, "{v}");
+    // Back on the trace during the hold, without a wound-up overshoot.
+    let mut top = 0.0_f64;
+    for t in 5..=30 {
+        sim.run_until(at(f64::from(t))).unwrap();
+        top = top.max(wheels(&sim).speed_mps(at(f64::from(t))));
+    }
+    let v = wheels(&sim).speed_mps(at(30.0));
+    eprintln!("hold: top {top:.3} m/s, v(30 s) {v:.4} m/s");
+    assert!((v - 15.0).abs() < 0.1 && top < 15.5, "{v}, top {top}");
+}
+
+/// The staircase by hand: at rest before a launch the demand is the grip at `v_min`; the
+/// next step comes at the predicted time, at the grip for the predicted speed; a speed
+/// message cancels the steps and re-plans from the measured speed.
+#[test]
+fn the_traction_bound_plans_a_staircase_within_the_grip() {
+    let rl = bolt_with_traction(0.7);
+    let cycle =
+        DriveCycle::from_points("launch", &[(0.0, 0.0), (10.0, 0.0), (14.0, 14.0)]).unwrap();
+    let mut top = Coupled::new("top");
+    top.add_input("speed_mps");
+    top.add_output("demand_w");
+    let params = DriverParams {
+        lookahead_s: 1.0,
+        ..DriverParams::default()
+    };
+    let mut d = Driver::new(params, cycle).unwrap();
+    d.set_vehicle(rl.clone());
+    top.add_atomic("d", d);
+    top.connect("speed_mps", "d.speed_mps")
+        .connect("d.demand_w", "demand_w");
+    let mut sim = Simulation::new(top).unwrap();
+    sim.record_outputs(true);
+    sim.inject_named(at(10.0), "speed_mps", Msg::Value(0.0))
+        .unwrap();
+    sim.inject_named(at(10.5), "speed_mps", Msg::Value(1.0))
+        .unwrap();
+    sim.run_until(at(10.6)).unwrap();
+    let d = demands(&mut sim);
+    let grip = rl.drive_hub_limit_n(0.0, f64::NAN).unwrap() * GRIP_PLAN_FRACTION;
+    let v_min = 0.1;
+    // At rest: the grip at v_min (the plan, 3.5 m/s² to 3.5 m/s, wants ~10 kW).
+    assert_eq!(d[0], (at(10.0), grip * v_min));
+    // Then a step at the predicted time of each speed 0.2, 0.3, … m/s, at the grip there.
+    let mut u = v_min;
+    let mut t = at(10.0);
+    for &(ti, p) in &d[1..] {
+        if ti >= at(10.5) {
+            break;
+        }
+        let next = u + (STAIR_STEP_FRACTION * u).max(STAIR_MIN_STEP_MPS);
+        let dt = rl
+            .time_to_speed_s(
+                grip * u,
+                if t == at(10.0) { 0.0 } else { u },
+                next,
+                0.0,
+                v_min,
+            )
+            .unwrap();
+        assert_eq!(ti, t + Duration::from_secs(dt).unwrap());
+        assert_relative_eq!(p, grip * next, max_relative = 1e-12);
+        (u, t) = (next, ti);
+    }
+    assert!(u > 1.0, "steps up to {u} m/s before 10.5 s");
+    // The measured 1 m/s at 10.5 s re-plans: the grip at 1 m/s.
+    let replan = d.iter().find(|x| x.0 == at(10.5)).unwrap();
+    assert_relative_eq!(replan.1, grip * 1.0, max_relative = 1e-12);
+}
+
+/// A gentle launch (1.5 m/s², the UDDS's) only touches the grip near rest: its staircase
+/// jumps to about the speed where the plan fits (the held grip power still gives the plan's
+/// acceleration on average over the step), a few steps, not the fine steps (0.02 m/s here)
+/// of a launch held at the grip.
+#[test]
+fn a_gentle_launch_takes_a_few_steps() {
+    let (dp, wp) = bolt_wheels(0.7);
+    let cycle = DriveCycle::from_points("gentle", &[(0.0, 0.0), (2.0, 0.0), (12.0, 15.0)]).unwrap();
+    let mut sim = rig_wheels(dp, cycle, wp.clone());
+    sim.run_until(at(3.0)).unwrap();
+    let during: Vec<(Time, f64)> = demands(&mut sim)
+        .into_iter()
+        .filter(|&(t, _)| t > at(2.0) && t < at(3.0))
+        .collect();
+    let mut l = Ledger::default();
+    wheels(&sim).ledger(at(3.0), &mut l);
+    let floor = 0.5 * wp.road_load.effective_mass_kg() * wp.v_min_mps.powi(2);
+    eprintln!("gentle launch: {during:?}, slip {:.3} J", l.slip);
+    // The v_min event's re-plan (the grip at v_min again), the jump and a step or two.
+    assert!(during.len() <= 4, "{during:?}");
+    assert!(l.slip <= 1.05 * floor, "{}", l.slip);
+    let v = wheels(&sim).speed_mps(at(3.0));
+    assert!((v - 1.5).abs() < 0.05, "{v}");
 }

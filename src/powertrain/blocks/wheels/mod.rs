@@ -91,6 +91,13 @@
 //! (as `v_min` and `v = 0` are step boundaries too); it is silent while the shaft power is
 //! ≥ 0 and emitted while regenerating (the Controller must cut back to the tyre force).
 //!
+//! An input that leaves a motoring wheel power beyond the traction limit at the current speed
+//! (`P_wheel/max(v, v_min)` above it) is answered at once with `speed_mps` and `position_m`
+//! (an output right after the input, [`HybridConfig::output_on_input`]): the Driver plans its
+//! drive power within the grip at the speed it knows (its traction bound), so a plan made
+//! from a predicted speed that the vehicle has not reached is re-planned from the true one at
+//! the same instant, before any slip. Inputs within the limit, and regeneration, get no
+//! answer; a full-pedal override answered this way is unchanged (the Driver holds it).
 //! # Accuracy
 //!
 //! The kinetic-energy form removes the `1/v` stiffness of a held power above `v_min`; what is
@@ -300,6 +307,7 @@ impl Wheels {
             method: params.method,
             h_max_s: params.h_max_s,
             sample_period_s: Some(params.sample_period_s),
+            output_on_input: true,
             ..HybridConfig::default()
         };
         Ok(Wheels {

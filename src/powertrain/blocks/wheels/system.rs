@@ -101,6 +101,10 @@ pub struct WheelsSystem {
     pub(super) kinetic: bool,
     /// `½·m_eff·v_min²` \[J\].
     pub(super) k_min: f64,
+    /// The last input left a motoring power beyond the traction limit at the speed of the
+    /// instant: the block answers it with its speed at once (module docs, "Events and
+    /// outputs").
+    pub(super) beyond_grip: bool,
 }
 
 impl WheelsSystem {
@@ -143,6 +147,7 @@ impl WheelsSystem {
             stopped: false,
             kinetic: false,
             k_min: 0.5 * rl.effective_mass_kg() * p.v_min_mps * p.v_min_mps,
+            beyond_grip: false,
         };
         w.update_traction_limit();
         w
@@ -461,6 +466,14 @@ impl ContinuousSystem<N, G> for WheelsSystem {
             self.alarm_m = a;
         }
         self.settle(x);
+        let p = self.wheel_w();
+        self.beyond_grip = p > 0.0 && p / self.speed(x).max(self.v_min) > self.traction_limit_n;
+    }
+
+    /// A motoring power beyond the traction limit is answered with the speed at once, so
+    /// that a Driver planning within the grip re-plans from the true speed.
+    fn output_after_input(&self) -> bool {
+        self.beyond_grip
     }
 
     fn on_state_event(&mut self, _t: f64, x: &mut SVector<f64, N>, fired: &[bool; G]) {

@@ -415,3 +415,32 @@ fn alarm_fires_once_at_the_position() {
     assert!((t.as_secs() - 5.33).abs() < 1e-9 && v == 10.0);
     assert_eq!(wheels(&sim).hybrid().system().alarm_m(), 5.0);
 }
+
+/// A motoring input beyond the traction limit is answered with the speed at the input
+/// instant (the Driver re-plans from it); one within the limit, and regeneration, are not.
+#[test]
+fn a_motoring_power_beyond_the_traction_limit_is_answered_with_the_speed() {
+    let mut p = params(10.0);
+    p.sample_period_s = 1.0;
+    p.road_load.traction = Some(Traction {
+        friction_coef: 0.7,
+        drive_axle_weight_frac: 0.6,
+        cg_height_m: 0.5,
+        wheelbase_m: 2.6,
+        drive: DriveType::Fwd,
+        front_weight_frac: None,
+    });
+    let limit = p.road_load.drive_hub_limit_n(0.0, f64::NAN).unwrap();
+    let mut sim = rig(&p);
+    // Within the limit at 10 m/s (0.9·F·v): no answer.
+    inject(&mut sim, 0.25, "motor_w", 0.9 * limit * 10.0);
+    // Beyond it (2·F·v): answered at once.
+    inject(&mut sim, 0.5, "motor_w", 2.0 * limit * 10.0);
+    // Regenerating beyond it: not this answer (the traction-limit state event covers it).
+    inject(&mut sim, 0.75, "motor_w", -2.0 * limit * 10.0);
+    sim.run_until(at(0.9)).unwrap();
+    let tr = trace(&mut sim);
+    let times: Vec<Time> = tr.iter().map(|o| o.0).collect();
+    assert_eq!(times, [Time::ZERO, at(0.5)], "{tr:?}");
+    assert!(tr[1].1 > 10.0 && tr[1].1 < 11.0, "{tr:?}");
+}
