@@ -148,3 +148,27 @@ fn with_a_smaller_v_min_the_launches_book_no_slip() {
     assert!(slip_kwh < 1e-6, "{slip_kwh} kWh");
     assert!(r.summary.energy_balance_rel_error.abs() < 1e-8);
 }
+
+/// The hybrids and the conventional car (Driver re-planning every 0.1 s) book the same floor:
+/// besides the launches, a vehicle left crawling at a few mm/s after a stop used to be driven
+/// against its rolling resistance below `v_min`, all of it slip (about 13 W until the next
+/// launch; 6.6e-5 kWh of the Fusion's 8.9e-5 kWh here before that was fixed).
+#[test]
+fn hybrids_and_the_conventional_car_launch_without_slip() {
+    // (model, m_eff [kg] from its Wheels: mass + count·J/r²)
+    for (name, m_eff) in [
+        ("hev_prius", 1635.0 + 4.0 * 0.815 / (0.3175 * 0.3175)),
+        (
+            "conv_fusion",
+            1644.2724500334996 + 4.0 * 0.82 / (0.326 * 0.326),
+        ),
+        ("series_hybrid", 1700.0 + 4.0 * 0.9 / (0.32 * 0.32)),
+    ] {
+        let r = run_model(name, launches(1.0), &[]);
+        let slip = r.ledger.slip;
+        let floor = LAUNCHES * floor_j(m_eff, V_MIN_MPS);
+        eprintln!("{name} on launches.csv: slip {slip:.3} J (floor {floor:.3} J)");
+        assert!(slip <= FLOOR_TOL * floor, "{name}: {slip} J vs {floor} J");
+        assert!(r.summary.energy_balance_rel_error.abs() < 1e-8);
+    }
+}

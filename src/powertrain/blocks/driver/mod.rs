@@ -30,7 +30,11 @@
 //! * `v̄ = (v + v_next)/2`, `F = m_eff·a + F_aero(v̄) + F_roll(θ) + F_grade(θ)` with the road
 //!   load of the vehicle model and the held grade (all three only when `v̄ > 0`, i.e. moving or
 //!   about to move);
-//! * `demand_w = F·max(v̄, v_min)`, within the traction bound (below).
+//! * `demand_w = F·max(v̄, v_min)`, within the traction bound (below), and at most 0 when the
+//!   plan ends at rest (`v_next = 0`): a crawling vehicle whose road load stops it sooner than
+//!   planned coasts to the stop. Driving it instead (`F > 0` once `v < F_road/(m_eff·(1/h +
+//!   k_p))`, a few mm/s) held it crawling below `v_min`, where `P/v_min` balances the rolling
+//!   resistance and the whole power is slip (about 13 W for the Fusion until the next launch).
 //!
 //! Holding the power `F·v̄` for `h` changes the kinetic energy by exactly `m_eff·a·v̄·h =
 //! ½·m_eff·(v_next² − v²)` when `a = a_ff`, so the feed-forward alone tracks a smooth trace
@@ -632,11 +636,17 @@ impl Driver {
     }
 
     /// The force \[N\] and the wheel power \[W\] of plan `p` with the PI terms `(k_p·e, k_i·I)`
-    /// [m/s²], within the caps: `F = m_eff·a + F_road(v̄)`, `F·max(v̄, v_min)`.
+    /// [m/s²], within the caps: `F = m_eff·a + F_road(v̄)`, `F·max(v̄, v_min)`; at most 0 when
+    /// the plan ends at rest (module docs, "Control law").
     fn plan_power_w(&self, p: &Plan, (p_term, i_term): (f64, f64)) -> (f64, f64) {
         let a = (p.a_ff + p_term + i_term).clamp(-p.down, p.up);
         let f = self.m_eff * a + p.road;
-        (f, f * p.v_bar.max(self.params.v_min_mps))
+        let power = f * p.v_bar.max(self.params.v_min_mps);
+        if p.v_next <= 0.0 && power > 0.0 {
+            (f, 0.0)
+        } else {
+            (f, power)
+        }
     }
 
     /// The cycle-following demand \[W\] at `t` \[s\] with the held speed; `sample` updates the

@@ -734,3 +734,24 @@ fn a_gentle_launch_takes_a_few_steps() {
     let v = wheels(&sim).speed_mps(at(3.0));
     assert!((v - 1.5).abs() < 0.05, "{v}");
 }
+
+/// Regression (issue 16, the launch measure's remaining slip): a vehicle brought almost to a
+/// stop at a grid point (a few mm/s, the target 0) was driven with
+/// `F = F_road − m_eff·v·(1/h + k_p) > 0` at `v_min`: the force `P/v_min` balanced the rolling
+/// resistance, the vehicle crawled on below `v_min` and the whole power was slip until the
+/// next launch. A plan that ends at rest now never drives: the vehicle coasts to the stop.
+#[test]
+fn a_crawling_vehicle_with_a_stopped_target_coasts_to_the_stop() {
+    let stop = DriveCycle::from_points("stop", &[(0.0, 0.0), (20.0, 0.0)]).unwrap();
+    let wp = WheelsParams {
+        initial_speed_mps: 0.003,
+        ..WheelsParams::new(bolt())
+    };
+    let mut sim = rig_wheels(DriverParams::default(), stop, wp);
+    sim.run_until(at(10.0)).unwrap();
+    assert!(demands(&mut sim).iter().all(|&(_, d)| d <= 0.0));
+    assert!(wheels(&sim).is_stopped());
+    let mut l = Ledger::default();
+    wheels(&sim).ledger(at(10.0), &mut l);
+    assert_eq!(l.slip, 0.0);
+}
