@@ -158,3 +158,21 @@ fn refused_vehicles_fail_cleanly_and_write_nothing() {
         "missing.yaml",
     );
 }
+
+#[test]
+fn a_read_only_file_is_not_replaced_even_with_force() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let ron = file(dir.path(), "ro.ron", "keep me\n");
+    std::fs::set_permissions(&ron, std::fs::Permissions::from_mode(0o444)).unwrap();
+    let out = evdevs(&[
+        "import",
+        "fastsim",
+        repo(BOLT).to_str().unwrap(),
+        "-o",
+        ron.to_str().unwrap(),
+        "--force",
+    ]);
+    assert_clean_failure(&out, "read-only");
+    assert_eq!(std::fs::read_to_string(&ron).unwrap(), "keep me\n");
+}

@@ -193,6 +193,7 @@ fn line_of(text: &str, needle: &str) -> usize {
 fn unsupported_powertrains_and_features_are_refused_at_their_line() {
     let fusion = text(FUSION);
     let prius = text(PRIUS);
+    let bolt = text(BOLT);
     let cases: Vec<(String, &str, &str)> = vec![
         (
             fusion.replacen("  Conv:", "  PHEV:", 1),
@@ -245,6 +246,47 @@ fn unsupported_powertrains_and_features_are_refused_at_their_line() {
             fusion.replacen("extrapolate: Error", "extrapolate: Enable", 1),
             "extrapolate: Enable",
             "Enable",
+        ),
+        // FASTSim's traction limit has one driven axle; evdevs's AWD splits the force.
+        (
+            fusion.replacen("drive_type: FWD", "drive_type: AWD", 1),
+            "drive_type: AWD",
+            "all-wheel",
+        ),
+        // A thermal model away from 22 degC would change FASTSim's result.
+        (
+            bolt.replacen(
+                "            temperature_kelvin: 295.15",
+                "            temperature_kelvin: 263.15",
+                1,
+            ),
+            "      thrml:",
+            "263.15 K",
+        ),
+        (
+            bolt.replacen("te_set_cab_kelvin: 295.15", "te_set_cab_kelvin: 285.15", 1),
+            "hvac:",
+            "285.15 K",
+        ),
+        (
+            prius.replacen("balance_soc: true", "balance_soc: false", 1),
+            "balance_soc",
+            "balance_soc",
+        ),
+        (
+            prius.replacen("res_per_fuel_lim: 0.005", "res_per_fuel_lim: 0.5", 1),
+            "res_per_fuel_lim",
+            "res_per_fuel_lim",
+        ),
+        // A motor map with a regeneration half.
+        (
+            fusion.replacen(
+                "            - - 0.0\n              - 0.005",
+                "            - - -1.0\n              - 0.005",
+                1,
+            ),
+            "eff_interp_from_pwr_out",
+            "[-1, 1]",
         ),
     ];
     for (yaml, at, says) in cases {
@@ -301,6 +343,17 @@ fn malformed_files_name_the_line_and_column() {
 #[test]
 fn values_that_mean_nothing_are_refused() {
     let fusion = text(FUSION);
+    // A map over other than [0, 1], as FASTSim refuses it, at the grid.
+    let e = err(&fusion.replacen(
+        "              - 1.0\n          values:",
+        "              - 2.0\n          values:",
+        1,
+    ));
+    assert!(matches!(e, ImportError::Invalid { .. }), "{e}");
+    assert!(e.to_string().contains("must range over [0, 1]"), "{e}");
+    // A missing interpolation strategy is not defaulted.
+    let e = err(&fusion.replacen("        strategy: Linear\n", "", 1));
+    assert!(e.to_string().contains("missing field `strategy`"), "{e}");
     let e = err(&fusion.replacen(
         "mass_kilograms: 1644.2724500334996",
         "mass_kilograms: -5.0",

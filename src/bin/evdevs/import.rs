@@ -4,7 +4,7 @@
 use std::io::Write as _;
 use std::path::PathBuf;
 
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
 use evdevs::import::fastsim::{self, ImportOptions};
 use evdevs::report;
@@ -38,6 +38,36 @@ pub enum Tool {
     },
 }
 
+/// Writes `text` to `path` unless a file appears there meanwhile: through a temporary file
+/// next to it, linked into place without replacing anything (a device or FIFO is written to).
+fn write_new(path: &std::path::Path, text: &str) -> Result<()> {
+    if std::fs::metadata(path).is_ok_and(|m| !m.is_file()) {
+        return Ok(report::write_string_atomic(path, text)?);
+    }
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => std::path::Path::new("."),
+    };
+    let mut tmp = tempfile::NamedTempFile::new_in(dir).with_context(|| {
+        format!(
+            "{}: cannot create a file in {}",
+            path.display(),
+            dir.display()
+        )
+    })?;
+    tmp.write_all(text.as_bytes())
+        .and_then(|()| tmp.as_file().sync_all())
+        .with_context(|| format!("{}: cannot write", path.display()))?;
+    tmp.persist_noclobber(path).map_err(|e| {
+        if e.error.kind() == std::io::ErrorKind::AlreadyExists {
+            anyhow::anyhow!("{}: exists; give --force to replace it", path.display())
+        } else {
+            anyhow::anyhow!("{}: cannot write: {}", path.display(), e.error)
+        }
+    })?;
+    Ok(())
+}
+
 pub fn import_cmd(args: ImportArgs) -> Result<()> {
     let Tool::Fastsim {
         vehicle,
@@ -52,9 +82,15 @@ pub fn import_cmd(args: ImportArgs) -> Result<()> {
                 &[("the FASTSim vehicle file", vehicle.as_path())],
                 &[("--out", &t)],
             )?;
-            // A regular file is not replaced without --force (a device or FIFO is written to).
-            if std::fs::metadata(p).is_ok_and(|m| m.is_file()) && !force {
-                bail!("{}: exists; give --force to replace it", p.display());
+            // A regular file is not replaced without --force (a device or FIFO is written to),
+            // nor a read-only one with it.
+            if let Ok(m) = std::fs::metadata(p) {
+                if m.is_file() && !force {
+                    bail!("{}: exists; give --force to replace it", p.display());
+                }
+                if m.is_file() && m.permissions().readonly() {
+                    bail!("{}: is read-only; not replaced", p.display());
+                }
             }
             t.check_writable()?;
             Some(p)
@@ -66,7 +102,8 @@ pub fn import_cmd(args: ImportArgs) -> Result<()> {
     };
     let imported = fastsim::import_file(&vehicle, &opts)?;
     match target {
-        Some(p) => report::write_string_atomic(p, &imported.ron)?,
+        Some(p) if force => report::write_string_atomic(p, &imported.ron)?,
+        Some(p) => write_new(p, &imported.ron)?,
         None => crate::emit(format_args!("{}", imported.ron))?,
     }
     let mut stderr = std::io::stderr().lock();

@@ -35,8 +35,13 @@ struct Ctx<'a> {
 }
 
 impl Ctx<'_> {
+    /// The field's line and column; for a missing field, its parent's (the nearest key of the
+    /// path that is in the file).
     fn at(&self, keys: &[&str]) -> (usize, usize) {
-        locate(self.text, keys).unwrap_or((0, 0))
+        (1..=keys.len())
+            .rev()
+            .find_map(|n| locate(self.text, &keys[..n]))
+            .unwrap_or((0, 0))
     }
 
     fn unsupported(&self, keys: &[&str], what: &str, hint: &str) -> ImportError {
@@ -315,7 +320,64 @@ fn vehicle_mass(cx: &Ctx<'_>, v: &Vehicle) -> Result<f64, ImportError> {
 }
 
 /// The thermal models evdevs does not have, listed for the header.
+/// The first temperature \[K\] under `value` (keys `temperature_kelvin`, `temp_prev_kelvin`,
+/// `te_set*_kelvin`) that is not FASTSim's default 22 °C, with its key.
+fn off_default_temperature(value: &serde_norway::Value) -> Option<(String, f64)> {
+    use serde_norway::Value;
+    match value {
+        Value::Mapping(m) => m.iter().find_map(|(k, v)| {
+            let key = k.as_str().unwrap_or("");
+            let is_temp = key == "temperature_kelvin"
+                || key == "temp_prev_kelvin"
+                || (key.starts_with("te_set") && key.ends_with("_kelvin"));
+            match v.as_f64() {
+                Some(t) if is_temp && (t - DEFAULT_TEMPERATURE_K).abs() > 1e-9 => {
+                    Some((key.to_string(), t))
+                }
+                _ => off_default_temperature(v),
+            }
+        }),
+        Value::Sequence(s) => s.iter().find_map(off_default_temperature),
+        Value::Tagged(t) => off_default_temperature(&t.value),
+        _ => None,
+    }
+}
+
+/// A thermal model is left out only at FASTSim's default 22 °C, where it changes nothing.
+fn check_at_default_temperature(
+    cx: &Ctx<'_>,
+    keys: &[&str],
+    value: &serde_norway::Value,
+) -> Result<(), ImportError> {
+    match off_default_temperature(value) {
+        Some((key, t)) => Err(cx.unsupported(
+            keys,
+            &format!(
+                "a thermal model at {key} = {} K (not FASTSim's default 295.15 K)",
+                num(t)
+            ),
+            "evdevs has no cabin, HVAC or battery thermal model; it matches FASTSim only at the \
+             default 22 degC ambient, states and set points",
+        )),
+        None => Ok(()),
+    }
+}
+
 fn thermal_notes(cx: &mut Ctx<'_>, v: &Vehicle, opts: &ImportOptions) -> Result<(), ImportError> {
+    if let Some(Cabin::LumpedCabin(c)) = &v.cabin {
+        check_at_default_temperature(cx, &["cabin"], c)?;
+    }
+    if let Some(Hvac::LumpedCabin(h) | Hvac::LumpedCabinAndRes(h)) = &v.hvac {
+        check_at_default_temperature(cx, &["hvac"], h)?;
+    }
+    let res_thermal = match &v.pt_type {
+        PowertrainType::Bev(b) => b.res.thrml.as_ref().map(|t| (t, "BEV")),
+        PowertrainType::Hev(h) => h.res.thrml.as_ref().map(|t| (t, "HEV")),
+        _ => None,
+    };
+    if let Some((ResThermal::Lumped(t), pt)) = res_thermal {
+        check_at_default_temperature(cx, &["pt_type", pt, "res", "thrml"], t)?;
+    }
     if let Some(Cabin::LumpedCabin(_)) = v.cabin {
         cx.note(
             "cabin thermal model (`cabin: LumpedCabin`): not modelled. At FASTSim's default 22 °C \
@@ -384,7 +446,7 @@ fn header(out: &mut Text, v: &Vehicle, path: &Path, name: &str, pt: Powertrain, 
     let mut conventions = vec![
         "efficiency maps are 1-D functions of the output-power fraction P_out/P_max, with FASTSim's interpolation strategy and extrapolation rule;",
         "the vehicle mass is FASTSim's `mass_kilograms`, used for inertia, rolling and grade alike; g = 9.8 m/s2 and the air density is FASTSim's at 180 m and 22 degC;",
-        "the traction limit is FASTSim's, F = mu m g f_drive / (1 + h mu / L) with FASTSim's sign of `cg_height_meters` (negative for a rear-driven car);",
+        "the traction limit is FASTSim's, a = mu g f_drive / (1 + s h mu / L), s = +1 for FWD and -1 for RWD (`drive_type`), h the magnitude of `cg_height_meters` (FASTSim writes a rear-driven car's negative);",
     ];
     match pt {
         Powertrain::Bev => conventions.extend([
@@ -465,7 +527,11 @@ fn efficiency_map(cx: &Ctx<'_>, keys: &[&str], m: &Interp1) -> Result<String, Im
         k.extend(["data", "grid"]);
         return Err(cx.invalid(
             &k,
-            format!("[{} .. {}]", first.map_or("?".into(), num), last.map_or("?".into(), num)),
+            format!(
+                "[{} .. {}]",
+                first.map_or("?".into(), num),
+                last.map_or("?".into(), num)
+            ),
             "must range over [0, 1] (output-power fraction), as FASTSim requires",
         ));
     }
@@ -732,21 +798,24 @@ fn wheels(
     if !cg.is_finite() {
         return Err(cx.invalid(&k("cg_height_meters"), cg, "must be finite"));
     }
-    let drive = if cg < 0.0 { "RWD" } else { "FWD" };
-    let stated = match c.drive_type {
+    // FASTSim 3.1's traction limit follows `drive_type`, with the height's magnitude (its RWD
+    // files write the height negative; the sign does not enter the limit).
+    let drive = match c.drive_type {
         DriveType::Fwd => "FWD",
         DriveType::Rwd => "RWD",
-        DriveType::Awd => "AWD",
-        DriveType::FourWd => "4WD",
+        DriveType::Awd | DriveType::FourWd => {
+            return Err(cx.unsupported(
+                &k("drive_type"),
+                "an all-wheel-drive traction limit",
+                "evdevs's AWD splits the force between the axles (models/bev_awd.ron), which \
+                 FASTSim's single-axle formula does not; import with drive_type FWD or RWD",
+            ))
+        }
     };
-    let drive_note = if stated == drive {
-        format!("chassis.drive_type {stated}; FASTSim's weight transfer follows the sign of cg_height_meters")
+    let drive_note = if cg < 0.0 {
+        format!("chassis.drive_type {drive}; FASTSim's negative height of a rear-driven car is its magnitude")
     } else {
-        format!(
-            "chassis.drive_type says {stated}, but FASTSim's traction limit follows the sign of \
-             cg_height_meters ({}): {drive}'s weight transfer",
-            num(cg)
-        )
+        format!("chassis.drive_type {drive}")
     };
     body.line(2, "(\"wheels\", Wheels((");
     body.line(3, "road_load: (");
@@ -939,6 +1008,31 @@ fn hev_controller(
             ))
         }
     };
+    if let Some(sp) = &h.sim_params {
+        let sk = |f: &'static str| ["pt_type", "HEV", "sim_params", f];
+        if sp.balance_soc == Some(false) {
+            return Err(cx.unsupported(
+                &sk("balance_soc"),
+                "balance_soc: false (one run from the initial SOC)",
+                "evdevs's charge-sustaining run (`--charge-sustaining`) balances the SOC as \
+                 FASTSim's default does; a single run is `evdevs run` without it, from the \
+                 topology's initial_soc",
+            ));
+        }
+        if let Some(lim) = sp.res_per_fuel_lim {
+            if (lim - evdevs_soc_balance_tol()).abs() > 1e-12 {
+                return Err(cx.unsupported(
+                    &sk("res_per_fuel_lim"),
+                    &format!(
+                        "res_per_fuel_lim: {} (not FASTSim's default 0.005)",
+                        num(lim)
+                    ),
+                    "evdevs's charge-sustaining criterion is FASTSim's default, |net battery \
+                     energy| < 0.5 % of fuel energy",
+                ));
+            }
+        }
+    }
     let k = |f: &'static str| ["pt_type", "HEV", "pt_cntrl", "RGWDB", f];
     let frac_on = cx.given(
         &k("frac_pwr_demand_fc_forced_on"),
@@ -1057,6 +1151,12 @@ fn hev_controller(
     body.line(3, "),");
     body.line(2, "))),");
     Ok(())
+}
+
+/// The charge-sustaining tolerance of `evdevs run --charge-sustaining` (FASTSim's default
+/// `res_per_fuel_lim`).
+fn evdevs_soc_balance_tol() -> f64 {
+    0.005
 }
 
 /// The first grid point of highest efficiency, and that efficiency (FASTSim's

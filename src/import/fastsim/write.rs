@@ -14,6 +14,27 @@ pub(super) fn list(xs: &[f64]) -> String {
     format!("[{}]", items.join(", "))
 }
 
+/// `s` with control, bidirectional-override and zero-width characters escaped (`\u{1b}`),
+/// so that a name from the YAML cannot break or disguise a comment line.
+pub(super) fn clean(s: &str) -> String {
+    let hidden = |c: char| {
+        c.is_control()
+            || matches!(c, '\u{200b}'..='\u{200f}' | '\u{2028}'..='\u{202e}' | '\u{2066}'..='\u{2069}' | '\u{feff}')
+    };
+    if !s.chars().any(hidden) {
+        return s.to_string();
+    }
+    s.chars()
+        .map(|c| {
+            if hidden(c) {
+                c.escape_unicode().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
+}
+
 /// Text being written, line by line at an indentation of four spaces per level.
 #[derive(Default)]
 pub(super) struct Text {
@@ -29,6 +50,7 @@ impl Text {
     /// A line at `level` with a trailing `// comment` (none when empty), the comment aligned
     /// at column 44 when the code is short enough.
     pub fn comment_line(&mut self, level: usize, code: &str, comment: &str) {
+        let comment = clean(comment);
         let mut l = format!("{:width$}{code}", "", width = 4 * level);
         if !comment.is_empty() {
             let pad = 44usize.saturating_sub(l.len()).max(1);
@@ -40,6 +62,7 @@ impl Text {
 
     /// Comment lines `// …` at `level`, wrapping `text` at about 100 columns.
     pub fn comment(&mut self, level: usize, text: &str) {
+        let text = clean(text);
         let indent = format!("{:width$}// ", "", width = 4 * level);
         let mut l = indent.clone();
         for word in text.split_whitespace() {
@@ -86,6 +109,15 @@ mod tests {
             assert_eq!(back.to_bits(), x.to_bits(), "{x}");
         }
         assert_eq!(list(&[0.0, 0.5]), "[0.0, 0.5]");
+    }
+
+    #[test]
+    fn control_characters_are_escaped_in_comments() {
+        let mut t = Text::default();
+        t.comment(0, "a\u{1b}[31mred\u{0} \u{202e}x");
+        let s = t.finish();
+        assert_eq!(s, "// a\\u{1b}[31mred\\u{0} \\u{202e}x\n");
+        assert_eq!(clean("Prius Two"), "Prius Two");
     }
 
     #[test]
