@@ -146,7 +146,8 @@ pub(super) fn convert(
         PowertrainType::Bev(b) => {
             let soc = b.res.max_soc;
             body.comment(2, "Cycle follower; lookahead_s = the Wheels' sample period (the demand is re-planned at every 1 s speed sample), as models/bev_bolt.ron.");
-            body.line(2, "(\"driver\", Driver((lookahead_s: 1.0))),");
+            body.comment(2, "kp = 0.5/s: half the speed error corrected per 1 s plan (kp x lookahead = 1 swings undamped after a grip-limited launch).");
+            body.line(2, "(\"driver\", Driver((lookahead_s: 1.0, kp: 0.5))),");
             road(&mut body);
             body.line(2, "(\"controller\", Controller((strategy: Bev))),");
             motor(&mut body, &cx, &b.em, pt_key)?;
