@@ -125,7 +125,7 @@ fn refused_vehicles_fail_cleanly_and_write_nothing() {
         ron.to_str().unwrap(),
     ]);
     assert_clean_failure(&out, "2026_Chrysler_Pacifica_Select.yaml:");
-    assert_clean_failure(&out, "StartStop");
+    assert_clean_failure(&out, "an efficiency of 0");
     assert!(!ron.exists());
     let sonata = repo("tests/data/fastsim_fleet/2021_Hyundai_Sonata_Hybrid_Blue_thrml.yaml");
     let out = evdevs(&[

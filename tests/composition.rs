@@ -27,9 +27,11 @@ const BEV_BOLT: &str = include_str!("../models/bev_bolt.ron");
 const BEV_TWO_PACK: &str = include_str!("../models/bev_two_pack.ron");
 const ONE_PACK: &str = include_str!("data/composition/one_pack.ron");
 
-/// Largest accepted `energy_balance_rel_error` of every run here (the composed models close
-/// to ~1e-14 with the Wheels at rtol 1e-9).
-const BALANCE_TOL: f64 = 1e-9;
+/// Largest accepted `energy_balance_rel_error` of every run here. With the 1 s-lookahead
+/// Driver at `kp: 0.5` (issue 16) the two-pack and AWD variants close to 1.4e-9 … 4.6e-9 on
+/// UDDS (at `kp: 1` to ~1e-13): the Wheels integrate the kinetic energy at rtol 1e-6 and the
+/// gain moves where the re-plans fall. tests/models.rs holds every model to 1e-6.
+const BALANCE_TOL: f64 = 1e-8;
 /// bev_awd (Fixed 50/50, two 100 kW machines) vs one 200 kW machine on both axles: relative
 /// Wh/km difference (measured ~4e-5 on UDDS, 0 on HWFET).
 const AWD_EQUIV_REL_TOL: f64 = 5e-3;

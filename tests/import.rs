@@ -61,9 +61,9 @@ fn every_resource_vehicle_imports_loads_and_runs() {
         };
         let r = import_file(&path, &opts);
         if name.starts_with("2026_Chrysler_Pacifica") {
-            // Start-stop and fuel cut-off: refused, not approximated.
+            // An engine efficiency of 0 at zero output: refused, not approximated.
             let err = r.unwrap_err().to_string();
-            assert!(err.contains("StartStop"), "{err}");
+            assert!(err.contains("an efficiency of 0"), "{err}");
             continue;
         }
         let i = r.unwrap_or_else(|e| panic!("{name}: {e}"));
@@ -200,15 +200,15 @@ fn unsupported_powertrains_and_features_are_refused_at_their_line() {
             "  PHEV:",
             "plug-in hybrid",
         ),
+        // FASTSim's Pacifica: an engine efficiency of 0 at zero output.
         (
-            fusion.replacen("pt_cntrl: Normal", "pt_cntrl:\n      StartStop: {}", 1),
-            "pt_cntrl:",
-            "StartStop",
-        ),
-        (
-            fusion.replacen("dfco_enabled: false", "dfco_enabled: true", 1),
-            "dfco_enabled",
-            "fuel cut-off",
+            fusion.replacen(
+                "          values:\n            - 0.1\n",
+                "          values:\n            - 0.0\n",
+                1,
+            ),
+            "          values:",
+            "an efficiency of 0",
         ),
         (
             fusion.replacen(
@@ -379,4 +379,41 @@ fn a_missing_file_is_an_io_error_naming_it() {
     let e = import_file(Path::new("no/such/vehicle.yaml"), &ImportOptions::default()).unwrap_err();
     assert!(matches!(e, ImportError::Io { .. }));
     assert!(e.to_string().contains("no/such/vehicle.yaml"));
+}
+
+/// Start-stop and deceleration fuel cut-off (the Fusion with the 2026 Pacifica's controls,
+/// `tests/data/fastsim_variants/`) within 2 % of FASTSim's fuel on UDDS and HWFET.
+#[test]
+fn start_stop_and_fuel_cut_off_import_within_2_percent_of_fastsim() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fastsim_variants");
+    let refs: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("reference.json")).unwrap())
+            .unwrap();
+    let refs = refs["fuel_l_per_100km"].as_object().unwrap();
+    assert_eq!(refs.len(), 3);
+    for (file, by_cycle) in refs {
+        let path = dir.join(file);
+        let i = import_file(&path, &ImportOptions::default()).unwrap();
+        assert!(i.ron.contains("ConventionalStartStop("), "{file}");
+        let plain = run_ron(
+            &import_file(&fleet(FUSION), &ImportOptions::default())
+                .unwrap()
+                .ron,
+            &fleet(FUSION).with_extension("ron"),
+            "udds",
+        );
+        for cycle in ["udds", "hwfet"] {
+            let fastsim = by_cycle[cycle].as_f64().unwrap();
+            let ours = run_ron(&i.ron, &path.with_extension("ron"), cycle).fuel_l_per_100km;
+            let rel = (ours - fastsim) / fastsim;
+            assert!(
+                rel.abs() < 0.02,
+                "{file} {cycle}: {ours} vs FASTSim {fastsim}"
+            );
+            if cycle == "udds" {
+                // The controls save fuel, as in FASTSim (2–7 % on UDDS).
+                assert!(ours < 0.99 * plain.fuel_l_per_100km, "{file}: {ours}");
+            }
+        }
+    }
 }

@@ -209,10 +209,9 @@ pub(super) fn convert(
             Some(soc)
         }
         PowertrainType::Conv(c) => {
-            conv_checks(&cx, c)?;
             body.line(2, "(\"driver\", Driver(())),");
             road(&mut body);
-            body.line(2, "(\"controller\", Controller((strategy: Conventional))),");
+            conv_controller(&mut body, &mut cx, c)?;
             let alt = cx.positive(&["pt_type", "Conv", "alt_eff"], c.alt_eff, true)?;
             let aux = cx.positive(&["pwr_aux_base_watts"], v.pwr_aux_base_watts, false)? / alt;
             engine(&mut body, &mut cx, &c.fc, pt_key, aux, true)?;
@@ -534,6 +533,20 @@ fn efficiency_map(cx: &Ctx<'_>, keys: &[&str], m: &Interp1) -> Result<String, Im
                 last.map_or("?".into(), num)
             ),
             "must range over [0, 1] (output-power fraction), as FASTSim requires",
+        ));
+    }
+    if let Some(i) = m.data.values.iter().position(|&e| e == 0.0) {
+        let mut k = keys.to_vec();
+        k.extend(["data", "values"]);
+        return Err(cx.unsupported(
+            &k,
+            &format!(
+                "an efficiency of 0 (values[{i}], at output fraction {})",
+                grid.get(i).map_or("?".into(), |x| num(*x))
+            ),
+            "evdevs's efficiency maps are in (0, 1] (FASTSim's 0 at zero output sets the \
+             efficiency near idle, interpolated towards it); write a non-zero value, knowing \
+             that the idle fuel will then differ from FASTSim's",
         ));
     }
     let strategy = match m.strategy {
@@ -1173,25 +1186,98 @@ fn peak(m: &Interp1) -> (f64, f64) {
     best
 }
 
-fn conv_checks(cx: &Ctx<'_>, c: &super::schema::Conv) -> Result<(), ImportError> {
-    if let Some(ConvControl::StartStop(_)) = c.pt_cntrl {
-        return Err(cx.unsupported(
-            &["pt_type", "Conv", "pt_cntrl"],
-            "StartStop (the engine off while stopped)",
-            "evdevs's Conventional strategy keeps the engine on; set `pt_cntrl: Normal` to \
-             import the car without start-stop (FASTSim's results will then differ)",
-        ));
-    }
-    if let Some(d) = &c.dfco_cntrl {
-        if d.dfco_enabled {
-            return Err(cx.unsupported(
-                &["pt_type", "Conv", "dfco_cntrl", "dfco_enabled"],
-                "deceleration fuel cut-off",
-                "evdevs has no fuel cut-off; set `dfco_enabled: false` to import the car without \
-                 it (FASTSim's results will then differ)",
-            ));
+/// FASTSim's Conv controls: `Normal` is [`Strategy::Conventional`]; start-stop and fuel
+/// cut-off make it `ConventionalStartStop`.
+fn conv_controller(
+    body: &mut Text,
+    cx: &mut Ctx<'_>,
+    c: &super::schema::Conv,
+) -> Result<(), ImportError> {
+    let k = |f: &'static str| ["pt_type", "Conv", "pt_cntrl", "StartStop", f];
+    let start_stop = match &c.pt_cntrl {
+        Some(ConvControl::StartStop(ss)) => {
+            let min_on = ss.fc_min_time_on_seconds.unwrap_or(5.0);
+            let delay = ss
+                .time_delay_after_stop_until_fc_can_turn_off_seconds
+                .unwrap_or(1.0);
+            let stopped = ss.stopped_speed_threshold_meters_per_second.unwrap_or(0.05);
+            cx.positive(&k("fc_min_time_on_seconds"), min_on, false)?;
+            cx.positive(
+                &k("time_delay_after_stop_until_fc_can_turn_off_seconds"),
+                delay,
+                false,
+            )?;
+            cx.positive(
+                &k("stopped_speed_threshold_meters_per_second"),
+                stopped,
+                false,
+            )?;
+            if ss.temp_fc_forced_on_kelvin.is_some() || ss.temp_fc_allowed_off_kelvin.is_some() {
+                cx.note(
+                    "StartStop's engine temperature thresholds (temp_fc_forced_on_kelvin, \
+                     temp_fc_allowed_off_kelvin): not modelled (no engine temperature).",
+                );
+            }
+            Some((min_on, delay, stopped))
         }
+        Some(ConvControl::Normal) | None => None,
+    };
+    let dfco = match &c.dfco_cntrl {
+        Some(d) if d.dfco_enabled => {
+            let dk = |f: &'static str| ["pt_type", "Conv", "dfco_cntrl", f];
+            let v = cx.positive(
+                &dk("minimum_dfco_speed_meters_per_second"),
+                d.minimum_dfco_speed_meters_per_second,
+                false,
+            )?;
+            let a = d.minimum_dfco_deceleration_meters_per_second_squared;
+            if !(a.is_finite() && a <= 0.0) {
+                return Err(cx.invalid(
+                    &dk("minimum_dfco_deceleration_meters_per_second_squared"),
+                    a,
+                    "must be finite and ≤ 0 (as FASTSim requires)",
+                ));
+            }
+            Some((v, a))
+        }
+        _ => None,
+    };
+    if start_stop.is_none() && dfco.is_none() {
+        body.comment(2, "FASTSim `pt_cntrl: Normal`: the engine always on.");
+        body.line(2, "(\"controller\", Controller((strategy: Conventional))),");
+        return Ok(());
     }
+    body.comment(
+        2,
+        "FASTSim's Conv controls with start-stop and/or deceleration fuel cut-off.",
+    );
+    body.line(2, "(\"controller\", Controller((");
+    body.line(3, "strategy: ConventionalStartStop(");
+    if let Some((min_on, delay, stopped)) = start_stop {
+        body.comment(4, "pt_cntrl.StartStop: fc_min_time_on_seconds, time_delay_after_stop_until_fc_can_turn_off_seconds, stopped_speed_threshold_meters_per_second.");
+        body.line(
+            4,
+            &format!(
+                "start_stop: Some((engine_min_on_s: {}, stop_delay_s: {}, stopped_speed_mps: {})),",
+                num(min_on),
+                num(delay),
+                num(stopped)
+            ),
+        );
+    }
+    if let Some((v, a)) = dfco {
+        body.comment(4, "dfco_cntrl: minimum_dfco_speed_meters_per_second, minimum_dfco_deceleration_meters_per_second_squared (FASTSim's on the trace, here the vehicle's).");
+        body.line(
+            4,
+            &format!(
+                "fuel_cut_off: Some((min_speed_mps: {}, max_accel_mps2: {})),",
+                num(v),
+                num(a)
+            ),
+        );
+    }
+    body.line(3, "),");
+    body.line(2, "))),");
     Ok(())
 }
 

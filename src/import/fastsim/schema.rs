@@ -302,7 +302,29 @@ pub(super) struct HevSimParams {
 #[derive(Debug, Deserialize)]
 pub(super) enum ConvControl {
     Normal,
-    StartStop(IgnoredAny),
+    StartStop(Box<ConvStartStop>),
+}
+
+/// `ConvStartStopControl`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct ConvStartStop {
+    #[serde(default)]
+    pub fc_min_time_on_seconds: Option<f64>,
+    #[serde(default)]
+    pub temp_fc_forced_on_kelvin: Option<f64>,
+    #[serde(default)]
+    pub temp_fc_allowed_off_kelvin: Option<f64>,
+    #[serde(default)]
+    pub time_delay_after_stop_until_fc_can_turn_off_seconds: Option<f64>,
+    #[serde(default)]
+    pub stopped_speed_threshold_meters_per_second: Option<f64>,
+    #[serde(default)]
+    pub save_interval: IgnoredAny,
+    #[serde(default)]
+    pub state: IgnoredAny,
+    #[serde(default)]
+    pub history: IgnoredAny,
 }
 
 /// Deceleration fuel cut-off.

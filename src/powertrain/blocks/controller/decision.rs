@@ -55,6 +55,12 @@ pub struct ControlState {
     pub soc_error_integral_s: f64,
     /// A-ECMS: time of the last SOC error integrated \[s\] (none before a SOC).
     pub soc_time_s: Option<f64>,
+    /// Start-stop: since when the vehicle has been at rest \[s\] (none while moving).
+    pub stopped_since_s: Option<f64>,
+    /// Fuel cut-off: the last speed told \[m/s\] and since when \[s\].
+    pub speed_sample: Option<(f64, f64)>,
+    /// Fuel cut-off: the acceleration between the last two speeds told \[m/s²\].
+    pub accel_mps2: f64,
 }
 
 /// The operating mode (probe column `mode`: its [`Mode::code`]).

@@ -78,7 +78,8 @@ pub use candidate::{Budget, Candidate, Layout};
 pub use context::{ControllerContext, REGEN_TRACTION_MARGIN};
 pub use decision::{ControlState, Inputs, Mode, Requests};
 pub use params::{
-    ControllerError, ControllerParams, SpeedBuffer, Strategy, MAX_CANDIDATES, MIN_CANDIDATES,
+    ControllerError, ControllerParams, FuelCutOff, SpeedBuffer, StartStop, Strategy,
+    MAX_CANDIDATES, MIN_CANDIDATES,
 };
 pub use replay::{EngineSchedule, ScheduleError};
 
@@ -220,6 +221,10 @@ impl Controller {
         match &self.params.strategy {
             Strategy::Bev => bev::bev(&s),
             Strategy::Conventional => conventional::conventional(&s),
+            Strategy::ConventionalStartStop {
+                start_stop,
+                fuel_cut_off,
+            } => conventional::start_stop(&s, start_stop.as_ref(), fuel_cut_off.as_ref()),
             &Strategy::SeriesThermostat {
                 soc_low,
                 soc_high,

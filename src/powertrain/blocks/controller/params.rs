@@ -36,6 +36,43 @@ pub struct SpeedBuffer {
     pub coeff: f64,
 }
 
+/// Start-stop of [`Strategy::ConventionalStartStop`] (FASTSim's `StartStop`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StartStop {
+    /// Least time on before the engine may stop \[s\], ≥ 0 (`fc_min_time_on`); default 5.
+    #[serde(default = "five")]
+    pub engine_min_on_s: f64,
+    /// Time at rest before the engine stops \[s\], ≥ 0
+    /// (`time_delay_after_stop_until_fc_can_turn_off`); default 1.
+    #[serde(default = "one")]
+    pub stop_delay_s: f64,
+    /// Speed at or below which the vehicle is at rest \[m/s\], ≥ 0
+    /// (`stopped_speed_threshold`); default 0.05.
+    #[serde(default = "stopped_speed")]
+    pub stopped_speed_mps: f64,
+}
+
+/// Deceleration fuel cut-off of [`Strategy::ConventionalStartStop`] (FASTSim's DFCO).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FuelCutOff {
+    /// Speed at or above which the fuel may be cut \[m/s\], ≥ 0 (`minimum_dfco_speed`).
+    pub min_speed_mps: f64,
+    /// Acceleration at or below which it is cut \[m/s²\], ≤ 0
+    /// (`minimum_dfco_deceleration`); default 0.
+    #[serde(default)]
+    pub max_accel_mps2: f64,
+}
+
+fn five() -> f64 {
+    5.0
+}
+
+fn stopped_speed() -> f64 {
+    0.05
+}
+
 /// The energy-management strategy. Powers in \[W\], SOC as a fraction [-] in 0..1.
 ///
 /// In every strategy, braking (`demand_w < 0`) regenerates through the motor as far as the
@@ -50,6 +87,26 @@ pub enum Strategy {
     /// Engine only, always on (unless inhibited): `engine_w = demand/η_d` up to the engine's
     /// maximum; braking is all friction; the motor request is 0.
     Conventional,
+    /// Engine only, as [`Strategy::Conventional`], with FASTSim's start-stop and deceleration
+    /// fuel cut-off (DFCO), each optional:
+    /// * `start_stop`: the engine stops once the vehicle has been at rest (speed ≤
+    ///   `stopped_speed_mps`) for `stop_delay_s` with no drive demand, after at least
+    ///   `engine_min_on_s` on; it starts again at the first drive demand or speed
+    ///   (FASTSim's `ConvStartStopControl`);
+    /// * `fuel_cut_off`: the fuel is cut (the engine off) while the vehicle decelerates at
+    ///   `max_accel_mps2` or harder at or above `min_speed_mps` with no drive demand
+    ///   (FASTSim's `dfco_cntrl`; the acceleration is that between the last two speeds the
+    ///   controller was told, where FASTSim takes the trace's over its step).
+    ///
+    /// While the engine is off it burns nothing and serves no aux load.
+    ConventionalStartStop {
+        /// Start-stop; default none (the engine stays on while stopped).
+        #[serde(default)]
+        start_stop: Option<StartStop>,
+        /// Deceleration fuel cut-off; default none.
+        #[serde(default)]
+        fuel_cut_off: Option<FuelCutOff>,
+    },
     /// Series hybrid, the paper's schematic (engine → generator → bus; the motor drives the
     /// wheels as in [`Strategy::Bev`]). Thermostat: the engine turns on when `soc < soc_low` and
     /// runs at `engine_power_w` (clamped to its maximum) until `soc ≥ soc_high`. The generator
@@ -254,6 +311,23 @@ impl ControllerParams {
         non_negative("regen_min_speed_mps", self.regen_min_speed_mps)?;
         match &self.strategy {
             Strategy::Bev | Strategy::Conventional => {}
+            Strategy::ConventionalStartStop {
+                start_stop,
+                fuel_cut_off,
+            } => {
+                if let Some(ss) = start_stop {
+                    non_negative("strategy.start_stop.engine_min_on_s", ss.engine_min_on_s)?;
+                    non_negative("strategy.start_stop.stop_delay_s", ss.stop_delay_s)?;
+                    non_negative(
+                        "strategy.start_stop.stopped_speed_mps",
+                        ss.stopped_speed_mps,
+                    )?;
+                }
+                if let Some(f) = fuel_cut_off {
+                    non_negative("strategy.fuel_cut_off.min_speed_mps", f.min_speed_mps)?;
+                    non_negative("strategy.fuel_cut_off.max_accel_mps2", -f.max_accel_mps2)?;
+                }
+            }
             Strategy::SeriesThermostat {
                 soc_low,
                 soc_high,

@@ -730,7 +730,7 @@ mod invariants {
             let (mut c, series) = controller(k);
             let since = since_frac * t;
             c.state = ControlState { engine_on: prev_on, engine_on_since_s: since, charging: prev_charging,
-                soc_error_integral_s: integral, soc_time_s: Some(since) };
+                soc_error_integral_s: integral, soc_time_s: Some(since), ..ControlState::default() };
             let i = Inputs { demand_w: d, speed_mps: v, soc, max_discharge_w: max_dis,
                 max_charge_w: max_chg, aux_w: aux, inhibit, time_s: t };
             let r = c.split(&i);
