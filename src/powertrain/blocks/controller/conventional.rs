@@ -42,6 +42,8 @@ pub(super) fn start_stop(
     // The acceleration between the last two speeds told (a new speed, not a new decision).
     let (sample, accel) = match prev.speed_sample {
         Some((t0, v0)) if s.v != v0 && s.t > t0 => (Some((s.t, s.v)), (s.v - v0) / (s.t - t0)),
+        // A newer speed at the same instant replaces the sample.
+        Some((t0, v0)) if s.v != v0 => (Some((t0, s.v)), prev.accel_mps2),
         Some(x) => (Some(x), prev.accel_mps2),
         None => (Some((s.t, s.v)), 0.0),
     };

@@ -256,6 +256,63 @@ fn conventional_engine_only() {
     assert!(c.split(&inp(0.0, 0.0)).engine_on);
 }
 
+/// Start-stop: the engine stops after the delay at rest with no demand (after its minimum
+/// on-time) and starts at the first demand; fuel cut-off: off while decelerating hard at speed.
+#[test]
+fn conventional_start_stop_and_fuel_cut_off() {
+    let mut c = ctl(Strategy::ConventionalStartStop {
+        start_stop: Some(StartStop {
+            engine_min_on_s: 5.0,
+            stop_delay_s: 1.0,
+            stopped_speed_mps: 0.05,
+        }),
+        fuel_cut_off: Some(FuelCutOff {
+            min_speed_mps: 10.0,
+            max_accel_mps2: -0.3,
+        }),
+    });
+    let at = |t: f64, d: f64, v: f64| Inputs {
+        time_s: t,
+        ..inp(d, v)
+    };
+    // On since t = 0 (minimum on-time 5 s); at rest from t = 10.
+    assert!(step(&mut c, at(0.0, 10e3, 5.0)).engine_on);
+    let r = step(&mut c, at(10.0, 0.0, 0.0));
+    assert!(r.engine_on, "the delay at rest has not passed");
+    assert_eq!(r.wake_at_s, Some(11.0));
+    let r = step(&mut c, at(11.0, 0.0, 0.0));
+    assert_eq!((r.engine_on, r.engine_w), (false, 0.0));
+    assert!(!step(&mut c, at(15.0, 0.0, 0.0)).engine_on);
+    assert!(
+        step(&mut c, at(16.0, 2e3, 0.0)).engine_on,
+        "a demand starts it"
+    );
+    // Fuel cut-off: 20 → 19 m/s in 1 s (−1 m/s²) braking cuts; −0.1 m/s² does not.
+    let mut c2 = ctl(Strategy::ConventionalStartStop {
+        start_stop: None,
+        fuel_cut_off: Some(FuelCutOff {
+            min_speed_mps: 10.0,
+            max_accel_mps2: -0.3,
+        }),
+    });
+    assert!(step(&mut c2, at(0.0, 5e3, 20.0)).engine_on);
+    assert!(!step(&mut c2, at(1.0, -5e3, 19.0)).engine_on);
+    assert!(
+        step(&mut c2, at(2.0, -1e3, 18.9)).engine_on,
+        "gentle deceleration"
+    );
+    assert!(
+        step(&mut c2, at(3.0, -5e3, 8.0)).engine_on,
+        "below the speed"
+    );
+    // Without either part it is the Conventional strategy.
+    let mut plain = ctl(Strategy::ConventionalStartStop {
+        start_stop: None,
+        fuel_cut_off: None,
+    });
+    assert!(step(&mut plain, at(100.0, 0.0, 0.0)).engine_on);
+}
+
 #[test]
 fn thermostat_hysteresis_and_inhibit() {
     let mut c = ctl(thermostat());
