@@ -417,3 +417,13 @@ fn start_stop_and_fuel_cut_off_import_within_2_percent_of_fastsim() {
         }
     }
 }
+
+/// The importer refuses an HEV whose charge-sustaining criterion is not FASTSim's default, the
+/// one `evdevs run --charge-sustaining` applies: the two constants must agree.
+#[test]
+fn the_importers_charge_sustaining_criterion_is_the_run_loops() {
+    assert_eq!(
+        evdevs::import::fastsim::FASTSIM_RES_PER_FUEL_LIM,
+        evdevs::run::SOC_BALANCE_TOL
+    );
+}

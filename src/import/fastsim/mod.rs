@@ -30,6 +30,12 @@ use std::path::Path;
 
 pub use error::ImportError;
 
+/// FASTSim's default HEV charge-sustaining criterion (`sim_params.res_per_fuel_lim`): |net
+/// battery energy| below this fraction of the fuel energy. It is the tolerance of `evdevs run
+/// --charge-sustaining` (`run::SOC_BALANCE_TOL`, a layer above; `tests/import.rs` checks they
+/// agree); an import with another value is refused.
+pub const FASTSIM_RES_PER_FUEL_LIM: f64 = 0.005;
+
 /// The powertrain of an imported vehicle.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Powertrain {
