@@ -159,6 +159,25 @@ pub trait Atomic: AsAny {
     /// Output function, called just before `δint`/`δcon`; cannot change the state.
     fn lambda(&self, out: &mut Outbox<'_, Self::Msg>);
 
+    /// Whether the model is *combinational*: a zero-delay responder, whose answer to an input
+    /// the kernel may compute in the step the input arrives in. Read once, when the simulation
+    /// is built. Default false.
+    ///
+    /// For such a model, on input at `t` (when it is not itself due at `t`), the kernel runs
+    /// `δext` right after the outputs of the step's imminent models (and of combinational
+    /// models upstream of it) have been delivered; if `ta` is then 0 it runs `λ`, delivering
+    /// the messages within the same step, and `δint`, and schedules the `ta` read after that.
+    /// These are the transitions the model makes over zero-time steps in an ordinary kernel,
+    /// fused into one step; its receivers get its messages at the same instant, in the bag of
+    /// the step that caused them (ARCHITECTURE.md §5, "Combinational models"). Declare it for
+    /// a model whose response to messages does not depend on whether they arrive in one bag or
+    /// in several bags at one instant (a converter holding the last value, say). A model on a
+    /// loop of combinational models is simulated as an ordinary one; a model that
+    /// [`settles`](Atomic::settles) is never combinational.
+    fn combinational(&self) -> bool {
+        false
+    }
+
     /// Whether the model asks for [`settle`](Atomic::settle) calls. Read once, when the
     /// simulation is built. Default false.
     fn settles(&self) -> bool {

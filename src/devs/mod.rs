@@ -45,6 +45,7 @@
 
 mod arity;
 mod atomic;
+mod combinational;
 mod coupled;
 mod error;
 mod flatten;

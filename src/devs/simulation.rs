@@ -21,6 +21,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use tracing::{debug, trace, Level};
 
 use super::atomic::{Atomic, Bag, Delivery, Message, ModelError, Outbox};
+use super::combinational::Combinational;
 use super::coupled::Coupled;
 use super::error::{did_you_mean, BuildError, SimulationError};
 use super::flatten::{flatten, Dest, RouteTable, Tree};
@@ -105,6 +106,8 @@ pub struct Simulation<M: Message> {
     unsettled: Vec<bool>,
     /// The models with `unsettled` set, in the order of their first transition.
     settle_list: Vec<u32>,
+    /// The combinational models' evaluation order and the ones pending in this step.
+    comb: Combinational,
     outbuf: Vec<(OutPort, M)>,
 
     max_steps_per_instant: u64,
@@ -147,6 +150,7 @@ impl<M: Message> Simulation<M> {
             settles: Vec::new(),
             unsettled: vec![false; n],
             settle_list: Vec::new(),
+            comb: Combinational::default(),
             outbuf: Vec::new(),
             max_steps_per_instant: DEFAULT_MAX_STEPS_PER_INSTANT,
             instant_steps: 0,
@@ -161,6 +165,22 @@ impl<M: Message> Simulation<M> {
             current: (0, ""),
         };
         sim.settles = sim.models.iter().map(|m| m.settles()).collect();
+        let comb: Vec<bool> = sim
+            .models
+            .iter()
+            .map(|m| m.combinational() && !m.settles())
+            .collect();
+        sim.comb = Combinational::new(&comb, &sim.out_base, &sim.routes);
+        if !sim.comb.demoted().is_empty() {
+            let paths: Vec<String> = sim
+                .comb
+                .demoted()
+                .iter()
+                .map(|&m| sim.tree.atomic_path(m))
+                .collect();
+            debug!(target: TRACE_TARGET, models = ?paths,
+                "on or below a loop of combinational models: simulated as ordinary models");
+        }
         for i in 0..n {
             let t = Time::ZERO + sim.models[i].ta();
             sim.tn[i] = t;
@@ -515,12 +535,17 @@ impl<M: Message> Simulation<M> {
                 }
             }
         }
-        let (bags, tn, touched) = (&mut self.bags, &self.tn, &mut self.touched);
+        let (bags, tn, touched, comb) =
+            (&mut self.bags, &self.tn, &mut self.touched, &mut self.comb);
         let mut put = |d: &Dest, msg: M| {
             let m = d.model as usize;
             let bag = &mut bags[m];
             if bag.is_empty() && tn[m] != t {
-                touched.push(d.model);
+                if comb.is(d.model) {
+                    comb.push(d.model);
+                } else {
+                    touched.push(d.model);
+                }
             }
             bag.push(Delivery {
                 port: InPort(d.port),
@@ -648,40 +673,20 @@ impl<M: Message> Simulation<M> {
         }
 
         // Outputs of imminent models, routed to bags.
-        let mut outbuf = std::mem::take(&mut self.outbuf);
-        for &m in &imminent {
-            self.current = (m, "lambda");
-            self.models[m as usize].lambda(&mut Outbox::new(&mut outbuf));
-            let base = self.out_base[m as usize];
-            let n_out = self.out_base[m as usize + 1] - base;
-            let mut bad_port = None;
-            for (port, msg) in outbuf.drain(..) {
-                if port.0 >= n_out {
-                    bad_port = Some(port.0);
-                    break;
-                }
-                let g = (base + port.0) as usize;
-                self.deliver(
-                    t,
-                    Table::Models,
-                    g,
-                    msg,
-                    hooks,
-                    Sender::Model(ModelId(m), port),
-                );
-            }
-            if let Some(port) = bad_port {
-                outbuf.clear();
-                self.outbuf = outbuf;
+        for i in 0..imminent.len() {
+            if let Err(e) = self.emit(t, imminent[i], hooks) {
+                self.comb.clear_pending();
                 self.imminent = imminent;
-                return Err(SimulationError::BadOutputPort {
-                    model: self.tree.atomic_path(m),
-                    port,
-                    declared: n_out as usize,
-                });
+                return Err(e);
             }
         }
-        self.outbuf = outbuf;
+
+        // Combinational models that received input: evaluated now, in topological order.
+        if let Err(e) = self.evaluate_combinational(t, hooks) {
+            self.comb.clear_pending();
+            self.imminent = imminent;
+            return Err(e);
+        }
 
         // Transitions of imminent models.
         for &m in &imminent {
@@ -769,6 +774,84 @@ impl<M: Message> Simulation<M> {
     }
 
     /// The error for model `m` failing in the current phase at `t`.
+    /// `λ` of model `m`, its messages routed into their receivers' bags.
+    #[inline]
+    fn emit(&mut self, t: Time, m: u32, hooks: bool) -> Result<(), SimulationError> {
+        let mut outbuf = std::mem::take(&mut self.outbuf);
+        self.current = (m, "lambda");
+        self.models[m as usize].lambda(&mut Outbox::new(&mut outbuf));
+        let base = self.out_base[m as usize];
+        let n_out = self.out_base[m as usize + 1] - base;
+        let mut bad_port = None;
+        for (port, msg) in outbuf.drain(..) {
+            if port.0 >= n_out {
+                bad_port = Some(port.0);
+                break;
+            }
+            let g = (base + port.0) as usize;
+            self.deliver(
+                t,
+                Table::Models,
+                g,
+                msg,
+                hooks,
+                Sender::Model(ModelId(m), port),
+            );
+        }
+        outbuf.clear();
+        self.outbuf = outbuf;
+        match bad_port {
+            None => Ok(()),
+            Some(port) => Err(SimulationError::BadOutputPort {
+                model: self.tree.atomic_path(m),
+                port,
+                declared: n_out as usize,
+            }),
+        }
+    }
+
+    /// Evaluates the combinational models that received input in this step, lowest rank first:
+    /// `δext`, and when that leaves `ta = 0`, `λ` (delivered at once, possibly to further
+    /// combinational models, which rank higher) and `δint`; then the model is rescheduled as
+    /// usual. These are the transitions the model would make over the next zero-time steps.
+    fn evaluate_combinational(&mut self, t: Time, hooks: bool) -> Result<(), SimulationError> {
+        while let Some(m) = self.comb.pop() {
+            let mi = m as usize;
+            let in_heap = !self.tn[mi].is_infinite();
+            self.current = (m, "delta_ext");
+            let e = t - self.tl[mi];
+            let res = self.models[mi].delta_ext(e, Bag::new(&self.bags[mi]));
+            self.bags[mi].clear();
+            if let Err(e) = res {
+                return Err(self.failed(m, t, e));
+            }
+            self.stats.external_transitions += 1;
+            self.tl[mi] = t;
+            self.current = (m, "ta");
+            let mut ta = self.models[mi].ta();
+            if hooks {
+                let next = t.checked_add(ta).unwrap_or(Time::INFINITY);
+                self.hook_transition(t, m, Transition::External, next);
+            }
+            if ta == Duration::ZERO {
+                self.emit(t, m, hooks)?;
+                self.current = (m, "delta_int");
+                if let Err(e) = self.models[mi].delta_int() {
+                    return Err(self.failed(m, t, e));
+                }
+                self.stats.internal_transitions += 1;
+                self.current = (m, "ta");
+                ta = self.models[mi].ta();
+                if hooks {
+                    let next = t.checked_add(ta).unwrap_or(Time::INFINITY);
+                    self.hook_transition(t, m, Transition::Internal, next);
+                }
+            }
+            self.place(t, m, ta, in_heap)?;
+        }
+        Ok(())
+    }
+
     #[cold]
     fn failed(&self, m: u32, t: Time, e: ModelError) -> SimulationError {
         SimulationError::ModelFailed {

@@ -4,6 +4,7 @@ mod support;
 
 mod bag_order;
 mod build_errors;
+mod combinational;
 mod confluent;
 mod determinism;
 mod devstone;

@@ -321,6 +321,10 @@ fn hold(lanes: &mut Vec<f64>, lane: u32, v: f64) {
 
 impl Atomic for DcBus {
     type Msg = Msg;
+    /// A zero-delay responder: answered within the step of its input.
+    fn combinational(&self) -> bool {
+        true
+    }
     fn input_ports(&self) -> &[PortDecl] {
         &self.inputs
     }

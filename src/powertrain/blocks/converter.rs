@@ -211,6 +211,10 @@ impl Generator {
 
 impl<R: Role> Atomic for ConverterBlock<R> {
     type Msg = Msg;
+    /// A zero-delay responder: answered within the step of its input.
+    fn combinational(&self) -> bool {
+        true
+    }
     fn input_ports(&self) -> &[PortDecl] {
         R::ports().inputs
     }

@@ -85,6 +85,10 @@ impl DcDc {
 
 impl Atomic for DcDc {
     type Msg = Msg;
+    /// A zero-delay responder: answered within the step of its input.
+    fn combinational(&self) -> bool {
+        true
+    }
     fn input_ports(&self) -> &[PortDecl] {
         Self::PORTS.inputs
     }

@@ -146,6 +146,10 @@ impl Motor {
 
 impl Atomic for Motor {
     type Msg = Msg;
+    /// A zero-delay responder: answered within the step of its input.
+    fn combinational(&self) -> bool {
+        true
+    }
     fn input_ports(&self) -> &[PortDecl] {
         Self::PORTS.inputs
     }

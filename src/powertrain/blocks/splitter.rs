@@ -216,6 +216,10 @@ impl Splitter {
 
 impl Atomic for Splitter {
     type Msg = Msg;
+    /// A zero-delay responder: answered within the step of its input.
+    fn combinational(&self) -> bool {
+        true
+    }
     fn input_ports(&self) -> &[PortDecl] {
         Self::PORTS.inputs
     }

@@ -337,6 +337,10 @@ impl Controller {
 
 impl Atomic for Controller {
     type Msg = Msg;
+    /// A zero-delay responder: answered within the step of its input.
+    fn combinational(&self) -> bool {
+        true
+    }
 
     fn input_ports(&self) -> &[PortDecl] {
         Self::PORTS.inputs

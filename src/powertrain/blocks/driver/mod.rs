@@ -835,6 +835,10 @@ impl Driver {
 
 impl Atomic for Driver {
     type Msg = Msg;
+    /// A zero-delay responder: answered within the step of its input.
+    fn combinational(&self) -> bool {
+        true
+    }
 
     fn input_ports(&self) -> &[PortDecl] {
         Self::PORTS.inputs
