@@ -50,10 +50,11 @@ impl<M> Delivery<M> {
     }
 }
 
-/// The messages that reached a model at one instant, in a deterministic order: injected
+/// The messages that reached a model at one step, in a deterministic order: injected
 /// messages first (in injection order), then model outputs by ascending sender index (the
-/// depth-first order of the flattened tree), each sender's messages in the order it sent them,
-/// and for one sent message its receivers in coupling order.
+/// depth-first order of the flattened tree), then the outputs of
+/// [combinational](Atomic::combinational) models in their evaluation order, each sender's
+/// messages in the order it sent them, and for one sent message its receivers in coupling order.
 #[derive(Clone, Copy, Debug)]
 pub struct Bag<'a, M> {
     msgs: &'a [Delivery<M>],

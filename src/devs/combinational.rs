@@ -39,13 +39,14 @@ impl Combinational {
     /// (`out_base[m]..out_base[m + 1]` in `routes`).
     pub(crate) fn new(flags: &[bool], out_base: &[u32], routes: &RouteTable) -> Self {
         let n = flags.len();
+        if !flags.iter().any(|&f| f) {
+            // No rank table at all: `is` is then one length test (DEVStone pays nothing more).
+            return Combinational::default();
+        }
         let mut c = Combinational {
             rank: vec![NONE; n],
             ..Combinational::default()
         };
-        if !flags.iter().any(|&f| f) {
-            return c;
-        }
         // Edges between combinational models, as (from, to) in a CSR layout.
         let mut indegree = vec![0u32; n];
         let mut succ_start = vec![0u32; n + 1];
@@ -87,7 +88,7 @@ impl Combinational {
     /// Whether model `m` is evaluated combinationally.
     #[inline]
     pub(crate) fn is(&self, m: u32) -> bool {
-        self.rank[m as usize] != NONE
+        self.rank.get(m as usize).is_some_and(|&r| r != NONE)
     }
 
     /// Marks combinational model `m` as having received input in this step (once per step:

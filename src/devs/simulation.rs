@@ -6,8 +6,10 @@
 //! 2. Imminent models = the now list ∪ heap entries at `t`, sorted by index.
 //! 3. Injections at `t` are delivered, then `λ` of each imminent model (ascending index) and its
 //!    messages are copied along the precomputed routes into receivers' bags.
-//! 4. Imminent models run `δcon` (input arrived) or `δint`; other receivers run `δext(e)`.
-//! 5. Each model that ran is rescheduled: `ta = 0` goes to the now list, a finite `ta` to the
+//! 4. Combinational receivers ([`Atomic::combinational`]) are evaluated in rank order: `δext`,
+//!    and when that leaves `ta = 0`, `λ` (delivered at once) and `δint` (ARCHITECTURE.md §5).
+//! 5. Imminent models run `δcon` (input arrived) or `δint`; other receivers run `δext(e)`.
+//! 6. Each model that ran is rescheduled: `ta = 0` goes to the now list, a finite `ta` to the
 //!    heap (`change_priority`), `ta = ∞` leaves the heap.
 //!
 //! Cost per step: O((k + r) · log n) for k imminent models, r receivers and n scheduled models,

@@ -568,11 +568,17 @@ pub fn run_with_sink(
                 .map(|(i, v)| i > STANDARD.len() && v.is_infinite())
                 .collect();
         }
-        if let Some(i) = row
-            .iter()
-            .zip(&unbounded)
-            .position(|(v, &unbounded)| v.is_nan() || (v.is_infinite() && !unbounded))
-        {
+        // The common case, every value finite, in one branch-free pass; the exact rule (an
+        // unbounded column may be infinite, never NaN) only when some value is not.
+        let all_finite = row.iter().fold(true, |ok, v| ok & v.is_finite());
+        let bad = if all_finite {
+            None
+        } else {
+            row.iter()
+                .zip(&unbounded)
+                .position(|(v, &unbounded)| v.is_nan() || (v.is_infinite() && !unbounded))
+        };
+        if let Some(i) = bad {
             return Err(RunError::NonFinite {
                 column: format!("column {}", names.get(i).map_or("?", String::as_str)),
                 value: row[i],
