@@ -304,11 +304,7 @@ fn impossible_tolerances_are_refused_at_load_and_integration_failures_name_model
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let bolt = std::fs::read_to_string(repo("models/bev_bolt.ron")).unwrap();
-    let zero_rtol = bolt.replacen(
-        "Rk45(rtol: 1e-6, atol: 1e-6)",
-        "Rk45(rtol: 0.0, atol: 1e-300)",
-        1,
-    );
+    let zero_rtol = bolt.replacen("method: Rk4,", "method: Rk45(rtol: 0.0, atol: 1e-300),", 1);
     assert_ne!(zero_rtol, bolt);
     let series = std::fs::read_to_string(repo("models/series_hybrid.ron")).unwrap();
     // A thermal time constant of 0.1 ms under 0.1 s RK4 steps: the temperature blows up.
@@ -547,7 +543,7 @@ fn traces_name_the_event_target() {
 /// longer follows the booked flows and the ledger misses by ~1e-4 on UDDS.
 fn unbalanced_bolt(dir: &Path) -> PathBuf {
     let text = std::fs::read_to_string(repo("models/bev_bolt.ron")).unwrap();
-    let euler = text.replace("method: Rk45(rtol: 1e-6, atol: 1e-6),", "method: Euler,");
+    let euler = text.replacen("method: Rk4,", "method: Euler,", 1);
     assert_ne!(euler, text);
     let p = dir.join("bolt_euler.ron");
     std::fs::write(&p, euler).unwrap();

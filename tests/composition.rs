@@ -187,8 +187,8 @@ fn single_200kw_awd() -> String {
     let t = replace(&t, "drive: FWD", "drive: AWD");
     replace(
         &t,
-        "method: Rk45(rtol: 1e-6, atol: 1e-6)",
-        "method: Rk45(rtol: 1e-9, atol: 1e-9)",
+        "method: Rk4,",
+        "method: Rk45(rtol: 1e-9, atol: 1e-9),",
     )
 }
 

@@ -415,10 +415,10 @@ pub(super) fn wheels(
         body.comment(
             3,
             "Numerics as models/bev_bolt.ron: speed samples every 1 s (FASTSim's time step, the \
-             Driver's control period) and adaptive Dormand-Prince steps.",
+             Driver's control period) and RK4 steps of at most 1 s (h_max_s).",
         );
         body.line(3, "sample_period_s: 1.0,");
-        body.line(3, "method: Rk45(rtol: 1e-6, atol: 1e-6),");
+        body.line(3, "method: Rk4,");
     } else {
         body.comment(3, "Numerics as models/hev_prius.ron and conv_fusion.ron.");
         body.line(3, "method: Rk45(rtol: 1e-9, atol: 1e-9),");
