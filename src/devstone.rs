@@ -179,6 +179,34 @@ fn atom(c: &mut Coupled<u64>, name: String) -> ChildId {
     c.add_atomic(name, DevstoneAtomic::default())
 }
 
+/// `A{i}`, or `A{layer}_{i}` with a layer: the atomic names, written without `format!` (whose
+/// machinery cost ~700 instructions a name; HO 300×300 names 89,402 atomics).
+fn atom_name(layer: Option<usize>, i: usize) -> String {
+    let mut s = String::with_capacity(12);
+    s.push('A');
+    if let Some(l) = layer {
+        push_decimal(&mut s, l);
+        s.push('_');
+    }
+    push_decimal(&mut s, i);
+    s
+}
+
+/// Appends the decimal digits of `n`.
+fn push_decimal(s: &mut String, mut n: usize) {
+    let mut buf = [0u8; 20];
+    let mut k = buf.len();
+    loop {
+        k -= 1;
+        buf[k] = b'0' + (n % 10) as u8;
+        n /= 10;
+        if n == 0 {
+            break;
+        }
+    }
+    s.extend(buf[k..].iter().map(|&b| char::from(b)));
+}
+
 /// Level `depth` of the model, around `inner` (level `depth - 1`; `None` at depth 1).
 fn level(kind: Kind, width: usize, depth: usize, inner: Option<Coupled<u64>>) -> Coupled<u64> {
     let w = width;
@@ -200,7 +228,7 @@ fn level(kind: Kind, width: usize, depth: usize, inner: Option<Coupled<u64>>) ->
         c.add_output("out2");
     }
     if depth == 1 {
-        let a = atom(&mut c, "A1".to_string());
+        let a = atom(&mut c, atom_name(None, 1));
         c.connect("in", (a, "in"));
         c.connect((a, "out"), "out");
         return c;
@@ -219,7 +247,7 @@ fn level(kind: Kind, width: usize, depth: usize, inner: Option<Coupled<u64>>) ->
             let feed: &'static str = if kind == Kind::Ho { "in2" } else { "in" };
             let mut prev: Option<ChildId> = None;
             for i in 1..width {
-                let a = atom(&mut c, format!("A{i}"));
+                let a = atom(&mut c, atom_name(None, i));
                 c.connect(feed, (a, "in"));
                 if kind != Kind::Li {
                     if let Some(p) = prev {
@@ -235,7 +263,7 @@ fn level(kind: Kind, width: usize, depth: usize, inner: Option<Coupled<u64>>) ->
         Kind::HoMod => {
             // Layer 1: fed from in2, each coupled to the inner model's in2.
             let layer1: Vec<ChildId> = (1..width)
-                .map(|i| atom(&mut c, format!("A1_{i}")))
+                .map(|i| atom(&mut c, atom_name(Some(1), i)))
                 .collect();
             for &a in &layer1 {
                 c.connect("in2", (a, "in"));
@@ -243,7 +271,7 @@ fn level(kind: Kind, width: usize, depth: usize, inner: Option<Coupled<u64>>) ->
             }
             // Layer 2: the first fed from in2, each coupled to every atomic of layer 1.
             let mut prev: Vec<ChildId> = (1..width)
-                .map(|i| atom(&mut c, format!("A2_{i}")))
+                .map(|i| atom(&mut c, atom_name(Some(2), i)))
                 .collect();
             c.connect("in2", (prev[0], "in"));
             for &a in &prev {
@@ -255,7 +283,7 @@ fn level(kind: Kind, width: usize, depth: usize, inner: Option<Coupled<u64>>) ->
             // layer (as in the reference implementation, which the closed formulae count).
             for layer in 3..=width {
                 let row: Vec<ChildId> = (1..prev.len())
-                    .map(|i| atom(&mut c, format!("A{layer}_{i}")))
+                    .map(|i| atom(&mut c, atom_name(Some(layer), i)))
                     .collect();
                 for (i, &a) in row.iter().enumerate() {
                     if i == 0 {
@@ -437,6 +465,14 @@ mod tests {
             expected(Kind::HoMod, 50, 50).internal_transitions,
             73_593_052
         );
+    }
+
+    #[test]
+    fn atom_names_as_format_writes_them() {
+        for i in [0, 1, 9, 10, 99, 300, 12_345, usize::MAX] {
+            assert_eq!(atom_name(None, i), format!("A{i}"));
+            assert_eq!(atom_name(Some(i), 7), format!("A{i}_7"));
+        }
     }
 
     #[test]

@@ -97,6 +97,11 @@ impl RouteTable {
     pub(crate) fn dests_mut(&mut self, p: usize) -> &mut [Dest] {
         &mut self.dests[self.start[p] as usize..self.start[p + 1] as usize]
     }
+    /// True when source port `p` feeds a root output port.
+    #[inline]
+    pub fn has_root_ports(&self, p: usize) -> bool {
+        self.root_start[p] != self.root_start[p + 1]
+    }
     /// Root output ports fed by source port `p`.
     #[inline]
     pub fn root_ports(&self, p: usize) -> &[u32] {

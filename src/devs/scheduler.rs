@@ -31,6 +31,71 @@ impl Hasher for IndexHasher {
     }
 }
 
+/// Puts the imminent models of a step in ascending index order, as `sort_unstable` would, but
+/// through a bitmap over the model indices when they are many: setting their bits and reading
+/// them back costs O(k + n/64) for k indices out of n models, against O(k log k) for a
+/// comparison sort (DEVStone HOmod 30×30 has ~6,300 imminent models per step out of 13,457, and
+/// the sort was ~10 % of its run). The bitmap is all zeros between calls.
+pub(crate) struct IndexSorter {
+    words: Vec<u64>,
+}
+
+impl IndexSorter {
+    /// A sorter for indices below `n`.
+    pub fn new(n: usize) -> Self {
+        IndexSorter {
+            words: vec![0; n.div_ceil(64)],
+        }
+    }
+
+    /// Sorts `v` in ascending order, duplicates kept. No allocation.
+    pub fn sort(&mut self, v: &mut [u32]) {
+        let k = v.len();
+        // Below this a comparison sort is as cheap (and short sorts are insertion sorts).
+        if k <= 16 || k * (k.ilog2() as usize) < self.words.len() {
+            v.sort_unstable();
+            return;
+        }
+        let (mut lo, mut hi) = (usize::MAX, 0);
+        let mut clash = false;
+        for &m in v.iter() {
+            let w = (m >> 6) as usize;
+            let bit = 1u64 << (m & 63);
+            match self.words.get_mut(w) {
+                Some(word) => {
+                    clash |= *word & bit != 0;
+                    *word |= bit;
+                    lo = lo.min(w);
+                    hi = hi.max(w);
+                }
+                // Out of range: cannot happen for model indices; sort instead.
+                None => clash = true,
+            }
+        }
+        if clash {
+            // A duplicate (or an index out of range): clear what was set, sort instead.
+            for &m in v.iter() {
+                if let Some(word) = self.words.get_mut((m >> 6) as usize) {
+                    *word = 0;
+                }
+            }
+            v.sort_unstable();
+            return;
+        }
+        let mut out = 0;
+        for (w, word) in self.words[lo..=hi].iter_mut().enumerate() {
+            let mut x = std::mem::take(word);
+            let base = ((lo + w) as u32) << 6;
+            while x != 0 {
+                v[out] = base | x.trailing_zeros();
+                out += 1;
+                x &= x - 1;
+            }
+        }
+        debug_assert_eq!(out, k);
+    }
+}
+
 /// Min-queue of `(time, index)` over model indices.
 pub struct Scheduler {
     pq: PriorityQueue<u32, Reverse<(Time, u32)>, BuildHasherDefault<IndexHasher>>,
@@ -79,6 +144,62 @@ impl Scheduler {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Small deterministic generator (xorshift), for the sorter's inputs.
+    fn draws(seed: u64, len: usize, below: u32) -> Vec<u32> {
+        let mut x = seed | 1;
+        (0..len)
+            .map(|_| {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                (x % u64::from(below)) as u32
+            })
+            .collect()
+    }
+
+    #[test]
+    fn index_sorter_matches_a_sort() {
+        for (n, k, seed) in [
+            (1, 1, 1),
+            (64, 40, 2),
+            (65, 60, 3),
+            (1000, 10, 4),
+            (1000, 900, 5),
+            (13_457, 6_300, 6),
+            (200, 150, 7),
+        ] {
+            let mut s = IndexSorter::new(n);
+            // Distinct indices (the bitmap path), in a shuffled order.
+            let mut v: Vec<u32> = draws(seed, k * 4, n as u32);
+            v.sort_unstable();
+            v.dedup();
+            v.truncate(k);
+            let mut shuffled = v.clone();
+            let order = draws(seed + 100, shuffled.len(), u32::MAX);
+            let mut keyed: Vec<(u32, u32)> = order.into_iter().zip(shuffled.drain(..)).collect();
+            keyed.sort_unstable();
+            let mut got: Vec<u32> = keyed.into_iter().map(|(_, m)| m).collect();
+            s.sort(&mut got);
+            assert_eq!(got, v, "n {n} k {k}");
+            // With duplicates (the fallback): the same as sort_unstable, and the bitmap clean.
+            let mut dup = draws(seed + 7, k + 3, n as u32);
+            let mut want = dup.clone();
+            want.sort_unstable();
+            s.sort(&mut dup);
+            assert_eq!(dup, want);
+            assert!(s.words.iter().all(|&w| w == 0), "bitmap left dirty");
+        }
+    }
+
+    #[test]
+    fn index_sorter_out_of_range_falls_back() {
+        let mut s = IndexSorter::new(10);
+        let mut v: Vec<u32> = (0..200).rev().collect();
+        s.sort(&mut v);
+        assert_eq!(v, (0..200).collect::<Vec<u32>>());
+        assert!(s.words.iter().all(|&w| w == 0));
+    }
 
     #[test]
     fn ties_come_out_by_index() {

@@ -26,7 +26,7 @@ use super::error::{did_you_mean, BuildError, SimulationError};
 use super::flatten::{flatten, Dest, RouteTable, Tree};
 use super::observer::{ModelId, Observer, ObserverId, Receiver, Sender, Transition};
 use super::port::{InPort, OutPort, PortDecl};
-use super::scheduler::Scheduler;
+use super::scheduler::{IndexSorter, Scheduler};
 use super::time::{Duration, Time};
 
 /// Tracing target of the kernel.
@@ -70,6 +70,37 @@ pub struct RootOutputEvent<M> {
     pub value: M,
 }
 
+/// What the kernel is calling, for the error when a model panics or fails (one byte, stored
+/// before every model call).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Phase {
+    None,
+    Lambda,
+    DeltaInt,
+    DeltaCon,
+    DeltaExt,
+    Settle,
+    Ta,
+}
+
+impl Phase {
+    fn as_str(self) -> &'static str {
+        match self {
+            Phase::None => "",
+            Phase::Lambda => "lambda",
+            Phase::DeltaInt => "delta_int",
+            Phase::DeltaCon => "delta_con",
+            Phase::DeltaExt => "delta_ext",
+            Phase::Settle => "settle",
+            Phase::Ta => "ta",
+        }
+    }
+}
+
+/// `t + ta` left the finite time range (the caller names the model).
+#[derive(Clone, Copy, Debug)]
+struct Overflow;
+
 /// Which route table a delivery uses.
 #[derive(Clone, Copy)]
 enum Table {
@@ -98,6 +129,8 @@ pub struct Simulation<M: Message> {
     time: Time,
 
     imminent: Vec<u32>,
+    /// Orders the imminent models (a bitmap over model indices).
+    sorter: IndexSorter,
     touched: Vec<u32>,
     /// Per model: does it [`settle`](Atomic::settle)?
     settles: Vec<bool>,
@@ -117,7 +150,7 @@ pub struct Simulation<M: Message> {
     outputs: Vec<RootOutputEvent<M>>,
     poisoned: bool,
     trace_on: bool,
-    current: (u32, &'static str),
+    current: (u32, Phase),
 }
 
 impl<M: Message> Simulation<M> {
@@ -143,6 +176,7 @@ impl<M: Message> Simulation<M> {
             injection_seq: 0,
             time: Time::ZERO,
             imminent: Vec::new(),
+            sorter: IndexSorter::new(n),
             touched: Vec::new(),
             settles: Vec::new(),
             unsettled: vec![false; n],
@@ -158,7 +192,7 @@ impl<M: Message> Simulation<M> {
             outputs: Vec::new(),
             poisoned: false,
             trace_on: false,
-            current: (0, ""),
+            current: (0, Phase::None),
         };
         sim.settles = sim.models.iter().map(|m| m.settles()).collect();
         for i in 0..n {
@@ -447,6 +481,7 @@ impl<M: Message> Simulation<M> {
                     .or_else(|| payload.downcast_ref::<String>().cloned())
                     .unwrap_or_else(|| "non-string panic payload".into());
                 let (m, phase) = self.current;
+                let phase = phase.as_str();
                 Err(SimulationError::ModelPanicked {
                     model: if (m as usize) < self.models.len() {
                         self.tree.atomic_path(m)
@@ -462,59 +497,30 @@ impl<M: Message> Simulation<M> {
     }
 
     /// Deliver `msg` from source port `p` of `table` to every receiver. The common case (no
-    /// observer, no trace) is a tight loop over precomputed indices: one bag push per receiver.
-    #[inline]
+    /// observer, no trace, no root output) is a tight loop over precomputed indices, inlined
+    /// into the step: one bag push per receiver. Root outputs and the observer and trace calls
+    /// are out of line ([`Self::deliver_to_roots`], [`Self::notify_messages`]).
+    #[inline(always)]
     fn deliver(&mut self, t: Time, which: Table, p: usize, msg: M, hooks: bool, from: Sender) {
         let table = match which {
             Table::Models => &self.routes,
             Table::RootInputs => &self.root_in_routes,
         };
-        let roots = table.root_ports(p);
-        if !roots.is_empty() {
-            self.stats.outputs += roots.len() as u64;
-            for &q in roots {
-                if hooks {
-                    for o in &mut self.observers {
-                        o.on_message(t, from, Receiver::RootOutput(q), &msg);
-                    }
-                }
-                if self.record_outputs {
-                    self.outputs.push(RootOutputEvent {
-                        time: t,
-                        port: q,
-                        value: msg.clone(),
-                    });
-                }
-            }
-            if self.trace_on {
-                for &q in roots {
-                    self.trace_message(t, from, Receiver::RootOutput(q), &msg);
-                }
-            }
+        if table.has_root_ports(p) {
+            self.deliver_to_roots(t, which, p, &msg, hooks, from);
         }
+        if hooks {
+            self.notify_messages(t, which, p, &msg, from);
+        }
+        let table = match which {
+            Table::Models => &self.routes,
+            Table::RootInputs => &self.root_in_routes,
+        };
         let dests = table.dests(p);
         let Some((last, rest)) = dests.split_last() else {
             return;
         };
         self.stats.messages += dests.len() as u64;
-        if hooks {
-            for d in dests {
-                let to = Receiver::Model(ModelId(d.model), InPort(d.port));
-                for o in &mut self.observers {
-                    o.on_message(t, from, to, &msg);
-                }
-            }
-            if self.trace_on {
-                for d in dests {
-                    self.trace_message(
-                        t,
-                        from,
-                        Receiver::Model(ModelId(d.model), InPort(d.port)),
-                        &msg,
-                    );
-                }
-            }
-        }
         let (bags, tn, touched) = (&mut self.bags, &self.tn, &mut self.touched);
         let mut put = |d: &Dest, msg: M| {
             let m = d.model as usize;
@@ -532,6 +538,73 @@ impl<M: Message> Simulation<M> {
             put(d, msg.clone());
         }
         put(last, msg);
+    }
+
+    /// The root-output part of [`Self::deliver`]: counts, observer and trace calls, recording.
+    #[cold]
+    #[inline(never)]
+    fn deliver_to_roots(
+        &mut self,
+        t: Time,
+        which: Table,
+        p: usize,
+        msg: &M,
+        hooks: bool,
+        from: Sender,
+    ) {
+        let table = match which {
+            Table::Models => &self.routes,
+            Table::RootInputs => &self.root_in_routes,
+        };
+        let roots = table.root_ports(p);
+        self.stats.outputs += roots.len() as u64;
+        for &q in roots {
+            if hooks {
+                for o in &mut self.observers {
+                    o.on_message(t, from, Receiver::RootOutput(q), msg);
+                }
+            }
+            if self.record_outputs {
+                self.outputs.push(RootOutputEvent {
+                    time: t,
+                    port: q,
+                    value: msg.clone(),
+                });
+            }
+        }
+        if self.trace_on {
+            for &q in roots {
+                self.trace_message(t, from, Receiver::RootOutput(q), msg);
+            }
+        }
+    }
+
+    /// The observer and trace calls of [`Self::deliver`] for its atomic receivers (before any
+    /// bag push, as always).
+    #[cold]
+    #[inline(never)]
+    fn notify_messages(&mut self, t: Time, which: Table, p: usize, msg: &M, from: Sender) {
+        let table = match which {
+            Table::Models => &self.routes,
+            Table::RootInputs => &self.root_in_routes,
+        };
+        let dests = table.dests(p);
+        for d in dests {
+            let to = Receiver::Model(ModelId(d.model), InPort(d.port));
+            for o in &mut self.observers {
+                o.on_message(t, from, to, msg);
+            }
+        }
+        if self.trace_on {
+            for d in dests {
+                self.trace_message(
+                    t,
+                    from,
+                    Receiver::Model(ModelId(d.model), InPort(d.port)),
+                    msg,
+                );
+            }
+        }
     }
 
     fn trace_message(&self, t: Time, from: Sender, to: Receiver, msg: &M) {
@@ -593,7 +666,7 @@ impl<M: Message> Simulation<M> {
         while let Some(m) = self.heap.pop_at(t) {
             imminent.push(m);
         }
-        imminent.sort_unstable();
+        self.sorter.sort(&mut imminent);
 
         if t == self.last_step {
             self.instant_steps += 1;
@@ -650,7 +723,7 @@ impl<M: Message> Simulation<M> {
         // Outputs of imminent models, routed to bags.
         let mut outbuf = std::mem::take(&mut self.outbuf);
         for &m in &imminent {
-            self.current = (m, "lambda");
+            self.current = (m, Phase::Lambda);
             self.models[m as usize].lambda(&mut Outbox::new(&mut outbuf));
             let base = self.out_base[m as usize];
             let n_out = self.out_base[m as usize + 1] - base;
@@ -687,14 +760,14 @@ impl<M: Message> Simulation<M> {
         for &m in &imminent {
             let mi = m as usize;
             let kind = if self.bags[mi].is_empty() {
-                self.current = (m, "delta_int");
+                self.current = (m, Phase::DeltaInt);
                 if let Err(e) = self.models[mi].delta_int() {
                     return Err(self.failed(m, t, e));
                 }
                 self.stats.internal_transitions += 1;
                 Transition::Internal
             } else {
-                self.current = (m, "delta_con");
+                self.current = (m, Phase::DeltaCon);
                 let res = self.models[mi].delta_con(Bag::new(&self.bags[mi]));
                 self.bags[mi].clear();
                 if let Err(e) = res {
@@ -705,7 +778,10 @@ impl<M: Message> Simulation<M> {
                 self.stats.confluent_transitions += 1;
                 Transition::Confluent
             };
-            self.reschedule(t, m, false)?;
+            if self.reschedule(t, m, false).is_err() {
+                self.imminent = imminent;
+                return Err(self.overflow(m, t));
+            }
             if hooks {
                 self.hook_transition(t, m, kind, self.tn[mi]);
             }
@@ -715,7 +791,7 @@ impl<M: Message> Simulation<M> {
         let mut touched = std::mem::take(&mut self.touched);
         for &m in &touched {
             let mi = m as usize;
-            self.current = (m, "delta_ext");
+            self.current = (m, Phase::DeltaExt);
             let e = t - self.tl[mi];
             let res = self.models[mi].delta_ext(e, Bag::new(&self.bags[mi]));
             self.bags[mi].clear();
@@ -725,7 +801,11 @@ impl<M: Message> Simulation<M> {
                 return Err(self.failed(m, t, e));
             }
             self.stats.external_transitions += 1;
-            self.reschedule(t, m, true)?;
+            if self.reschedule(t, m, true).is_err() {
+                touched.clear();
+                self.touched = touched;
+                return Err(self.overflow(m, t));
+            }
             if hooks {
                 self.hook_transition(t, m, Transition::External, self.tn[mi]);
             }
@@ -746,13 +826,15 @@ impl<M: Message> Simulation<M> {
                 let mi = m as usize;
                 done += 1;
                 self.unsettled[mi] = false;
-                self.current = (m, "settle");
+                self.current = (m, Phase::Settle);
                 if let Err(e) = self.models[mi].settle() {
                     return Err(self.failed(m, t, e));
                 }
-                self.current = (m, "ta");
+                self.current = (m, Phase::Ta);
                 let ta = self.models[mi].ta();
-                self.place(t, m, ta, true)?;
+                if self.place(t, m, ta, true).is_err() {
+                    return Err(self.overflow(m, t));
+                }
                 if self.trace_on {
                     trace!(target: TRACE_TARGET, t = t.as_secs(), model = %self.tree.atomic_path(m), next = self.tn[mi].as_secs(), "settled");
                 }
@@ -773,9 +855,18 @@ impl<M: Message> Simulation<M> {
     fn failed(&self, m: u32, t: Time, e: ModelError) -> SimulationError {
         SimulationError::ModelFailed {
             model: self.tree.atomic_path(m),
-            phase: self.current.1,
+            phase: self.current.1.as_str(),
             time: t,
             error: e.into(),
+        }
+    }
+
+    /// The error for `t + ta` of model `m` leaving the finite time range.
+    #[cold]
+    fn overflow(&self, m: u32, t: Time) -> SimulationError {
+        SimulationError::TimeOverflow {
+            model: self.tree.atomic_path(m),
+            time: t,
         }
     }
 
@@ -785,45 +876,46 @@ impl<M: Message> Simulation<M> {
     /// A model that [`settles`](Atomic::settles) with a non-zero `ta` is only marked: it is
     /// scheduled after [`settle`](Atomic::settle) at the end of the instant (its stale heap
     /// entry, if any, lies after `t` and is overwritten then).
-    #[inline]
-    fn reschedule(&mut self, t: Time, m: u32, in_heap_before: bool) -> Result<(), SimulationError> {
+    #[inline(always)]
+    fn reschedule(&mut self, t: Time, m: u32, in_heap_before: bool) -> Result<(), Overflow> {
         let mi = m as usize;
-        self.current = (m, "ta");
+        self.current = (m, Phase::Ta);
         let ta = self.models[mi].ta();
         if self.settles[mi] {
-            self.tl[mi] = t;
-            if !self.unsettled[mi] {
-                self.unsettled[mi] = true;
-                self.settle_list.push(m);
-            }
-            if ta != Duration::ZERO {
-                // Provisional: reported to observers, scheduled only once settled.
-                self.tn[mi] = t.checked_add(ta).unwrap_or(Time::INFINITY);
-                return Ok(());
-            }
-            return self.place(t, m, ta, true);
+            return self.reschedule_settling(t, m, ta);
         }
         let in_heap = in_heap_before && !self.tn[mi].is_infinite();
         self.place(t, m, ta, in_heap)
     }
 
+    /// [`Self::reschedule`] of a model that settles.
+    #[inline(never)]
+    fn reschedule_settling(&mut self, t: Time, m: u32, ta: Duration) -> Result<(), Overflow> {
+        let mi = m as usize;
+        self.tl[mi] = t;
+        if !self.unsettled[mi] {
+            self.unsettled[mi] = true;
+            self.settle_list.push(m);
+        }
+        if ta != Duration::ZERO {
+            // Provisional: reported to observers, scheduled only once settled.
+            self.tn[mi] = t.checked_add(ta).unwrap_or(Time::INFINITY);
+            return Ok(());
+        }
+        self.place(t, m, ta, true)
+    }
+
     /// Sets `tl = t`, `tn = t + ta` and puts the model in the now list (`ta = 0`), the heap
     /// (finite) or neither (∞). `in_heap`: it may have a heap entry to remove (`remove` is a
     /// no-op when absent; `set` inserts or updates).
-    #[inline]
-    fn place(
-        &mut self,
-        t: Time,
-        m: u32,
-        ta: Duration,
-        in_heap: bool,
-    ) -> Result<(), SimulationError> {
+    #[inline(always)]
+    fn place(&mut self, t: Time, m: u32, ta: Duration, in_heap: bool) -> Result<(), Overflow> {
         let mi = m as usize;
-        let Some(next) = t.checked_add(ta) else {
-            return Err(SimulationError::TimeOverflow {
-                model: self.tree.atomic_path(m),
-                time: t,
-            });
+        // `t` is finite, so `t + 0 = t`: the now list.
+        let next = if ta == Duration::ZERO {
+            t
+        } else {
+            t.checked_add(ta).ok_or(Overflow)?
         };
         self.tl[mi] = t;
         self.tn[mi] = next;
