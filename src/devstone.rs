@@ -207,16 +207,25 @@ fn push_decimal(s: &mut String, mut n: usize) {
     s.extend(buf[k..].iter().map(|&b| char::from(b)));
 }
 
+/// Children and couplings of level `depth` (exactly, so that each level is allocated once at
+/// its size: the couplings of all levels are alive together until the model is flattened).
+fn level_sizes(kind: Kind, w: usize, depth: usize) -> (usize, usize) {
+    match kind {
+        _ if depth == 1 => (1, 2),
+        Kind::Li => (w, w + 1),
+        Kind::Hi => (w, 2 * w - 1),
+        Kind::Ho => (w, 3 * w - 1),
+        Kind::HoMod => (
+            1 + 2 * (w - 1) + (w - 1) * (w - 2) / 2,
+            2 * w + (w - 1) * (w - 1) + w * (w - 1) / 2,
+        ),
+    }
+}
+
 /// Level `depth` of the model, around `inner` (level `depth - 1`; `None` at depth 1).
 fn level(kind: Kind, width: usize, depth: usize, inner: Option<Coupled<u64>>) -> Coupled<u64> {
     let w = width;
-    let (children, couplings) = match kind {
-        _ if depth == 1 => (1, 2),
-        Kind::Li => (w, 2 * w),
-        Kind::Hi => (w, 3 * w),
-        Kind::Ho => (w, 4 * w + 2),
-        Kind::HoMod => (w * w, 3 * w * w),
-    };
+    let (children, couplings) = level_sizes(kind, w, depth);
     let mut c = Coupled::with_capacity(format!("L{depth}"), children, couplings);
     let two_inputs = matches!(kind, Kind::Ho | Kind::HoMod);
     c.add_input("in");
@@ -465,6 +474,25 @@ mod tests {
             expected(Kind::HoMod, 50, 50).internal_transitions,
             73_593_052
         );
+    }
+
+    #[test]
+    fn level_sizes_are_exact() {
+        for kind in [Kind::Li, Kind::Hi, Kind::Ho, Kind::HoMod] {
+            for w in [2, 3, 7, 30] {
+                let mut inner = None;
+                for d in 1..=3 {
+                    let c = level(kind, w, d, inner.take());
+                    let want = level_sizes(kind, w, d);
+                    assert_eq!(
+                        (c.children.len(), c.couplings.len()),
+                        want,
+                        "{kind} {w} {d}"
+                    );
+                    inner = Some(c);
+                }
+            }
+        }
     }
 
     #[test]

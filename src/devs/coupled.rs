@@ -63,6 +63,7 @@ impl Endpoint {
 
 /// `"port"` is the coupled model's own port, `"child.port"` a child's.
 impl From<&'static str> for Endpoint {
+    #[inline]
     fn from(s: &'static str) -> Endpoint {
         match s.split_once('.') {
             Some((c, p)) => Endpoint::named(c, p),
@@ -82,6 +83,7 @@ impl From<String> for Endpoint {
 }
 
 impl From<(ChildId, &'static str)> for Endpoint {
+    #[inline]
     fn from((id, port): (ChildId, &'static str)) -> Endpoint {
         Endpoint::child(id, port)
     }
@@ -116,12 +118,56 @@ pub(crate) const OWN: u32 = u32::MAX;
 /// Flag bit of `RawEnd::child` for a child named by a string.
 pub(crate) const NAMED: u32 = 1 << 31;
 
+/// Names stored end to end in one string, `get(i)` the `i`-th pushed: one allocation for all
+/// the names of a coupled model's children (or of a simulation's atomics) instead of one a
+/// name (DEVStone HO 300×300 has 89,402 atomics).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub(crate) struct Names {
+    text: String,
+    /// End of each name in `text` [bytes].
+    ends: Vec<usize>,
+}
+
+impl Names {
+    /// Room for `n` names.
+    pub fn with_capacity(n: usize) -> Self {
+        Names {
+            text: String::new(),
+            ends: Vec::with_capacity(n),
+        }
+    }
+    /// Appends `name`.
+    pub fn push(&mut self, name: &str) {
+        self.text.push_str(name);
+        self.ends.push(self.text.len());
+    }
+    /// Number of names.
+    pub fn len(&self) -> usize {
+        self.ends.len()
+    }
+    /// The `i`-th name (panics when `i >= len()`, as indexing does).
+    pub fn get(&self, i: usize) -> &str {
+        let start = if i == 0 { 0 } else { self.ends[i - 1] };
+        &self.text[start..self.ends[i]]
+    }
+    /// The `i`-th name, if any.
+    pub fn try_get(&self, i: usize) -> Option<&str> {
+        (i < self.len()).then(|| self.get(i))
+    }
+    /// Every name in order.
+    pub fn iter(&self) -> impl Iterator<Item = &str> + '_ {
+        (0..self.len()).map(|i| self.get(i))
+    }
+}
+
 /// A coupled model under construction; see the module docs.
 pub struct Coupled<M> {
     pub(crate) name: String,
     pub(crate) inputs: Vec<PortDecl>,
     pub(crate) outputs: Vec<PortDecl>,
-    pub(crate) children: Vec<(String, Component<M>)>,
+    /// The children's names, by child index.
+    pub(crate) child_names: Names,
+    pub(crate) children: Vec<Component<M>>,
     pub(crate) couplings: Vec<RawCoupling>,
     /// Interned child and port names used by `couplings`.
     pub(crate) strings: Vec<Cow<'static, str>>,
@@ -134,6 +180,7 @@ impl<M: Message> Coupled<M> {
             name: name.into(),
             inputs: Vec::new(),
             outputs: Vec::new(),
+            child_names: Names::default(),
             children: Vec::new(),
             couplings: Vec::new(),
             strings: Vec::new(),
@@ -144,6 +191,7 @@ impl<M: Message> Coupled<M> {
     pub fn with_capacity(name: impl Into<String>, children: usize, couplings: usize) -> Self {
         let mut c = Coupled::new(name);
         c.children.reserve_exact(children);
+        c.child_names.ends.reserve_exact(children);
         c.couplings.reserve_exact(couplings);
         c
     }
@@ -194,7 +242,8 @@ impl<M: Message> Coupled<M> {
     }
     /// Add a child of either kind.
     pub fn add_component(&mut self, name: impl Into<String>, c: Component<M>) -> ChildId {
-        self.children.push((name.into(), c));
+        self.child_names.push(&name.into());
+        self.children.push(c);
         ChildId(self.children.len() as u32 - 1)
     }
     /// Couple `src` to `dst` (an own input or a child output, to an own output or a child input).
@@ -228,11 +277,21 @@ impl<M: Message> Coupled<M> {
         })
     }
 
+    #[inline]
     fn intern(&mut self, s: Cow<'static, str>) -> u32 {
-        // Couplings reuse a handful of port names: look back a few entries before adding one.
+        // Couplings reuse a handful of port names: look back a few entries before adding one,
+        // for the same literal first (one pointer comparison each), then for equal text. Two
+        // equal entries are more than 8 apart, so both searches find the same entry.
         let n = self.strings.len();
-        for k in (n.saturating_sub(8)..n).rev() {
-            if super::port::same_str(&self.strings[k], &s) {
+        let recent = n.saturating_sub(8)..n;
+        for k in recent.clone().rev() {
+            let e: &str = &self.strings[k];
+            if e.as_ptr() == s.as_ptr() && e.len() == s.len() {
+                return k as u32;
+            }
+        }
+        for k in recent.rev() {
+            if *self.strings[k] == *s {
                 return k as u32;
             }
         }
@@ -240,6 +299,7 @@ impl<M: Message> Coupled<M> {
         n as u32
     }
 
+    #[inline]
     fn raw_end(&mut self, e: Endpoint) -> RawEnd {
         match e {
             Endpoint::Own(p) => RawEnd {
@@ -286,7 +346,7 @@ impl<M: Message> Coupled<M> {
                 _ => ic += 1,
             }
         }
-        for (_, ch) in &self.children {
+        for ch in &self.children {
             if let Component::Coupled(sub) = ch {
                 let (a, b, c) = sub.coupling_counts();
                 eic += a;
@@ -311,5 +371,28 @@ impl fmt::Display for Endpoint {
 impl fmt::Display for Coupling {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{} -> {}", self.src, self.dst)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_keep_each_name_apart() {
+        let mut n = Names::with_capacity(2);
+        assert_eq!(n.len(), 0);
+        assert_eq!(n.try_get(0), None);
+        for name in ["A1", "", "L300", "ü_2", "A1"] {
+            n.push(name);
+        }
+        assert_eq!(n.len(), 5);
+        assert_eq!(n.get(0), "A1");
+        assert_eq!(n.get(1), "");
+        assert_eq!(n.get(3), "ü_2");
+        assert_eq!(n.try_get(4), Some("A1"));
+        assert_eq!(n.try_get(5), None);
+        let all: Vec<&str> = n.iter().collect();
+        assert_eq!(all, ["A1", "", "L300", "ü_2", "A1"]);
     }
 }

@@ -10,7 +10,7 @@ use std::borrow::Cow;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
-use super::coupled::{Component, Coupled, RawCoupling, RawEnd, NAMED, OWN};
+use super::coupled::{Component, Coupled, Names, RawCoupling, RawEnd, NAMED, OWN};
 use super::error::{did_you_mean, BuildError, PortDirection};
 use super::port::{same_str, PortDecl};
 
@@ -30,7 +30,7 @@ pub(crate) struct Dest {
 /// path would cost O(depth) bytes per model: 67 MB for DEVStone HO 300×300).
 #[derive(Default)]
 pub(crate) struct Tree {
-    pub atomic_name: Vec<String>,
+    pub atomic_name: Names,
     pub atomic_parent: Vec<u32>,
     pub coupled_name: Vec<String>,
     /// Parent of each coupled model (`u32::MAX` for the root, index 0).
@@ -53,7 +53,7 @@ impl Tree {
     pub fn atomic_path(&self, m: u32) -> String {
         let mut p = self.coupled_path(self.atomic_parent[m as usize]);
         p.push('.');
-        p.push_str(&self.atomic_name[m as usize]);
+        p.push_str(self.atomic_name.get(m as usize));
         p
     }
 }
@@ -69,6 +69,22 @@ pub(crate) struct RouteTable {
 }
 
 impl RouteTable {
+    /// Room for `ports` source ports and `dests` receivers.
+    fn with_capacity(ports: usize, dests: usize) -> Self {
+        RouteTable {
+            start: Vec::with_capacity(ports + 1),
+            dests: Vec::with_capacity(dests),
+            root_start: Vec::with_capacity(ports + 1),
+            root_ports: Vec::new(),
+        }
+    }
+    /// Gives back the room the tables did not use.
+    fn shrink_to_fit(&mut self) {
+        self.start.shrink_to_fit();
+        self.dests.shrink_to_fit();
+        self.root_start.shrink_to_fit();
+        self.root_ports.shrink_to_fit();
+    }
     fn push_port(&mut self, found: &[Dest]) {
         if self.start.is_empty() {
             self.start.push(0);
@@ -109,12 +125,18 @@ impl RouteTable {
     }
 }
 
+/// A port node (8 bytes).
 #[derive(Clone, Copy)]
 enum Node {
+    /// An input of the atomic model with this index (the port is the node's offset from the
+    /// model's first input node).
     AtomicIn(u32),
     AtomicOut,
     CoupledIn,
-    CoupledOut(u32, u32),
+    /// An output of a coupled model other than the root.
+    CoupledOut,
+    /// An output of the root, with its port index.
+    RootOut(u32),
 }
 
 /// Port nodes of one child, for coupling resolution.
@@ -153,7 +175,7 @@ impl Hasher for NameHasher {
 /// What coupling resolution needs to know about the coupled model being visited.
 struct Scope<'a> {
     cidx: u32,
-    names: &'a [String],
+    names: &'a Names,
     index: &'a NameIndex<'a>,
     children: &'a [ChildPorts],
     strings: &'a [Cow<'static, str>],
@@ -167,7 +189,7 @@ impl Scope<'_> {
             match e.child {
                 OWN => port.to_string(),
                 c if c & NAMED != 0 => format!("{}.{port}", self.strings[(c & !NAMED) as usize]),
-                c => match self.names.get(c as usize) {
+                c => match self.names.try_get(c as usize) {
                     Some(n) => format!("{n}.{port}"),
                     None => format!("#{c}.{port}"),
                 },
@@ -212,7 +234,42 @@ struct Flattener<M> {
     nodes: Vec<Node>,
     coupled: Vec<CoupledInfo>,
     edges: Vec<(u32, u32)>,
-    edge_owner: Vec<u32>,
+    /// The input and output port lists (address, length) of the last atomic model whose port
+    /// names were checked: models of one type share one static list, checked once.
+    checked_ports: Option<(usize, usize, usize, usize)>,
+}
+
+/// Sizes of a model tree, counted before it is flattened so that every table is allocated
+/// once, at its final size (no regrowth copies, no slack: HO 300×300 has 89,402 atomics).
+#[derive(Default)]
+struct Sizes {
+    atomics: usize,
+    coupled: usize,
+    nodes: usize,
+    couplings: usize,
+    atomic_outputs: usize,
+}
+
+fn sizes<M: Message>(root: &Coupled<M>) -> Sizes {
+    let mut s = Sizes::default();
+    let mut stack = vec![root];
+    while let Some(c) = stack.pop() {
+        s.coupled += 1;
+        s.nodes += c.inputs.len() + c.outputs.len();
+        s.couplings += c.couplings.len();
+        for ch in &c.children {
+            match ch {
+                Component::Atomic(a) => {
+                    let outs = a.output_ports().len();
+                    s.atomics += 1;
+                    s.atomic_outputs += outs;
+                    s.nodes += a.input_ports().len() + outs;
+                }
+                Component::Coupled(sub) => stack.push(sub),
+            }
+        }
+    }
+    s
 }
 
 /// Names must be non-empty and free of `.` (the path separator); the error is the name.
@@ -254,7 +311,7 @@ fn find(decls: &[PortDecl], name: &str) -> Option<usize> {
 fn dismantle<M>(root: Coupled<M>) {
     let mut stack = vec![root];
     while let Some(mut c) = stack.pop() {
-        for (_, comp) in c.children.drain(..) {
+        for comp in c.children.drain(..) {
             if let Component::Coupled(sub) = comp {
                 stack.push(*sub);
             }
@@ -266,7 +323,7 @@ fn dismantle<M>(root: Coupled<M>) {
 /// visited, and what resolving its couplings needs once they all are.
 struct Frame<M> {
     cidx: u32,
-    names: Vec<String>,
+    names: Names,
     comps: std::vec::IntoIter<Component<M>>,
     child_ports: Vec<ChildPorts>,
     couplings: Vec<RawCoupling>,
@@ -301,7 +358,7 @@ impl<M: Message> Flattener<M> {
             match top.comps.next() {
                 Some(Component::Atomic(model)) => {
                     let i = top.child_ports.len();
-                    let ports = self.atomic(top.cidx, &top.names[i], model)?;
+                    let ports = self.atomic(top.cidx, top.names.get(i), model)?;
                     top.child_ports.push(ports);
                 }
                 Some(Component::Coupled(sub)) => {
@@ -334,11 +391,11 @@ impl<M: Message> Flattener<M> {
             name,
             inputs,
             outputs,
-            children,
+            child_names: names,
+            children: comps,
             couplings,
             strings,
         } = c;
-        let (names, comps): (Vec<String>, Vec<Component<M>>) = children.into_iter().unzip();
         let drop_children = |comps: Vec<Component<M>>| {
             for comp in comps {
                 if let Component::Coupled(sub) = comp {
@@ -360,8 +417,13 @@ impl<M: Message> Flattener<M> {
         self.nodes
             .extend((0..inputs.len() as u32).map(|_| Node::CoupledIn));
         let out_base = self.nodes.len() as u32;
-        self.nodes
-            .extend((0..outputs.len() as u32).map(|p| Node::CoupledOut(cidx, p)));
+        self.nodes.extend((0..outputs.len() as u32).map(|p| {
+            if cidx == 0 {
+                Node::RootOut(p)
+            } else {
+                Node::CoupledOut
+            }
+        }));
         self.coupled.push(CoupledInfo {
             inputs,
             outputs,
@@ -384,8 +446,8 @@ impl<M: Message> Flattener<M> {
 
     /// Child names of coupled model `cidx` are valid (no two alike is checked when its
     /// couplings are resolved, [`Flattener::leave`]).
-    fn check_children(&self, cidx: u32, names: &[String]) -> Result<(), BuildError> {
-        for n in names {
+    fn check_children(&self, cidx: u32, names: &Names) -> Result<(), BuildError> {
+        for n in names.iter() {
             check_name(n).map_err(|name| BuildError::InvalidName {
                 model: self.tree.coupled_path(cidx),
                 name,
@@ -401,21 +463,32 @@ impl<M: Message> Flattener<M> {
         name: &str,
         model: Box<dyn Atomic<Msg = M>>,
     ) -> Result<ChildPorts, BuildError> {
-        let child_path = || format!("{}.{}", self.tree.coupled_path(cidx), name);
-        check_ports(&child_path, model.input_ports(), PortDirection::Input)?;
-        check_ports(&child_path, model.output_ports(), PortDirection::Output)?;
+        let (ins, outs) = (model.input_ports(), model.output_ports());
+        let key = (
+            ins.as_ptr() as usize,
+            ins.len(),
+            outs.as_ptr() as usize,
+            outs.len(),
+        );
+        // The same lists (same address and length, alive in `self.models`) were checked.
+        if self.checked_ports != Some(key) {
+            let child_path = || format!("{}.{}", self.tree.coupled_path(cidx), name);
+            check_ports(&child_path, ins, PortDirection::Input)?;
+            check_ports(&child_path, outs, PortDirection::Output)?;
+            self.checked_ports = Some(key);
+        }
         let idx = self.models.len() as u32;
         let in_base = self.nodes.len() as u32;
         // Input nodes carry their port index; the model is found through `atomic_in_base`.
         self.nodes
-            .extend((0..model.input_ports().len() as u32).map(Node::AtomicIn));
+            .extend((0..model.input_ports().len()).map(|_| Node::AtomicIn(idx)));
         let out_base = self.nodes.len() as u32;
         self.nodes
             .extend((0..model.output_ports().len()).map(|_| Node::AtomicOut));
         self.atomic_in_base.push(in_base);
         self.atomic_out_base.push(out_base);
         self.models.push(model);
-        self.tree.atomic_name.push(String::new());
+        self.tree.atomic_name.push(name);
         self.tree.atomic_parent.push(cidx);
         Ok(ChildPorts {
             in_base,
@@ -440,10 +513,10 @@ impl<M: Message> Flattener<M> {
         let mut index: NameIndex<'_> =
             HashMap::with_capacity_and_hasher(names.len(), Default::default());
         for (i, n) in names.iter().enumerate() {
-            if index.insert(n.as_str(), i as u32).is_some() {
+            if index.insert(n, i as u32).is_some() {
                 return Err(BuildError::DuplicateChild {
                     model: self.tree.coupled_path(cidx),
-                    name: n.clone(),
+                    name: n.to_string(),
                 });
             }
         }
@@ -473,14 +546,6 @@ impl<M: Message> Flattener<M> {
                 });
             }
             self.edges.push((src.0, dst.0));
-            self.edge_owner.push(cidx);
-        }
-        // The coupled children's names were set by their own visits; give atomics theirs.
-        drop(index);
-        for (name, ch) in names.into_iter().zip(&child_ports) {
-            if let Which::Atomic(m) = ch.which {
-                self.tree.atomic_name[m as usize] = name;
-            }
         }
         Ok(())
     }
@@ -565,33 +630,33 @@ impl<M: Message> Flattener<M> {
                                     model: here(),
                                     coupling: text(),
                                     child: n.to_string(),
-                                    suggestion: did_you_mean(n, names.iter().map(|k| k.as_str())),
+                                    suggestion: did_you_mean(n, names.iter()),
                                 })
                             }
                         }
                     }
                 };
                 let ch = children[ci as usize];
-                let owner = || format!("{}.{}", here(), names[ci as usize]);
-                let (ins, outs): (&[PortDecl], &[PortDecl]) = match ch.which {
-                    Which::Atomic(m) => (
-                        self.models[m as usize].input_ports(),
-                        self.models[m as usize].output_ports(),
-                    ),
-                    Which::Coupled(c) => {
-                        let info = &self.coupled[c as usize];
-                        (&info.inputs, &info.outputs)
+                let owner = || format!("{}.{}", here(), names.get(ci as usize));
+                // A child source must be one of its outputs; a child destination an input (the
+                // other list is only read for an error).
+                let ports = |src: bool| -> &'a [PortDecl] {
+                    match (ch.which, src) {
+                        (Which::Atomic(m), true) => self.models[m as usize].output_ports(),
+                        (Which::Atomic(m), false) => self.models[m as usize].input_ports(),
+                        (Which::Coupled(c), true) => &self.coupled[c as usize].outputs,
+                        (Which::Coupled(c), false) => &self.coupled[c as usize].inputs,
                     }
                 };
-                // A child source must be one of its outputs; a child destination an input.
-                let (want, other, dir, base) = if is_src {
-                    (outs, ins, PortDirection::Output, ch.out_base)
+                let want = ports(is_src);
+                let (dir, base) = if is_src {
+                    (PortDirection::Output, ch.out_base)
                 } else {
-                    (ins, outs, PortDirection::Input, ch.in_base)
+                    (PortDirection::Input, ch.in_base)
                 };
                 match find(want, p) {
                     Some(i) => Ok((base + i as u32, &want[i], ci)),
-                    None if find(other, p).is_some() => Err(if is_src {
+                    None if find(ports(!is_src), p).is_some() => Err(if is_src {
                         wrong(
                             owner(),
                             p,
@@ -610,6 +675,25 @@ impl<M: Message> Flattener<M> {
                 }
             }
         }
+    }
+
+    /// The coupled model whose coupling has source node `s` (for an error message): a
+    /// coupled model's own input feeds its couplings, a child's output its parent's.
+    fn edge_owner(&self, s: u32) -> u32 {
+        for (ci, c) in self.coupled.iter().enumerate() {
+            if s >= c.in_base && s < c.in_base + c.inputs.len() as u32 {
+                return ci as u32;
+            }
+            if s >= c.out_base && s < c.out_base + c.outputs.len() as u32 {
+                return self.tree.coupled_parent[ci];
+            }
+        }
+        for (m, &ob) in self.atomic_out_base.iter().enumerate() {
+            if s >= ob && s < ob + self.models[m].output_ports().len() as u32 {
+                return self.tree.atomic_parent[m];
+            }
+        }
+        0
     }
 
     fn node_label(&self, node: u32) -> String {
@@ -666,29 +750,28 @@ pub(crate) fn flatten<M: Message>(root: Coupled<M>) -> Result<Flat<M>, BuildErro
         model: "<root>".into(),
         name,
     })?;
+    let n = sizes(&root);
     let mut f = Flattener {
-        models: Vec::new(),
-        tree: Tree::default(),
-        atomic_in_base: Vec::new(),
-        atomic_out_base: Vec::new(),
-        nodes: Vec::new(),
-        coupled: Vec::new(),
-        edges: Vec::new(),
-        edge_owner: Vec::new(),
+        models: Vec::with_capacity(n.atomics),
+        tree: Tree {
+            atomic_name: Names::with_capacity(n.atomics),
+            atomic_parent: Vec::with_capacity(n.atomics),
+            coupled_name: Vec::with_capacity(n.coupled),
+            coupled_parent: Vec::with_capacity(n.coupled),
+        },
+        atomic_in_base: Vec::with_capacity(n.atomics),
+        atomic_out_base: Vec::with_capacity(n.atomics),
+        nodes: Vec::with_capacity(n.nodes),
+        coupled: Vec::with_capacity(n.coupled),
+        edges: Vec::with_capacity(n.couplings),
+        checked_ports: None,
     };
     f.visit(root)?;
 
-    // Atomic input nodes carry their port index; map node -> model through the bases.
     let n_nodes = f.nodes.len();
-    let mut node_model = vec![u32::MAX; n_nodes];
-    for (m, &ib) in f.atomic_in_base.iter().enumerate() {
-        let ni = f.models[m].input_ports().len() as u32;
-        for p in 0..ni {
-            node_model[(ib + p) as usize] = m as u32;
-        }
-    }
 
-    // Edges in CSR form, by source, keeping declaration order.
+    // Edges in CSR form, by source, keeping declaration order: count, sum, then place each
+    // edge at its source's cursor (which ends at the next source's start) and shift back.
     let mut edge_start = vec![0u32; n_nodes + 1];
     for &(s, _) in &f.edges {
         edge_start[s as usize + 1] += 1;
@@ -696,12 +779,16 @@ pub(crate) fn flatten<M: Message>(root: Coupled<M>) -> Result<Flat<M>, BuildErro
     for i in 0..n_nodes {
         edge_start[i + 1] += edge_start[i];
     }
-    let mut fill = edge_start.clone();
     let mut edge_dst = vec![0u32; f.edges.len()];
     for &(s, d) in &f.edges {
-        edge_dst[fill[s as usize] as usize] = d;
-        fill[s as usize] += 1;
+        let cursor = &mut edge_start[s as usize];
+        edge_dst[*cursor as usize] = d;
+        *cursor += 1;
     }
+    for i in (1..=n_nodes).rev() {
+        edge_start[i] = edge_start[i - 1];
+    }
+    edge_start[0] = 0;
 
     // Duplicate couplings: equal (src, dst) pairs share a source, so compare within each
     // source's (usually short) destination list.
@@ -716,8 +803,7 @@ pub(crate) fn flatten<M: Message>(root: Coupled<M>) -> Result<Flat<M>, BuildErro
         scratch.sort_unstable();
         if let Some(w) = scratch.windows(2).find(|w| w[0] == w[1]) {
             let (s, d) = (n as u32, w[0]);
-            let k = f.edges.iter().rposition(|&e| e == (s, d)).unwrap_or(0);
-            let owner = &f.tree.coupled_path(f.edge_owner[k]);
+            let owner = &f.tree.coupled_path(f.edge_owner(s));
             let rel = |label: String| {
                 label
                     .strip_prefix(&format!("{owner}."))
@@ -730,13 +816,20 @@ pub(crate) fn flatten<M: Message>(root: Coupled<M>) -> Result<Flat<M>, BuildErro
             });
         }
     }
+    // The edge list is in CSR form now; free it before the routes are built.
+    f.edges = Vec::new();
 
     // Loops of couplings through coupled ports are errors, even where no sender reaches them:
     // colour every coupled-port node (0 new, 1 on the DFS path, 2 done).
     let mut colour = vec![0u8; n_nodes];
     let mut lstack: Vec<(u32, u32)> = Vec::new();
     for s0 in 0..n_nodes {
-        if colour[s0] != 0 || !matches!(f.nodes[s0], Node::CoupledIn | Node::CoupledOut(..)) {
+        if colour[s0] != 0
+            || !matches!(
+                f.nodes[s0],
+                Node::CoupledIn | Node::CoupledOut | Node::RootOut(_)
+            )
+        {
             continue;
         }
         lstack.push((s0 as u32, edge_start[s0]));
@@ -746,7 +839,10 @@ pub(crate) fn flatten<M: Message>(root: Coupled<M>) -> Result<Flat<M>, BuildErro
             if k < edge_start[n as usize + 1] {
                 top.1 += 1;
                 let d = edge_dst[k as usize] as usize;
-                if !matches!(f.nodes[d], Node::CoupledIn | Node::CoupledOut(..)) {
+                if !matches!(
+                    f.nodes[d],
+                    Node::CoupledIn | Node::CoupledOut | Node::RootOut(_)
+                ) {
                     continue;
                 }
                 match colour[d] {
@@ -787,17 +883,17 @@ pub(crate) fn flatten<M: Message>(root: Coupled<M>) -> Result<Flat<M>, BuildErro
                 top.1 += 1;
                 let d = edge_dst[k as usize];
                 match f.nodes[d as usize] {
-                    Node::AtomicIn(p) => out.push(Dest {
-                        model: node_model[d as usize],
-                        port: p,
+                    Node::AtomicIn(m) => out.push(Dest {
+                        model: m,
+                        port: d - f.atomic_in_base[m as usize],
                         lane: 0,
                     }),
-                    Node::CoupledOut(0, p) => out.push(Dest {
+                    Node::RootOut(p) => out.push(Dest {
                         model: ROOT,
                         port: p,
                         lane: 0,
                     }),
-                    Node::CoupledIn | Node::CoupledOut(..) => {
+                    Node::CoupledIn | Node::CoupledOut => {
                         if on_stack[d as usize] {
                             let pos = stack.iter().position(|&(x, _)| x == d).unwrap_or(0);
                             let mut ports: Vec<String> =
@@ -818,8 +914,10 @@ pub(crate) fn flatten<M: Message>(root: Coupled<M>) -> Result<Flat<M>, BuildErro
         Ok(())
     };
 
+    drop(colour);
     let mut out_base = Vec::with_capacity(f.models.len() + 1);
-    let mut routes = RouteTable::default();
+    // One receiver per output is a guess; the table is shrunk to its size at the end.
+    let mut routes = RouteTable::with_capacity(n.atomic_outputs, n.atomic_outputs);
     let mut found = Vec::new();
     let mut gport = 0u32;
     for (m, model) in f.models.iter().enumerate() {
@@ -849,6 +947,8 @@ pub(crate) fn flatten<M: Message>(root: Coupled<M>) -> Result<Flat<M>, BuildErro
         &mut root_in_routes,
     )?;
 
+    routes.shrink_to_fit();
+    root_in_routes.shrink_to_fit();
     let mut coupled = std::mem::take(&mut f.coupled);
     let root_inputs = std::mem::take(&mut coupled[0].inputs);
     let root_outputs = std::mem::take(&mut coupled[0].outputs);

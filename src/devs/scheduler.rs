@@ -56,23 +56,20 @@ impl IndexSorter {
             v.sort_unstable();
             return;
         }
-        let (mut lo, mut hi) = (usize::MAX, 0);
-        let mut clash = false;
+        // Bits already set (duplicates), or'd together; an index out of range (which model
+        // indices never are) counts as one.
+        let mut clash = 0u64;
         for &m in v.iter() {
-            let w = (m >> 6) as usize;
             let bit = 1u64 << (m & 63);
-            match self.words.get_mut(w) {
+            match self.words.get_mut((m >> 6) as usize) {
                 Some(word) => {
-                    clash |= *word & bit != 0;
+                    clash |= *word & bit;
                     *word |= bit;
-                    lo = lo.min(w);
-                    hi = hi.max(w);
                 }
-                // Out of range: cannot happen for model indices; sort instead.
-                None => clash = true,
+                None => clash = 1,
             }
         }
-        if clash {
+        if clash != 0 {
             // A duplicate (or an index out of range): clear what was set, sort instead.
             for &m in v.iter() {
                 if let Some(word) = self.words.get_mut((m >> 6) as usize) {
@@ -83,9 +80,12 @@ impl IndexSorter {
             return;
         }
         let mut out = 0;
-        for (w, word) in self.words[lo..=hi].iter_mut().enumerate() {
+        for (w, word) in self.words.iter_mut().enumerate() {
+            if *word == 0 {
+                continue;
+            }
             let mut x = std::mem::take(word);
-            let base = ((lo + w) as u32) << 6;
+            let base = (w as u32) << 6;
             while x != 0 {
                 v[out] = base | x.trailing_zeros();
                 out += 1;

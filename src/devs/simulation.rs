@@ -162,7 +162,8 @@ impl<M: Message> Simulation<M> {
             tl: vec![Time::ZERO; n],
             tn: vec![Time::INFINITY; n],
             bags: (0..n).map(|_| Vec::new()).collect(),
-            heap: Scheduler::with_capacity(n),
+            // Sized below, to the models scheduled at t = 0.
+            heap: Scheduler::with_capacity(0),
             models: f.models,
             tree: f.tree,
             out_base: f.out_base,
@@ -196,8 +197,14 @@ impl<M: Message> Simulation<M> {
         };
         sim.settles = sim.models.iter().map(|m| m.settles()).collect();
         for i in 0..n {
-            let t = Time::ZERO + sim.models[i].ta();
-            sim.tn[i] = t;
+            sim.tn[i] = Time::ZERO + sim.models[i].ta();
+        }
+        // The queue grows (once, amortised) if more models are ever scheduled at one time than at
+        // t = 0; a model tree that starts passive, as DEVStone, reserves nothing.
+        let scheduled = sim.tn.iter().filter(|t| !t.is_infinite()).count();
+        sim.heap = Scheduler::with_capacity(scheduled);
+        for i in 0..n {
+            let t = sim.tn[i];
             if !t.is_infinite() {
                 sim.heap.set(i as u32, t);
             }
@@ -270,7 +277,7 @@ impl<M: Message> Simulation<M> {
     }
     /// Name of an atomic model (the last element of its path).
     pub fn model_name(&self, id: ModelId) -> &str {
-        &self.tree.atomic_name[id.index()]
+        self.tree.atomic_name.get(id.index())
     }
     /// Every atomic model path, by index.
     pub fn model_paths(&self) -> Vec<String> {
@@ -288,7 +295,7 @@ impl<M: Message> Simulation<M> {
     pub fn find_model(&self, path: &str) -> Option<ModelId> {
         let leaf = path.rsplit('.').next()?;
         (0..self.models.len() as u32)
-            .filter(|&m| self.tree.atomic_name[m as usize] == leaf)
+            .filter(|&m| self.tree.atomic_name.get(m as usize) == leaf)
             .find(|&m| self.tree.atomic_path(m) == path)
             .map(ModelId)
     }
@@ -525,8 +532,16 @@ impl<M: Message> Simulation<M> {
         let mut put = |d: &Dest, msg: M| {
             let m = d.model as usize;
             let bag = &mut bags[m];
-            if bag.is_empty() && tn[m] != t {
-                touched.push(d.model);
+            if bag.is_empty() {
+                if tn[m] != t {
+                    touched.push(d.model);
+                }
+                // A bag's first room is one message (not the four of a first push): most
+                // models of a large tree never hold more at once (48 bytes less a bag, 4 MB
+                // for DEVStone HO 300×300's 89,402 bags); a bag that needs more grows as usual.
+                if bag.capacity() == 0 {
+                    bag.reserve_exact(1);
+                }
             }
             bag.push(Delivery {
                 port: InPort(d.port),
@@ -661,7 +676,8 @@ impl<M: Message> Simulation<M> {
         let mut imminent = std::mem::take(&mut self.imminent);
         imminent.clear();
         if self.now_time == t {
-            imminent.append(&mut self.now_list);
+            // `imminent` is empty: trade buffers rather than copy (both keep their capacity).
+            std::mem::swap(&mut imminent, &mut self.now_list);
         }
         while let Some(m) = self.heap.pop_at(t) {
             imminent.push(m);
