@@ -175,21 +175,22 @@ fn check(kind: Kind, width: usize, depth: usize) -> Result<(), DevstoneError> {
     Ok(())
 }
 
-fn atom(c: &mut Coupled<u64>, name: String) -> ChildId {
+fn atom(c: &mut Coupled<u64>, name: &str) -> ChildId {
     c.add_atomic(name, DevstoneAtomic::default())
 }
 
-/// `A{i}`, or `A{layer}_{i}` with a layer: the atomic names, written without `format!` (whose
-/// machinery cost ~700 instructions a name; HO 300×300 names 89,402 atomics).
-fn atom_name(layer: Option<usize>, i: usize) -> String {
-    let mut s = String::with_capacity(12);
-    s.push('A');
+/// `A{i}`, or `A{layer}_{i}` with a layer: the atomic names, written into `buf` without
+/// `format!` (whose machinery cost ~700 instructions a name; HO 300×300 names 89,402 atomics)
+/// and without an allocation a name.
+fn atom_name(buf: &mut String, layer: Option<usize>, i: usize) -> &str {
+    buf.clear();
+    buf.push('A');
     if let Some(l) = layer {
-        push_decimal(&mut s, l);
-        s.push('_');
+        push_decimal(buf, l);
+        buf.push('_');
     }
-    push_decimal(&mut s, i);
-    s
+    push_decimal(buf, i);
+    buf
 }
 
 /// Appends the decimal digits of `n`.
@@ -227,6 +228,7 @@ fn level(kind: Kind, width: usize, depth: usize, inner: Option<Coupled<u64>>) ->
     let w = width;
     let (children, couplings) = level_sizes(kind, w, depth);
     let mut c = Coupled::with_capacity(format!("L{depth}"), children, couplings);
+    let mut buf = String::with_capacity(24);
     let two_inputs = matches!(kind, Kind::Ho | Kind::HoMod);
     c.add_input("in");
     if two_inputs {
@@ -237,7 +239,7 @@ fn level(kind: Kind, width: usize, depth: usize, inner: Option<Coupled<u64>>) ->
         c.add_output("out2");
     }
     if depth == 1 {
-        let a = atom(&mut c, atom_name(None, 1));
+        let a = atom(&mut c, atom_name(&mut buf, None, 1));
         c.connect("in", (a, "in"));
         c.connect((a, "out"), "out");
         return c;
@@ -256,7 +258,7 @@ fn level(kind: Kind, width: usize, depth: usize, inner: Option<Coupled<u64>>) ->
             let feed: &'static str = if kind == Kind::Ho { "in2" } else { "in" };
             let mut prev: Option<ChildId> = None;
             for i in 1..width {
-                let a = atom(&mut c, atom_name(None, i));
+                let a = atom(&mut c, atom_name(&mut buf, None, i));
                 c.connect(feed, (a, "in"));
                 if kind != Kind::Li {
                     if let Some(p) = prev {
@@ -272,7 +274,7 @@ fn level(kind: Kind, width: usize, depth: usize, inner: Option<Coupled<u64>>) ->
         Kind::HoMod => {
             // Layer 1: fed from in2, each coupled to the inner model's in2.
             let layer1: Vec<ChildId> = (1..width)
-                .map(|i| atom(&mut c, atom_name(Some(1), i)))
+                .map(|i| atom(&mut c, atom_name(&mut buf, Some(1), i)))
                 .collect();
             for &a in &layer1 {
                 c.connect("in2", (a, "in"));
@@ -280,7 +282,7 @@ fn level(kind: Kind, width: usize, depth: usize, inner: Option<Coupled<u64>>) ->
             }
             // Layer 2: the first fed from in2, each coupled to every atomic of layer 1.
             let mut prev: Vec<ChildId> = (1..width)
-                .map(|i| atom(&mut c, atom_name(Some(2), i)))
+                .map(|i| atom(&mut c, atom_name(&mut buf, Some(2), i)))
                 .collect();
             c.connect("in2", (prev[0], "in"));
             for &a in &prev {
@@ -292,7 +294,7 @@ fn level(kind: Kind, width: usize, depth: usize, inner: Option<Coupled<u64>>) ->
             // layer (as in the reference implementation, which the closed formulae count).
             for layer in 3..=width {
                 let row: Vec<ChildId> = (1..prev.len())
-                    .map(|i| atom(&mut c, atom_name(Some(layer), i)))
+                    .map(|i| atom(&mut c, atom_name(&mut buf, Some(layer), i)))
                     .collect();
                 for (i, &a) in row.iter().enumerate() {
                     if i == 0 {
@@ -498,8 +500,9 @@ mod tests {
     #[test]
     fn atom_names_as_format_writes_them() {
         for i in [0, 1, 9, 10, 99, 300, 12_345, usize::MAX] {
-            assert_eq!(atom_name(None, i), format!("A{i}"));
-            assert_eq!(atom_name(Some(i), 7), format!("A{i}_7"));
+            let mut buf = String::from("left over");
+            assert_eq!(atom_name(&mut buf, None, i), format!("A{i}"));
+            assert_eq!(atom_name(&mut buf, Some(i), 7), format!("A{i}_7"));
         }
     }
 

@@ -231,18 +231,19 @@ impl<M: Message> Coupled<M> {
         self.outputs.push(decl);
         self
     }
-    /// Add an atomic child called `name`.
-    pub fn add_atomic(&mut self, name: impl Into<String>, model: impl Atomic<Msg = M>) -> ChildId {
+    /// Add an atomic child called `name` (copied: a borrowed name needs no allocation).
+    pub fn add_atomic(&mut self, name: impl AsRef<str>, model: impl Atomic<Msg = M>) -> ChildId {
         self.add_component(name, Component::Atomic(Box::new(model)))
     }
     /// Add a nested coupled child; its name is its own [`Coupled::name`].
     pub fn add_coupled(&mut self, model: Coupled<M>) -> ChildId {
-        let name = model.name.clone();
-        self.add_component(name, Component::Coupled(Box::new(model)))
+        self.child_names.push(&model.name);
+        self.children.push(Component::Coupled(Box::new(model)));
+        ChildId(self.children.len() as u32 - 1)
     }
-    /// Add a child of either kind.
-    pub fn add_component(&mut self, name: impl Into<String>, c: Component<M>) -> ChildId {
-        self.child_names.push(&name.into());
+    /// Add a child of either kind (its name copied).
+    pub fn add_component(&mut self, name: impl AsRef<str>, c: Component<M>) -> ChildId {
+        self.child_names.push(name.as_ref());
         self.children.push(c);
         ChildId(self.children.len() as u32 - 1)
     }

@@ -558,6 +558,22 @@ impl<M: Message> Flattener<M> {
         is_src: bool,
         text: &dyn Fn() -> String,
     ) -> Result<(u32, &'a PortDecl, u32), BuildError> {
+        // The common case first: a child given by handle, with the port where it is looked for
+        // (the same result as below, without the error paths).
+        if ep.child & NAMED == 0 {
+            if let Some(ch) = scope.children.get(ep.child as usize) {
+                let want: &[PortDecl] = match (ch.which, is_src) {
+                    (Which::Atomic(m), true) => self.models[m as usize].output_ports(),
+                    (Which::Atomic(m), false) => self.models[m as usize].input_ports(),
+                    (Which::Coupled(c), true) => &self.coupled[c as usize].outputs,
+                    (Which::Coupled(c), false) => &self.coupled[c as usize].inputs,
+                };
+                if let Some(i) = find(want, &scope.strings[ep.port as usize]) {
+                    let base = if is_src { ch.out_base } else { ch.in_base };
+                    return Ok((base + i as u32, &want[i], ep.child));
+                }
+            }
+        }
         let (cidx, names, children) = (scope.cidx, scope.names, scope.children);
         let p: &str = &scope.strings[ep.port as usize];
         let me = &self.coupled[cidx as usize];

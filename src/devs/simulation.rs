@@ -97,6 +97,22 @@ impl Phase {
     }
 }
 
+/// The first message of an instant for model `m`, about to be pushed on its empty `bag`: an
+/// external receiver (`external`: not imminent) goes on the `touched` list. A bag's first room
+/// is one message (not the four of a first push): most models of a large tree never hold more
+/// at once (48 bytes less a bag, 4 MB for DEVStone HO 300×300's 89,402 bags); a bag that needs
+/// more grows as usual. Out of line, so that the delivery loop keeps its values in registers.
+#[cold]
+#[inline(never)]
+fn first_message<M>(bag: &mut Vec<Delivery<M>>, touched: &mut Vec<u32>, m: u32, external: bool) {
+    if external {
+        touched.push(m);
+    }
+    if bag.capacity() == 0 {
+        bag.reserve_exact(1);
+    }
+}
+
 /// `t + ta` left the finite time range (the caller names the model).
 #[derive(Clone, Copy, Debug)]
 struct Overflow;
@@ -506,7 +522,8 @@ impl<M: Message> Simulation<M> {
     /// Deliver `msg` from source port `p` of `table` to every receiver. The common case (no
     /// observer, no trace, no root output) is a tight loop over precomputed indices, inlined
     /// into the step: one bag push per receiver. Root outputs and the observer and trace calls
-    /// are out of line ([`Self::deliver_to_roots`], [`Self::notify_messages`]).
+    /// are out of line ([`Self::deliver_to_roots`], [`Self::notify_messages`]). (Not inlined,
+    /// the call costs HOmod 30×30 a quarter more instructions.)
     #[inline(always)]
     fn deliver(&mut self, t: Time, which: Table, p: usize, msg: M, hooks: bool, from: Sender) {
         let table = match which {
@@ -533,15 +550,7 @@ impl<M: Message> Simulation<M> {
             let m = d.model as usize;
             let bag = &mut bags[m];
             if bag.is_empty() {
-                if tn[m] != t {
-                    touched.push(d.model);
-                }
-                // A bag's first room is one message (not the four of a first push): most
-                // models of a large tree never hold more at once (48 bytes less a bag, 4 MB
-                // for DEVStone HO 300×300's 89,402 bags); a bag that needs more grows as usual.
-                if bag.capacity() == 0 {
-                    bag.reserve_exact(1);
-                }
+                first_message(bag, touched, d.model, tn[m] != t);
             }
             bag.push(Delivery {
                 port: InPort(d.port),
