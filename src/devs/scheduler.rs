@@ -50,6 +50,11 @@ impl IndexSorter {
 
     /// Sorts `v` in ascending order, duplicates kept. No allocation.
     pub fn sort(&mut self, v: &mut [u32]) {
+        // Often sorted already: models rescheduled in index order at the instant (the now
+        // list of DEVStone's zero-time cascades). The check stops at the first inversion.
+        if v.windows(2).all(|w| w[0] <= w[1]) {
+            return;
+        }
         let k = v.len();
         // Below this a comparison sort is as cheap (and short sorts are insertion sorts).
         if k <= 16 || k * (k.ilog2() as usize) < self.words.len() {
@@ -190,6 +195,18 @@ mod tests {
             assert_eq!(dup, want);
             assert!(s.words.iter().all(|&w| w == 0), "bitmap left dirty");
         }
+    }
+
+    #[test]
+    fn index_sorter_keeps_a_sorted_list() {
+        let mut s = IndexSorter::new(100);
+        let mut v: Vec<u32> = vec![
+            1, 1, 3, 7, 7, 8, 20, 21, 22, 23, 40, 41, 42, 50, 60, 70, 80, 99,
+        ];
+        let want = v.clone();
+        s.sort(&mut v);
+        assert_eq!(v, want);
+        assert!(s.words.iter().all(|&w| w == 0));
     }
 
     #[test]
