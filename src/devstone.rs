@@ -175,21 +175,60 @@ fn check(kind: Kind, width: usize, depth: usize) -> Result<(), DevstoneError> {
     Ok(())
 }
 
-fn atom(c: &mut Coupled<u64>, name: String) -> ChildId {
+fn atom(c: &mut Coupled<u64>, name: &str) -> ChildId {
     c.add_atomic(name, DevstoneAtomic::default())
+}
+
+/// `A{i}`, or `A{layer}_{i}` with a layer: the atomic names, written into `buf` without
+/// `format!` (whose machinery cost ~700 instructions a name; HO 300×300 names 89,402 atomics)
+/// and without an allocation a name.
+fn atom_name(buf: &mut String, layer: Option<usize>, i: usize) -> &str {
+    buf.clear();
+    buf.push('A');
+    if let Some(l) = layer {
+        push_decimal(buf, l);
+        buf.push('_');
+    }
+    push_decimal(buf, i);
+    buf
+}
+
+/// Appends the decimal digits of `n`.
+fn push_decimal(s: &mut String, mut n: usize) {
+    let mut buf = [0u8; 20];
+    let mut k = buf.len();
+    loop {
+        k -= 1;
+        buf[k] = b'0' + (n % 10) as u8;
+        n /= 10;
+        if n == 0 {
+            break;
+        }
+    }
+    s.extend(buf[k..].iter().map(|&b| char::from(b)));
+}
+
+/// Children and couplings of level `depth` (exactly, so that each level is allocated once at
+/// its size: the couplings of all levels are alive together until the model is flattened).
+fn level_sizes(kind: Kind, w: usize, depth: usize) -> (usize, usize) {
+    match kind {
+        _ if depth == 1 => (1, 2),
+        Kind::Li => (w, w + 1),
+        Kind::Hi => (w, 2 * w - 1),
+        Kind::Ho => (w, 3 * w - 1),
+        Kind::HoMod => (
+            1 + 2 * (w - 1) + (w - 1) * (w - 2) / 2,
+            2 * w + (w - 1) * (w - 1) + w * (w - 1) / 2,
+        ),
+    }
 }
 
 /// Level `depth` of the model, around `inner` (level `depth - 1`; `None` at depth 1).
 fn level(kind: Kind, width: usize, depth: usize, inner: Option<Coupled<u64>>) -> Coupled<u64> {
     let w = width;
-    let (children, couplings) = match kind {
-        _ if depth == 1 => (1, 2),
-        Kind::Li => (w, 2 * w),
-        Kind::Hi => (w, 3 * w),
-        Kind::Ho => (w, 4 * w + 2),
-        Kind::HoMod => (w * w, 3 * w * w),
-    };
+    let (children, couplings) = level_sizes(kind, w, depth);
     let mut c = Coupled::with_capacity(format!("L{depth}"), children, couplings);
+    let mut buf = String::with_capacity(24);
     let two_inputs = matches!(kind, Kind::Ho | Kind::HoMod);
     c.add_input("in");
     if two_inputs {
@@ -200,7 +239,7 @@ fn level(kind: Kind, width: usize, depth: usize, inner: Option<Coupled<u64>>) ->
         c.add_output("out2");
     }
     if depth == 1 {
-        let a = atom(&mut c, "A1".to_string());
+        let a = atom(&mut c, atom_name(&mut buf, None, 1));
         c.connect("in", (a, "in"));
         c.connect((a, "out"), "out");
         return c;
@@ -219,7 +258,7 @@ fn level(kind: Kind, width: usize, depth: usize, inner: Option<Coupled<u64>>) ->
             let feed: &'static str = if kind == Kind::Ho { "in2" } else { "in" };
             let mut prev: Option<ChildId> = None;
             for i in 1..width {
-                let a = atom(&mut c, format!("A{i}"));
+                let a = atom(&mut c, atom_name(&mut buf, None, i));
                 c.connect(feed, (a, "in"));
                 if kind != Kind::Li {
                     if let Some(p) = prev {
@@ -235,7 +274,7 @@ fn level(kind: Kind, width: usize, depth: usize, inner: Option<Coupled<u64>>) ->
         Kind::HoMod => {
             // Layer 1: fed from in2, each coupled to the inner model's in2.
             let layer1: Vec<ChildId> = (1..width)
-                .map(|i| atom(&mut c, format!("A1_{i}")))
+                .map(|i| atom(&mut c, atom_name(&mut buf, Some(1), i)))
                 .collect();
             for &a in &layer1 {
                 c.connect("in2", (a, "in"));
@@ -243,7 +282,7 @@ fn level(kind: Kind, width: usize, depth: usize, inner: Option<Coupled<u64>>) ->
             }
             // Layer 2: the first fed from in2, each coupled to every atomic of layer 1.
             let mut prev: Vec<ChildId> = (1..width)
-                .map(|i| atom(&mut c, format!("A2_{i}")))
+                .map(|i| atom(&mut c, atom_name(&mut buf, Some(2), i)))
                 .collect();
             c.connect("in2", (prev[0], "in"));
             for &a in &prev {
@@ -255,7 +294,7 @@ fn level(kind: Kind, width: usize, depth: usize, inner: Option<Coupled<u64>>) ->
             // layer (as in the reference implementation, which the closed formulae count).
             for layer in 3..=width {
                 let row: Vec<ChildId> = (1..prev.len())
-                    .map(|i| atom(&mut c, format!("A{layer}_{i}")))
+                    .map(|i| atom(&mut c, atom_name(&mut buf, Some(layer), i)))
                     .collect();
                 for (i, &a) in row.iter().enumerate() {
                     if i == 0 {
@@ -437,6 +476,34 @@ mod tests {
             expected(Kind::HoMod, 50, 50).internal_transitions,
             73_593_052
         );
+    }
+
+    #[test]
+    fn level_sizes_are_exact() {
+        for kind in [Kind::Li, Kind::Hi, Kind::Ho, Kind::HoMod] {
+            for w in [2, 3, 7, 30] {
+                let mut inner = None;
+                for d in 1..=3 {
+                    let c = level(kind, w, d, inner.take());
+                    let want = level_sizes(kind, w, d);
+                    assert_eq!(
+                        (c.children.len(), c.couplings.len()),
+                        want,
+                        "{kind} {w} {d}"
+                    );
+                    inner = Some(c);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn atom_names_as_format_writes_them() {
+        for i in [0, 1, 9, 10, 99, 300, 12_345, usize::MAX] {
+            let mut buf = String::from("left over");
+            assert_eq!(atom_name(&mut buf, None, i), format!("A{i}"));
+            assert_eq!(atom_name(&mut buf, Some(i), 7), format!("A{i}_7"));
+        }
     }
 
     #[test]

@@ -29,7 +29,7 @@ use super::error::{did_you_mean, BuildError, SimulationError};
 use super::flatten::{flatten, Dest, RouteTable, Tree};
 use super::observer::{ModelId, Observer, ObserverId, Receiver, Sender, Transition};
 use super::port::{InPort, OutPort, PortDecl};
-use super::scheduler::Scheduler;
+use super::scheduler::{IndexSorter, Scheduler};
 use super::time::{Duration, Time};
 
 /// Tracing target of the kernel.
@@ -73,6 +73,63 @@ pub struct RootOutputEvent<M> {
     pub value: M,
 }
 
+/// What the kernel is calling, for the error when a model panics or fails (one byte, stored
+/// before every model call).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Phase {
+    None,
+    Lambda,
+    DeltaInt,
+    DeltaCon,
+    DeltaExt,
+    Settle,
+    Ta,
+}
+
+impl Phase {
+    fn as_str(self) -> &'static str {
+        match self {
+            Phase::None => "",
+            Phase::Lambda => "lambda",
+            Phase::DeltaInt => "delta_int",
+            Phase::DeltaCon => "delta_con",
+            Phase::DeltaExt => "delta_ext",
+            Phase::Settle => "settle",
+            Phase::Ta => "ta",
+        }
+    }
+}
+
+/// The first message of an instant for model `m`, about to be pushed on its empty `bag`: an
+/// external receiver (`external`: not imminent) goes on the `touched` list. A bag's first room
+/// is one message (not the four of a first push): most models of a large tree never hold more
+/// at once (48 bytes less a bag, 4 MB for DEVStone HO 300×300's 89,402 bags); a bag that needs
+/// more grows as usual. Out of line, so that the delivery loop keeps its values in registers.
+#[cold]
+#[inline(never)]
+fn first_message<M>(
+    bag: &mut Vec<Delivery<M>>,
+    touched: &mut Vec<u32>,
+    comb: &mut Combinational,
+    m: u32,
+    external: bool,
+) {
+    if external {
+        if comb.is(m) {
+            comb.push(m);
+        } else {
+            touched.push(m);
+        }
+    }
+    if bag.capacity() == 0 {
+        bag.reserve_exact(1);
+    }
+}
+
+/// `t + ta` left the finite time range (the caller names the model).
+#[derive(Clone, Copy, Debug)]
+struct Overflow;
+
 /// Which route table a delivery uses.
 #[derive(Clone, Copy)]
 enum Table {
@@ -101,6 +158,8 @@ pub struct Simulation<M: Message> {
     time: Time,
 
     imminent: Vec<u32>,
+    /// Orders the imminent models (a bitmap over model indices).
+    sorter: IndexSorter,
     touched: Vec<u32>,
     /// Per model: does it [`settle`](Atomic::settle)?
     settles: Vec<bool>,
@@ -122,7 +181,7 @@ pub struct Simulation<M: Message> {
     outputs: Vec<RootOutputEvent<M>>,
     poisoned: bool,
     trace_on: bool,
-    current: (u32, &'static str),
+    current: (u32, Phase),
 }
 
 impl<M: Message> Simulation<M> {
@@ -134,7 +193,8 @@ impl<M: Message> Simulation<M> {
             tl: vec![Time::ZERO; n],
             tn: vec![Time::INFINITY; n],
             bags: (0..n).map(|_| Vec::new()).collect(),
-            heap: Scheduler::with_capacity(n),
+            // Sized below, to the models scheduled at t = 0.
+            heap: Scheduler::with_capacity(0),
             models: f.models,
             tree: f.tree,
             out_base: f.out_base,
@@ -148,6 +208,7 @@ impl<M: Message> Simulation<M> {
             injection_seq: 0,
             time: Time::ZERO,
             imminent: Vec::new(),
+            sorter: IndexSorter::new(n),
             touched: Vec::new(),
             settles: Vec::new(),
             unsettled: vec![false; n],
@@ -164,7 +225,7 @@ impl<M: Message> Simulation<M> {
             outputs: Vec::new(),
             poisoned: false,
             trace_on: false,
-            current: (0, ""),
+            current: (0, Phase::None),
         };
         sim.settles = sim.models.iter().map(|m| m.settles()).collect();
         let comb: Vec<bool> = sim
@@ -184,8 +245,14 @@ impl<M: Message> Simulation<M> {
                 "on or below a loop of combinational models: simulated as ordinary models");
         }
         for i in 0..n {
-            let t = Time::ZERO + sim.models[i].ta();
-            sim.tn[i] = t;
+            sim.tn[i] = Time::ZERO + sim.models[i].ta();
+        }
+        // The queue grows (once, amortised) if more models are ever scheduled at one time than at
+        // t = 0; a model tree that starts passive, as DEVStone, reserves nothing.
+        let scheduled = sim.tn.iter().filter(|t| !t.is_infinite()).count();
+        sim.heap = Scheduler::with_capacity(scheduled);
+        for i in 0..n {
+            let t = sim.tn[i];
             if !t.is_infinite() {
                 sim.heap.set(i as u32, t);
             }
@@ -258,7 +325,7 @@ impl<M: Message> Simulation<M> {
     }
     /// Name of an atomic model (the last element of its path).
     pub fn model_name(&self, id: ModelId) -> &str {
-        &self.tree.atomic_name[id.index()]
+        self.tree.atomic_name.get(id.index())
     }
     /// Every atomic model path, by index.
     pub fn model_paths(&self) -> Vec<String> {
@@ -276,7 +343,7 @@ impl<M: Message> Simulation<M> {
     pub fn find_model(&self, path: &str) -> Option<ModelId> {
         let leaf = path.rsplit('.').next()?;
         (0..self.models.len() as u32)
-            .filter(|&m| self.tree.atomic_name[m as usize] == leaf)
+            .filter(|&m| self.tree.atomic_name.get(m as usize) == leaf)
             .find(|&m| self.tree.atomic_path(m) == path)
             .map(ModelId)
     }
@@ -469,6 +536,7 @@ impl<M: Message> Simulation<M> {
                     .or_else(|| payload.downcast_ref::<String>().cloned())
                     .unwrap_or_else(|| "non-string panic payload".into());
                 let (m, phase) = self.current;
+                let phase = phase.as_str();
                 Err(SimulationError::ModelPanicked {
                     model: if (m as usize) < self.models.len() {
                         self.tree.atomic_path(m)
@@ -484,70 +552,38 @@ impl<M: Message> Simulation<M> {
     }
 
     /// Deliver `msg` from source port `p` of `table` to every receiver. The common case (no
-    /// observer, no trace) is a tight loop over precomputed indices: one bag push per receiver.
-    #[inline]
+    /// observer, no trace, no root output) is a tight loop over precomputed indices, inlined
+    /// into the step: one bag push per receiver. Root outputs and the observer and trace calls
+    /// are out of line ([`Self::deliver_to_roots`], [`Self::notify_messages`]). (Not inlined,
+    /// the call costs HOmod 30×30 a quarter more instructions.)
+    #[inline(always)]
     fn deliver(&mut self, t: Time, which: Table, p: usize, msg: M, hooks: bool, from: Sender) {
         let table = match which {
             Table::Models => &self.routes,
             Table::RootInputs => &self.root_in_routes,
         };
-        let roots = table.root_ports(p);
-        if !roots.is_empty() {
-            self.stats.outputs += roots.len() as u64;
-            for &q in roots {
-                if hooks {
-                    for o in &mut self.observers {
-                        o.on_message(t, from, Receiver::RootOutput(q), &msg);
-                    }
-                }
-                if self.record_outputs {
-                    self.outputs.push(RootOutputEvent {
-                        time: t,
-                        port: q,
-                        value: msg.clone(),
-                    });
-                }
-            }
-            if self.trace_on {
-                for &q in roots {
-                    self.trace_message(t, from, Receiver::RootOutput(q), &msg);
-                }
-            }
+        if table.has_root_ports(p) {
+            self.deliver_to_roots(t, which, p, &msg, hooks, from);
         }
+        if hooks {
+            self.notify_messages(t, which, p, &msg, from);
+        }
+        let table = match which {
+            Table::Models => &self.routes,
+            Table::RootInputs => &self.root_in_routes,
+        };
         let dests = table.dests(p);
         let Some((last, rest)) = dests.split_last() else {
             return;
         };
         self.stats.messages += dests.len() as u64;
-        if hooks {
-            for d in dests {
-                let to = Receiver::Model(ModelId(d.model), InPort(d.port));
-                for o in &mut self.observers {
-                    o.on_message(t, from, to, &msg);
-                }
-            }
-            if self.trace_on {
-                for d in dests {
-                    self.trace_message(
-                        t,
-                        from,
-                        Receiver::Model(ModelId(d.model), InPort(d.port)),
-                        &msg,
-                    );
-                }
-            }
-        }
         let (bags, tn, touched, comb) =
             (&mut self.bags, &self.tn, &mut self.touched, &mut self.comb);
         let mut put = |d: &Dest, msg: M| {
             let m = d.model as usize;
             let bag = &mut bags[m];
-            if bag.is_empty() && tn[m] != t {
-                if comb.is(d.model) {
-                    comb.push(d.model);
-                } else {
-                    touched.push(d.model);
-                }
+            if bag.is_empty() {
+                first_message(bag, touched, comb, d.model, tn[m] != t);
             }
             bag.push(Delivery {
                 port: InPort(d.port),
@@ -559,6 +595,73 @@ impl<M: Message> Simulation<M> {
             put(d, msg.clone());
         }
         put(last, msg);
+    }
+
+    /// The root-output part of [`Self::deliver`]: counts, observer and trace calls, recording.
+    #[cold]
+    #[inline(never)]
+    fn deliver_to_roots(
+        &mut self,
+        t: Time,
+        which: Table,
+        p: usize,
+        msg: &M,
+        hooks: bool,
+        from: Sender,
+    ) {
+        let table = match which {
+            Table::Models => &self.routes,
+            Table::RootInputs => &self.root_in_routes,
+        };
+        let roots = table.root_ports(p);
+        self.stats.outputs += roots.len() as u64;
+        for &q in roots {
+            if hooks {
+                for o in &mut self.observers {
+                    o.on_message(t, from, Receiver::RootOutput(q), msg);
+                }
+            }
+            if self.record_outputs {
+                self.outputs.push(RootOutputEvent {
+                    time: t,
+                    port: q,
+                    value: msg.clone(),
+                });
+            }
+        }
+        if self.trace_on {
+            for &q in roots {
+                self.trace_message(t, from, Receiver::RootOutput(q), msg);
+            }
+        }
+    }
+
+    /// The observer and trace calls of [`Self::deliver`] for its atomic receivers (before any
+    /// bag push, as always).
+    #[cold]
+    #[inline(never)]
+    fn notify_messages(&mut self, t: Time, which: Table, p: usize, msg: &M, from: Sender) {
+        let table = match which {
+            Table::Models => &self.routes,
+            Table::RootInputs => &self.root_in_routes,
+        };
+        let dests = table.dests(p);
+        for d in dests {
+            let to = Receiver::Model(ModelId(d.model), InPort(d.port));
+            for o in &mut self.observers {
+                o.on_message(t, from, to, msg);
+            }
+        }
+        if self.trace_on {
+            for d in dests {
+                self.trace_message(
+                    t,
+                    from,
+                    Receiver::Model(ModelId(d.model), InPort(d.port)),
+                    msg,
+                );
+            }
+        }
     }
 
     fn trace_message(&self, t: Time, from: Sender, to: Receiver, msg: &M) {
@@ -615,12 +718,13 @@ impl<M: Message> Simulation<M> {
         let mut imminent = std::mem::take(&mut self.imminent);
         imminent.clear();
         if self.now_time == t {
-            imminent.append(&mut self.now_list);
+            // `imminent` is empty: trade buffers rather than copy (both keep their capacity).
+            std::mem::swap(&mut imminent, &mut self.now_list);
         }
         while let Some(m) = self.heap.pop_at(t) {
             imminent.push(m);
         }
-        imminent.sort_unstable();
+        self.sorter.sort(&mut imminent);
 
         if t == self.last_step {
             self.instant_steps += 1;
@@ -694,14 +798,14 @@ impl<M: Message> Simulation<M> {
         for &m in &imminent {
             let mi = m as usize;
             let kind = if self.bags[mi].is_empty() {
-                self.current = (m, "delta_int");
+                self.current = (m, Phase::DeltaInt);
                 if let Err(e) = self.models[mi].delta_int() {
                     return Err(self.failed(m, t, e));
                 }
                 self.stats.internal_transitions += 1;
                 Transition::Internal
             } else {
-                self.current = (m, "delta_con");
+                self.current = (m, Phase::DeltaCon);
                 let res = self.models[mi].delta_con(Bag::new(&self.bags[mi]));
                 self.bags[mi].clear();
                 if let Err(e) = res {
@@ -712,7 +816,10 @@ impl<M: Message> Simulation<M> {
                 self.stats.confluent_transitions += 1;
                 Transition::Confluent
             };
-            self.reschedule(t, m, false)?;
+            if self.reschedule(t, m, false).is_err() {
+                self.imminent = imminent;
+                return Err(self.overflow(m, t));
+            }
             if hooks {
                 self.hook_transition(t, m, kind, self.tn[mi]);
             }
@@ -722,7 +829,7 @@ impl<M: Message> Simulation<M> {
         let mut touched = std::mem::take(&mut self.touched);
         for &m in &touched {
             let mi = m as usize;
-            self.current = (m, "delta_ext");
+            self.current = (m, Phase::DeltaExt);
             let e = t - self.tl[mi];
             let res = self.models[mi].delta_ext(e, Bag::new(&self.bags[mi]));
             self.bags[mi].clear();
@@ -732,7 +839,11 @@ impl<M: Message> Simulation<M> {
                 return Err(self.failed(m, t, e));
             }
             self.stats.external_transitions += 1;
-            self.reschedule(t, m, true)?;
+            if self.reschedule(t, m, true).is_err() {
+                touched.clear();
+                self.touched = touched;
+                return Err(self.overflow(m, t));
+            }
             if hooks {
                 self.hook_transition(t, m, Transition::External, self.tn[mi]);
             }
@@ -753,13 +864,15 @@ impl<M: Message> Simulation<M> {
                 let mi = m as usize;
                 done += 1;
                 self.unsettled[mi] = false;
-                self.current = (m, "settle");
+                self.current = (m, Phase::Settle);
                 if let Err(e) = self.models[mi].settle() {
                     return Err(self.failed(m, t, e));
                 }
-                self.current = (m, "ta");
+                self.current = (m, Phase::Ta);
                 let ta = self.models[mi].ta();
-                self.place(t, m, ta, true)?;
+                if self.place(t, m, ta, true).is_err() {
+                    return Err(self.overflow(m, t));
+                }
                 if self.trace_on {
                     trace!(target: TRACE_TARGET, t = t.as_secs(), model = %self.tree.atomic_path(m), next = self.tn[mi].as_secs(), "settled");
                 }
@@ -780,7 +893,7 @@ impl<M: Message> Simulation<M> {
     #[inline]
     fn emit(&mut self, t: Time, m: u32, hooks: bool) -> Result<(), SimulationError> {
         let mut outbuf = std::mem::take(&mut self.outbuf);
-        self.current = (m, "lambda");
+        self.current = (m, Phase::Lambda);
         self.models[m as usize].lambda(&mut Outbox::new(&mut outbuf));
         let base = self.out_base[m as usize];
         let n_out = self.out_base[m as usize + 1] - base;
@@ -820,7 +933,7 @@ impl<M: Message> Simulation<M> {
         while let Some(m) = self.comb.pop() {
             let mi = m as usize;
             let in_heap = !self.tn[mi].is_infinite();
-            self.current = (m, "delta_ext");
+            self.current = (m, Phase::DeltaExt);
             let e = t - self.tl[mi];
             let res = self.models[mi].delta_ext(e, Bag::new(&self.bags[mi]));
             self.bags[mi].clear();
@@ -829,7 +942,7 @@ impl<M: Message> Simulation<M> {
             }
             self.stats.external_transitions += 1;
             self.tl[mi] = t;
-            self.current = (m, "ta");
+            self.current = (m, Phase::Ta);
             let mut ta = self.models[mi].ta();
             if hooks {
                 let next = t.checked_add(ta).unwrap_or(Time::INFINITY);
@@ -837,19 +950,26 @@ impl<M: Message> Simulation<M> {
             }
             if ta == Duration::ZERO {
                 self.emit(t, m, hooks)?;
-                self.current = (m, "delta_int");
+                self.current = (m, Phase::DeltaInt);
                 if let Err(e) = self.models[mi].delta_int() {
                     return Err(self.failed(m, t, e));
                 }
                 self.stats.internal_transitions += 1;
-                self.current = (m, "ta");
+                self.current = (m, Phase::Ta);
                 ta = self.models[mi].ta();
                 if hooks {
                     let next = t.checked_add(ta).unwrap_or(Time::INFINITY);
                     self.hook_transition(t, m, Transition::Internal, next);
                 }
             }
-            self.place(t, m, ta, in_heap)?;
+            // Still queued at the same time (a Driver's end-of-cycle event): no heap update.
+            // (A combinational model never settles, so its `tn` is what the heap holds.)
+            if in_heap && t.checked_add(ta) == Some(self.tn[mi]) {
+                continue;
+            }
+            if self.place(t, m, ta, in_heap).is_err() {
+                return Err(self.overflow(m, t));
+            }
         }
         Ok(())
     }
@@ -858,9 +978,18 @@ impl<M: Message> Simulation<M> {
     fn failed(&self, m: u32, t: Time, e: ModelError) -> SimulationError {
         SimulationError::ModelFailed {
             model: self.tree.atomic_path(m),
-            phase: self.current.1,
+            phase: self.current.1.as_str(),
             time: t,
             error: e.into(),
+        }
+    }
+
+    /// The error for `t + ta` of model `m` leaving the finite time range.
+    #[cold]
+    fn overflow(&self, m: u32, t: Time) -> SimulationError {
+        SimulationError::TimeOverflow {
+            model: self.tree.atomic_path(m),
+            time: t,
         }
     }
 
@@ -870,45 +999,46 @@ impl<M: Message> Simulation<M> {
     /// A model that [`settles`](Atomic::settles) with a non-zero `ta` is only marked: it is
     /// scheduled after [`settle`](Atomic::settle) at the end of the instant (its stale heap
     /// entry, if any, lies after `t` and is overwritten then).
-    #[inline]
-    fn reschedule(&mut self, t: Time, m: u32, in_heap_before: bool) -> Result<(), SimulationError> {
+    #[inline(always)]
+    fn reschedule(&mut self, t: Time, m: u32, in_heap_before: bool) -> Result<(), Overflow> {
         let mi = m as usize;
-        self.current = (m, "ta");
+        self.current = (m, Phase::Ta);
         let ta = self.models[mi].ta();
         if self.settles[mi] {
-            self.tl[mi] = t;
-            if !self.unsettled[mi] {
-                self.unsettled[mi] = true;
-                self.settle_list.push(m);
-            }
-            if ta != Duration::ZERO {
-                // Provisional: reported to observers, scheduled only once settled.
-                self.tn[mi] = t.checked_add(ta).unwrap_or(Time::INFINITY);
-                return Ok(());
-            }
-            return self.place(t, m, ta, true);
+            return self.reschedule_settling(t, m, ta);
         }
         let in_heap = in_heap_before && !self.tn[mi].is_infinite();
         self.place(t, m, ta, in_heap)
     }
 
+    /// [`Self::reschedule`] of a model that settles.
+    #[inline(never)]
+    fn reschedule_settling(&mut self, t: Time, m: u32, ta: Duration) -> Result<(), Overflow> {
+        let mi = m as usize;
+        self.tl[mi] = t;
+        if !self.unsettled[mi] {
+            self.unsettled[mi] = true;
+            self.settle_list.push(m);
+        }
+        if ta != Duration::ZERO {
+            // Provisional: reported to observers, scheduled only once settled.
+            self.tn[mi] = t.checked_add(ta).unwrap_or(Time::INFINITY);
+            return Ok(());
+        }
+        self.place(t, m, ta, true)
+    }
+
     /// Sets `tl = t`, `tn = t + ta` and puts the model in the now list (`ta = 0`), the heap
     /// (finite) or neither (∞). `in_heap`: it may have a heap entry to remove (`remove` is a
     /// no-op when absent; `set` inserts or updates).
-    #[inline]
-    fn place(
-        &mut self,
-        t: Time,
-        m: u32,
-        ta: Duration,
-        in_heap: bool,
-    ) -> Result<(), SimulationError> {
+    #[inline(always)]
+    fn place(&mut self, t: Time, m: u32, ta: Duration, in_heap: bool) -> Result<(), Overflow> {
         let mi = m as usize;
-        let Some(next) = t.checked_add(ta) else {
-            return Err(SimulationError::TimeOverflow {
-                model: self.tree.atomic_path(m),
-                time: t,
-            });
+        // `t` is finite, so `t + 0 = t`: the now list.
+        let next = if ta == Duration::ZERO {
+            t
+        } else {
+            t.checked_add(ta).ok_or(Overflow)?
         };
         self.tl[mi] = t;
         self.tn[mi] = next;
