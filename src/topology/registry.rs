@@ -334,7 +334,7 @@ impl<B: BlockType> ErasedSpec for Typed<B> {
             Time::ZERO,
             &mut Probe::new(&mut Vec::new(), &mut quantities),
         );
-        into.add_atomic(name.to_string(), block);
+        into.add_atomic(name, block);
         Ok(Built {
             kind: BlockKind::of::<B>(B::NAME),
             vtable: BlockVtable::of::<B>(),
