@@ -135,6 +135,14 @@ pub trait ContinuousSystem<const N: usize, const G: usize>: 'static {
         [CrossingDirection::Either; G]
     }
 
+    /// Which zero-crossing surfaces are kinks of the current dynamics (a force law that
+    /// changes there), to be stepped towards with [`HybridConfig::anticipate_crossings`]
+    /// ([`EventLocator::anticipate`]); default all. Read at the start of every integration
+    /// (the system does not change between its transitions).
+    fn kinks(&self) -> [bool; G] {
+        [true; G]
+    }
+
     /// Applies the inputs in `bag`, which arrived at `t` \[s\] when the state was `x`; may also
     /// reset `x` (a kick, say).
     fn on_input(&mut self, _t: f64, _x: &mut SVector<f64, N>, _bag: Bag<'_, Self::Msg>) {}
@@ -185,6 +193,14 @@ pub struct HybridConfig {
     /// The look-ahead stops after at most `horizon_steps · h_max_s` (default 100), bounding the
     /// work discarded when an input arrives; reaching the horizon is a silent internal transition.
     pub horizon_steps: u32,
+    /// RK45 error control on the leading states `0..n` only (default `None`: all states);
+    /// the others are quadratures advanced by the same stages
+    /// ([`Integrator::set_error_states`]).
+    pub error_states: Option<usize>,
+    /// RK45 steps towards the predicted crossings of the [kinks](ContinuousSystem::kinks),
+    /// ending just past them ([`EventLocator::anticipate`]; default false). Euler and RK4 take
+    /// their fixed steps regardless.
+    pub anticipate_crossings: bool,
 }
 
 impl Default for HybridConfig {
@@ -196,6 +212,8 @@ impl Default for HybridConfig {
             event_tolerance_s: DEFAULT_EVENT_TOLERANCE_S,
             output_on_input: false,
             horizon_steps: 100,
+            error_states: None,
+            anticipate_crossings: false,
         }
     }
 }
@@ -402,6 +420,12 @@ where
             let g = |tau: f64, x: &SVector<f64, N>, g: &mut SVector<f64, G>| {
                 sys.zero_crossings(t0 + tau, x, g)
             };
+            // The anticipated crossings: the configured ones that are kinks now.
+            let mut locator = *locator;
+            if locator.anticipate.contains(&true) {
+                let kinks = sys.kinks();
+                locator.anticipate = std::array::from_fn(|i| locator.anticipate[i] && kinks[i]);
+            }
             let adv = locator.advance(integ, &local, g, tau, x, tau_end, h_max)?;
             stats.accepted += adv.stats.accepted;
             stats.rejected += adv.stats.rejected;
@@ -468,6 +492,15 @@ fn finite<const N: usize>(x: &SVector<f64, N>, tau: f64) -> Result<(), OdeError>
     }
 }
 
+/// The integrator `config` asks for: its method and error-controlled states.
+fn new_integrator<const N: usize>(config: &HybridConfig) -> Integrator<N> {
+    let mut integ = Integrator::new(config.method);
+    if let Some(n) = config.error_states {
+        integ.set_error_states(n);
+    }
+    integ
+}
+
 fn positive_ticks(secs: f64) -> Option<Duration> {
     if secs.is_finite() && secs > 0.0 {
         Duration::from_secs(secs).ok().filter(|d| d.ticks() > 0)
@@ -504,6 +537,7 @@ where
             directions: sys.directions(),
             tolerance: tol,
             max_iterations: DEFAULT_MAX_EVENT_ITERATIONS,
+            anticipate: [config.anticipate_crossings; G],
         };
         let mut model = Hybrid {
             sys,
@@ -511,7 +545,7 @@ where
             t_last: Time::ZERO,
             t_last_s: 0.0,
             config,
-            integrator: Integrator::new(config.method),
+            integrator: new_integrator(&config),
             locator,
             period,
             horizon,
@@ -560,7 +594,7 @@ where
             sys: &self.sys,
             t0: self.t_last_s,
         };
-        let mut integ = Integrator::<N>::new(self.config.method);
+        let mut integ = new_integrator::<N>(&self.config);
         integ.advance(
             &local,
             0.0,

@@ -224,6 +224,9 @@ pub struct Integrator<const N: usize> {
     h_next: Option<f64>,
     /// `k1` holds f(t_end, x_end) (first-same-as-last), valid within one public call only.
     fsal_valid: bool,
+    /// RK45 error control (and its initial-step heuristic) looks at states `0..controlled`
+    /// only ([`set_error_states`](Self::set_error_states)); `N` by default.
+    controlled: usize,
     stats: StepStats,
 }
 
@@ -250,8 +253,27 @@ impl<const N: usize> Integrator<N> {
             dense: [z; 5],
             h_next: None,
             fsal_valid: false,
+            controlled: N,
             stats: StepStats::default(),
         }
+    }
+
+    /// Restricts RK45's error control to the leading states `0..n` (clamped to `1..=N`;
+    /// the default is all `N` states).
+    ///
+    /// The other states are still advanced by the same stages, at no extra derivative
+    /// evaluation, but do not limit the step: meant for quadratures `qᵢ = ∫ fᵢ(t, x) dt` whose
+    /// integrands depend only on the controlled states (as SUNDIALS CVODES leaves its
+    /// quadrature variables out of the error test by default). Their error is then that of a
+    /// quadrature along the controlled trajectory with the controlled steps. Euler and RK4 are
+    /// unaffected.
+    pub fn set_error_states(&mut self, n: usize) {
+        self.controlled = n.clamp(N.min(1), N);
+    }
+
+    /// The number of leading states under RK45 error control ([`set_error_states`](Self::set_error_states)).
+    pub fn error_states(&self) -> usize {
+        self.controlled
     }
 
     /// The integration method.
@@ -389,6 +411,28 @@ impl<const N: usize> Integrator<N> {
         self.fsal_valid = false;
     }
 
+    /// `f(t, x)`, the first stage of the next [`attempt`](Self::attempt) from `(t, x)`: reused
+    /// when it is the cached first-same-as-last derivative, otherwise evaluated and cached
+    /// (the last step then becomes the empty step at `t`), so that the attempt does not
+    /// evaluate it again.
+    pub(crate) fn first_stage<S>(
+        &mut self,
+        sys: &S,
+        t: f64,
+        x: &SVector<f64, N>,
+    ) -> &SVector<f64, N>
+    where
+        S: OdeSystem<N> + ?Sized,
+    {
+        if !(self.fsal_valid && t == self.t_end && *x == self.x_end) {
+            self.eval_k1(sys, t, x);
+            (self.t_start, self.t_end) = (t, t);
+            (self.x_start, self.x_end) = (*x, *x);
+            self.fsal_valid = true;
+        }
+        &self.k1
+    }
+
     /// [`attempt_step`](Self::attempt_step) that may reuse the FSAL derivative of the previous
     /// step; callers must clear it (`invalidate_derivative`) whenever the system may have changed.
     pub(crate) fn attempt<S>(
@@ -511,8 +555,9 @@ impl<const N: usize> Integrator<N> {
         S: OdeSystem<N> + ?Sized,
     {
         let scale = |i: usize| atol + rtol * x[i].abs();
-        let d0 = rms::<N>(|i| x[i] / scale(i));
-        let d1 = rms::<N>(|i| self.k1[i] / scale(i));
+        let m = self.controlled;
+        let d0 = rms(m, |i| x[i] / scale(i));
+        let d1 = rms(m, |i| self.k1[i] / scale(i));
         let h0 = if d0 < 1e-5 || d1 < 1e-5 {
             1e-6 * h_cap
         } else {
@@ -521,7 +566,7 @@ impl<const N: usize> Integrator<N> {
         self.y = x + self.k1 * h0;
         sys.derivative(t + h0, &self.y, &mut self.k2);
         self.stats.evaluations += 1;
-        let d2 = rms::<N>(|i| (self.k2[i] - self.k1[i]) / scale(i)) / h0;
+        let d2 = rms(m, |i| (self.k2[i] - self.k1[i]) / scale(i)) / h0;
         let dmax = d1.max(d2);
         let h1 = if dmax <= 1e-15 {
             // Neither the state nor its derivative changes measurably (a system at rest):
@@ -591,9 +636,10 @@ impl<const N: usize> Integrator<N> {
         self.stats.evaluations += 6;
     }
 
-    /// RMS of the embedded error estimate scaled by `atol + rtol·max(|x|, |y_new|)`.
+    /// RMS over the controlled states of the embedded error estimate scaled by
+    /// `atol + rtol·max(|x|, |y_new|)`.
     fn error_norm(&self, x: &SVector<f64, N>, h: f64, rtol: f64, atol: f64) -> f64 {
-        rms::<N>(|i| {
+        rms(self.controlled, |i| {
             let e = h
                 * (E1 * self.k1[i]
                     + E3 * self.k3[i]
@@ -661,10 +707,10 @@ fn all_finite<const N: usize>(x: &SVector<f64, N>) -> bool {
     x.iter().all(|v| v.is_finite())
 }
 
-/// Root mean square of `f(i)` over `i in 0..N` (0 for `N == 0`).
-fn rms<const N: usize>(f: impl Fn(usize) -> f64) -> f64 {
-    let sum: f64 = (0..N).map(|i| f(i).powi(2)).sum();
-    (sum / N.max(1) as f64).sqrt()
+/// Root mean square of `f(i)` over `i in 0..n` (0 for `n == 0`).
+fn rms(n: usize, f: impl Fn(usize) -> f64) -> f64 {
+    let sum: f64 = (0..n).map(|i| f(i).powi(2)).sum();
+    (sum / n.max(1) as f64).sqrt()
 }
 
 #[cfg(test)]

@@ -23,6 +23,21 @@ pub const DEFAULT_EVENT_TOLERANCE_S: f64 = 1e-9;
 /// Default cap on g-evaluation iterations while locating one event.
 pub const DEFAULT_MAX_EVENT_ITERATIONS: usize = 100;
 
+/// With [`EventLocator::anticipate`], a step aimed at a predicted crossing ends this fraction
+/// of its length past the prediction, so that the crossing falls inside the step (and is
+/// located there) when the prediction is good, with the far side of the surface only in the
+/// last ≈ 0.01 % of the step.
+pub const ANTICIPATION_MARGIN: f64 = 1e-4;
+
+/// With [`EventLocator::anticipate`], the secant iterations that refine a predicted crossing
+/// along the Euler predictor (`g` evaluations, no derivative evaluations).
+pub const ANTICIPATION_ITERATIONS: usize = 3;
+
+/// With [`EventLocator::anticipate`], a step is never capped below this many event
+/// tolerances (a function that touches zero without crossing would otherwise draw the steps
+/// towards the touching point geometrically).
+pub const ANTICIPATION_FLOOR_TOLERANCES: f64 = 64.0;
+
 /// Which sign changes of a zero-crossing function are events.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 pub enum CrossingDirection {
@@ -94,6 +109,19 @@ pub struct EventLocator<const M: usize> {
     /// Iteration cap (default [`DEFAULT_MAX_EVENT_ITERATIONS`]); when it is reached the
     /// bracket's right end is returned.
     pub max_iterations: usize,
+    /// The functions whose crossings [`advance`](Self::advance) steps towards (default none).
+    /// Before each step, `g` is evaluated at the Euler predictor `x + h·f(t, x)` of the step
+    /// the integrator proposes (`f` is the step's own first stage, so this costs evaluations
+    /// of `g`, none of `f`); when an anticipated function crosses there, its crossing along
+    /// the predictor is refined by [`ANTICIPATION_ITERATIONS`] secant steps and the step is
+    /// capped at `(1 + `[`ANTICIPATION_MARGIN`]`)` times that time (but not below
+    /// [`ANTICIPATION_FLOOR_TOLERANCES`] × `tolerance`). Where crossing a surface changes the
+    /// dynamics (a kink), a step that would reach far across it is rejected by the error
+    /// control, often several times in a row; a step that ends just past it is accepted, and
+    /// the crossing is located inside it. The prediction is exact for a state that moves
+    /// linearly (a constant force on a speed); meant for RK45: the located events are the
+    /// same to the location tolerance, the steps that reach them differ.
+    pub anticipate: [bool; M],
 }
 
 impl<const M: usize> EventLocator<M> {
@@ -103,7 +131,14 @@ impl<const M: usize> EventLocator<M> {
             directions,
             tolerance: DEFAULT_EVENT_TOLERANCE_S,
             max_iterations: DEFAULT_MAX_EVENT_ITERATIONS,
+            anticipate: [false; M],
         }
+    }
+
+    /// Sets [`anticipate`](Self::anticipate).
+    pub fn with_anticipation(mut self, anticipate: [bool; M]) -> Self {
+        self.anticipate = anticipate;
+        self
     }
 
     /// Sets the iteration cap.
@@ -218,7 +253,12 @@ impl<const M: usize> EventLocator<M> {
         let mut t = t0;
         g(t, x, &mut g0);
         loop {
-            let t_new = integrator.attempt(sys, t, x, h_max, t1)?;
+            let h_step = if self.anticipate.contains(&true) {
+                self.anticipated_step(integrator, sys, &mut g, t, x, &g0, t1, h_max)
+            } else {
+                h_max
+            };
+            let t_new = integrator.attempt(sys, t, x, h_step, t1)?;
             if t_new == t {
                 return Ok(EventAdvance {
                     t,
@@ -241,6 +281,77 @@ impl<const M: usize> EventLocator<M> {
                 });
             }
             (t, g0) = (t_new, g1);
+        }
+    }
+
+    /// The largest step from `(t, x)` (where `g = g0`) that [`anticipate`](Self::anticipate)
+    /// allows, at most `h_max`.
+    #[allow(clippy::too_many_arguments)]
+    fn anticipated_step<const N: usize, S, G>(
+        &self,
+        integrator: &mut Integrator<N>,
+        sys: &S,
+        g: &mut G,
+        t: f64,
+        x: &SVector<f64, N>,
+        g0: &SVector<f64, M>,
+        t1: f64,
+        h_max: f64,
+    ) -> f64
+    where
+        S: OdeSystem<N> + ?Sized,
+        G: FnMut(f64, &SVector<f64, N>, &mut SVector<f64, M>),
+    {
+        let h = integrator
+            .suggested_step()
+            .unwrap_or(h_max)
+            .min(h_max)
+            .min(t1 - t);
+        if !(h > 0.0) {
+            return h_max;
+        }
+        let k1 = *integrator.first_stage(sys, t, x);
+        let mut g_at = |tau: f64, out: &mut SVector<f64, M>| {
+            g(
+                t + tau,
+                &SVector::<f64, N>::from_fn(|i, _| x[i] + tau * k1[i]),
+                out,
+            )
+        };
+        let mut g_pred = SVector::<f64, M>::zeros();
+        g_at(h, &mut g_pred);
+        let mut limit = h_max;
+        for i in 0..M {
+            if !(self.anticipate[i] && self.directions[i].crosses(g0[i], g_pred[i])) {
+                continue;
+            }
+            // Secant steps on the bracket [a, b] of gᵢ along the predictor (g0 ≠ 0 is on the
+            // other side of gᵢ(b), so every estimate is inside the bracket).
+            let (mut a, mut ga, mut b, mut gb) = (0.0, g0[i], h, g_pred[i]);
+            let mut est = b - gb * (b - a) / (gb - ga);
+            let mut gm = SVector::<f64, M>::zeros();
+            for _ in 0..ANTICIPATION_ITERATIONS {
+                if !(est > a && est < b) {
+                    break;
+                }
+                g_at(est, &mut gm);
+                if self.directions[i].crosses(ga, gm[i]) {
+                    (b, gb) = (est, gm[i]);
+                } else {
+                    (a, ga) = (est, gm[i]);
+                }
+                est = b - gb * (b - a) / (gb - ga);
+            }
+            if est.is_finite() {
+                limit = limit.min(est.clamp(a, b) * (1.0 + ANTICIPATION_MARGIN));
+            }
+        }
+        let limit = limit.max(ANTICIPATION_FLOOR_TOLERANCES * self.tolerance);
+        // Not positive (or NaN) only for a degenerate tolerance or non-finite g: no cap.
+        if limit > 0.0 {
+            limit.min(h_max)
+        } else {
+            h_max
         }
     }
 }

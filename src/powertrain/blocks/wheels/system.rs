@@ -20,6 +20,10 @@ pub(super) const G: usize = 4;
 pub(super) const V: usize = 0;
 /// Position \[m\].
 pub(super) const X: usize = 1;
+/// The states under RK45 error control: the motion state and the position (`V`, `X`); the
+/// ledger's energies after them are quadratures of flows that depend on those two and the
+/// held inputs only.
+pub(super) const CONTROLLED_STATES: usize = 2;
 /// Aerodynamic work \[J\].
 pub(super) const E_AERO: usize = 2;
 /// Rolling-resistance work \[J\].
@@ -425,6 +429,18 @@ impl ContinuousSystem<N, G> for WheelsSystem {
         g[G_STOP] = v;
         g[G_ALARM] = x[X] - self.alarm_m;
         g[G_TRACTION] = self.wheel_w().abs() / v.max(self.v_min) - self.traction_limit_n;
+    }
+
+    /// In the speed form the force law changes at `v_min` (`F = P/max(v, v_min)`) and at
+    /// the traction limit (the clamp): steps end just past those crossings. The kinetic-energy
+    /// form holds its flows across its boundaries (module docs), and the stop and the alarm
+    /// change no force law.
+    fn kinks(&self) -> [bool; G] {
+        let speed_form = !self.kinetic && !self.stopped;
+        let mut k = [false; G];
+        k[G_VMIN] = speed_form;
+        k[G_TRACTION] = speed_form;
+        k
     }
 
     fn directions(&self) -> [CrossingDirection; G] {
