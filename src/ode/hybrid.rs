@@ -193,10 +193,10 @@ pub struct HybridConfig {
     /// The look-ahead stops after at most `horizon_steps · h_max_s` (default 100), bounding the
     /// work discarded when an input arrives; reaching the horizon is a silent internal transition.
     pub horizon_steps: u32,
-    /// RK45 error control on the leading states `0..n` only (default `None`: all states);
-    /// the others are quadratures advanced by the same stages
-    /// ([`Integrator::set_error_states`]).
-    pub error_states: Option<usize>,
+    /// States `n..N` are quadratures, which the derivative must not read: RK45 leaves them
+    /// out of its stage states and its error control ([`Integrator::set_quadratures_from`];
+    /// default `None`: no quadratures).
+    pub quadratures_from: Option<usize>,
     /// RK45 steps towards the predicted crossings of the [kinks](ContinuousSystem::kinks),
     /// ending just past them ([`EventLocator::anticipate`]; default false). Euler and RK4 take
     /// their fixed steps regardless.
@@ -212,7 +212,7 @@ impl Default for HybridConfig {
             event_tolerance_s: DEFAULT_EVENT_TOLERANCE_S,
             output_on_input: false,
             horizon_steps: 100,
-            error_states: None,
+            quadratures_from: None,
             anticipate_crossings: false,
         }
     }
@@ -492,11 +492,11 @@ fn finite<const N: usize>(x: &SVector<f64, N>, tau: f64) -> Result<(), OdeError>
     }
 }
 
-/// The integrator `config` asks for: its method and error-controlled states.
+/// The integrator `config` asks for: its method and quadratures.
 fn new_integrator<const N: usize>(config: &HybridConfig) -> Integrator<N> {
     let mut integ = Integrator::new(config.method);
-    if let Some(n) = config.error_states {
-        integ.set_error_states(n);
+    if let Some(n) = config.quadratures_from {
+        integ.set_quadratures_from(n);
     }
     integ
 }

@@ -218,14 +218,19 @@ pub struct Integrator<const N: usize> {
     x_start: SVector<f64, N>,
     t_end: f64,
     x_end: SVector<f64, N>,
-    /// Dense-output polynomial of the last RK45 step (Hairer's `rcont1..5`).
+    /// Dense-output polynomial of the last RK45 step (Hairer's `rcont1..5`), formed on first
+    /// use ([`state_at`](Self::state_at)).
     dense: [SVector<f64, N>; 5],
+    /// The size of the last RK45 step taken under error control while its dense output is not
+    /// formed yet; its first stage is then in `k7` (swapped with the FSAL derivative) and its
+    /// other stages in `k3..k6`, `k1`.
+    dense_pending: Option<f64>,
     /// RK45 step size proposed by the controller, kept across calls.
     h_next: Option<f64>,
     /// `k1` holds f(t_end, x_end) (first-same-as-last), valid within one public call only.
     fsal_valid: bool,
-    /// RK45 error control (and its initial-step heuristic) looks at states `0..controlled`
-    /// only ([`set_error_states`](Self::set_error_states)); `N` by default.
+    /// States `controlled..N` are quadratures ([`set_quadratures_from`](Self::set_quadratures_from));
+    /// `N` (none) by default.
     controlled: usize,
     stats: StepStats,
 }
@@ -251,6 +256,7 @@ impl<const N: usize> Integrator<N> {
             t_end: 0.0,
             x_end: z,
             dense: [z; 5],
+            dense_pending: None,
             h_next: None,
             fsal_valid: false,
             controlled: N,
@@ -258,21 +264,23 @@ impl<const N: usize> Integrator<N> {
         }
     }
 
-    /// Restricts RK45's error control to the leading states `0..n` (clamped to `1..=N`;
-    /// the default is all `N` states).
+    /// Declares the states `n..N` *quadratures* (`n` clamped to `1..=N`; the default `N`
+    /// declares none): `qᵢ = ∫ fᵢ(t, x) dt` with integrands that do not depend on any
+    /// quadrature, so **the system's derivative must not read states `n..N`**.
     ///
-    /// The other states are still advanced by the same stages, at no extra derivative
-    /// evaluation, but do not limit the step: meant for quadratures `qᵢ = ∫ fᵢ(t, x) dt` whose
-    /// integrands depend only on the controlled states (as SUNDIALS CVODES leaves its
-    /// quadrature variables out of the error test by default). Their error is then that of a
-    /// quadrature along the controlled trajectory with the controlled steps. Euler and RK4 are
-    /// unaffected.
-    pub fn set_error_states(&mut self, n: usize) {
+    /// RK45 then forms the stage states only for `0..n` (the quadratures' stage values would
+    /// never be read), advances the quadratures by the same stages at no extra derivative
+    /// evaluation, and leaves them out of its error control and initial-step heuristic (as
+    /// SUNDIALS CVODES leaves its quadrature variables out of the error test by default):
+    /// their error is that of a quadrature along the controlled trajectory with its steps.
+    /// Euler and RK4 are unaffected.
+    pub fn set_quadratures_from(&mut self, n: usize) {
         self.controlled = n.clamp(N.min(1), N);
     }
 
-    /// The number of leading states under RK45 error control ([`set_error_states`](Self::set_error_states)).
-    pub fn error_states(&self) -> usize {
+    /// The index of the first quadrature ([`set_quadratures_from`](Self::set_quadratures_from);
+    /// `N` when there is none).
+    pub fn quadratures_from(&self) -> usize {
         self.controlled
     }
 
@@ -318,10 +326,16 @@ impl<const N: usize> Integrator<N> {
         S: OdeSystem<N> + ?Sized,
     {
         self.fsal_valid = false;
+        self.dense_pending = None;
         if let Method::Rk45 { .. } = self.method {
             self.eval_k1(sys, t, x);
             self.dopri_stages(sys, t, x, h);
-            self.dense_coefficients(x, h);
+            self.dense = dense_coefficients(
+                x,
+                &self.y_new,
+                h,
+                [&self.k1, &self.k3, &self.k4, &self.k5, &self.k6, &self.k7],
+            );
         } else {
             self.fixed_stages(sys, t, x, h);
         }
@@ -367,6 +381,15 @@ impl<const N: usize> Integrator<N> {
         } else if t <= self.t_start {
             *out = self.x_start;
         } else if let Method::Rk45 { .. } = self.method {
+            if let Some(h) = self.dense_pending.take() {
+                // The first stage is in k7, the FSAL derivative (the last stage) in k1.
+                self.dense = dense_coefficients(
+                    &self.x_start,
+                    &self.x_end,
+                    h,
+                    [&self.k7, &self.k3, &self.k4, &self.k5, &self.k6, &self.k1],
+                );
+            }
             let theta = (t - self.t_start) / (self.t_end - self.t_start);
             let [r1, r2, r3, r4, r5] = &self.dense;
             let s1 = 1.0 - theta;
@@ -428,6 +451,7 @@ impl<const N: usize> Integrator<N> {
             self.eval_k1(sys, t, x);
             (self.t_start, self.t_end) = (t, t);
             (self.x_start, self.x_end) = (*x, *x);
+            self.dense_pending = None;
             self.fsal_valid = true;
         }
         &self.k1
@@ -491,6 +515,7 @@ impl<const N: usize> Integrator<N> {
             self.eval_k1(sys, t, x);
         }
         if !all_finite(x) || !all_finite(&self.k1) {
+            self.forget_last_step(t, x);
             return Err(OdeError::NonFinite { t });
         }
         let c = self.control;
@@ -503,6 +528,7 @@ impl<const N: usize> Integrator<N> {
         loop {
             let (h_step, t_new, landing) = clip_step(t, h, t_stop);
             if !(landing || h_step > h_min) {
+                self.forget_last_step(t, x);
                 return Err(OdeError::StepSizeUnderflow { t, h: h_step });
             }
             self.dopri_stages(sys, t, x, h_step);
@@ -523,9 +549,11 @@ impl<const N: usize> Integrator<N> {
                     h_step * fac
                 };
                 self.h_next = Some(proposal);
-                self.dense_coefficients(x, h_step);
                 self.accept(t, x, t_new);
-                self.k1 = self.k7;
+                // FSAL: k1 = f(t_new, x_new); the old first stage waits in k7 for the dense
+                // output, which most steps never need.
+                std::mem::swap(&mut self.k1, &mut self.k7);
+                self.dense_pending = Some(h_step);
                 self.fsal_valid = true;
                 return Ok(t_new);
             }
@@ -619,16 +647,54 @@ impl<const N: usize> Integrator<N> {
     where
         S: OdeSystem<N> + ?Sized,
     {
-        self.y = x + self.k1 * (A21 * h);
+        // Stage states for the non-quadrature states `0..q` only (the derivative does not read
+        // the others), element by element with the operations, and their order, of the
+        // vector expressions `x + (k1·a₁ + k2·a₂ + …)·h` (bit-identical).
+        let q = self.controlled;
+        let x0 = &x.as_slice()[..q];
+        {
+            let (y, k1) = (&mut self.y.as_mut_slice()[..q], &self.k1.as_slice()[..q]);
+            for i in 0..q {
+                y[i] = x0[i] + k1[i] * (A21 * h);
+            }
+        }
         sys.derivative(t + C2 * h, &self.y, &mut self.k2);
-        self.y = x + (self.k1 * A31 + self.k2 * A32) * h;
+        {
+            let y = &mut self.y.as_mut_slice()[..q];
+            let (k1, k2) = (&self.k1.as_slice()[..q], &self.k2.as_slice()[..q]);
+            for i in 0..q {
+                y[i] = x0[i] + (k1[i] * A31 + k2[i] * A32) * h;
+            }
+        }
         sys.derivative(t + C3 * h, &self.y, &mut self.k3);
-        self.y = x + (self.k1 * A41 + self.k2 * A42 + self.k3 * A43) * h;
+        {
+            let y = &mut self.y.as_mut_slice()[..q];
+            let (k1, k2) = (&self.k1.as_slice()[..q], &self.k2.as_slice()[..q]);
+            let k3 = &self.k3.as_slice()[..q];
+            for i in 0..q {
+                y[i] = x0[i] + (k1[i] * A41 + k2[i] * A42 + k3[i] * A43) * h;
+            }
+        }
         sys.derivative(t + C4 * h, &self.y, &mut self.k4);
-        self.y = x + (self.k1 * A51 + self.k2 * A52 + self.k3 * A53 + self.k4 * A54) * h;
+        {
+            let y = &mut self.y.as_mut_slice()[..q];
+            let (k1, k2) = (&self.k1.as_slice()[..q], &self.k2.as_slice()[..q]);
+            let (k3, k4) = (&self.k3.as_slice()[..q], &self.k4.as_slice()[..q]);
+            for i in 0..q {
+                y[i] = x0[i] + (k1[i] * A51 + k2[i] * A52 + k3[i] * A53 + k4[i] * A54) * h;
+            }
+        }
         sys.derivative(t + C5 * h, &self.y, &mut self.k5);
-        self.y =
-            x + (self.k1 * A61 + self.k2 * A62 + self.k3 * A63 + self.k4 * A64 + self.k5 * A65) * h;
+        {
+            let y = &mut self.y.as_mut_slice()[..q];
+            let (k1, k2) = (&self.k1.as_slice()[..q], &self.k2.as_slice()[..q]);
+            let (k3, k4) = (&self.k3.as_slice()[..q], &self.k4.as_slice()[..q]);
+            let k5 = &self.k5.as_slice()[..q];
+            for i in 0..q {
+                y[i] = x0[i]
+                    + (k1[i] * A61 + k2[i] * A62 + k3[i] * A63 + k4[i] * A64 + k5[i] * A65) * h;
+            }
+        }
         sys.derivative(t + h, &self.y, &mut self.k6);
         self.y_new =
             x + (self.k1 * A71 + self.k3 * A73 + self.k4 * A74 + self.k5 * A75 + self.k6 * A76) * h;
@@ -651,18 +717,12 @@ impl<const N: usize> Integrator<N> {
         })
     }
 
-    /// Continuous-extension coefficients of the step `x → y_new` of size `h`.
-    fn dense_coefficients(&mut self, x: &SVector<f64, N>, h: f64) {
-        let dy = self.y_new - x;
-        let bspl = self.k1 * h - dy;
-        let r5 = (self.k1 * D1
-            + self.k3 * D3
-            + self.k4 * D4
-            + self.k5 * D5
-            + self.k6 * D6
-            + self.k7 * D7)
-            * h;
-        self.dense = [*x, dy, bspl, dy - self.k7 * h - bspl, r5];
+    /// Makes the last step the empty step at `(t, x)` (after a failed attempt, whose stages
+    /// overwrote those of the step before).
+    fn forget_last_step(&mut self, t: f64, x: &SVector<f64, N>) {
+        (self.t_start, self.t_end) = (t, t);
+        (self.x_start, self.x_end) = (*x, *x);
+        self.dense_pending = None;
     }
 
     /// Records the step `(t, x) → (t_new, y_new)` and moves `x` to its end.
@@ -680,6 +740,20 @@ impl<const N: usize> Default for Integrator<N> {
     fn default() -> Self {
         Self::new(Method::default())
     }
+}
+
+/// Continuous-extension coefficients (Hairer's `rcont1..5`) of the Dormand–Prince step
+/// `x0 → x1` of size `h` with stages `[k1, k3, k4, k5, k6, k7]`.
+fn dense_coefficients<const N: usize>(
+    x0: &SVector<f64, N>,
+    x1: &SVector<f64, N>,
+    h: f64,
+    [k1, k3, k4, k5, k6, k7]: [&SVector<f64, N>; 6],
+) -> [SVector<f64, N>; 5] {
+    let dy = x1 - x0;
+    let bspl = k1 * h - dy;
+    let r5 = (k1 * D1 + k3 * D3 + k4 * D4 + k5 * D5 + k6 * D6 + k7 * D7) * h;
+    [*x0, dy, bspl, dy - k7 * h - bspl, r5]
 }
 
 /// Validates a forward interval and a positive maximum step.

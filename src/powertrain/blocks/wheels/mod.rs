@@ -308,9 +308,10 @@ impl Wheels {
             h_max_s: params.h_max_s,
             sample_period_s: Some(params.sample_period_s),
             output_on_input: true,
-            // RK45: the step control watches the motion state and the position; the ledger's
-            // energies are quadratures of flows that depend on those two only.
-            error_states: Some(system::CONTROLLED_STATES),
+            // RK45: the ledger's energies are quadratures of flows that depend on the motion
+            // state and the held inputs only; the step control watches the motion state and
+            // the position.
+            quadratures_from: Some(system::E_AERO),
             // RK45: steps end just past the predicted regime boundaries (v_min, the traction
             // limit, the stop) instead of reaching across them and being rejected.
             anticipate_crossings: true,

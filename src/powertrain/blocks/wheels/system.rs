@@ -20,10 +20,6 @@ pub(super) const G: usize = 4;
 pub(super) const V: usize = 0;
 /// Position \[m\].
 pub(super) const X: usize = 1;
-/// The states under RK45 error control: the motion state and the position (`V`, `X`); the
-/// ledger's energies after them are quadratures of flows that depend on those two and the
-/// held inputs only.
-pub(super) const CONTROLLED_STATES: usize = 2;
 /// Aerodynamic work \[J\].
 pub(super) const E_AERO: usize = 2;
 /// Rolling-resistance work \[J\].
