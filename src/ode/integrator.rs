@@ -1010,6 +1010,60 @@ mod tests {
         assert_eq!(xm[0], 1.0, "start point is exact");
     }
 
+    /// After several FSAL steps the lazily formed dense output of the last step (its first
+    /// stage kept aside by the FSAL swap) still interpolates the solution.
+    #[test]
+    fn rk45_dense_output_of_the_last_of_several_steps() {
+        let mut integ = Integrator::new(Method::Rk45 {
+            rtol: 1e-8,
+            atol: 1e-10,
+        });
+        let mut x = Vector1::new(1.0);
+        let stats = integ.advance(&decay, 0.0, &mut x, 3.0, 0.5).unwrap();
+        assert!(stats.accepted >= 6, "{stats:?}");
+        let (t0, t1) = integ.last_step();
+        let mut xm = Vector1::zeros();
+        for k in 1..10 {
+            let t = t0 + (t1 - t0) * k as f64 / 10.0;
+            integ.state_at(&decay, t, &mut xm);
+            assert_abs_diff_eq!(xm[0], (-t).exp(), epsilon = DENSE_OUTPUT_ERROR);
+        }
+    }
+
+    /// With `set_quadratures_from(1)`, `[v, q]` with `v' = −v`, `q' = v²` takes exactly the
+    /// steps of `v` alone (bit for bit: the quadrature neither limits the step nor feeds the
+    /// stages), and `q` is the integral `(1 − e^(−2t))/2` to the quadrature's accuracy.
+    #[test]
+    fn quadratures_follow_the_controlled_trajectory() {
+        /// Error allowed on the quadrature at rtol = atol = 1e-8 over [0, 5].
+        const QUADRATURE_ERROR: f64 = 1e-7;
+        let method = Method::Rk45 {
+            rtol: 1e-8,
+            atol: 1e-8,
+        };
+        let with_q = |_t: f64, x: &Vector2<f64>, dx: &mut Vector2<f64>| {
+            dx[0] = -x[0];
+            dx[1] = x[0] * x[0];
+        };
+        let mut alone = Integrator::new(method);
+        let mut v = Vector1::new(1.0);
+        let s1 = alone.advance(&decay, 0.0, &mut v, 5.0, 1.0).unwrap();
+        let mut integ = Integrator::new(method);
+        integ.set_quadratures_from(1);
+        assert_eq!(integ.quadratures_from(), 1);
+        let mut x = Vector2::new(1.0, 0.0);
+        let s2 = integ.advance(&with_q, 0.0, &mut x, 5.0, 1.0).unwrap();
+        assert_eq!((s1.accepted, s1.rejected), (s2.accepted, s2.rejected));
+        assert_eq!(x[0].to_bits(), v[0].to_bits());
+        let exact = 0.5 * (1.0 - (-10f64).exp());
+        assert_abs_diff_eq!(x[1], exact, epsilon = QUADRATURE_ERROR);
+        // Clamped to 1..=N.
+        integ.set_quadratures_from(0);
+        assert_eq!(integ.quadratures_from(), 1);
+        integ.set_quadratures_from(7);
+        assert_eq!(integ.quadratures_from(), 2);
+    }
+
     #[test]
     fn fixed_step_state_at_restarts_from_step_start() {
         for method in [Method::Euler, Method::Rk4] {

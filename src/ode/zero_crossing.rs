@@ -608,4 +608,46 @@ mod tests {
         }
         assert_eq!(CrossingDirection::default(), CrossingDirection::Either);
     }
+
+    /// Accuracy of an event located inside a step across a kink, s (the step's tolerance in
+    /// `v`, 1.1e-6 m/s, over the acceleration 2 m/s², doubled).
+    const KINK_EVENT_TIME_ERROR_S: f64 = 1.1e-6;
+
+    /// `v' = a` below `v_min`, `v' = a·v_min/v` above (the kink of `F = P/max(v, v_min)`),
+    /// from rest with the whole `h_max` proposed (kept from a phase at rest): with
+    /// anticipation the first step ends just past the crossing and is accepted; without, the
+    /// steps reaching across the kink are rejected.
+    #[test]
+    fn anticipation_steps_to_a_kink_without_rejection() {
+        const A: f64 = 2.0; // m/s²
+        const V_MIN: f64 = 0.1; // m/s
+        let launch = |_t: f64, x: &Vector1<f64>, dx: &mut Vector1<f64>| {
+            dx[0] = A * V_MIN / x[0].max(V_MIN);
+        };
+        let rest = |_t: f64, _x: &Vector1<f64>, dx: &mut Vector1<f64>| dx[0] = 0.0;
+        let g = |_t: f64, x: &Vector1<f64>, g: &mut Vector1<f64>| g[0] = x[0] - V_MIN;
+        let run = |anticipate: bool| {
+            let mut integ = Integrator::new(Method::Rk45 {
+                rtol: 1e-6,
+                atol: 1e-6,
+            });
+            let mut x = Vector1::new(0.0);
+            integ.advance(&rest, 0.0, &mut x, 5.0, 1.0).unwrap();
+            assert_eq!(integ.suggested_step().map(|h| h >= 1.0), Some(true));
+            let locator =
+                EventLocator::new([CrossingDirection::Rising]).with_anticipation([anticipate]);
+            let out = locator
+                .advance(&mut integ, &launch, g, 5.0, &mut x, 6.0, 1.0)
+                .unwrap();
+            let event = out.event.expect("v_min is crossed");
+            (out.stats, event.t)
+        };
+        let (with, t_with) = run(true);
+        assert_eq!((with.accepted, with.rejected), (1, 0), "{with:?}");
+        // Located on the dense output of a step with the kink inside: to the step's accuracy
+        // in v over A, not to the bracket width.
+        assert_abs_diff_eq!(t_with, 5.0 + V_MIN / A, epsilon = KINK_EVENT_TIME_ERROR_S);
+        let (without, _) = run(false);
+        assert!(without.rejected > 0, "{without:?}");
+    }
 }

@@ -444,3 +444,40 @@ fn a_motoring_power_beyond_the_traction_limit_is_answered_with_the_speed() {
     assert_eq!(times, [Time::ZERO, at(0.5)], "{tr:?}");
     assert!(tr[1].1 > 10.0 && tr[1].1 < 11.0, "{tr:?}");
 }
+
+/// Regression (issue 17): with RK45, a launch after a stop used to start with the step
+/// proposal kept through the stop (the whole `h_max`), reach far across `v_min` (the kink of
+/// `F = P/max(v, v_min)`) and be rejected several times in a row; the step now ends just past
+/// the predicted `v_min` crossing and is accepted at once.
+#[test]
+fn rk45_launch_after_a_stop_takes_no_rejected_step() {
+    let p = WheelsParams {
+        method: Method::Rk45 {
+            rtol: 1e-6,
+            atol: 1e-6,
+        },
+        h_max_s: 1.0,
+        sample_period_s: 1.0,
+        ..params(0.0)
+    };
+    let mut sim = rig(&p);
+    sim.run_until(at(5.0)).unwrap();
+    let before = wheels(&sim).stats();
+    assert!(wheels(&sim).is_stopped());
+    // 5 kW from rest: F = η·P/v_min ≈ 50 kN, v_min is reached after ≈ 3 ms.
+    inject(&mut sim, 5.0, "motor_w", 5_000.0);
+    sim.run_until(at(5.001)).unwrap();
+    let launch = wheels(&sim).stats();
+    assert_eq!(launch.look_aheads, before.look_aheads + 1);
+    assert_eq!(launch.steps.rejected, before.steps.rejected, "{launch:?}");
+    assert_eq!(
+        launch.steps.accepted,
+        before.steps.accepted + 1,
+        "{launch:?}"
+    );
+    // The step's end is the v_min event, which follows.
+    sim.run_until(at(5.01)).unwrap();
+    let w = wheels(&sim);
+    assert_eq!(w.stats().state_events, before.state_events + 1);
+    assert!(!w.is_stopped() && w.speed_mps(at(5.01)) > p.v_min_mps);
+}
