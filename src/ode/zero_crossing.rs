@@ -307,7 +307,7 @@ impl<const M: usize> EventLocator<M> {
             .unwrap_or(h_max)
             .min(h_max)
             .min(t1 - t);
-        if !(h > 0.0) {
+        if h.is_nan() || h <= 0.0 {
             return h_max;
         }
         let k1 = *integrator.first_stage(sys, t, x);
