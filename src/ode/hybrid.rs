@@ -193,8 +193,8 @@ pub struct HybridConfig {
     /// The look-ahead stops after at most `horizon_steps · h_max_s` (default 100), bounding the
     /// work discarded when an input arrives; reaching the horizon is a silent internal transition.
     pub horizon_steps: u32,
-    /// States `n..N` are quadratures, which the derivative must not read: RK45 leaves them
-    /// out of its stage states and its error control ([`Integrator::set_quadratures_from`];
+    /// States `n..N` are quadratures, which the derivative must not read: RK45 forms no
+    /// inner stage states for them ([`Integrator::set_quadratures_from`]; bit-identical;
     /// default `None`: no quadratures).
     pub quadratures_from: Option<usize>,
     /// RK45 steps towards the predicted crossings of the [kinks](ContinuousSystem::kinks),

@@ -229,8 +229,8 @@ pub struct Integrator<const N: usize> {
     h_next: Option<f64>,
     /// `k1` holds f(t_end, x_end) (first-same-as-last), valid within one public call only.
     fsal_valid: bool,
-    /// States `controlled..N` are quadratures ([`set_quadratures_from`](Self::set_quadratures_from));
-    /// `N` (none) by default.
+    /// States `controlled..N` are quadratures, with no stage states formed
+    /// ([`set_quadratures_from`](Self::set_quadratures_from)); `N` (none) by default.
     controlled: usize,
     stats: StepStats,
 }
@@ -268,12 +268,10 @@ impl<const N: usize> Integrator<N> {
     /// declares none): `qᵢ = ∫ fᵢ(t, x) dt` with integrands that do not depend on any
     /// quadrature, so **the system's derivative must not read states `n..N`**.
     ///
-    /// RK45 then forms the stage states only for `0..n` (the quadratures' stage values would
-    /// never be read), advances the quadratures by the same stages at no extra derivative
-    /// evaluation, and leaves them out of its error control and initial-step heuristic (as
-    /// SUNDIALS CVODES leaves its quadrature variables out of the error test by default):
-    /// their error is that of a quadrature along the controlled trajectory with its steps.
-    /// Euler and RK4 are unaffected.
+    /// RK45 then forms the inner stage states only for `0..n` (the quadratures' stage values
+    /// would never be read); the results are bit-identical. The quadratures stay under error
+    /// control (leaving them out, as SUNDIALS CVODES does by default, moved a launch cycle's
+    /// energy balance from 4e-13 to 1.2e-8). Euler and RK4 are unaffected.
     pub fn set_quadratures_from(&mut self, n: usize) {
         self.controlled = n.clamp(N.min(1), N);
     }
@@ -583,7 +581,7 @@ impl<const N: usize> Integrator<N> {
         S: OdeSystem<N> + ?Sized,
     {
         let scale = |i: usize| atol + rtol * x[i].abs();
-        let m = self.controlled;
+        let m = N;
         let d0 = rms(m, |i| x[i] / scale(i));
         let d1 = rms(m, |i| self.k1[i] / scale(i));
         let h0 = if d0 < 1e-5 || d1 < 1e-5 {
@@ -702,10 +700,9 @@ impl<const N: usize> Integrator<N> {
         self.stats.evaluations += 6;
     }
 
-    /// RMS over the controlled states of the embedded error estimate scaled by
-    /// `atol + rtol·max(|x|, |y_new|)`.
+    /// RMS of the embedded error estimate scaled by `atol + rtol·max(|x|, |y_new|)`.
     fn error_norm(&self, x: &SVector<f64, N>, h: f64, rtol: f64, atol: f64) -> f64 {
-        rms(self.controlled, |i| {
+        rms(N, |i| {
             let e = h
                 * (E1 * self.k1[i]
                     + E3 * self.k3[i]
@@ -1031,10 +1028,10 @@ mod tests {
     }
 
     /// With `set_quadratures_from(1)`, `[v, q]` with `v' = −v`, `q' = v²` takes exactly the
-    /// steps of `v` alone (bit for bit: the quadrature neither limits the step nor feeds the
-    /// stages), and `q` is the integral `(1 − e^(−2t))/2` to the quadrature's accuracy.
+    /// steps, and reaches exactly the state, of the same system without quadratures (only the
+    /// unread stage values of `q` are skipped), and `q` is the integral `(1 − e^(−2t))/2`.
     #[test]
-    fn quadratures_follow_the_controlled_trajectory() {
+    fn quadratures_are_bit_identical_and_integrate_to_the_closed_form() {
         /// Error allowed on the quadrature at rtol = atol = 1e-8 over [0, 5].
         const QUADRATURE_ERROR: f64 = 1e-7;
         let method = Method::Rk45 {
@@ -1045,16 +1042,16 @@ mod tests {
             dx[0] = -x[0];
             dx[1] = x[0] * x[0];
         };
-        let mut alone = Integrator::new(method);
-        let mut v = Vector1::new(1.0);
-        let s1 = alone.advance(&decay, 0.0, &mut v, 5.0, 1.0).unwrap();
+        let mut plain = Integrator::new(method);
+        let mut y = Vector2::new(1.0, 0.0);
+        let s1 = plain.advance(&with_q, 0.0, &mut y, 5.0, 1.0).unwrap();
         let mut integ = Integrator::new(method);
         integ.set_quadratures_from(1);
         assert_eq!(integ.quadratures_from(), 1);
         let mut x = Vector2::new(1.0, 0.0);
         let s2 = integ.advance(&with_q, 0.0, &mut x, 5.0, 1.0).unwrap();
-        assert_eq!((s1.accepted, s1.rejected), (s2.accepted, s2.rejected));
-        assert_eq!(x[0].to_bits(), v[0].to_bits());
+        assert_eq!(s1, s2);
+        assert_eq!(x.map(f64::to_bits), y.map(f64::to_bits));
         let exact = 0.5 * (1.0 - (-10f64).exp());
         assert_abs_diff_eq!(x[1], exact, epsilon = QUADRATURE_ERROR);
         // Clamped to 1..=N.

@@ -309,8 +309,7 @@ impl Wheels {
             sample_period_s: Some(params.sample_period_s),
             output_on_input: true,
             // RK45: the ledger's energies are quadratures of flows that depend on the motion
-            // state and the held inputs only; the step control watches the motion state and
-            // the position.
+            // state and the held inputs only (no stage states are formed for them).
             quadratures_from: Some(system::E_AERO),
             // RK45: steps end just past the predicted regime boundaries (v_min, the traction
             // limit, the stop) instead of reaching across them and being rejected.

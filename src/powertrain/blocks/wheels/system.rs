@@ -401,6 +401,9 @@ impl ContinuousSystem<N, G> for WheelsSystem {
     }
 
     fn derivative(&self, _t: f64, x: &SVector<f64, N>, dx: &mut SVector<f64, N>) {
+        // Reads the motion state `x[V]` only: the position and the ledger's energies are never
+        // read here (the energies are declared quadratures, `HybridConfig::quadratures_from`,
+        // whose stage values RK45 does not form).
         let f = self.flows(x);
         dx[V] = f.dv;
         dx[X] = if self.stopped { 0.0 } else { self.speed(x) };
