@@ -218,12 +218,20 @@ pub struct Integrator<const N: usize> {
     x_start: SVector<f64, N>,
     t_end: f64,
     x_end: SVector<f64, N>,
-    /// Dense-output polynomial of the last RK45 step (Hairer's `rcont1..5`).
+    /// Dense-output polynomial of the last RK45 step (Hairer's `rcont1..5`), formed on first
+    /// use ([`state_at`](Self::state_at)).
     dense: [SVector<f64, N>; 5],
+    /// The size of the last RK45 step taken under error control while its dense output is not
+    /// formed yet; its first stage is then in `k7` (swapped with the FSAL derivative) and its
+    /// other stages in `k3..k6`, `k1`.
+    dense_pending: Option<f64>,
     /// RK45 step size proposed by the controller, kept across calls.
     h_next: Option<f64>,
     /// `k1` holds f(t_end, x_end) (first-same-as-last), valid within one public call only.
     fsal_valid: bool,
+    /// States `controlled..N` are quadratures, with no stage states formed
+    /// ([`set_quadratures_from`](Self::set_quadratures_from)); `N` (none) by default.
+    controlled: usize,
     stats: StepStats,
 }
 
@@ -248,10 +256,30 @@ impl<const N: usize> Integrator<N> {
             t_end: 0.0,
             x_end: z,
             dense: [z; 5],
+            dense_pending: None,
             h_next: None,
             fsal_valid: false,
+            controlled: N,
             stats: StepStats::default(),
         }
+    }
+
+    /// Declares the states `n..N` *quadratures* (`n` clamped to `1..=N`; the default `N`
+    /// declares none): `qᵢ = ∫ fᵢ(t, x) dt` with integrands that do not depend on any
+    /// quadrature, so **the system's derivative must not read states `n..N`**.
+    ///
+    /// RK45 then forms the inner stage states only for `0..n` (the quadratures' stage values
+    /// would never be read); the results are bit-identical. The quadratures stay under error
+    /// control (leaving them out, as SUNDIALS CVODES does by default, moved a launch cycle's
+    /// energy balance from 4e-13 to 1.2e-8). Euler and RK4 are unaffected.
+    pub fn set_quadratures_from(&mut self, n: usize) {
+        self.controlled = n.clamp(N.min(1), N);
+    }
+
+    /// The index of the first quadrature ([`set_quadratures_from`](Self::set_quadratures_from);
+    /// `N` when there is none).
+    pub fn quadratures_from(&self) -> usize {
+        self.controlled
     }
 
     /// The integration method.
@@ -296,10 +324,16 @@ impl<const N: usize> Integrator<N> {
         S: OdeSystem<N> + ?Sized,
     {
         self.fsal_valid = false;
+        self.dense_pending = None;
         if let Method::Rk45 { .. } = self.method {
             self.eval_k1(sys, t, x);
             self.dopri_stages(sys, t, x, h);
-            self.dense_coefficients(x, h);
+            self.dense = dense_coefficients(
+                x,
+                &self.y_new,
+                h,
+                [&self.k1, &self.k3, &self.k4, &self.k5, &self.k6, &self.k7],
+            );
         } else {
             self.fixed_stages(sys, t, x, h);
         }
@@ -345,6 +379,15 @@ impl<const N: usize> Integrator<N> {
         } else if t <= self.t_start {
             *out = self.x_start;
         } else if let Method::Rk45 { .. } = self.method {
+            if let Some(h) = self.dense_pending.take() {
+                // The first stage is in k7, the FSAL derivative (the last stage) in k1.
+                self.dense = dense_coefficients(
+                    &self.x_start,
+                    &self.x_end,
+                    h,
+                    [&self.k7, &self.k3, &self.k4, &self.k5, &self.k6, &self.k1],
+                );
+            }
             let theta = (t - self.t_start) / (self.t_end - self.t_start);
             let [r1, r2, r3, r4, r5] = &self.dense;
             let s1 = 1.0 - theta;
@@ -387,6 +430,29 @@ impl<const N: usize> Integrator<N> {
     /// Forgets the cached first-same-as-last derivative.
     pub(crate) fn invalidate_derivative(&mut self) {
         self.fsal_valid = false;
+    }
+
+    /// `f(t, x)`, the first stage of the next [`attempt`](Self::attempt) from `(t, x)`: reused
+    /// when it is the cached first-same-as-last derivative, otherwise evaluated and cached
+    /// (the last step then becomes the empty step at `t`), so that the attempt does not
+    /// evaluate it again.
+    pub(crate) fn first_stage<S>(
+        &mut self,
+        sys: &S,
+        t: f64,
+        x: &SVector<f64, N>,
+    ) -> &SVector<f64, N>
+    where
+        S: OdeSystem<N> + ?Sized,
+    {
+        if !(self.fsal_valid && t == self.t_end && *x == self.x_end) {
+            self.eval_k1(sys, t, x);
+            (self.t_start, self.t_end) = (t, t);
+            (self.x_start, self.x_end) = (*x, *x);
+            self.dense_pending = None;
+            self.fsal_valid = true;
+        }
+        &self.k1
     }
 
     /// [`attempt_step`](Self::attempt_step) that may reuse the FSAL derivative of the previous
@@ -447,6 +513,7 @@ impl<const N: usize> Integrator<N> {
             self.eval_k1(sys, t, x);
         }
         if !all_finite(x) || !all_finite(&self.k1) {
+            self.forget_last_step(t, x);
             return Err(OdeError::NonFinite { t });
         }
         let c = self.control;
@@ -459,6 +526,7 @@ impl<const N: usize> Integrator<N> {
         loop {
             let (h_step, t_new, landing) = clip_step(t, h, t_stop);
             if !(landing || h_step > h_min) {
+                self.forget_last_step(t, x);
                 return Err(OdeError::StepSizeUnderflow { t, h: h_step });
             }
             self.dopri_stages(sys, t, x, h_step);
@@ -479,9 +547,11 @@ impl<const N: usize> Integrator<N> {
                     h_step * fac
                 };
                 self.h_next = Some(proposal);
-                self.dense_coefficients(x, h_step);
                 self.accept(t, x, t_new);
-                self.k1 = self.k7;
+                // FSAL: k1 = f(t_new, x_new); the old first stage waits in k7 for the dense
+                // output, which most steps never need.
+                std::mem::swap(&mut self.k1, &mut self.k7);
+                self.dense_pending = Some(h_step);
                 self.fsal_valid = true;
                 return Ok(t_new);
             }
@@ -511,8 +581,9 @@ impl<const N: usize> Integrator<N> {
         S: OdeSystem<N> + ?Sized,
     {
         let scale = |i: usize| atol + rtol * x[i].abs();
-        let d0 = rms::<N>(|i| x[i] / scale(i));
-        let d1 = rms::<N>(|i| self.k1[i] / scale(i));
+        let m = N;
+        let d0 = rms(m, |i| x[i] / scale(i));
+        let d1 = rms(m, |i| self.k1[i] / scale(i));
         let h0 = if d0 < 1e-5 || d1 < 1e-5 {
             1e-6 * h_cap
         } else {
@@ -521,7 +592,7 @@ impl<const N: usize> Integrator<N> {
         self.y = x + self.k1 * h0;
         sys.derivative(t + h0, &self.y, &mut self.k2);
         self.stats.evaluations += 1;
-        let d2 = rms::<N>(|i| (self.k2[i] - self.k1[i]) / scale(i)) / h0;
+        let d2 = rms(m, |i| (self.k2[i] - self.k1[i]) / scale(i)) / h0;
         let dmax = d1.max(d2);
         let h1 = if dmax <= 1e-15 {
             // Neither the state nor its derivative changes measurably (a system at rest):
@@ -574,16 +645,54 @@ impl<const N: usize> Integrator<N> {
     where
         S: OdeSystem<N> + ?Sized,
     {
-        self.y = x + self.k1 * (A21 * h);
+        // Stage states for the non-quadrature states `0..q` only (the derivative does not read
+        // the others), element by element with the operations, and their order, of the
+        // vector expressions `x + (k1·a₁ + k2·a₂ + …)·h` (bit-identical).
+        let q = self.controlled;
+        let x0 = &x.as_slice()[..q];
+        {
+            let (y, k1) = (&mut self.y.as_mut_slice()[..q], &self.k1.as_slice()[..q]);
+            for i in 0..q {
+                y[i] = x0[i] + k1[i] * (A21 * h);
+            }
+        }
         sys.derivative(t + C2 * h, &self.y, &mut self.k2);
-        self.y = x + (self.k1 * A31 + self.k2 * A32) * h;
+        {
+            let y = &mut self.y.as_mut_slice()[..q];
+            let (k1, k2) = (&self.k1.as_slice()[..q], &self.k2.as_slice()[..q]);
+            for i in 0..q {
+                y[i] = x0[i] + (k1[i] * A31 + k2[i] * A32) * h;
+            }
+        }
         sys.derivative(t + C3 * h, &self.y, &mut self.k3);
-        self.y = x + (self.k1 * A41 + self.k2 * A42 + self.k3 * A43) * h;
+        {
+            let y = &mut self.y.as_mut_slice()[..q];
+            let (k1, k2) = (&self.k1.as_slice()[..q], &self.k2.as_slice()[..q]);
+            let k3 = &self.k3.as_slice()[..q];
+            for i in 0..q {
+                y[i] = x0[i] + (k1[i] * A41 + k2[i] * A42 + k3[i] * A43) * h;
+            }
+        }
         sys.derivative(t + C4 * h, &self.y, &mut self.k4);
-        self.y = x + (self.k1 * A51 + self.k2 * A52 + self.k3 * A53 + self.k4 * A54) * h;
+        {
+            let y = &mut self.y.as_mut_slice()[..q];
+            let (k1, k2) = (&self.k1.as_slice()[..q], &self.k2.as_slice()[..q]);
+            let (k3, k4) = (&self.k3.as_slice()[..q], &self.k4.as_slice()[..q]);
+            for i in 0..q {
+                y[i] = x0[i] + (k1[i] * A51 + k2[i] * A52 + k3[i] * A53 + k4[i] * A54) * h;
+            }
+        }
         sys.derivative(t + C5 * h, &self.y, &mut self.k5);
-        self.y =
-            x + (self.k1 * A61 + self.k2 * A62 + self.k3 * A63 + self.k4 * A64 + self.k5 * A65) * h;
+        {
+            let y = &mut self.y.as_mut_slice()[..q];
+            let (k1, k2) = (&self.k1.as_slice()[..q], &self.k2.as_slice()[..q]);
+            let (k3, k4) = (&self.k3.as_slice()[..q], &self.k4.as_slice()[..q]);
+            let k5 = &self.k5.as_slice()[..q];
+            for i in 0..q {
+                y[i] = x0[i]
+                    + (k1[i] * A61 + k2[i] * A62 + k3[i] * A63 + k4[i] * A64 + k5[i] * A65) * h;
+            }
+        }
         sys.derivative(t + h, &self.y, &mut self.k6);
         self.y_new =
             x + (self.k1 * A71 + self.k3 * A73 + self.k4 * A74 + self.k5 * A75 + self.k6 * A76) * h;
@@ -593,7 +702,7 @@ impl<const N: usize> Integrator<N> {
 
     /// RMS of the embedded error estimate scaled by `atol + rtol·max(|x|, |y_new|)`.
     fn error_norm(&self, x: &SVector<f64, N>, h: f64, rtol: f64, atol: f64) -> f64 {
-        rms::<N>(|i| {
+        rms(N, |i| {
             let e = h
                 * (E1 * self.k1[i]
                     + E3 * self.k3[i]
@@ -605,18 +714,12 @@ impl<const N: usize> Integrator<N> {
         })
     }
 
-    /// Continuous-extension coefficients of the step `x → y_new` of size `h`.
-    fn dense_coefficients(&mut self, x: &SVector<f64, N>, h: f64) {
-        let dy = self.y_new - x;
-        let bspl = self.k1 * h - dy;
-        let r5 = (self.k1 * D1
-            + self.k3 * D3
-            + self.k4 * D4
-            + self.k5 * D5
-            + self.k6 * D6
-            + self.k7 * D7)
-            * h;
-        self.dense = [*x, dy, bspl, dy - self.k7 * h - bspl, r5];
+    /// Makes the last step the empty step at `(t, x)` (after a failed attempt, whose stages
+    /// overwrote those of the step before).
+    fn forget_last_step(&mut self, t: f64, x: &SVector<f64, N>) {
+        (self.t_start, self.t_end) = (t, t);
+        (self.x_start, self.x_end) = (*x, *x);
+        self.dense_pending = None;
     }
 
     /// Records the step `(t, x) → (t_new, y_new)` and moves `x` to its end.
@@ -634,6 +737,20 @@ impl<const N: usize> Default for Integrator<N> {
     fn default() -> Self {
         Self::new(Method::default())
     }
+}
+
+/// Continuous-extension coefficients (Hairer's `rcont1..5`) of the Dormand–Prince step
+/// `x0 → x1` of size `h` with stages `[k1, k3, k4, k5, k6, k7]`.
+fn dense_coefficients<const N: usize>(
+    x0: &SVector<f64, N>,
+    x1: &SVector<f64, N>,
+    h: f64,
+    [k1, k3, k4, k5, k6, k7]: [&SVector<f64, N>; 6],
+) -> [SVector<f64, N>; 5] {
+    let dy = x1 - x0;
+    let bspl = k1 * h - dy;
+    let r5 = (k1 * D1 + k3 * D3 + k4 * D4 + k5 * D5 + k6 * D6 + k7 * D7) * h;
+    [*x0, dy, bspl, dy - k7 * h - bspl, r5]
 }
 
 /// Validates a forward interval and a positive maximum step.
@@ -661,10 +778,10 @@ fn all_finite<const N: usize>(x: &SVector<f64, N>) -> bool {
     x.iter().all(|v| v.is_finite())
 }
 
-/// Root mean square of `f(i)` over `i in 0..N` (0 for `N == 0`).
-fn rms<const N: usize>(f: impl Fn(usize) -> f64) -> f64 {
-    let sum: f64 = (0..N).map(|i| f(i).powi(2)).sum();
-    (sum / N.max(1) as f64).sqrt()
+/// Root mean square of `f(i)` over `i in 0..n` (0 for `n == 0`).
+fn rms(n: usize, f: impl Fn(usize) -> f64) -> f64 {
+    let sum: f64 = (0..n).map(|i| f(i).powi(2)).sum();
+    (sum / n.max(1) as f64).sqrt()
 }
 
 #[cfg(test)]
@@ -888,6 +1005,60 @@ mod tests {
         assert_eq!(xm, x, "end point is exact");
         integ.state_at(&decay, 0.0, &mut xm);
         assert_eq!(xm[0], 1.0, "start point is exact");
+    }
+
+    /// After several FSAL steps the lazily formed dense output of the last step (its first
+    /// stage kept aside by the FSAL swap) still interpolates the solution.
+    #[test]
+    fn rk45_dense_output_of_the_last_of_several_steps() {
+        let mut integ = Integrator::new(Method::Rk45 {
+            rtol: 1e-8,
+            atol: 1e-10,
+        });
+        let mut x = Vector1::new(1.0);
+        let stats = integ.advance(&decay, 0.0, &mut x, 3.0, 0.5).unwrap();
+        assert!(stats.accepted >= 6, "{stats:?}");
+        let (t0, t1) = integ.last_step();
+        let mut xm = Vector1::zeros();
+        for k in 1..10 {
+            let t = t0 + (t1 - t0) * k as f64 / 10.0;
+            integ.state_at(&decay, t, &mut xm);
+            assert_abs_diff_eq!(xm[0], (-t).exp(), epsilon = DENSE_OUTPUT_ERROR);
+        }
+    }
+
+    /// With `set_quadratures_from(1)`, `[v, q]` with `v' = −v`, `q' = v²` takes exactly the
+    /// steps, and reaches exactly the state, of the same system without quadratures (only the
+    /// unread stage values of `q` are skipped), and `q` is the integral `(1 − e^(−2t))/2`.
+    #[test]
+    fn quadratures_are_bit_identical_and_integrate_to_the_closed_form() {
+        /// Error allowed on the quadrature at rtol = atol = 1e-8 over [0, 5].
+        const QUADRATURE_ERROR: f64 = 1e-7;
+        let method = Method::Rk45 {
+            rtol: 1e-8,
+            atol: 1e-8,
+        };
+        let with_q = |_t: f64, x: &Vector2<f64>, dx: &mut Vector2<f64>| {
+            dx[0] = -x[0];
+            dx[1] = x[0] * x[0];
+        };
+        let mut plain = Integrator::new(method);
+        let mut y = Vector2::new(1.0, 0.0);
+        let s1 = plain.advance(&with_q, 0.0, &mut y, 5.0, 1.0).unwrap();
+        let mut integ = Integrator::new(method);
+        integ.set_quadratures_from(1);
+        assert_eq!(integ.quadratures_from(), 1);
+        let mut x = Vector2::new(1.0, 0.0);
+        let s2 = integ.advance(&with_q, 0.0, &mut x, 5.0, 1.0).unwrap();
+        assert_eq!(s1, s2);
+        assert_eq!(x.map(f64::to_bits), y.map(f64::to_bits));
+        let exact = 0.5 * (1.0 - (-10f64).exp());
+        assert_abs_diff_eq!(x[1], exact, epsilon = QUADRATURE_ERROR);
+        // Clamped to 1..=N.
+        integ.set_quadratures_from(0);
+        assert_eq!(integ.quadratures_from(), 1);
+        integ.set_quadratures_from(7);
+        assert_eq!(integ.quadratures_from(), 2);
     }
 
     #[test]

@@ -23,6 +23,21 @@ pub const DEFAULT_EVENT_TOLERANCE_S: f64 = 1e-9;
 /// Default cap on g-evaluation iterations while locating one event.
 pub const DEFAULT_MAX_EVENT_ITERATIONS: usize = 100;
 
+/// With [`EventLocator::anticipate`], a step aimed at a predicted crossing ends this fraction
+/// of its length past the prediction, so that the crossing falls inside the step (and is
+/// located there) when the prediction is good, with the far side of the surface only in the
+/// last ≈ 0.01 % of the step.
+pub const ANTICIPATION_MARGIN: f64 = 1e-4;
+
+/// With [`EventLocator::anticipate`], the secant iterations that refine a predicted crossing
+/// along the Euler predictor (`g` evaluations, no derivative evaluations).
+pub const ANTICIPATION_ITERATIONS: usize = 3;
+
+/// With [`EventLocator::anticipate`], a step is never capped below this many event
+/// tolerances (a function that touches zero without crossing would otherwise draw the steps
+/// towards the touching point geometrically).
+pub const ANTICIPATION_FLOOR_TOLERANCES: f64 = 64.0;
+
 /// Which sign changes of a zero-crossing function are events.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 pub enum CrossingDirection {
@@ -94,6 +109,19 @@ pub struct EventLocator<const M: usize> {
     /// Iteration cap (default [`DEFAULT_MAX_EVENT_ITERATIONS`]); when it is reached the
     /// bracket's right end is returned.
     pub max_iterations: usize,
+    /// The functions whose crossings [`advance`](Self::advance) steps towards (default none).
+    /// Before each step, `g` is evaluated at the Euler predictor `x + h·f(t, x)` of the step
+    /// the integrator proposes (`f` is the step's own first stage, so this costs evaluations
+    /// of `g`, none of `f`); when an anticipated function crosses there, its crossing along
+    /// the predictor is refined by [`ANTICIPATION_ITERATIONS`] secant steps and the step is
+    /// capped at `(1 + `[`ANTICIPATION_MARGIN`]`)` times that time (but not below
+    /// [`ANTICIPATION_FLOOR_TOLERANCES`] × `tolerance`). Where crossing a surface changes the
+    /// dynamics (a kink), a step that would reach far across it is rejected by the error
+    /// control, often several times in a row; a step that ends just past it is accepted, and
+    /// the crossing is located inside it. The prediction is exact for a state that moves
+    /// linearly (a constant force on a speed); meant for RK45: the located events are the
+    /// same to the location tolerance, the steps that reach them differ.
+    pub anticipate: [bool; M],
 }
 
 impl<const M: usize> EventLocator<M> {
@@ -103,7 +131,14 @@ impl<const M: usize> EventLocator<M> {
             directions,
             tolerance: DEFAULT_EVENT_TOLERANCE_S,
             max_iterations: DEFAULT_MAX_EVENT_ITERATIONS,
+            anticipate: [false; M],
         }
+    }
+
+    /// Sets [`anticipate`](Self::anticipate).
+    pub fn with_anticipation(mut self, anticipate: [bool; M]) -> Self {
+        self.anticipate = anticipate;
+        self
     }
 
     /// Sets the iteration cap.
@@ -218,7 +253,12 @@ impl<const M: usize> EventLocator<M> {
         let mut t = t0;
         g(t, x, &mut g0);
         loop {
-            let t_new = integrator.attempt(sys, t, x, h_max, t1)?;
+            let h_step = if self.anticipate.contains(&true) {
+                self.anticipated_step(integrator, sys, &mut g, t, x, &g0, t1, h_max)
+            } else {
+                h_max
+            };
+            let t_new = integrator.attempt(sys, t, x, h_step, t1)?;
             if t_new == t {
                 return Ok(EventAdvance {
                     t,
@@ -241,6 +281,77 @@ impl<const M: usize> EventLocator<M> {
                 });
             }
             (t, g0) = (t_new, g1);
+        }
+    }
+
+    /// The largest step from `(t, x)` (where `g = g0`) that [`anticipate`](Self::anticipate)
+    /// allows, at most `h_max`.
+    #[allow(clippy::too_many_arguments)]
+    fn anticipated_step<const N: usize, S, G>(
+        &self,
+        integrator: &mut Integrator<N>,
+        sys: &S,
+        g: &mut G,
+        t: f64,
+        x: &SVector<f64, N>,
+        g0: &SVector<f64, M>,
+        t1: f64,
+        h_max: f64,
+    ) -> f64
+    where
+        S: OdeSystem<N> + ?Sized,
+        G: FnMut(f64, &SVector<f64, N>, &mut SVector<f64, M>),
+    {
+        let h = integrator
+            .suggested_step()
+            .unwrap_or(h_max)
+            .min(h_max)
+            .min(t1 - t);
+        if h.is_nan() || h <= 0.0 {
+            return h_max;
+        }
+        let k1 = *integrator.first_stage(sys, t, x);
+        let mut g_at = |tau: f64, out: &mut SVector<f64, M>| {
+            g(
+                t + tau,
+                &SVector::<f64, N>::from_fn(|i, _| x[i] + tau * k1[i]),
+                out,
+            )
+        };
+        let mut g_pred = SVector::<f64, M>::zeros();
+        g_at(h, &mut g_pred);
+        let mut limit = h_max;
+        for i in 0..M {
+            if !(self.anticipate[i] && self.directions[i].crosses(g0[i], g_pred[i])) {
+                continue;
+            }
+            // Secant steps on the bracket [a, b] of gᵢ along the predictor (g0 ≠ 0 is on the
+            // other side of gᵢ(b), so every estimate is inside the bracket).
+            let (mut a, mut ga, mut b, mut gb) = (0.0, g0[i], h, g_pred[i]);
+            let mut est = b - gb * (b - a) / (gb - ga);
+            let mut gm = SVector::<f64, M>::zeros();
+            for _ in 0..ANTICIPATION_ITERATIONS {
+                if !(est > a && est < b) {
+                    break;
+                }
+                g_at(est, &mut gm);
+                if self.directions[i].crosses(ga, gm[i]) {
+                    (b, gb) = (est, gm[i]);
+                } else {
+                    (a, ga) = (est, gm[i]);
+                }
+                est = b - gb * (b - a) / (gb - ga);
+            }
+            if est.is_finite() {
+                limit = limit.min(est.clamp(a, b) * (1.0 + ANTICIPATION_MARGIN));
+            }
+        }
+        let limit = limit.max(ANTICIPATION_FLOOR_TOLERANCES * self.tolerance);
+        // Not positive (or NaN) only for a degenerate tolerance or non-finite g: no cap.
+        if limit > 0.0 {
+            limit.min(h_max)
+        } else {
+            h_max
         }
     }
 }
@@ -496,5 +607,47 @@ mod tests {
             assert_eq!(serde_json::from_str::<CrossingDirection>(&json).unwrap(), d);
         }
         assert_eq!(CrossingDirection::default(), CrossingDirection::Either);
+    }
+
+    /// Accuracy of an event located inside a step across a kink, s (the step's tolerance in
+    /// `v`, 1.1e-6 m/s, over the acceleration 2 m/s², doubled).
+    const KINK_EVENT_TIME_ERROR_S: f64 = 1.1e-6;
+
+    /// `v' = a` below `v_min`, `v' = a·v_min/v` above (the kink of `F = P/max(v, v_min)`),
+    /// from rest with the whole `h_max` proposed (kept from a phase at rest): with
+    /// anticipation the first step ends just past the crossing and is accepted; without, the
+    /// steps reaching across the kink are rejected.
+    #[test]
+    fn anticipation_steps_to_a_kink_without_rejection() {
+        const A: f64 = 2.0; // m/s²
+        const V_MIN: f64 = 0.1; // m/s
+        let launch = |_t: f64, x: &Vector1<f64>, dx: &mut Vector1<f64>| {
+            dx[0] = A * V_MIN / x[0].max(V_MIN);
+        };
+        let rest = |_t: f64, _x: &Vector1<f64>, dx: &mut Vector1<f64>| dx[0] = 0.0;
+        let g = |_t: f64, x: &Vector1<f64>, g: &mut Vector1<f64>| g[0] = x[0] - V_MIN;
+        let run = |anticipate: bool| {
+            let mut integ = Integrator::new(Method::Rk45 {
+                rtol: 1e-6,
+                atol: 1e-6,
+            });
+            let mut x = Vector1::new(0.0);
+            integ.advance(&rest, 0.0, &mut x, 5.0, 1.0).unwrap();
+            assert_eq!(integ.suggested_step().map(|h| h >= 1.0), Some(true));
+            let locator =
+                EventLocator::new([CrossingDirection::Rising]).with_anticipation([anticipate]);
+            let out = locator
+                .advance(&mut integ, &launch, g, 5.0, &mut x, 6.0, 1.0)
+                .unwrap();
+            let event = out.event.expect("v_min is crossed");
+            (out.stats, event.t)
+        };
+        let (with, t_with) = run(true);
+        assert_eq!((with.accepted, with.rejected), (1, 0), "{with:?}");
+        // Located on the dense output of a step with the kink inside: to the step's accuracy
+        // in v over A, not to the bracket width.
+        assert_abs_diff_eq!(t_with, 5.0 + V_MIN / A, epsilon = KINK_EVENT_TIME_ERROR_S);
+        let (without, _) = run(false);
+        assert!(without.rejected > 0, "{without:?}");
     }
 }

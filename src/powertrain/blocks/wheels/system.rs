@@ -401,6 +401,9 @@ impl ContinuousSystem<N, G> for WheelsSystem {
     }
 
     fn derivative(&self, _t: f64, x: &SVector<f64, N>, dx: &mut SVector<f64, N>) {
+        // Reads the motion state `x[V]` only: the position and the ledger's energies are never
+        // read here (the energies are declared quadratures, `HybridConfig::quadratures_from`,
+        // whose stage values RK45 does not form).
         let f = self.flows(x);
         dx[V] = f.dv;
         dx[X] = if self.stopped { 0.0 } else { self.speed(x) };
@@ -425,6 +428,18 @@ impl ContinuousSystem<N, G> for WheelsSystem {
         g[G_STOP] = v;
         g[G_ALARM] = x[X] - self.alarm_m;
         g[G_TRACTION] = self.wheel_w().abs() / v.max(self.v_min) - self.traction_limit_n;
+    }
+
+    /// In the speed form the force law changes at `v_min` (`F = P/max(v, v_min)`) and at
+    /// the traction limit (the clamp): steps end just past those crossings. The kinetic-energy
+    /// form holds its flows across its boundaries (module docs), and the stop and the alarm
+    /// change no force law.
+    fn kinks(&self) -> [bool; G] {
+        let speed_form = !self.kinetic && !self.stopped;
+        let mut k = [false; G];
+        k[G_VMIN] = speed_form;
+        k[G_TRACTION] = speed_form;
+        k
     }
 
     fn directions(&self) -> [CrossingDirection; G] {
