@@ -185,11 +185,7 @@ fn single_200kw_awd() -> String {
         "drive_axle_weight_frac: 1.0",
     );
     let t = replace(&t, "drive: FWD", "drive: AWD");
-    replace(
-        &t,
-        "method: Rk4,",
-        "method: Rk45(rtol: 1e-9, atol: 1e-9),",
-    )
+    replace(&t, "method: Rk4,", "method: Rk45(rtol: 1e-9, atol: 1e-9),")
 }
 
 fn awd_optimal() -> String {

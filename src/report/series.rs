@@ -212,6 +212,10 @@ pub trait SeriesSink {
     fn push_row(&mut self, row: &[f64]) -> Result<(), ReportError>;
     /// The run is over; `rescale` is applied to every row already pushed.
     fn finish(&mut self, rescale: Option<Rescale>) -> Result<(), ReportError>;
+    /// About `rows` rows will follow the last [`begin`](SeriesSink::begin) (a hint, from the
+    /// run's end and sample period): a sink that keeps the rows may reserve room for them.
+    /// Default: nothing.
+    fn expect_rows(&mut self, _rows: usize) {}
 }
 
 /// The in-memory sink: the series a [`run`](crate::run::run) returns.
@@ -229,6 +233,12 @@ impl SeriesSink for Series {
             self.map_column(r.column, |v| v / r.divisor);
         }
         Ok(())
+    }
+    /// Reserves the rows at once (no regrowth and copy while the run goes on).
+    fn expect_rows(&mut self, rows: usize) {
+        // At most 65,536 rows ahead (longer runs grow as before): a hint never reserves gigabytes.
+        self.rows
+            .reserve(rows.min(1 << 16).saturating_mul(self.width()));
     }
 }
 

@@ -514,6 +514,8 @@ pub fn run_with_sink(
     }
     let names = columns.clone();
     sink.begin(&columns)?;
+    // `samples` is at most MAX_SAMPLES (checked above).
+    sink.expect_rows(samples as usize);
     drop(columns);
 
     let mut soc_initial = None;

@@ -501,6 +501,9 @@ impl SeriesSink for LastSeries<'_> {
         self.rescale = rescale;
         Ok(())
     }
+    fn expect_rows(&mut self, rows: usize) {
+        self.sink.expect_rows(rows)
+    }
 }
 
 #[cfg(test)]

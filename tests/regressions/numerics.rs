@@ -56,8 +56,8 @@ fn wheels_atol_0_and_1e_300_are_refused_at_load() {
         let m = patched(
             dir.path(),
             "bev_bolt.ron",
-            "Rk45(rtol: 1e-6, atol: 1e-6)",
-            &format!("Rk45(rtol: 1e-6, atol: {atol})"),
+            "method: Rk4,",
+            &format!("method: Rk45(rtol: 1e-6, atol: {atol}),"),
         );
         refused_run(&m, &[], &["bev_bolt.wheels", "method.atol", "≥ 1e-15"]);
     }
@@ -643,14 +643,14 @@ fn a_device_as_an_input_is_refused_before_reading() {
 fn a_sample_period_over_a_minute_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let bolt = std::fs::read_to_string(repo("models/bev_bolt.ron")).unwrap();
-    let needle = "            sample_period_s: 1.0,\n            method: Rk45";
+    let needle = "            sample_period_s: 1.0,\n            method: Rk4";
     assert_eq!(bolt.matches(needle).count(), 1);
     let p = dir.path().join("slow.ron");
     std::fs::write(
         &p,
         bolt.replace(
             needle,
-            "            sample_period_s: 1370.0,\n            method: Rk45",
+            "            sample_period_s: 1370.0,\n            method: Rk4",
         ),
     )
     .unwrap();
