@@ -73,6 +73,61 @@ fn a_grid_is_the_product_of_the_values_in_order() {
     assert_eq!((one.len(), one.points.point(0)), (1, vec![]));
 }
 
+/// The JSON form of a study (the Python package's `sweep(dict)`) reads to the same study as
+/// its RON form; its errors name the path and the position, without serde_json's own.
+#[test]
+fn a_json_study_is_the_ron_study() {
+    let ron_text = r#"(
+        topology: "../models/x.ron",
+        cycles: ["udds", "hwfet"],
+        parameters: [
+            (path: "a.x", values: Linspace(start: 0.1, end: 0.7, count: 7)),
+            (path: "b.y", values: List([10.0, true, "Some(2.0)"])),
+        ],
+        sampling: Grid,
+        metrics: [Perf, Summary],
+    )"#;
+    let json_text = r#"{
+        "topology": "../models/x.ron",
+        "cycles": ["udds", "hwfet"],
+        "parameters": [
+            {"path": "a.x", "values": {"Linspace": {"start": 0.1, "end": 0.7, "count": 7}}},
+            {"path": "b.y", "values": {"List": [10.0, true, "Some(2.0)"]}}
+        ],
+        "sampling": "Grid",
+        "metrics": ["Perf", "Summary"]
+    }"#;
+    let a = parse(ron_text).unwrap();
+    let b = Study::parse_json(json_text, Path::new("studies/s.ron")).unwrap();
+    assert_eq!(
+        (a.topology, a.cycles, a.parameters),
+        (b.topology, b.cycles, b.parameters)
+    );
+    assert_eq!(
+        (a.metrics, a.sampling, a.len()),
+        (b.metrics, b.sampling, b.len())
+    );
+    let lhs = Study::parse_json(
+        r#"{"topology": "x.ron", "cycles": ["udds"],
+            "parameters": [{"path": "a.x", "values": {"Range": {"min": 1, "max": 2}}}],
+            "sampling": {"LatinHypercube": {"points": 5, "seed": 3}}}"#,
+        Path::new("d/<dict>"),
+    )
+    .unwrap();
+    assert_eq!(lhs.len(), 5);
+    let err = Study::parse_json(
+        "{\n  \"topology\": \"x.ron\",\n  \"cycle\": []\n}",
+        Path::new("d/<dict>"),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.starts_with("d/<dict>:3:9: unknown field `cycle`"),
+        "{err}"
+    );
+    assert!(!err.contains(" at line "), "{err}");
+}
+
 /// Latin-hypercube values of `s`, parameter by parameter.
 fn lhs_values(s: &Study) -> Vec<Vec<f64>> {
     match &s.points {

@@ -149,6 +149,22 @@ pub enum CycleError {
         /// Points found.
         count: usize,
     },
+    /// [`DriveCycle::from_arrays`](super::DriveCycle::from_arrays): columns of different
+    /// lengths.
+    #[error(
+        "{file}: the columns differ in length: time_s has {time_s} points, speed_mps {speed_mps}{}",
+        .grade.map(|g| format!(", grade {g}")).unwrap_or_default()
+    )]
+    Lengths {
+        /// The cycle's name.
+        file: String,
+        /// Points of `time_s`.
+        time_s: usize,
+        /// Points of `speed_mps`.
+        speed_mps: usize,
+        /// Points of `grade`, if given.
+        grade: Option<usize>,
+    },
     /// A name that is neither bundled nor in `models/cycles`, nor a path.
     #[error(
         "unknown drive cycle \"{name}\"{}; available: {} (or give a path containing '/' or ending in .csv)",

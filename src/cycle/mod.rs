@@ -354,6 +354,32 @@ impl DriveCycle {
         b.finish()
     }
 
+    /// A cycle from columns: times \[s\], speeds \[m/s\] and, optionally, grades (rise/run
+    /// \[-\]; a flat road without them), validated like a file (errors give the 1-based point
+    /// index as the line). Columns of different lengths are [`CycleError::Lengths`].
+    pub fn from_arrays(
+        name: &str,
+        time_s: &[f64],
+        speed_mps: &[f64],
+        grade: Option<&[f64]>,
+    ) -> Result<Self, CycleError> {
+        let n = time_s.len();
+        if speed_mps.len() != n || grade.is_some_and(|g| g.len() != n) {
+            return Err(CycleError::Lengths {
+                file: name.to_string(),
+                time_s: n,
+                speed_mps: speed_mps.len(),
+                grade: grade.map(<[f64]>::len),
+            });
+        }
+        let mut b = Builder::new(name, name);
+        for i in 0..n {
+            let g = grade.map_or(0.0, |g| g[i]);
+            b.push(i + 1, time_s[i], speed_mps[i], g)?;
+        }
+        b.finish()
+    }
+
     /// The embedded copy of a bundled cycle ([`BUNDLED_CYCLES`]), by case-insensitive name.
     pub fn bundled(name: &str) -> Result<Self, CycleError> {
         let lower = name.to_ascii_lowercase();
@@ -812,6 +838,44 @@ mod tests {
         let err = DriveCycle::from_points("p", &[(0.0, 0.0)]).unwrap_err();
         assert!(
             matches!(err, CycleError::TooFewPoints { count: 1, .. }),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn from_arrays_matches_a_file_and_checks_lengths() {
+        let c = DriveCycle::from_arrays(
+            "a",
+            &[0.0, 10.0, 20.0],
+            &[0.0, 5.0, 5.0],
+            Some(&[0.0, 0.02, -0.02]),
+        )
+        .unwrap();
+        let f = parse("time_s,speed_mps,grade\n0,0,0\n10,5,0.02\n20,5,-0.02\n").unwrap();
+        assert_eq!(
+            (c.time_s(), c.speed_mps(), c.grade()),
+            (f.time_s(), f.speed_mps(), f.grade())
+        );
+        let flat = DriveCycle::from_arrays("a", &[0.0, 1.0], &[0.0, 1.0], None).unwrap();
+        assert_eq!(flat.grade(), &[0.0, 0.0]);
+        let err = DriveCycle::from_arrays("a", &[0.0, 1.0], &[0.0], None).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                CycleError::Lengths {
+                    time_s: 2,
+                    speed_mps: 1,
+                    grade: None,
+                    ..
+                }
+            ),
+            "{err}"
+        );
+        let err = DriveCycle::from_arrays("a", &[0.0, 1.0], &[0.0, 1.0], Some(&[0.0])).unwrap_err();
+        assert!(err.to_string().contains("grade 1"), "{err}");
+        let err = DriveCycle::from_arrays("a", &[0.0, 1.0], &[0.0, f64::NAN], None).unwrap_err();
+        assert!(
+            matches!(err, CycleError::NotFinite { line: 2, .. }),
             "{err}"
         );
     }

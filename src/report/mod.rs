@@ -24,7 +24,7 @@ pub use output::{
     OutputTarget, WriteMode,
 };
 pub use plot::{render_svg, render_svg_string, PlotSpec};
-pub use series::{CsvSink, NullSink, Rescale, Series, SeriesSink};
+pub use series::{column_unit, CsvSink, NullSink, Rescale, Series, SeriesSink};
 pub use summary::{ChargeSustaining, PackSummary, Summary, SummaryInputs, Warning};
 
 /// An error of the report layer. Every variant concerning a file names it.

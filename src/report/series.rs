@@ -16,6 +16,48 @@ use std::path::Path;
 
 use super::{write_atomic, ReportError};
 
+/// The unit of a series column by the naming convention of the probe columns (the leaf after
+/// the last `.`): a unit suffix (`_s` s, `_mps` m/s, `_m` m, `_w` W, `_j` J, `_v` V, `_a` A,
+/// `_c` °C, `_kg` kg, `_l` L, …), `soc` and `grade` dimensionless (`"1"`: a fraction, rise
+/// over run), the on/off flags `"0/1"`, the controller's `mode` a `"code"`. `None` for a name
+/// the convention does not cover.
+pub fn column_unit(name: &str) -> Option<&'static str> {
+    let leaf = name.rsplit('.').next().unwrap_or(name);
+    match leaf {
+        "soc" | "grade" => return Some("1"),
+        "stopped" | "on" | "empty" | "engine_on" => return Some("0/1"),
+        "mode" => return Some("code"),
+        _ => {}
+    }
+    // Longest suffixes first: `_mps2` before `_mps` before `_s`.
+    const SUFFIXES: [(&str, &str); 20] = [
+        ("_rad_s", "rad/s"),
+        ("_mps2", "m/s²"),
+        ("_kwh", "kWh"),
+        ("_mps", "m/s"),
+        ("_kmh", "km/h"),
+        ("_rpm", "rpm"),
+        ("_pct", "%"),
+        ("_km", "km"),
+        ("_kw", "kW"),
+        ("_kg", "kg"),
+        ("_nm", "N·m"),
+        ("_s", "s"),
+        ("_m", "m"),
+        ("_w", "W"),
+        ("_j", "J"),
+        ("_v", "V"),
+        ("_a", "A"),
+        ("_c", "°C"),
+        ("_k", "K"),
+        ("_l", "L"),
+    ];
+    SUFFIXES
+        .iter()
+        .find(|(suffix, _)| leaf.len() > suffix.len() && leaf.ends_with(suffix))
+        .map(|&(_, unit)| unit)
+}
+
 /// A table of samples: `columns.len()` values per row, rows stored one after another.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Series {
@@ -536,5 +578,30 @@ mod tests {
         sample().write_csv_file(&p).unwrap();
         let back = Series::from_csv(std::fs::File::open(&p).unwrap()).unwrap();
         assert_eq!(back, sample());
+    }
+
+    #[test]
+    fn column_units_follow_the_suffixes() {
+        for (name, unit) in [
+            ("time_s", Some("s")),
+            ("speed_mps", Some("m/s")),
+            ("position_m", Some("m")),
+            ("fuel_l", Some("L")),
+            ("battery.current_a", Some("A")),
+            ("battery.voltage_v", Some("V")),
+            ("battery.temperature_c", Some("°C")),
+            ("wheels.unserved_j", Some("J")),
+            ("engine.fuel_used_kg", Some("kg")),
+            ("motor.shaft_w", Some("W")),
+            ("x.accel_mps2", Some("m/s²")),
+            ("soc", Some("1")),
+            ("road.grade", Some("1")),
+            ("engine.on", Some("0/1")),
+            ("controller.mode", Some("code")),
+            ("x.something", None),
+            ("_s", None),
+        ] {
+            assert_eq!(column_unit(name), unit, "{name}");
+        }
     }
 }

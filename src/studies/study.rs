@@ -210,6 +210,31 @@ impl Study {
                     col: e.span.start.col,
                     message: e.code.to_string(),
                 })?;
+        Study::check(file, text, path)
+    }
+
+    /// Reads and checks a study written as JSON, the same fields as the RON file in serde's
+    /// mapping (an enum variant with fields is an object of one key:
+    /// `"values": {"Linspace": {"start": 1400, "end": 2000, "count": 7}}`, a unit variant a
+    /// string: `"sampling": "Grid"`); `path` is where it came from, its directory what the
+    /// relative paths are resolved against (the Python package's `sweep(dict)`).
+    pub fn parse_json(text: &str, path: &Path) -> Result<Study, StudyError> {
+        let file: StudyFile = serde_json::from_str(text).map_err(|e| StudyError::Syntax {
+            path: path.to_path_buf(),
+            line: e.line(),
+            col: e.column(),
+            // serde_json's message without its own " at line L column C".
+            message: {
+                let m = e.to_string();
+                m.rsplit_once(" at line ")
+                    .map_or(m.clone(), |(m, _)| m.to_string())
+            },
+        })?;
+        Study::check(file, text, path)
+    }
+
+    /// Checks a study as written (`text`, for the positions of errors).
+    fn check(file: StudyFile, text: &str, path: &Path) -> Result<Study, StudyError> {
         let dir = path.parent().unwrap_or(Path::new(""));
         let param_line_col: Vec<_> = file
             .parameters

@@ -1,0 +1,368 @@
+//! `evdevs.Model`: a parsed topology, its parameters overridden in place, run on a cycle.
+
+use std::path::{Path, PathBuf};
+
+use pyo3::prelude::*;
+use pyo3::types::PyByteArray;
+
+use evdevs::report::{Series, SeriesSink};
+use evdevs::run::{self, RunOptions, RunTotals, SustainRule};
+use evdevs::topology::{self, EventScript, LoadOptions, Override, TopologyFile};
+
+use crate::bytes::f64_bytearray;
+use crate::cycle::Cycle;
+use crate::errors;
+use crate::value;
+
+/// A topology, parsed: `Model.from_file(path)` or `Model.from_str(ron)`. Relative paths in it
+/// (sub-topology files, tables, a cycle name's `cycles/*.csv`) are resolved against the file's
+/// directory, as `evdevs run` does.
+#[pyclass(module = "evdevs._native", name = "Model")]
+#[derive(Clone)]
+pub struct Model {
+    pub file: TopologyFile,
+    pub path: PathBuf,
+    /// Accept time steps below 3.6e-5 s (`--allow-slow`).
+    allow_slow: bool,
+}
+
+impl Model {
+    /// The directory a bundled cycle name is first looked up in (`<dir>/cycles/NAME.csv`).
+    pub fn models_dir(&self) -> PathBuf {
+        match self.path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        }
+    }
+
+    /// The label of this model in messages: the file.
+    pub fn label(&self) -> String {
+        self.path.display().to_string()
+    }
+
+    /// Load options for a run on `cycle` with `events`.
+    pub fn load_options(
+        &self,
+        cycle: Option<&Bound<'_, PyAny>>,
+        events: Option<PathBuf>,
+    ) -> PyResult<LoadOptions> {
+        let cycle = match cycle {
+            Some(c) if !c.is_none() => Some(Cycle::from_arg(c, Some(&self.models_dir()))?),
+            _ => None,
+        };
+        let events = events
+            .as_deref()
+            .map(EventScript::load)
+            .transpose()
+            .map_err(errors::model)?;
+        Ok(LoadOptions {
+            cycle,
+            events,
+            allow_slow: self.allow_slow,
+            ..LoadOptions::default()
+        })
+    }
+}
+
+impl Model {
+    /// Applies the `(path, RON)` overrides to a copy of the file, which replaces the model's
+    /// only when every one is accepted.
+    fn apply(
+        mut slf: PyRefMut<'_, Self>,
+        set: Vec<(String, String)>,
+    ) -> PyResult<PyRefMut<'_, Self>> {
+        let overrides: Vec<Override> = set
+            .iter()
+            .map(|(k, v)| Override::new(k.trim(), v.trim()))
+            .collect();
+        let mut file = slf.file.clone();
+        topology::apply_all(&mut file, &overrides).map_err(|(i, e)| {
+            let (k, v) = &set[i];
+            errors::ModelError::new_err(format!(
+                "{}: set {k}={v}: {}",
+                slf.label(),
+                errors::chain(&*e)
+            ))
+        })?;
+        slf.file = file;
+        Ok(slf)
+    }
+}
+
+/// What a run leaves, kept on the Rust side until Python asks for it.
+#[pyclass(module = "evdevs._native", name = "RunOutput", frozen)]
+pub struct RunOutput {
+    totals: RunTotals,
+    series: Series,
+    /// Warnings beyond the summary's: an imbalance let through by `allow_unbalanced`.
+    extra_warnings: Vec<String>,
+}
+
+#[pymethods]
+impl RunOutput {
+    /// The summary as `evdevs run --summary` writes it (JSON).
+    fn summary_json(&self) -> PyResult<String> {
+        self.totals.summary.to_json_pretty().map_err(errors::model)
+    }
+
+    /// The series' column names, in order.
+    fn columns(&self) -> Vec<String> {
+        self.series.columns.clone()
+    }
+
+    /// The series column-major as f64 bytes: column `j` is values `j·n .. (j+1)·n`.
+    fn series_bytes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyByteArray>> {
+        let (w, n) = (self.series.width(), self.series.len());
+        let rows = &self.series.rows;
+        f64_bytearray(py, (0..w * n).map(|k| rows[(k % n) * w + k / n]))
+    }
+
+    /// Rows of the series.
+    fn num_rows(&self) -> usize {
+        self.series.len()
+    }
+
+    /// The energy ledger: every entry `(name, "source" | "sink", J)`.
+    fn ledger(&self) -> Vec<Term> {
+        ledger_terms(&self.totals.ledger)
+    }
+
+    /// Each component's own booking: `(path, block type, [(name, side, J)…])`, in model order.
+    fn components(&self) -> Vec<(String, &'static str, Vec<Term>)> {
+        self.totals
+            .components
+            .iter()
+            .map(|c| (c.component.clone(), c.kind, ledger_terms(&c.ledger)))
+            .collect()
+    }
+
+    /// Every warning of the run: the summary's (`warnings[].message`), then an imbalance let
+    /// through by `allow_unbalanced`.
+    fn warnings(&self) -> Vec<String> {
+        let summary = self
+            .totals
+            .summary
+            .warnings
+            .iter()
+            .map(|w| w.message.clone());
+        summary.chain(self.extra_warnings.iter().cloned()).collect()
+    }
+}
+
+/// A ledger entry: (name, `"source"` or `"sink"`, J).
+type Term = (&'static str, &'static str, f64);
+
+fn ledger_terms(l: &evdevs::powertrain::Ledger) -> Vec<Term> {
+    l.terms()
+        .iter()
+        .map(|&(name, side, j)| {
+            let side = match side {
+                evdevs::powertrain::ledger::Side::Source => "source",
+                evdevs::powertrain::ledger::Side::Sink => "sink",
+            };
+            (name, side, j)
+        })
+        .collect()
+}
+
+/// Runs `file` once (or charge-sustaining) into an in-memory series.
+fn simulate(
+    file: &TopologyFile,
+    path: &Path,
+    load: &LoadOptions,
+    opts: &RunOptions,
+    charge_sustaining: bool,
+) -> PyResult<(RunTotals, Series)> {
+    let label = format!("running {}", path.display());
+    let mut series = Series::default();
+    let totals = if charge_sustaining {
+        run::run_charge_sustaining(
+            file,
+            path,
+            load,
+            opts,
+            &SustainRule::default(),
+            &mut series as &mut dyn SeriesSink,
+            |_| {},
+        )
+        .map_err(|e| errors::run(&label, e))?
+        .totals
+    } else {
+        let mut model = topology::build(file.clone(), path, load).map_err(errors::model)?;
+        run::run_with_sink(&mut model, opts, &mut series, |_| {})
+            .map_err(|e| errors::run(&label, e))?
+    };
+    Ok((totals, series))
+}
+
+#[pymethods]
+impl Model {
+    /// Reads and parses a topology file (RON).
+    #[staticmethod]
+    #[pyo3(signature = (path, allow_slow=false))]
+    fn from_file(path: PathBuf, allow_slow: bool) -> PyResult<Model> {
+        let file = topology::parse_file(&path).map_err(errors::model)?;
+        Ok(Model {
+            file,
+            path,
+            allow_slow,
+        })
+    }
+
+    /// Parses topology text (RON); `path` is where it stands for (messages, relative paths;
+    /// default `<string>` in the working directory).
+    #[staticmethod]
+    #[pyo3(signature = (text, path=None, allow_slow=false))]
+    fn from_str(text: &str, path: Option<PathBuf>, allow_slow: bool) -> PyResult<Model> {
+        let path = path.unwrap_or_else(|| PathBuf::from("<string>"));
+        let file = topology::parse_str(text, &path).map_err(errors::model)?;
+        Ok(Model {
+            file,
+            path,
+            allow_slow,
+        })
+    }
+
+    /// Overrides a parameter, as `evdevs run --set PATH=VALUE`: `path` is
+    /// `component[.sub…].field[.field…]`, `value` a bool, number, None, list, or a str
+    /// holding a RON expression. Checked at once (a refused value leaves the model as it
+    /// was); returns the model, so that calls chain.
+    fn set<'py>(
+        slf: PyRefMut<'py, Self>,
+        path: &str,
+        value: &Bound<'py, PyAny>,
+    ) -> PyResult<PyRefMut<'py, Self>> {
+        let set = vec![(path.to_string(), value::to_ron(value)?)];
+        Model::apply(slf, set)
+    }
+
+    /// Overrides several parameters together, `{path: value, …}`, as repeated `--set`s: all
+    /// applied in order, then each block they touched checked once (so that two bounds may
+    /// move past each other). A refused value leaves the model as it was.
+    fn update<'py>(
+        slf: PyRefMut<'py, Self>,
+        values: &Bound<'py, pyo3::types::PyDict>,
+    ) -> PyResult<PyRefMut<'py, Self>> {
+        let mut set = Vec::with_capacity(values.len());
+        for (k, v) in values.iter() {
+            set.push((k.extract::<String>()?, value::to_ron(&v)?));
+        }
+        Model::apply(slf, set)
+    }
+
+    /// A copy, to be changed without changing this one.
+    fn copy(&self) -> Model {
+        self.clone()
+    }
+
+    fn __copy__(&self) -> Model {
+        self.clone()
+    }
+
+    fn __deepcopy__(&self, _memo: &Bound<'_, PyAny>) -> Model {
+        self.clone()
+    }
+
+    /// The topology as RON text (with the overrides applied).
+    fn to_ron(&self) -> PyResult<String> {
+        topology::write::to_ron(&self.file).map_err(errors::model)
+    }
+
+    /// The topology's name (the root of every model path).
+    #[getter]
+    fn name(&self) -> &str {
+        &self.file.name
+    }
+
+    /// The file it was read from (or the `path` given to `from_str`).
+    #[getter]
+    fn path(&self) -> PathBuf {
+        self.path.clone()
+    }
+
+    /// Builds the model and checks it (blocks, wiring) without running it; returns the block
+    /// paths and types.
+    #[pyo3(signature = (cycle=None, events=None))]
+    fn check(
+        &self,
+        py: Python<'_>,
+        cycle: Option<&Bound<'_, PyAny>>,
+        events: Option<PathBuf>,
+    ) -> PyResult<Vec<(String, String)>> {
+        let mut load = self.load_options(cycle, events)?;
+        if load.cycle.is_none() {
+            load.cycle = Some(evdevs::cycle::DriveCycle::bundled("udds").map_err(errors::cycle)?);
+        }
+        py.detach(|| {
+            errors::guard("check", || {
+                let m =
+                    topology::build(self.file.clone(), &self.path, &load).map_err(errors::model)?;
+                Ok(m.blocks
+                    .iter()
+                    .map(|b| (b.path.clone(), b.kind.to_string()))
+                    .collect())
+            })
+        })
+    }
+
+    /// Native: runs the model (the GIL released); `evdevs.Model.run` wraps it.
+    #[pyo3(signature = (cycle=None, events=None, until=None, sample=1.0, charge_sustaining=false, allow_unbalanced=false, strict=false))]
+    #[allow(clippy::too_many_arguments)]
+    fn _run(
+        &self,
+        py: Python<'_>,
+        cycle: Option<&Bound<'_, PyAny>>,
+        events: Option<PathBuf>,
+        until: Option<f64>,
+        sample: f64,
+        charge_sustaining: bool,
+        allow_unbalanced: bool,
+        strict: bool,
+    ) -> PyResult<RunOutput> {
+        let load = self.load_options(cycle, events)?;
+        let opts = RunOptions {
+            until_s: until,
+            sample_s: sample,
+            allow_unbalanced,
+        };
+        let (totals, series) = py.detach(|| {
+            errors::guard("run", || {
+                simulate(&self.file, &self.path, &load, &opts, charge_sustaining)
+            })
+        })?;
+        let extra_warnings: Vec<String> =
+            totals.imbalance().iter().map(|i| i.to_string()).collect();
+        if strict {
+            let mut all: Vec<String> = totals
+                .summary
+                .warnings
+                .iter()
+                .map(|w| w.message.clone())
+                .collect();
+            all.extend(extra_warnings.iter().cloned());
+            if !all.is_empty() {
+                return Err(errors::RunError::new_err(format!(
+                    "{}: strict: the run has {} warning{}: {}",
+                    self.label(),
+                    all.len(),
+                    if all.len() == 1 { "" } else { "s" },
+                    all.join("; ")
+                )));
+            }
+        }
+        Ok(RunOutput {
+            totals,
+            series,
+            extra_warnings,
+        })
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Model({:?}, {} components, from {})",
+            self.file.name,
+            self.file.components.len(),
+            self.path.display()
+        )
+    }
+}

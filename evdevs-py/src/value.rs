@@ -1,0 +1,42 @@
+//! Python values as the RON expressions `--set PATH=VALUE` takes.
+
+use pyo3::exceptions::PyTypeError;
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyFloat, PyInt, PyList, PyString, PyTuple};
+
+/// `v` as RON: `bool` → `true`/`false`, `int` → an integer, `float` → a float (`1800.0`),
+/// `str` → the text itself (a RON expression, as after `--set PATH=`: `"EnergyWh(6e4)"`,
+/// `"Some(0.3)"`), `None` → `None`, a list or tuple → `[…]` of its items.
+pub fn to_ron(v: &Bound<'_, PyAny>) -> PyResult<String> {
+    if v.is_instance_of::<PyBool>() {
+        return Ok(v.extract::<bool>()?.to_string());
+    }
+    if v.is_instance_of::<PyInt>() {
+        return Ok(v.extract::<i128>()?.to_string());
+    }
+    if v.is_instance_of::<PyFloat>() {
+        let x: f64 = v.extract()?;
+        return Ok(format!("{x:?}"));
+    }
+    if v.is_instance_of::<PyString>() {
+        return v.extract::<String>();
+    }
+    if v.is_none() {
+        return Ok("None".into());
+    }
+    if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
+        let items: PyResult<Vec<String>> = v.try_iter()?.map(|i| to_ron(&i?)).collect();
+        return Ok(format!("[{}]", items?.join(", ")));
+    }
+    // numpy scalars and other numbers: integers have `__index__`.
+    if v.hasattr("__index__")? {
+        return Ok(v.extract::<i128>()?.to_string());
+    }
+    if let Ok(x) = v.extract::<f64>() {
+        return Ok(format!("{x:?}"));
+    }
+    Err(PyTypeError::new_err(format!(
+        "cannot set a parameter to a {}: give a bool, int, float, None, a list, or a str holding a RON expression",
+        v.get_type().name()?
+    )))
+}
