@@ -99,14 +99,12 @@ fn a_json_study_is_the_ron_study() {
     }"#;
     let a = parse(ron_text).unwrap();
     let b = Study::parse_json(json_text, Path::new("studies/s.ron")).unwrap();
+    assert_eq!((a.len(), b.len()), (21, 21));
     assert_eq!(
         (a.topology, a.cycles, a.parameters),
         (b.topology, b.cycles, b.parameters)
     );
-    assert_eq!(
-        (a.metrics, a.sampling, a.len()),
-        (b.metrics, b.sampling, b.len())
-    );
+    assert_eq!((a.metrics, a.sampling), (b.metrics, b.sampling));
     let lhs = Study::parse_json(
         r#"{"topology": "x.ron", "cycles": ["udds"],
             "parameters": [{"path": "a.x", "values": {"Range": {"min": 1, "max": 2}}}],

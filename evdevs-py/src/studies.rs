@@ -180,8 +180,9 @@ pub fn sweep(
 
 /// Native: the performance tests of `model`, as the JSON `evdevs perf --json` prints.
 #[pyfunction]
-#[pyo3(signature = (model, hold=perf_study::HOLD_S))]
-pub fn perf(py: Python<'_>, model: PyRef<'_, Model>, hold: f64) -> PyResult<String> {
+#[pyo3(signature = (model, hold=None))]
+pub fn perf(py: Python<'_>, model: PyRef<'_, Model>, hold: Option<f64>) -> PyResult<String> {
+    let hold = hold.unwrap_or(perf_study::HOLD_S);
     let (lo, hi) = (perf_study::HOLD_RATE_WINDOW_S, perf_study::ACCEL_MAX_S);
     if !(hold.is_finite() && (lo..=hi).contains(&hold)) {
         return Err(pyo3::exceptions::PyValueError::new_err(format!(
@@ -218,22 +219,22 @@ pub fn label(py: Python<'_>, model: PyRef<'_, Model>, model_year: Option<u32>) -
 /// Native: the DP optimum of a hybrid on a cycle and its replay through the forward model,
 /// as JSON (the trajectory as columns, the replay's summary).
 #[pyfunction]
-#[pyo3(signature = (model, cycle, soc_points=dp::DEFAULT_SOC_POINTS, controls=dp::DEFAULT_CONTROLS, parallel=false, allow_infeasible=false, replay=true))]
+#[pyo3(signature = (model, cycle, soc_points=None, controls=None, parallel=false, allow_infeasible=false, replay=true))]
 #[allow(clippy::too_many_arguments)]
 pub fn optimum(
     py: Python<'_>,
     model: PyRef<'_, Model>,
     cycle: &Bound<'_, PyAny>,
-    soc_points: usize,
-    controls: usize,
+    soc_points: Option<usize>,
+    controls: Option<usize>,
     parallel: bool,
     allow_infeasible: bool,
     replay: bool,
 ) -> PyResult<String> {
     let cycle = Cycle::from_arg(cycle, Some(&model.models_dir()))?;
     let opts = OptimumOptions {
-        soc_points,
-        controls,
+        soc_points: soc_points.unwrap_or(dp::DEFAULT_SOC_POINTS),
+        controls: controls.unwrap_or(dp::DEFAULT_CONTROLS),
         parallel,
         allow_infeasible,
     };

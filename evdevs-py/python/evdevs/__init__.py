@@ -485,11 +485,12 @@ def _model_arg(model: Any) -> "_native.Model":
     raise TypeError(f"model: expected an evdevs.Model or a topology path, got {type(model).__name__}")
 
 
-def perf(model: Union[Model, PathLike], *, hold: float = 60.0) -> Dict[str, Any]:
+def perf(model: Union[Model, PathLike], *, hold: Optional[float] = None) -> Dict[str, Any]:
     """The performance tests at full pedal, as ``evdevs perf --json``: 0-60 mph and other
     times [s], top speed [km/h], gradeability [%], … (None where not reached, with
-    ``reasons``). ``hold``: duration of each held-speed test [s], 10 to 300."""
-    return json.loads(_native.perf(_model_arg(model), float(hold)))
+    ``reasons``). ``hold``: duration of each held-speed test [s], 10 to 300 (default 60, as
+    ``--hold``)."""
+    return json.loads(_native.perf(_model_arg(model), None if hold is None else float(hold)))
 
 
 def label(model: Union[Model, PathLike], *, model_year: Optional[int] = None) -> Dict[str, Any]:
@@ -501,8 +502,8 @@ def optimum(
     model: Union[Model, PathLike],
     cycle: Any,
     *,
-    soc_points: int = 301,
-    controls: int = 41,
+    soc_points: Optional[int] = None,
+    controls: Optional[int] = None,
     parallel: bool = False,
     allow_infeasible: bool = False,
     replay: bool = True,
@@ -510,13 +511,15 @@ def optimum(
     """The dynamic-programming optimum of a hybrid's fuel on ``cycle`` (charge-sustaining),
     as ``evdevs optimum``: the figures, ``trajectory`` (numpy arrays per step: time_s,
     speed_mps, demand_w, soc, engine_w, motor_w, brake_w, battery_w, fuel_w) and, with
-    ``replay``, the summary of its schedule played back through the forward model."""
+    ``replay``, the summary of its schedule played back through the forward model. The
+    grid: ``soc_points`` SOC points (default 301) and ``controls`` engine powers per step plus
+    off (default 41), as ``--soc-points`` and ``--controls``."""
     o = json.loads(
         _native.optimum(
             _model_arg(model),
             _cycle_arg(cycle),
-            int(soc_points),
-            int(controls),
+            None if soc_points is None else int(soc_points),
+            None if controls is None else int(controls),
             bool(parallel),
             bool(allow_infeasible),
             bool(replay),
