@@ -124,6 +124,17 @@ fn a_json_study_is_the_ron_study() {
         "{err}"
     );
     assert!(!err.contains(" at line "), "{err}");
+    let err = Study::parse_json(
+        r#"{"topology": "x.ron", "cycles": ["udds"],
+            "parameters": [{"path": "a.x", "values": {"Linspce": {"start": 1}}}]}"#,
+        Path::new("d/<dict>"),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains(":2:") && err.contains("parameters[0].values: unknown variant `Linspce`"),
+        "{err}"
+    );
 }
 
 /// Latin-hypercube values of `s`, parameter by parameter.

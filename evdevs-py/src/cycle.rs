@@ -35,7 +35,9 @@ impl Cycle {
                     .unwrap_or_default()
             ))
         })?;
-        resolve_cached(&name.to_string_lossy(), models_dir)
+        errors::guard("resolving the cycle", || {
+            resolve_cached(&name.to_string_lossy(), models_dir)
+        })
     }
 }
 
@@ -98,17 +100,21 @@ impl Cycle {
     /// A bundled cycle by name (`udds`, `hwfet`; case-insensitive).
     #[staticmethod]
     fn bundled(name: &str) -> PyResult<Cycle> {
-        DriveCycle::bundled(name)
-            .map(|inner| Cycle { inner })
-            .map_err(errors::cycle)
+        errors::guard("Cycle.bundled", || {
+            DriveCycle::bundled(name)
+                .map(|inner| Cycle { inner })
+                .map_err(errors::cycle)
+        })
     }
 
     /// A cycle from a CSV file `time_s,speed_mps[,grade]`; its name is the file stem.
     #[staticmethod]
     fn from_csv(path: PathBuf) -> PyResult<Cycle> {
-        DriveCycle::from_path(&path)
-            .map(|inner| Cycle { inner })
-            .map_err(errors::cycle)
+        errors::guard("Cycle.from_csv", || {
+            DriveCycle::from_path(&path)
+                .map(|inner| Cycle { inner })
+                .map_err(errors::cycle)
+        })
     }
 
     /// A bundled name or a CSV path, as `evdevs run --cycle` takes it (a name is looked up in
@@ -116,8 +122,10 @@ impl Cycle {
     #[staticmethod]
     #[pyo3(signature = (name_or_path, models_dir=None))]
     fn load(name_or_path: PathBuf, models_dir: Option<PathBuf>) -> PyResult<Cycle> {
-        resolve_cached(&name_or_path.to_string_lossy(), models_dir.as_deref())
-            .map(|inner| Cycle { inner })
+        errors::guard("Cycle.load", || {
+            resolve_cached(&name_or_path.to_string_lossy(), models_dir.as_deref())
+                .map(|inner| Cycle { inner })
+        })
     }
 
     /// Native: the columns as native-endian f64 bytes (`evdevs.Cycle.from_arrays` passes them).
@@ -129,10 +137,12 @@ impl Cycle {
         speed_mps: &[u8],
         grade: Option<&[u8]>,
     ) -> PyResult<Cycle> {
-        let g = grade.map(f64_vec);
-        DriveCycle::from_arrays(name, &f64_vec(time_s), &f64_vec(speed_mps), g.as_deref())
-            .map(|inner| Cycle { inner })
-            .map_err(errors::cycle)
+        errors::guard("Cycle.from_arrays", || {
+            let g = grade.map(f64_vec);
+            DriveCycle::from_arrays(name, &f64_vec(time_s), &f64_vec(speed_mps), g.as_deref())
+                .map(|inner| Cycle { inner })
+                .map_err(errors::cycle)
+        })
     }
 
     /// The cycle's name.

@@ -65,6 +65,20 @@ impl Model {
 }
 
 impl Model {
+    /// The topology, its path and the load options of a run, copied under a short borrow:
+    /// the GIL is then released with owned data, so another thread may `set` meanwhile.
+    pub fn snapshot(
+        slf: &Bound<'_, Self>,
+        cycle: Option<&Bound<'_, PyAny>>,
+        events: Option<PathBuf>,
+    ) -> PyResult<(TopologyFile, PathBuf, LoadOptions)> {
+        let m = slf.borrow();
+        let load = errors::guard("loading the cycle and the events", || {
+            m.load_options(cycle, events)
+        })?;
+        Ok((m.file.clone(), m.path.clone(), load))
+    }
+
     /// Applies the `(path, RON)` overrides to a copy of the file, which replaces the model's
     /// only when every one is accepted.
     fn apply(
@@ -76,13 +90,13 @@ impl Model {
             .map(|(k, v)| Override::new(k.trim(), v.trim()))
             .collect();
         let mut file = slf.file.clone();
-        topology::apply_all(&mut file, &overrides).map_err(|(i, e)| {
-            let (k, v) = &set[i];
-            errors::ModelError::new_err(format!(
-                "{}: set {k}={v}: {}",
-                slf.label(),
-                errors::chain(&*e)
-            ))
+        let label = slf.label();
+        errors::guard("Model.set", || {
+            topology::apply_all(&mut file, &overrides).map_err(|(i, e)| {
+                let (k, v) = &set[i];
+                let e = errors::chain(&*e);
+                errors::ModelError::new_err(format!("{label}: set {k}={v}: {e}"))
+            })
         })?;
         slf.file = file;
         Ok(slf)
@@ -94,15 +108,17 @@ impl Model {
 pub struct RunOutput {
     totals: RunTotals,
     series: Series,
-    /// Warnings beyond the summary's: an imbalance let through by `allow_unbalanced`.
-    extra_warnings: Vec<String>,
+    /// Every warning of the run ([`RunTotals::warning_messages`]).
+    warnings: Vec<String>,
 }
 
 #[pymethods]
 impl RunOutput {
     /// The summary as `evdevs run --summary` writes it (JSON).
     fn summary_json(&self) -> PyResult<String> {
-        self.totals.summary.to_json_pretty().map_err(errors::model)
+        errors::guard("Result.summary", || {
+            self.totals.summary.to_json_pretty().map_err(errors::model)
+        })
     }
 
     /// The series' column names, in order.
@@ -139,13 +155,7 @@ impl RunOutput {
     /// Every warning of the run: the summary's (`warnings[].message`), then an imbalance let
     /// through by `allow_unbalanced`.
     fn warnings(&self) -> Vec<String> {
-        let summary = self
-            .totals
-            .summary
-            .warnings
-            .iter()
-            .map(|w| w.message.clone());
-        summary.chain(self.extra_warnings.iter().cloned()).collect()
+        self.warnings.clone()
     }
 }
 
@@ -167,7 +177,7 @@ fn ledger_terms(l: &evdevs::powertrain::Ledger) -> Vec<Term> {
 
 /// Runs `file` once (or charge-sustaining) into an in-memory series.
 fn simulate(
-    file: &TopologyFile,
+    file: TopologyFile,
     path: &Path,
     load: &LoadOptions,
     opts: &RunOptions,
@@ -177,7 +187,7 @@ fn simulate(
     let mut series = Series::default();
     let totals = if charge_sustaining {
         run::run_charge_sustaining(
-            file,
+            &file,
             path,
             load,
             opts,
@@ -185,10 +195,14 @@ fn simulate(
             &mut series as &mut dyn SeriesSink,
             |_| {},
         )
-        .map_err(|e| errors::run(&label, e))?
+        .map_err(|e| match e {
+            // A model that cannot be built is the same error as for a single run.
+            run::SustainError::Build { .. } => errors::ModelError::new_err(errors::chain(&e)),
+            e => errors::run(&label, e),
+        })?
         .totals
     } else {
-        let mut model = topology::build(file.clone(), path, load).map_err(errors::model)?;
+        let mut model = topology::build(file, path, load).map_err(errors::model)?;
         run::run_with_sink(&mut model, opts, &mut series, |_| {})
             .map_err(|e| errors::run(&label, e))?
     };
@@ -201,7 +215,9 @@ impl Model {
     #[staticmethod]
     #[pyo3(signature = (path, allow_slow=false))]
     fn from_file(path: PathBuf, allow_slow: bool) -> PyResult<Model> {
-        let file = topology::parse_file(&path).map_err(errors::model)?;
+        let file = errors::guard("Model.from_file", || {
+            topology::parse_file(&path).map_err(errors::model)
+        })?;
         Ok(Model {
             file,
             path,
@@ -215,7 +231,9 @@ impl Model {
     #[pyo3(signature = (text, path=None, allow_slow=false))]
     fn from_str(text: &str, path: Option<PathBuf>, allow_slow: bool) -> PyResult<Model> {
         let path = path.unwrap_or_else(|| PathBuf::from("<string>"));
-        let file = topology::parse_str(text, &path).map_err(errors::model)?;
+        let file = errors::guard("Model.from_str", || {
+            topology::parse_str(text, &path).map_err(errors::model)
+        })?;
         Ok(Model {
             file,
             path,
@@ -265,13 +283,21 @@ impl Model {
 
     /// The topology as RON text (with the overrides applied).
     fn to_ron(&self) -> PyResult<String> {
-        topology::write::to_ron(&self.file).map_err(errors::model)
+        errors::guard("Model.to_ron", || {
+            topology::write::to_ron(&self.file).map_err(errors::model)
+        })
     }
 
     /// The topology's name (the root of every model path).
     #[getter]
     fn name(&self) -> &str {
         &self.file.name
+    }
+
+    /// Whether time steps below 3.6e-5 s are accepted (`allow_slow`).
+    #[getter]
+    fn allow_slow(&self) -> bool {
+        self.allow_slow
     }
 
     /// The file it was read from (or the `path` given to `from_str`).
@@ -284,19 +310,17 @@ impl Model {
     /// paths and types.
     #[pyo3(signature = (cycle=None, events=None))]
     fn check(
-        &self,
-        py: Python<'_>,
+        slf: &Bound<'_, Self>,
         cycle: Option<&Bound<'_, PyAny>>,
         events: Option<PathBuf>,
     ) -> PyResult<Vec<(String, String)>> {
-        let mut load = self.load_options(cycle, events)?;
+        let (file, path, mut load) = Model::snapshot(slf, cycle, events)?;
         if load.cycle.is_none() {
             load.cycle = Some(evdevs::cycle::DriveCycle::bundled("udds").map_err(errors::cycle)?);
         }
-        py.detach(|| {
+        slf.py().detach(|| {
             errors::guard("check", || {
-                let m =
-                    topology::build(self.file.clone(), &self.path, &load).map_err(errors::model)?;
+                let m = topology::build(file, &path, &load).map_err(errors::model)?;
                 Ok(m.blocks
                     .iter()
                     .map(|b| (b.path.clone(), b.kind.to_string()))
@@ -309,8 +333,7 @@ impl Model {
     #[pyo3(signature = (cycle=None, events=None, until=None, sample=1.0, charge_sustaining=false, allow_unbalanced=false, strict=false))]
     #[allow(clippy::too_many_arguments)]
     fn _run(
-        &self,
-        py: Python<'_>,
+        slf: &Bound<'_, Self>,
         cycle: Option<&Bound<'_, PyAny>>,
         events: Option<PathBuf>,
         until: Option<f64>,
@@ -319,41 +342,31 @@ impl Model {
         allow_unbalanced: bool,
         strict: bool,
     ) -> PyResult<RunOutput> {
-        let load = self.load_options(cycle, events)?;
+        let (file, path, load) = Model::snapshot(slf, cycle, events)?;
         let opts = RunOptions {
             until_s: until,
             sample_s: sample,
             allow_unbalanced,
         };
-        let (totals, series) = py.detach(|| {
+        let (totals, series) = slf.py().detach(|| {
             errors::guard("run", || {
-                simulate(&self.file, &self.path, &load, &opts, charge_sustaining)
+                simulate(file, &path, &load, &opts, charge_sustaining)
             })
         })?;
-        let extra_warnings: Vec<String> =
-            totals.imbalance().iter().map(|i| i.to_string()).collect();
-        if strict {
-            let mut all: Vec<String> = totals
-                .summary
-                .warnings
-                .iter()
-                .map(|w| w.message.clone())
-                .collect();
-            all.extend(extra_warnings.iter().cloned());
-            if !all.is_empty() {
-                return Err(errors::RunError::new_err(format!(
-                    "{}: strict: the run has {} warning{}: {}",
-                    self.label(),
-                    all.len(),
-                    if all.len() == 1 { "" } else { "s" },
-                    all.join("; ")
-                )));
-            }
+        let warnings = totals.warning_messages();
+        if strict && !warnings.is_empty() {
+            return Err(errors::RunError::new_err(format!(
+                "{}: strict: the run has {} warning{}: {}",
+                path.display(),
+                warnings.len(),
+                if warnings.len() == 1 { "" } else { "s" },
+                warnings.join("; ")
+            )));
         }
         Ok(RunOutput {
             totals,
             series,
-            extra_warnings,
+            warnings,
         })
     }
 

@@ -12,7 +12,9 @@ pub fn to_ron(v: &Bound<'_, PyAny>) -> PyResult<String> {
         return Ok(v.extract::<bool>()?.to_string());
     }
     if v.is_instance_of::<PyInt>() {
-        return Ok(v.extract::<i128>()?.to_string());
+        // Python's own decimal text: exact however large (RON then says if it fits).
+        // (through `__index__`: an IntEnum's text is its name, not its value).
+        return Ok(v.call_method0("__index__")?.str()?.to_string());
     }
     if v.is_instance_of::<PyFloat>() {
         let x: f64 = v.extract()?;
@@ -28,12 +30,12 @@ pub fn to_ron(v: &Bound<'_, PyAny>) -> PyResult<String> {
         let items: PyResult<Vec<String>> = v.try_iter()?.map(|i| to_ron(&i?)).collect();
         return Ok(format!("[{}]", items?.join(", ")));
     }
-    // numpy scalars and other numbers: integers have `__index__`.
-    if v.hasattr("__index__")? {
-        return Ok(v.extract::<i128>()?.to_string());
-    }
-    if let Ok(x) = v.extract::<f64>() {
-        return Ok(format!("{x:?}"));
+    // numpy scalars and arrays: their Python value (`np.bool_(True)` is `True`, not 1.0).
+    if v.hasattr("tolist")? {
+        let plain = v.call_method0("tolist")?;
+        if !plain.is(v) {
+            return to_ron(&plain);
+        }
     }
     Err(PyTypeError::new_err(format!(
         "cannot set a parameter to a {}: give a bool, int, float, None, a list, or a str holding a RON expression",

@@ -64,7 +64,10 @@ CASES = [
     ("arrays NaN", lambda t: evdevs.Cycle.from_arrays([0, 1], [0, np.nan]), evdevs.CycleError, r"arrays:2: speed_mps is NaN"),
     ("arrays 2-D", lambda t: evdevs.Cycle.from_arrays([[0, 1]], [[0, 1]]), ValueError, r"must be 1-D"),
     ("cycle wrong type", lambda t: bolt().run(cycle=3), TypeError, r"cycle: expected an evdevs\.Cycle"),
-    ("no end", lambda t: bolt().run(), evdevs.Error, r"drive cycle"),
+    ("no cycle", lambda t: bolt().run(), evdevs.ModelError,
+     r'models/bev_bolt\.ron: component "bev_bolt\.driver" is a Driver: give a drive cycle'),
+    ("no cycle, charge-sustaining", lambda t: evdevs.Model.from_file(PRIUS).run(charge_sustaining=True),
+     evdevs.ModelError, r'^models/hev_prius\.ron: component "hev_prius\.driver" is a Driver'),
     ("sample zero", lambda t: bolt().run(cycle="udds", sample=0), evdevs.RunError,
      r"running models/bev_bolt\.ron: --sample: 0 s is not a positive number"),
     ("until negative", lambda t: bolt().run(cycle="udds", until=-1), evdevs.RunError, r"running models/bev_bolt\.ron: "),
@@ -84,7 +87,23 @@ CASES = [
         {"path": "wheels.road_load.mas_kg", "values": {"List": [1500]}}]}), evdevs.StudyError, r"mas_kg"),
     ("study jobs 0", lambda t: evdevs.sweep({"topology": BOLT, "cycles": ["udds"]}, jobs=0), ValueError, r"jobs=0"),
     ("perf hold", lambda t: evdevs.perf(BOLT, hold=5), ValueError, r"hold=5"),
-    ("optimum of a BEV", lambda t: evdevs.optimum(BOLT, "udds", soc_points=11, controls=5), evdevs.StudyError, r"."),
+    ("optimum of a BEV", lambda t: evdevs.optimum(BOLT, "udds", soc_points=11, controls=5), evdevs.StudyError,
+     r"models/bev_bolt\.ron: the DP optimum needs a hybrid with wheels, an engine, a battery pack and a fuel: no Engine"),
+    ("optimum negative grid", lambda t: evdevs.optimum(PRIUS, "udds", soc_points=-1), ValueError, r"soc_points=-1"),
+    ("study jobs negative", lambda t: evdevs.sweep({"topology": BOLT, "cycles": ["udds"]}, jobs=-1), ValueError, r"jobs=-1"),
+    ("study dict NaN", lambda t: evdevs.sweep({"topology": BOLT, "cycles": ["udds"], "parameters": [
+        {"path": "wheels.road_load.mass_kg", "values": {"List": [1500, float("nan")]}}]}), evdevs.StudyError,
+     r"<study dict>: parameters\[0\]\.values\.List\[1\]: nan is not a finite number"),
+    ("study dict object", lambda t: evdevs.sweep({"topology": BOLT, "cycles": [object()]}), evdevs.StudyError,
+     r"<study dict>: cycles\[0\]: a object cannot be written in a study"),
+    ("study dict unknown variant", lambda t: evdevs.sweep({"topology": BOLT, "cycles": ["udds"], "parameters": [
+        {"path": "wheels.road_load.mass_kg", "values": {"Linspce": {"start": 1}}}]}), evdevs.StudyError,
+     r"<study dict>:\d+:\d+: parameters\[0\]\.values: unknown variant `Linspce`"),
+    ("set a numpy bool on a number", lambda t: bolt().set("wheels.road_load.mass_kg", np.bool_(True)),
+     evdevs.ModelError, r"set wheels\.road_load\.mass_kg=true"),
+    ("study dict nested unknown field", lambda t: evdevs.sweep({"topology": BOLT, "cycles": ["udds"], "parameters": [
+        {"path": "wheels.road_load.mass_kg", "valuez": {"List": [1500]}}]}), evdevs.StudyError,
+     r"<study dict>:\d+:\d+: parameters\[0\]: unknown field `valuez`"),
     ("optimum grid", lambda t: evdevs.optimum("models/hev_prius.ron", "udds", soc_points=1), evdevs.StudyError, r"soc_points"),
 ]
 
@@ -119,3 +138,34 @@ def test_warnings_are_run_warnings():
         r = evdevs.Model.from_file(PRIUS).run(cycle="hwfet")
     assert r.warnings and r.summary["warnings"]
     assert [w["message"] for w in r.summary["warnings"]] == r.warnings
+
+
+# Files the CLI reads the same way: its message (after "error: ") holds the exception's.
+CLI_CASES = [
+    ("syntax", "bad.ron", "(name: \"x\",\n components: [\n", ["run", "{f}", "--cycle", "udds"],
+     lambda f: evdevs.Model.from_file(f)),
+    ("block type", "u.ron", '(name: "x", components: [\n  ("a", Bogus(())),\n])', ["run", "{f}", "--cycle", "udds"],
+     lambda f: evdevs.Model.from_file(f)),
+    ("cycle", "c.csv", "time_s,speed_mps\n0,0\n1,x\n", ["run", BOLT, "--cycle", "{f}"],
+     lambda f: bolt().run(cycle=f)),
+    ("events", "e.ron", "Events([\n (at: Time(1.0), target: )\n])", ["run", BOLT, "--cycle", "udds", "--events", "{f}"],
+     lambda f: bolt().run(cycle="udds", events=f)),
+    ("study", "s.ron", '(topology: "x.ron",\n cycles: [udds])', ["sweep", "{f}", "--out", "{f}.csv"],
+     lambda f: evdevs.sweep(f)),
+]
+
+
+@pytest.mark.parametrize("case", CLI_CASES, ids=[c[0] for c in CLI_CASES])
+def test_file_errors_carry_the_cli_message(cli, tmp_path, case):
+    _, name, text, args, call = case
+    f = write(tmp_path, name, text)
+    p = cli(*[a.replace("{f}", str(f)) for a in args], check=False)
+    assert p.returncode != 0
+    with pytest.raises(evdevs.Error) as e:
+        call(f)
+    assert str(e.value) in p.stderr, (str(e.value), p.stderr)
+
+
+def test_a_numpy_value_sets_as_its_python_value():
+    m = bolt().set("wheels.road_load.mass_kg", np.float64(1800.0)).set("battery.initial_soc", np.float32(0.5))
+    assert "mass_kg: 1800.0" in m.to_ron()

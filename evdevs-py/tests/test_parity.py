@@ -109,11 +109,53 @@ def test_optimum_matches_the_cli(cli_json):
     args = ["--soc-points", "41", "--controls", "11"]
     c = cli_json("optimum", "models/hev_prius.ron", "--cycle", "udds", *args, "--json")
     o = evdevs.optimum("models/hev_prius.ron", "udds", soc_points=41, controls=11)
-    for k in ["fuel_l_per_100km", "fuel_kg", "soc_initial", "soc_final", "soc_points", "controls",
-              "distance_km", "infeasible_steps", "warnings"]:
-        assert o[k] == c[k], k
+    # Every key of `evdevs optimum --json` but the DP's wall time and the comparisons.
+    keys = set(c) - {"seconds", "compare"}
+    assert keys <= set(o)
+    assert {k: o[k] for k in keys} == {k: c[k] for k in keys}
     assert o["replay"]["fuel_l_per_100km"] == c["replayed_fuel_l_per_100km"]
     traj = o["trajectory"]
     assert len(traj["time_s"]) == len(evdevs.Cycle.bundled("udds")) - 1
     assert set(traj) == {"time_s", "speed_mps", "demand_w", "soc", "engine_w", "motor_w", "brake_w",
                          "battery_w", "fuel_w"}
+    bare = evdevs.optimum("models/hev_prius.ron", "udds", soc_points=41, controls=11, replay=False)
+    assert bare["fuel_l_per_100km"] == c["fuel_l_per_100km"] and bare["replayed_fuel_l_per_100km"] is None
+    assert "replay" not in bare
+
+
+def test_check_lists_the_blocks_as_the_cli(cli):
+    lines = cli("check", "models/bev_awd.ron").stdout.splitlines()
+    expected = [tuple(l.strip()[:-1].split(" [")) for l in lines if l.startswith("  ") and not l.startswith("    ")]
+    assert evdevs.Model.from_file("models/bev_awd.ron").check() == expected
+    assert len(expected) > 5
+
+
+def test_a_copy_is_independent():
+    m = evdevs.Model.from_file("models/bev_bolt.ron")
+    before = m.run(cycle="udds").summary["battery_wh_per_km"]
+    c = m.copy().set("wheels.road_load.mass_kg", 2200.0)
+    assert m.run(cycle="udds").summary["battery_wh_per_km"] == before
+    assert c.run(cycle="udds").summary["battery_wh_per_km"] > before + 5
+
+
+def test_allow_slow_accepts_a_tiny_step():
+    text = (ROOT / "models/bev_bolt.ron").read_text()
+    slow = evdevs.Model.from_file("models/bev_bolt.ron").set("wheels.h_max_s", 1e-5)
+    with pytest.raises(evdevs.ModelError, match=r"h_max_s"):
+        slow.check()
+    fine = evdevs.Model.from_file("models/bev_bolt.ron", allow_slow=True).set("wheels.h_max_s", 1e-5)
+    assert fine.check()
+    assert evdevs.Model.from_str(text, path="models/bev_bolt.ron", allow_slow=True).set("wheels.h_max_s", 1e-5).check()
+
+
+def test_pickled_models_and_cycles_run_the_same():
+    import pickle
+
+    m = evdevs.Model.from_file("models/hev_prius.ron").set("wheels.road_load.mass_kg", 1600.0)
+    c = evdevs.Cycle.from_arrays([0, 50, 100, 200], [0, 12, 12, 0], [0, 0.02, 0.02, 0], name="hill")
+    m2, c2 = pickle.loads(pickle.dumps(m)), pickle.loads(pickle.dumps(c))
+    assert c2 == c and c2.name == "hill" and m2.path == m.path
+    a, b = m.run(cycle=c), m2.run(cycle=c2)
+    assert {k: v for k, v in a.summary.items() if k != "wall_s"} == {
+        k: v for k, v in b.summary.items() if k != "wall_s"
+    }

@@ -803,6 +803,19 @@ impl RunTotals {
     pub fn imbalance(&self) -> Option<Imbalance> {
         imbalance(&self.ledger, &self.components)
     }
+
+    /// Every warning of the run as text: the summary's, then an imbalance let through by
+    /// [`RunOptions::allow_unbalanced`] (what `evdevs run` prints, and `--strict` refuses).
+    pub fn warning_messages(&self) -> Vec<String> {
+        let mut w: Vec<String> = self
+            .summary
+            .warnings
+            .iter()
+            .map(|w| w.message.clone())
+            .collect();
+        w.extend(self.imbalance().map(|i| i.to_string()));
+        w
+    }
 }
 
 impl RunResult {

@@ -5,6 +5,8 @@
 
 use std::path::{Path, PathBuf};
 
+use serde_json::{json, Value};
+
 use super::optimum::Optimum;
 use crate::cycle::DriveCycle;
 use crate::powertrain::controller::{Controller, Strategy};
@@ -58,6 +60,12 @@ pub enum EmsError {
     NoController {
         /// The topology file.
         path: PathBuf,
+    },
+    /// The optimum's schedule cannot be written for its replay.
+    #[error("cannot write the optimum's schedule for its replay: {message}")]
+    Schedule {
+        /// Why.
+        message: String,
     },
     /// The run used no fuel or has no battery: nothing to balance.
     #[error("{}: {message}", path.display())]
@@ -154,6 +162,81 @@ pub fn replay(
         },
     )?;
     run_full(&f, path, cycle)
+}
+
+/// The optimum `o` of `cycle` replayed through `file`'s forward model ([`replay`]), its
+/// schedule ([`trajectory_csv`]) held in a temporary file for the Controller's `Replay`
+/// strategy to read.
+pub fn replay_optimum(
+    file: &TopologyFile,
+    path: &Path,
+    cycle: &DriveCycle,
+    o: &Optimum,
+) -> Result<run::RunResult, EmsError> {
+    let csv = trajectory_csv(o, cycle.duration_s());
+    let io = |e: std::io::Error| EmsError::Schedule {
+        message: e.to_string(),
+    };
+    let tmp = tempfile::Builder::new()
+        .prefix("evdevs-optimum-")
+        .suffix(".csv")
+        .tempfile()
+        .map_err(io)?;
+    std::fs::write(tmp.path(), &csv).map_err(io)?;
+    replay(file, path, cycle, tmp.path())
+}
+
+/// Excess of `fuel` over the optimum `opt` in % (0 when the optimum burns none).
+pub fn excess_pct(fuel: f64, opt: f64) -> f64 {
+    if opt > 0.0 {
+        (fuel / opt - 1.0) * 100.0
+    } else {
+        0.0
+    }
+}
+
+/// The optimum, its replay's figures (null without a replay) and the compared topologies'
+/// charge-sustaining runs as one JSON object (`evdevs optimum --json`): fuel \[L/100 km\],
+/// \[kg\], SOC \[-\], the grid, the DP's wall time \[s\], distance \[km\], shortfall
+/// \[kWh\], warnings.
+pub fn optimum_json(
+    o: &Optimum,
+    replayed: Option<&Summary>,
+    compared: &[(String, Summary)],
+) -> Value {
+    let cmp: Vec<Value> = compared
+        .iter()
+        .map(|(p, s)| {
+            json!({
+                "topology": p,
+                "fuel_l_per_100km": s.fuel_l_per_100km,
+                "excess_pct": excess_pct(s.fuel_l_per_100km, o.fuel_l_per_100km),
+                "battery_to_fuel": s.charge_sustaining.as_ref().map(|c| c.battery_to_fuel),
+                "soc_initial": s.soc_initial,
+                "soc_final": s.soc_final,
+            })
+        })
+        .collect();
+    json!({
+        "topology": o.topology,
+        "cycle": o.cycle,
+        "fuel_l_per_100km": o.fuel_l_per_100km,
+        "fuel_kg": o.fuel_kg,
+        "soc_initial": o.soc_initial,
+        "soc_final": o.soc_final,
+        "soc_points": o.soc_points,
+        "controls": o.controls,
+        "seconds": o.seconds,
+        "distance_km": o.distance_m / 1000.0,
+        "infeasible_steps": o.infeasible_steps,
+        "shortfall_kwh": o.shortfall_j / 3.6e6,
+        "replayed_fuel_l_per_100km": replayed.map(|r| r.fuel_l_per_100km),
+        "replayed_soc_final": replayed.map(|r| r.soc_final),
+        "replay_excess_pct": replayed.map(|r| excess_pct(r.fuel_l_per_100km, o.fuel_l_per_100km)),
+        "replay_warnings": replayed.map(|r| r.warnings.iter().map(|w| w.code).collect::<Vec<_>>()),
+        "warnings": o.warnings,
+        "compare": cmp,
+    })
 }
 
 /// The finite SOC range of the optimum and the other series.

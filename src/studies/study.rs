@@ -217,18 +217,32 @@ impl Study {
     /// mapping (an enum variant with fields is an object of one key:
     /// `"values": {"Linspace": {"start": 1400, "end": 2000, "count": 7}}`, a unit variant a
     /// string: `"sampling": "Grid"`); `path` is where it came from, its directory what the
-    /// relative paths are resolved against (the Python package's `sweep(dict)`).
+    /// relative paths are resolved against (the Python package's `sweep(dict)`). An error
+    /// names the key path (`parameters[0].values: unknown variant …`) after the line:column.
     pub fn parse_json(text: &str, path: &Path) -> Result<Study, StudyError> {
-        let file: StudyFile = serde_json::from_str(text).map_err(|e| StudyError::Syntax {
-            path: path.to_path_buf(),
-            line: e.line(),
-            col: e.column(),
-            // serde_json's message without its own " at line L column C".
-            message: {
-                let m = e.to_string();
-                m.rsplit_once(" at line ")
-                    .map_or(m.clone(), |(m, _)| m.to_string())
-            },
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let file: StudyFile = serde_path_to_error::deserialize(de).map_err(|e| {
+            let mut at = e.path().to_string();
+            let e = e.into_inner();
+            // serde_json's message without its own " at line L column C", after the key.
+            let m = e.to_string();
+            let m = m.rsplit_once(" at line ").map_or(m.as_str(), |(m, _)| m);
+            if m.starts_with("unknown field") {
+                // The path ends in the unknown field, which the message names: its parent.
+                at = at
+                    .rsplit_once('.')
+                    .map_or(".".into(), |(p, _)| p.to_string());
+            }
+            StudyError::Syntax {
+                path: path.to_path_buf(),
+                line: e.line(),
+                col: e.column(),
+                message: if at == "." {
+                    m.to_string()
+                } else {
+                    format!("{at}: {m}")
+                },
+            }
         })?;
         Study::check(file, text, path)
     }

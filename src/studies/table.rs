@@ -82,15 +82,21 @@ pub struct Row {
     pub metrics: Vec<String>,
 }
 
+impl Row {
+    /// The cells after `point`, in [`header`] order: `cycle`, the parameters, `status`, the
+    /// metrics.
+    pub fn cells(&self) -> impl Iterator<Item = &str> + '_ {
+        std::iter::once(self.cycle.as_str())
+            .chain(self.params.iter().map(String::as_str))
+            .chain(std::iter::once(self.status.as_str()))
+            .chain(self.metrics.iter().map(String::as_str))
+    }
+}
+
 /// Writes `row`, its cells in header order.
 pub fn write_row<W: std::io::Write>(w: &mut csv::Writer<W>, row: &Row) -> csv::Result<()> {
     let point = row.point.to_string();
-    let cells = [point.as_str(), row.cycle.as_str()]
-        .into_iter()
-        .chain(row.params.iter().map(String::as_str))
-        .chain(std::iter::once(row.status.as_str()))
-        .chain(row.metrics.iter().map(String::as_str));
-    w.write_record(cells)
+    w.write_record(std::iter::once(point.as_str()).chain(row.cells()))
 }
 
 /// A status message on one line: control characters (a newline in an error) become spaces.

@@ -18,6 +18,8 @@ GIL is released while a run, a sweep or a study simulates. See docs/PYTHON.md.
 from __future__ import annotations
 
 import json
+import math
+import numbers
 import os
 import warnings as _warnings
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
@@ -151,6 +153,10 @@ class Cycle:
     def __len__(self) -> int:
         return len(self._c)
 
+    def __reduce__(self) -> Any:
+        # Pickled as its points (multiprocessing, joblib): the same cycle, bit for bit.
+        return (_cycle_from_arrays, (self.time_s, self.speed_mps, self.grade, self.name))
+
     def __eq__(self, other: object) -> bool:
         return isinstance(other, Cycle) and self._c == other._c
 
@@ -158,6 +164,14 @@ class Cycle:
 
     def __repr__(self) -> str:
         return repr(self._c)
+
+
+def _cycle_from_arrays(time_s: Any, speed_mps: Any, grade: Any, name: str) -> Cycle:
+    return Cycle.from_arrays(time_s, speed_mps, grade, name=name)
+
+
+def _model_from_ron(text: str, path: str, allow_slow: bool) -> "Model":
+    return Model.from_str(text, path, allow_slow=allow_slow)
 
 
 def _cycle_arg(cycle: Any) -> Any:
@@ -231,6 +245,11 @@ class Model:
 
     def __deepcopy__(self, memo: Any) -> "Model":
         return self.copy()
+
+    def __reduce__(self) -> Any:
+        # Pickled as its RON (overrides applied) and its path, which relative paths in it are
+        # resolved against: a worker process (multiprocessing, joblib) gets the same model.
+        return (_model_from_ron, (self.to_ron(), self.path, self._m.allow_slow))
 
     @property
     def name(self) -> str:
@@ -463,6 +482,38 @@ class Table:
         return f"Table({len(self)} rows x {len(self.columns)} columns)"
 
 
+_STUDY_DICT = "<study dict>"
+
+
+def _plain(x: Any, at: str) -> Any:
+    """`x` (a study dict's value at key path `at`) as JSON values: paths as text, numpy
+    scalars as numbers; a NaN or an object JSON cannot hold is a StudyError naming the key."""
+    where = at or "the study"
+    if isinstance(x, Mapping):
+        out = {}
+        for k, v in x.items():
+            if not isinstance(k, str):
+                raise StudyError(f"{_STUDY_DICT}: {where}: the key {k!r} is not a str")
+            out[k] = _plain(v, f"{at}.{k}" if at else k)
+        return out
+    if isinstance(x, (list, tuple)):
+        return [_plain(v, f"{at}[{i}]") for i, v in enumerate(x)]
+    if x is None or isinstance(x, (bool, str)):
+        return x
+    if isinstance(x, os.PathLike):
+        return os.fspath(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    if isinstance(x, numbers.Integral):
+        return int(x)
+    if isinstance(x, numbers.Real):
+        f = float(x)
+        if not math.isfinite(f):
+            raise StudyError(f"{_STUDY_DICT}: {where}: {x!r} is not a finite number")
+        return f
+    raise StudyError(f"{_STUDY_DICT}: {where}: a {type(x).__name__} cannot be written in a study")
+
+
 def sweep(study: Union[PathLike, Mapping[str, Any]], *, jobs: Optional[int] = None) -> Table:
     """Runs a study, as ``evdevs sweep``: ``study`` is a study file (RON) or a dict with the
     same fields (an enum with fields as a one-key dict: ``{"Linspace": {"start": 1400,
@@ -471,8 +522,8 @@ def sweep(study: Union[PathLike, Mapping[str, Any]], *, jobs: Optional[int] = No
     table is the same whatever their number. The GIL is released; Ctrl-C stops the sweep
     between chunks of points (KeyboardInterrupt)."""
     if isinstance(study, Mapping):
-        text = json.dumps(study, indent=2)
-        where = os.path.join(os.getcwd(), "<study dict>")
+        text = json.dumps(_plain(study, ""), indent=2)
+        where = os.path.join(os.getcwd(), _STUDY_DICT)
         return Table(_native.sweep(where, text, jobs))
     return Table(_native.sweep(_path_arg("study", study), None, jobs))
 
@@ -508,10 +559,11 @@ def optimum(
     allow_infeasible: bool = False,
     replay: bool = True,
 ) -> Dict[str, Any]:
-    """The dynamic-programming optimum of a hybrid's fuel on ``cycle`` (charge-sustaining),
-    as ``evdevs optimum``: the figures, ``trajectory`` (numpy arrays per step: time_s,
-    speed_mps, demand_w, soc, engine_w, motor_w, brake_w, battery_w, fuel_w) and, with
-    ``replay``, the summary of its schedule played back through the forward model. The
+    """The dynamic-programming optimum of a hybrid's fuel on ``cycle`` (charge-sustaining):
+    the keys of ``evdevs optimum --json`` (without ``compare``; the ``replay…`` keys None
+    without ``replay``), ``trajectory`` (numpy arrays per step: time_s, speed_mps, demand_w,
+    soc, engine_w, motor_w, brake_w, battery_w, fuel_w) and, with ``replay``, ``replay``: the
+    whole summary of the schedule played back through the forward model. The
     grid: ``soc_points`` SOC points (default 301) and ``controls`` engine powers per step plus
     off (default 41), as ``--soc-points`` and ``--controls``."""
     o = json.loads(

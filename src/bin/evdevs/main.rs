@@ -393,15 +393,7 @@ fn check_outputs_spare_inputs(
 /// Prints the run's warnings (and an imbalance let through) on stderr; with `--strict` any of
 /// them is an error, before an output is written.
 fn report_warnings(a: &RunArgs, res: &runner::RunTotals) -> Result<()> {
-    let mut warnings: Vec<String> = res
-        .summary
-        .warnings
-        .iter()
-        .map(|w| w.message.clone())
-        .collect();
-    if let Some(imbalance) = res.imbalance() {
-        warnings.push(imbalance.to_string());
-    }
+    let warnings = res.warning_messages();
     for w in &warnings {
         let _ = writeln!(std::io::stderr(), "warning: {}: {w}", a.topology.display());
     }

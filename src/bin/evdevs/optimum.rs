@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::Args;
-use serde_json::{json, Value};
+use serde_json::json;
 
 use evdevs::cycle::DriveCycle;
 use evdevs::report::output::{check_distinct, check_writable, write_string_atomic, OutputTarget};
@@ -79,15 +79,6 @@ fn balance_text(b: f64) -> String {
     }
 }
 
-/// Excess of `fuel` over the optimum `opt` in %.
-fn excess_pct(fuel: f64, opt: f64) -> f64 {
-    if opt > 0.0 {
-        (fuel / opt - 1.0) * 100.0
-    } else {
-        0.0
-    }
-}
-
 fn soc_series(r: &evdevs::run::RunResult) -> (Vec<f64>, Vec<f64>) {
     (
         r.series.column("time_s").unwrap_or_default(),
@@ -112,14 +103,8 @@ pub fn optimum_cmd(a: &OptimumArgs) -> Result<()> {
     };
     let o = optimum::optimum(&model, &cycle, &opts)?;
     let csv = ems::trajectory_csv(&o, cycle.duration_s());
-    let tmp = tempfile::Builder::new()
-        .prefix("evdevs-optimum-")
-        .suffix(".csv")
-        .tempfile()
-        .context("creating the replay schedule")?;
-    std::fs::write(tmp.path(), &csv).context("writing the replay schedule")?;
     let file = topology::parse_file(&a.topology)?;
-    let replayed = ems::replay(&file, &a.topology, &cycle, tmp.path())?;
+    let replayed = ems::replay_optimum(&file, &a.topology, &cycle, &o)?;
     let mut compared = Vec::new();
     for p in &a.compare {
         let f = topology::parse_file(p)?;
@@ -138,7 +123,11 @@ pub fn optimum_cmd(a: &OptimumArgs) -> Result<()> {
     }
     print_warnings(&a.topology, &o, &replayed.summary);
     if a.json {
-        let v = to_json(&o, &replayed.summary, &compared);
+        let compared: Vec<(String, Summary)> = compared
+            .into_iter()
+            .map(|(p, s)| (p.display().to_string(), s))
+            .collect();
+        let v = ems::optimum_json(&o, Some(&replayed.summary), &compared);
         crate::outln!("{}", serde_json::to_string_pretty(&v)?)?;
     } else {
         print_optimum(&o, &replayed.summary, &compared)?;
@@ -218,42 +207,6 @@ fn soc_plot(
     Ok(ems::render_soc_svg(o, &others)?)
 }
 
-fn to_json(o: &Optimum, replayed: &Summary, compared: &[(PathBuf, Summary)]) -> Value {
-    let cmp: Vec<Value> = compared
-        .iter()
-        .map(|(p, s)| {
-            json!({
-                "topology": p.display().to_string(),
-                "fuel_l_per_100km": s.fuel_l_per_100km,
-                "excess_pct": excess_pct(s.fuel_l_per_100km, o.fuel_l_per_100km),
-                "battery_to_fuel": s.charge_sustaining.as_ref().map(|c| c.battery_to_fuel),
-                "soc_initial": s.soc_initial,
-                "soc_final": s.soc_final,
-            })
-        })
-        .collect();
-    json!({
-        "topology": o.topology,
-        "cycle": o.cycle,
-        "fuel_l_per_100km": o.fuel_l_per_100km,
-        "fuel_kg": o.fuel_kg,
-        "soc_initial": o.soc_initial,
-        "soc_final": o.soc_final,
-        "soc_points": o.soc_points,
-        "controls": o.controls,
-        "seconds": o.seconds,
-        "distance_km": o.distance_m / 1000.0,
-        "infeasible_steps": o.infeasible_steps,
-        "shortfall_kwh": o.shortfall_j / 3.6e6,
-        "replayed_fuel_l_per_100km": replayed.fuel_l_per_100km,
-        "replayed_soc_final": replayed.soc_final,
-        "replay_excess_pct": excess_pct(replayed.fuel_l_per_100km, o.fuel_l_per_100km),
-        "replay_warnings": replayed.warnings.iter().map(|w| w.code).collect::<Vec<_>>(),
-        "warnings": o.warnings,
-        "compare": cmp,
-    })
-}
-
 fn print_optimum(o: &Optimum, replayed: &Summary, compared: &[(PathBuf, Summary)]) -> Result<()> {
     crate::outln!(
         "DP optimum of {} on {} ({} SOC points x {} engine powers + off, {:.3} s)",
@@ -276,7 +229,7 @@ fn print_optimum(o: &Optimum, replayed: &Summary, compared: &[(PathBuf, Summary)
     crate::outln!(
         "  replayed (forward model)  {:>10.4} L/100km ({:+.2} %), final SOC {}",
         replayed.fuel_l_per_100km,
-        excess_pct(replayed.fuel_l_per_100km, o.fuel_l_per_100km),
+        ems::excess_pct(replayed.fuel_l_per_100km, o.fuel_l_per_100km),
         replayed
             .soc_final
             .map_or("-".to_string(), |s| format!("{s:.4}"))
@@ -292,7 +245,7 @@ fn print_optimum(o: &Optimum, replayed: &Summary, compared: &[(PathBuf, Summary)
             "  {:<25} {:>10.4} L/100km ({:+.2} % vs the optimum; charge-sustaining{net})",
             p.display(),
             s.fuel_l_per_100km,
-            excess_pct(s.fuel_l_per_100km, o.fuel_l_per_100km)
+            ems::excess_pct(s.fuel_l_per_100km, o.fuel_l_per_100km)
         )?;
     }
     Ok(())
