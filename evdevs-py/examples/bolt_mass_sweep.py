@@ -53,14 +53,8 @@ def plot_sweep(table, out):
     for c in dict.fromkeys(cycle):
         sel = cycle == c
         ax.plot(mass[sel], wh[sel], marker="o", ms=3, label=c.upper())
-    ax.set_xlabel("test mass [kg]")
-    ax.set_ylabel("battery DC energy [Wh/km]")
-    ax.set_title("Chevrolet Bolt EV: energy use against mass (evdevs)")
-    ax.grid(alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    print(f"wrote {out}")
+    _finish(fig, ax, out, "test mass [kg]", "battery DC energy [Wh/km]",
+            "Chevrolet Bolt EV: energy use against mass (evdevs)")
 
 
 def fastsim_bolt_udds():
@@ -112,9 +106,14 @@ def compare(out):
     fig, ax = plt.subplots(figsize=(7, 3.5))
     ax.plot(r.series["time_s"], r.series["soc"], label="evdevs")
     ax.plot(f_t, f_soc_trace, "--", label="FASTSim 3.1.0")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("SOC [-]")
-    ax.set_title("Bolt EV on UDDS")
+    _finish(fig, ax, out, "time [s]", "SOC [-]", "Bolt EV on UDDS")
+
+
+def _finish(fig, ax, out, xlabel, ylabel, title):
+    """Labels, grid and legend, then the PNG."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()

@@ -88,3 +88,12 @@ def test_a_latin_hypercube_and_metrics_from_a_dict():
     assert len(t) == 3 and "perf.t_0_60_mph_s" in t.columns
     m = t["wheels.road_load.mass_kg"]
     assert ((m >= 1500) & (m <= 1900)).all()
+
+
+def test_to_polars_of_a_failed_point_is_null():
+    pl = pytest.importorskip("polars")
+    study = {"topology": "models/bev_bolt.ron", "cycles": ["udds"],
+             "parameters": [{"path": "battery.initial_soc", "values": {"List": [0.9, 1.5]}}]}
+    df = evdevs.sweep(study).to_polars()
+    assert df["battery_wh_per_km"].null_count() == 1 and df["battery_wh_per_km"][0] > 50
+    assert df["point"].to_list() == [0, 1]

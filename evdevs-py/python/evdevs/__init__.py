@@ -61,6 +61,16 @@ def _f64(buf: bytearray) -> np.ndarray:
     return np.frombuffer(buf, dtype=np.float64)
 
 
+def _optional(module: str, what: str) -> Any:
+    """`import module`, or an ImportError saying that `what` needs it."""
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError as e:
+        raise ImportError(f"{what} needs {module}: pip install {module}") from e
+
+
 def cycles() -> List[str]:
     """The names of the bundled drive cycles."""
     return list(_native.bundled_cycles())
@@ -373,20 +383,14 @@ class Result:
     def to_pandas(self) -> "Any":
         """The series as a pandas DataFrame (``attrs["units"]`` holds the units). Needs
         pandas."""
-        try:
-            import pandas as pd
-        except ImportError as e:  # pragma: no cover - depends on the environment
-            raise ImportError("Result.to_pandas() needs pandas: pip install pandas") from e
+        pd = _optional("pandas", "Result.to_pandas()")
         df = pd.DataFrame(self.series, copy=False)
         df.attrs["units"] = self.units
         return df
 
     def to_polars(self) -> "Any":
         """The series as a polars DataFrame. Needs polars."""
-        try:
-            import polars as pl
-        except ImportError as e:  # pragma: no cover - depends on the environment
-            raise ImportError("Result.to_polars() needs polars: pip install polars") from e
+        pl = _optional("polars", "Result.to_polars()")
         return pl.DataFrame(self.series)
 
     def __repr__(self) -> str:
@@ -451,31 +455,24 @@ class Table:
     def to_pandas(self) -> "Any":
         """The table as a pandas DataFrame; a numeric column with missing values is of the
         nullable ``Float64`` dtype (``pd.NA``). Needs pandas."""
-        try:
-            import pandas as pd
-        except ImportError as e:  # pragma: no cover - depends on the environment
-            raise ImportError("Table.to_pandas() needs pandas: pip install pandas") from e
+        pd = _optional("pandas", "Table.to_pandas()")
         cols = {}
         for c in self.columns:
             values, missing = self._column(c)
-            cols[c] = values if missing is None else pd.array(np.where(missing, 0.0, values), dtype="Float64")
-            if missing is not None:
-                cols[c][missing] = pd.NA
+            cols[c] = values if missing is None else pd.arrays.FloatingArray(values, missing)
         return pd.DataFrame(cols)
 
     def to_polars(self) -> "Any":
         """The table as a polars DataFrame (missing values null). Needs polars."""
-        try:
-            import polars as pl
-        except ImportError as e:  # pragma: no cover - depends on the environment
-            raise ImportError("Table.to_polars() needs polars: pip install polars") from e
+        pl = _optional("polars", "Table.to_polars()")
         cols = {}
         for c in self.columns:
             values, missing = self._column(c)
-            s = pl.Series(c, values)
-            if missing is not None:
-                s = pl.select(pl.when(pl.Series(missing)).then(None).otherwise(s).alias(c)).to_series()
-            cols[c] = s
+            if missing is None:
+                cols[c] = pl.Series(c, values)
+            else:
+                cells = [None if m else v for v, m in zip(values.tolist(), missing.tolist())]
+                cols[c] = pl.Series(c, cells, dtype=pl.Float64)
         return pl.DataFrame(cols)
 
     def __repr__(self) -> str:
