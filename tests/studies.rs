@@ -124,6 +124,14 @@ fn a_json_study_is_the_ron_study() {
         "{err}"
     );
     assert!(!err.contains(" at line "), "{err}");
+    // Regression: a Linspace whose step overflows is refused, not run with infinite values.
+    let err = parse(
+        r#"(topology: "x.ron", cycles: ["udds"], parameters: [
+            (path: "a.x", values: Linspace(start: -1e308, end: 1e308, count: 3))])"#,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("spans more than the largest number"), "{err}");
     let err = Study::parse_json(
         r#"{"topology": "x.ron", "cycles": ["udds"],
             "parameters": [{"path": "a.x", "values": {"Linspce": {"start": 1}}}]}"#,

@@ -19,12 +19,20 @@ pub struct Cycle {
     pub inner: DriveCycle,
 }
 
-impl Cycle {
-    /// A `cycle=` argument: a `Cycle`, or a bundled name / CSV path (a str or path), resolved
-    /// as `evdevs run --cycle` does for a topology in `models_dir` (its `cycles/*.csv` first).
-    pub fn from_arg(arg: &Bound<'_, PyAny>, models_dir: Option<&Path>) -> PyResult<DriveCycle> {
+/// A `cycle=` argument, read while the GIL is held and resolved (a file read and parsed)
+/// after it is released.
+pub enum CycleArg {
+    /// A `Cycle` object.
+    Given(DriveCycle),
+    /// A bundled name or a CSV path.
+    Named(String),
+}
+
+impl CycleArg {
+    /// A `Cycle`, or a bundled name / CSV path (a str or path).
+    pub fn extract(arg: &Bound<'_, PyAny>) -> PyResult<CycleArg> {
         if let Ok(c) = arg.extract::<PyRef<'_, Cycle>>() {
-            return Ok(c.inner.clone());
+            return Ok(CycleArg::Given(c.inner.clone()));
         }
         let name: PathBuf = arg.extract().map_err(|_| {
             pyo3::exceptions::PyTypeError::new_err(format!(
@@ -35,9 +43,18 @@ impl Cycle {
                     .unwrap_or_default()
             ))
         })?;
-        errors::guard("resolving the cycle", || {
-            resolve_cached(&name.to_string_lossy(), models_dir)
-        })
+        Ok(CycleArg::Named(name.to_string_lossy().into_owned()))
+    }
+
+    /// The cycle, a name resolved as `evdevs run --cycle` does for a topology in `models_dir`
+    /// (its `cycles/*.csv` first).
+    pub fn resolve(self, models_dir: Option<&Path>) -> PyResult<DriveCycle> {
+        match self {
+            CycleArg::Given(c) => Ok(c),
+            CycleArg::Named(name) => {
+                errors::guard("resolving the cycle", || resolve_cached(&name, models_dir))
+            }
+        }
     }
 }
 

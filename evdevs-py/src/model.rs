@@ -5,12 +5,14 @@ use std::path::{Path, PathBuf};
 use pyo3::prelude::*;
 use pyo3::types::PyByteArray;
 
-use evdevs::report::{Series, SeriesSink};
+use std::time::{Duration, Instant};
+
+use evdevs::report::{ReportError, Rescale, Series, SeriesSink};
 use evdevs::run::{self, RunOptions, RunTotals, SustainRule};
 use evdevs::topology::{self, EventScript, LoadOptions, Override, TopologyFile};
 
 use crate::bytes::f64_bytearray;
-use crate::cycle::Cycle;
+use crate::cycle::CycleArg;
 use crate::errors;
 use crate::value;
 
@@ -39,22 +41,33 @@ impl Model {
     pub fn label(&self) -> String {
         self.path.display().to_string()
     }
+}
 
-    /// Load options for a run on `cycle` with `events`.
-    pub fn load_options(
-        &self,
-        cycle: Option<&Bound<'_, PyAny>>,
-        events: Option<PathBuf>,
-    ) -> PyResult<LoadOptions> {
-        let cycle = match cycle {
-            Some(c) if !c.is_none() => Some(Cycle::from_arg(c, Some(&self.models_dir()))?),
-            _ => None,
+/// What a run needs from its model and arguments, copied while the GIL is held: the GIL is
+/// then released with owned data (another thread may `set` the model meanwhile), and the
+/// cycle and the event script are read without it.
+pub struct Job {
+    pub file: TopologyFile,
+    pub path: PathBuf,
+    models_dir: PathBuf,
+    allow_slow: bool,
+    cycle: Option<CycleArg>,
+    events: Option<PathBuf>,
+}
+
+impl Job {
+    /// The load options: the cycle resolved and the event script read (no GIL needed).
+    pub fn load_options(&mut self) -> PyResult<LoadOptions> {
+        let cycle = match self.cycle.take() {
+            Some(c) => Some(c.resolve(Some(&self.models_dir))?),
+            None => None,
         };
-        let events = events
-            .as_deref()
-            .map(EventScript::load)
-            .transpose()
-            .map_err(errors::model)?;
+        let events = match self.events.take() {
+            Some(p) => Some(errors::guard("reading the event script", || {
+                EventScript::load(&p).map_err(errors::model)
+            })?),
+            None => None,
+        };
         Ok(LoadOptions {
             cycle,
             events,
@@ -65,18 +78,25 @@ impl Model {
 }
 
 impl Model {
-    /// The topology, its path and the load options of a run, copied under a short borrow:
-    /// the GIL is then released with owned data, so another thread may `set` meanwhile.
-    pub fn snapshot(
+    /// The [`Job`] of a run of this model on `cycle` with `events`.
+    pub fn job(
         slf: &Bound<'_, Self>,
         cycle: Option<&Bound<'_, PyAny>>,
         events: Option<PathBuf>,
-    ) -> PyResult<(TopologyFile, PathBuf, LoadOptions)> {
+    ) -> PyResult<Job> {
+        let cycle = match cycle {
+            Some(c) if !c.is_none() => Some(CycleArg::extract(c)?),
+            _ => None,
+        };
         let m = slf.borrow();
-        let load = errors::guard("loading the cycle and the events", || {
-            m.load_options(cycle, events)
-        })?;
-        Ok((m.file.clone(), m.path.clone(), load))
+        Ok(Job {
+            file: m.file.clone(),
+            path: m.path.clone(),
+            models_dir: m.models_dir(),
+            allow_slow: m.allow_slow,
+            cycle,
+            events,
+        })
     }
 
     /// Applies the `(path, RON)` overrides to a copy of the file, which replaces the model's
@@ -94,12 +114,21 @@ impl Model {
         errors::guard("Model.set", || {
             topology::apply_all(&mut file, &overrides).map_err(|(i, e)| {
                 let (k, v) = &set[i];
+                let v = shorten(v);
                 let e = errors::chain(&*e);
                 errors::ModelError::new_err(format!("{label}: set {k}={v}: {e}"))
             })
         })?;
         slf.file = file;
         Ok(slf)
+    }
+}
+
+/// `v`, at most 80 characters of it (a value quoted in a message).
+fn shorten(v: &str) -> String {
+    match v.char_indices().nth(80) {
+        Some((at, _)) => format!("{}…", &v[..at]),
+        None => v.to_string(),
     }
 }
 
@@ -175,6 +204,50 @@ fn ledger_terms(l: &evdevs::powertrain::Ledger) -> Vec<Term> {
         .collect()
 }
 
+/// The in-memory series of a run that, when `interruptible` (a run in Python's main thread),
+/// looks for a pending signal (Ctrl-C) every [`CHECK_ROWS`] rows once [`CHECK_AFTER`] has
+/// passed since the last look, and stops the run there.
+struct Interruptible {
+    series: Series,
+    interruptible: bool,
+    rows: u32,
+    last: Instant,
+    /// The signal's exception (KeyboardInterrupt), once one was found.
+    interrupt: Option<PyErr>,
+}
+
+/// Rows between two looks at the clock.
+const CHECK_ROWS: u32 = 256;
+
+/// Least time between two looks for a signal (each takes the GIL).
+const CHECK_AFTER: Duration = Duration::from_millis(100);
+
+impl SeriesSink for Interruptible {
+    fn begin(&mut self, columns: &[String]) -> Result<(), ReportError> {
+        self.series.begin(columns)
+    }
+
+    fn push_row(&mut self, row: &[f64]) -> Result<(), ReportError> {
+        self.rows = self.rows.wrapping_add(1);
+        if self.interruptible && self.rows % CHECK_ROWS == 0 && self.last.elapsed() >= CHECK_AFTER {
+            self.last = Instant::now();
+            if let Err(e) = Python::attach(|py| py.check_signals()) {
+                self.interrupt = Some(e);
+                return Err(ReportError::Interrupted);
+            }
+        }
+        self.series.push_row(row)
+    }
+
+    fn finish(&mut self, rescale: Option<Rescale>) -> Result<(), ReportError> {
+        self.series.finish(rescale)
+    }
+
+    fn expect_rows(&mut self, rows: usize) {
+        self.series.expect_rows(rows);
+    }
+}
+
 /// Runs `file` once (or charge-sustaining) into an in-memory series.
 fn simulate(
     file: TopologyFile,
@@ -182,9 +255,33 @@ fn simulate(
     load: &LoadOptions,
     opts: &RunOptions,
     charge_sustaining: bool,
+    interruptible: bool,
 ) -> PyResult<(RunTotals, Series)> {
     let label = format!("running {}", path.display());
-    let mut series = Series::default();
+    let mut sink = Interruptible {
+        series: Series::default(),
+        interruptible,
+        rows: 0,
+        last: Instant::now(),
+        interrupt: None,
+    };
+    let res = simulate_into(file, path, load, opts, charge_sustaining, &mut sink, &label);
+    match sink.interrupt {
+        Some(e) => Err(e),
+        None => res.map(|totals| (totals, sink.series)),
+    }
+}
+
+/// [`simulate`] into `sink`.
+fn simulate_into(
+    file: TopologyFile,
+    path: &Path,
+    load: &LoadOptions,
+    opts: &RunOptions,
+    charge_sustaining: bool,
+    sink: &mut Interruptible,
+    label: &str,
+) -> PyResult<RunTotals> {
     let totals = if charge_sustaining {
         run::run_charge_sustaining(
             &file,
@@ -192,21 +289,20 @@ fn simulate(
             load,
             opts,
             &SustainRule::default(),
-            &mut series as &mut dyn SeriesSink,
+            sink as &mut dyn SeriesSink,
             |_| {},
         )
         .map_err(|e| match e {
             // A model that cannot be built is the same error as for a single run.
             run::SustainError::Build { .. } => errors::ModelError::new_err(errors::chain(&e)),
-            e => errors::run(&label, e),
+            e => errors::run(label, e),
         })?
         .totals
     } else {
         let mut model = topology::build(file, path, load).map_err(errors::model)?;
-        run::run_with_sink(&mut model, opts, &mut series, |_| {})
-            .map_err(|e| errors::run(&label, e))?
+        run::run_with_sink(&mut model, opts, sink, |_| {}).map_err(|e| errors::run(label, e))?
     };
-    Ok((totals, series))
+    Ok(totals)
 }
 
 #[pymethods]
@@ -314,13 +410,15 @@ impl Model {
         cycle: Option<&Bound<'_, PyAny>>,
         events: Option<PathBuf>,
     ) -> PyResult<Vec<(String, String)>> {
-        let (file, path, mut load) = Model::snapshot(slf, cycle, events)?;
-        if load.cycle.is_none() {
-            load.cycle = Some(evdevs::cycle::DriveCycle::bundled("udds").map_err(errors::cycle)?);
-        }
+        let mut job = Model::job(slf, cycle, events)?;
         slf.py().detach(|| {
             errors::guard("check", || {
-                let m = topology::build(file, &path, &load).map_err(errors::model)?;
+                let mut load = job.load_options()?;
+                if load.cycle.is_none() {
+                    load.cycle =
+                        Some(evdevs::cycle::DriveCycle::bundled("udds").map_err(errors::cycle)?);
+                }
+                let m = topology::build(job.file, &job.path, &load).map_err(errors::model)?;
                 Ok(m.blocks
                     .iter()
                     .map(|b| (b.path.clone(), b.kind.to_string()))
@@ -330,7 +428,7 @@ impl Model {
     }
 
     /// Native: runs the model (the GIL released); `evdevs.Model.run` wraps it.
-    #[pyo3(signature = (cycle=None, events=None, until=None, sample=1.0, charge_sustaining=false, allow_unbalanced=false, strict=false))]
+    #[pyo3(signature = (cycle=None, events=None, until=None, sample=1.0, charge_sustaining=false, allow_unbalanced=false, strict=false, interruptible=false))]
     #[allow(clippy::too_many_arguments)]
     fn _run(
         slf: &Bound<'_, Self>,
@@ -341,16 +439,26 @@ impl Model {
         charge_sustaining: bool,
         allow_unbalanced: bool,
         strict: bool,
+        interruptible: bool,
     ) -> PyResult<RunOutput> {
-        let (file, path, load) = Model::snapshot(slf, cycle, events)?;
+        let mut job = Model::job(slf, cycle, events)?;
         let opts = RunOptions {
             until_s: until,
             sample_s: sample,
             allow_unbalanced,
         };
+        let path = job.path.clone();
         let (totals, series) = slf.py().detach(|| {
             errors::guard("run", || {
-                simulate(file, &path, &load, &opts, charge_sustaining)
+                let load = job.load_options()?;
+                simulate(
+                    job.file,
+                    &path,
+                    &load,
+                    &opts,
+                    charge_sustaining,
+                    interruptible,
+                )
             })
         })?;
         let warnings = totals.warning_messages();

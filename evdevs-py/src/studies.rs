@@ -15,7 +15,7 @@ use evdevs::studies::{Row, Shard, Study, StudyError, Sweep, SweepOptions};
 use evdevs::topology::{self, TopologyFile};
 
 use crate::bytes::f64_bytearray;
-use crate::cycle::Cycle;
+use crate::cycle::CycleArg;
 use crate::errors;
 use crate::model::Model;
 
@@ -233,7 +233,7 @@ pub fn optimum(
     replay: bool,
 ) -> PyResult<String> {
     let dir = model.borrow().models_dir();
-    let cycle = Cycle::from_arg(cycle, Some(&dir))?;
+    let cycle = CycleArg::extract(cycle)?;
     let opts = OptimumOptions {
         soc_points: soc_points.map_or(Ok(dp::DEFAULT_SOC_POINTS), |n| positive("soc_points", n))?,
         controls: controls.map_or(Ok(dp::DEFAULT_CONTROLS), |n| positive("controls", n))?,
@@ -243,6 +243,7 @@ pub fn optimum(
     let (file, path) = snapshot(model);
     model.py().detach(|| {
         errors::guard("optimum", || {
+            let cycle = cycle.resolve(Some(&dir))?;
             let load = topology::LoadOptions {
                 cycle: Some(cycle.clone()),
                 ..topology::LoadOptions::default()

@@ -169,3 +169,34 @@ def test_file_errors_carry_the_cli_message(cli, tmp_path, case):
 def test_a_numpy_value_sets_as_its_python_value():
     m = bolt().set("wheels.road_load.mass_kg", np.float64(1800.0)).set("battery.initial_soc", np.float32(0.5))
     assert "mass_kg: 1800.0" in m.to_ron()
+
+
+def test_a_list_that_holds_itself_is_refused():
+    """Regression: a recursive or deeply nested list overflowed the stack (a segfault)."""
+    l = []
+    l.append(l)
+    with pytest.raises(ValueError, match="nested more than"):
+        bolt().set("wheels.road_load.mass_kg", l)
+    v = []
+    for _ in range(10000):
+        v = [v]
+    with pytest.raises(ValueError, match="nested more than"):
+        bolt().update({"wheels.road_load.mass_kg": v})
+
+
+def test_long_values_are_cut_in_messages():
+    with pytest.raises(evdevs.ModelError) as e:
+        bolt().set("wheels.road_load.mass_kg", "(" * 100000)
+    assert str(e.value).startswith("models/bev_bolt.ron: set wheels.road_load.mass_kg=" + "(" * 80 + "…: ")
+
+
+def test_array_arguments_are_checked():
+    with pytest.raises(TypeError, match="real numbers"):
+        evdevs.Cycle.from_arrays([0, 1], np.array([0, 1j]))
+    with pytest.raises(ValueError, match="masked"):
+        evdevs.Cycle.from_arrays([0, 1], np.ma.masked_array([0.0, 1.0], mask=[False, True]))
+    with pytest.raises(TypeError):
+        evdevs.optimum(PRIUS, "udds", soc_points=20.9)
+    t = evdevs.sweep({"topology": BOLT, "cycles": ["udds"], "parameters": [
+        {"path": "wheels.road_load.mass_kg", "values": {"List": np.array([1500.0, 1600.0], dtype=np.float32)}}]})
+    assert list(t["wheels.road_load.mass_kg"]) == [1500.0, 1600.0]

@@ -90,3 +90,31 @@ def test_a_model_may_be_changed_while_it_runs_in_another_thread():
     t.join()
     # The run copied the model when it started.
     assert out[0].summary["fuel_l_per_100km"] in (base, m.run(cycle="udds", charge_sustaining=True).summary["fuel_l_per_100km"])
+
+
+def test_ctrl_c_stops_a_long_run(tmp_path):
+    """SIGINT during one long run (a long `until`) raises KeyboardInterrupt within a second."""
+    import signal
+    import subprocess
+    import sys
+
+    script = (
+        "import evdevs\n"
+        "m = evdevs.Model.from_file('models/series_hybrid.ron')\n"
+        "print('started', flush=True)\n"
+        "m.run(cycle='udds', until=1.0e7, sample=1000.0)\n"
+        "print('finished', flush=True)\n"
+    )
+    p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert p.stdout.readline().strip() == "started"
+        time.sleep(1.0)
+        t0 = time.monotonic()
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=60)
+        assert time.monotonic() - t0 < 10
+        assert p.returncode != 0 and "KeyboardInterrupt" in err, err
+        assert "finished" not in out
+    finally:
+        p.kill()
+        p.wait()

@@ -367,6 +367,12 @@ fn check_values(p: &Parameter) -> Result<(), String> {
             if *count == 0 {
                 return Err("Linspace count must be at least 1".into());
             }
+            if !(end - start).is_finite() {
+                // Regression: ±1e308 ends gave an infinite step, so inner values of ±inf.
+                return Err(format!(
+                    "Linspace from {start:e} to {end:e} spans more than the largest number"
+                ));
+            }
         }
         Values::List(items) => {
             if items.is_empty() {

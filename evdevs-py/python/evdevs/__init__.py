@@ -20,7 +20,9 @@ from __future__ import annotations
 import json
 import math
 import numbers
+import operator
 import os
+import threading
 import warnings as _warnings
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
@@ -124,7 +126,12 @@ class Cycle:
         cols = [time_s, speed_mps] + ([] if grade is None else [grade])
         raw = []
         for label, c in zip(("time_s", "speed_mps", "grade"), cols):
-            a = np.asarray(c, dtype=np.float64)
+            if isinstance(c, np.ma.MaskedArray) and np.ma.is_masked(c):
+                raise ValueError(f"Cycle.from_arrays: {label} has masked (missing) points")
+            a = np.asarray(c)
+            if a.dtype.kind not in "biuf":
+                raise TypeError(f"Cycle.from_arrays: {label} must hold real numbers, got dtype {a.dtype}")
+            a = a.astype(np.float64, copy=False)
             if a.ndim != 1:
                 raise ValueError(f"Cycle.from_arrays: {label} must be 1-D, got shape {a.shape}")
             raw.append(np.ascontiguousarray(a).tobytes())
@@ -305,6 +312,8 @@ class Model:
             bool(charge_sustaining),
             bool(allow_unbalanced),
             bool(strict),
+            # Ctrl-C is looked for in the main thread only (where Python delivers it).
+            threading.current_thread() is threading.main_thread(),
         )
         result = Result(out)
         for w in result.warnings:
@@ -499,8 +508,8 @@ def _plain(x: Any, at: str) -> Any:
         return x
     if isinstance(x, os.PathLike):
         return os.fspath(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
+    if isinstance(x, (np.ndarray, np.generic)):
+        return _plain(x.tolist(), at)
     if isinstance(x, numbers.Integral):
         return int(x)
     if isinstance(x, numbers.Real):
@@ -518,6 +527,8 @@ def sweep(study: Union[PathLike, Mapping[str, Any]], *, jobs: Optional[int] = No
     resolved against the working directory. ``jobs`` threads (default: every core); the
     table is the same whatever their number. The GIL is released; Ctrl-C stops the sweep
     between chunks of points (KeyboardInterrupt)."""
+    if jobs is not None:
+        jobs = operator.index(jobs)
     if isinstance(study, Mapping):
         text = json.dumps(_plain(study, ""), indent=2)
         where = os.path.join(os.getcwd(), _STUDY_DICT)
@@ -543,7 +554,8 @@ def perf(model: Union[Model, PathLike], *, hold: Optional[float] = None) -> Dict
 
 def label(model: Union[Model, PathLike], *, model_year: Optional[int] = None) -> Dict[str, Any]:
     """The EPA window-sticker label as FASTSim 3.1 computes it, as ``evdevs label --json``."""
-    return json.loads(_native.label(_model_arg(model), model_year))
+    year = None if model_year is None else operator.index(model_year)
+    return json.loads(_native.label(_model_arg(model), year))
 
 
 def optimum(
@@ -567,8 +579,8 @@ def optimum(
         _native.optimum(
             _model_arg(model),
             _cycle_arg(cycle),
-            None if soc_points is None else int(soc_points),
-            None if controls is None else int(controls),
+            None if soc_points is None else operator.index(soc_points),
+            None if controls is None else operator.index(controls),
             bool(parallel),
             bool(allow_infeasible),
             bool(replay),
