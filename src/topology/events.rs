@@ -143,19 +143,37 @@ fn describe(m: &Msg) -> String {
 }
 
 /// 1-based line and column (in characters) of the slice `part` of `text`.
-fn position_in(text: &str, part: &str) -> (usize, usize) {
-    let offset = (part.as_ptr() as usize)
-        .checked_sub(text.as_ptr() as usize)
-        .filter(|&o| o <= text.len())
-        .unwrap_or(0);
-    let mut offset = offset.min(text.len());
-    while !text.is_char_boundary(offset) {
-        offset -= 1;
+/// The line starts of a text: the 1-based line and column of a part of it in O(log n) (a
+/// script of 10⁵ events is not scanned from its start for each).
+struct Lines<'t> {
+    text: &'t str,
+    starts: Vec<usize>,
+}
+
+impl<'t> Lines<'t> {
+    fn new(text: &'t str) -> Lines<'t> {
+        let starts = std::iter::once(0)
+            .chain(text.match_indices('\n').map(|(i, _)| i + 1))
+            .collect();
+        Lines { text, starts }
     }
-    let before = &text[..offset];
-    let line = before.matches('\n').count() + 1;
-    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
-    (line, before[line_start..].chars().count() + 1)
+
+    /// Line and column of `part`, a slice of the text (its start if it is not one).
+    fn position(&self, part: &str) -> (usize, usize) {
+        let text = self.text;
+        let offset = (part.as_ptr() as usize)
+            .checked_sub(text.as_ptr() as usize)
+            .filter(|&o| o <= text.len())
+            .unwrap_or(0);
+        let mut offset = offset.min(text.len());
+        while !text.is_char_boundary(offset) {
+            offset -= 1;
+        }
+        // The number of line starts at or before the offset is its line.
+        let line = self.starts.partition_point(|&s| s <= offset);
+        let start = self.starts[line - 1];
+        (line, text[start..offset].chars().count() + 1)
+    }
 }
 
 /// Name of the port that carries the events for `target` (`genset.engine.aux_w` →
@@ -202,14 +220,15 @@ impl EventScript {
             ron::Options::default().with_default_extension(super::parse::extensions(text));
         let mut events = Vec::with_capacity(raw.len());
         let mut positions = Vec::with_capacity(raw.len());
+        let lines = Lines::new(text);
         for (i, r) in raw.iter().enumerate() {
             let spec = r.get_ron();
             // The event starts after its leading whitespace and comments.
             let lead = super::parse::trivia(spec);
-            let (line0, col0) = position_in(text, &spec[lead..]);
+            let (line0, col0) = lines.position(&spec[lead..]);
             let ev: ScriptedEvent = options.from_str(spec).map_err(|e| {
                 let p = e.span.start;
-                let (line1, col1) = position_in(text, spec);
+                let (line1, col1) = lines.position(spec);
                 let (line, col) = if p.line <= 1 {
                     (line1, col1 + p.col.saturating_sub(1))
                 } else {
@@ -438,4 +457,30 @@ impl Block for DistanceScript {
         &[]
     }
     fn ledger(&self, _t: Time, _ledger: &mut Ledger) {}
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The line and column of every character of a text with CRLF, empty lines and
+    /// multi-byte characters, as a scan from the start counts them.
+    #[test]
+    fn lines_give_the_positions_a_scan_gives() {
+        let text = "Events([\r\n  (at: Time(1.0)),\n\n  // é ü\n  (target: \"ä.b\"),\n])";
+        let lines = Lines::new(text);
+        for (offset, _) in text.char_indices() {
+            let before = &text[..offset];
+            let line = before.matches('\n').count() + 1;
+            let start = before.rfind('\n').map_or(0, |i| i + 1);
+            let col = before[start..].chars().count() + 1;
+            assert_eq!(
+                lines.position(&text[offset..]),
+                (line, col),
+                "offset {offset}"
+            );
+        }
+        // The end of the text.
+        assert_eq!(lines.position(&text[text.len()..]), (6, 3));
+    }
 }
