@@ -75,40 +75,38 @@ type CacheKey = (Option<PathBuf>, String);
 /// Most cycles [`CACHE`] keeps (the oldest is dropped).
 const CACHE_SIZE: usize = 32;
 
-/// [`DriveCycle::resolve`] through [`CACHE`].
+/// [`DriveCycle::resolve`] through [`CACHE`]: the file is read as the library reads it (a FIFO
+/// or a device refused), its bytes compared with the cached ones and parsed only when they
+/// differ.
 fn resolve_cached(name: &str, models_dir: Option<&Path>) -> PyResult<DriveCycle> {
     // Absolute, so that a change of working directory is a change of key.
     let absolute = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
     let key = (models_dir.map(absolute), name.to_string());
-    let file = DriveCycle::resolve_path(name, models_dir);
-    let read = |p: &Path| std::fs::read(p).ok();
-    let bytes = file.as_deref().map(read);
-    if let Some(None) = bytes {
-        // Unreadable: the library says why.
-        return DriveCycle::resolve(name, models_dir).map_err(errors::cycle);
-    }
-    let bytes = bytes.flatten();
+    let bytes = match DriveCycle::resolve_path(name, models_dir) {
+        Some(file) => Some((DriveCycle::read_file(&file).map_err(errors::cycle)?, file)),
+        None => None,
+    };
     let mut cache = CACHE.lock().unwrap_or_else(|e| e.into_inner());
     if let Some((_, c)) = cache.iter().find(|(k, _)| *k == key) {
-        if c.bytes == bytes {
+        if c.bytes.as_deref() == bytes.as_ref().map(|(b, _)| b.as_slice()) {
             return Ok(c.cycle.clone());
         }
     }
+    let (cycle, bytes) = match bytes {
+        Some((b, file)) => (DriveCycle::from_file_bytes(&file, &b), Some(b)),
+        // An embedded cycle, or a name that is neither (the library says so).
+        None => (DriveCycle::resolve(name, models_dir), None),
+    };
+    let cycle = cycle.map_err(errors::cycle)?;
     cache.retain(|(k, _)| *k != key);
-    let cycle = DriveCycle::resolve(name, models_dir).map_err(errors::cycle)?;
-    // Kept only if the file did not change while it was parsed.
-    if file.as_deref().and_then(read) == bytes {
-        if cache.len() >= CACHE_SIZE {
-            cache.remove(0);
-        }
-        cache.push((
-            key,
-            Cached {
-                bytes,
-                cycle: cycle.clone(),
-            },
-        ));
+    if cache.len() >= CACHE_SIZE {
+        cache.remove(0);
     }
+    let cached = Cached {
+        bytes,
+        cycle: cycle.clone(),
+    };
+    cache.push((key, cached));
     Ok(cycle)
 }
 

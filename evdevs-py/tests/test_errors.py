@@ -200,3 +200,15 @@ def test_array_arguments_are_checked():
     t = evdevs.sweep({"topology": BOLT, "cycles": ["udds"], "parameters": [
         {"path": "wheels.road_load.mass_kg", "values": {"List": np.array([1500.0, 1600.0], dtype=np.float32)}}]})
     assert list(t["wheels.road_load.mass_kg"]) == [1500.0, 1600.0]
+
+
+def test_a_fifo_or_a_device_is_refused_as_a_cycle(tmp_path):
+    """Regression: the cycle cache read the file itself, so a FIFO blocked forever and
+    /dev/zero was read until memory ran out; it reads as the library does."""
+    import os
+
+    fifo = tmp_path / "fifo.csv"
+    os.mkfifo(fifo)
+    for path in (str(fifo), "/dev/zero"):
+        with pytest.raises(evdevs.CycleError, match=r"not a regular file"):
+            bolt().run(cycle=path)

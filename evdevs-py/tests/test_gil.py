@@ -1,6 +1,9 @@
 """The GIL is released while Rust simulates: other Python threads run meanwhile, and runs in
 several threads give the results of one thread."""
 
+import signal
+import subprocess
+import sys
 import threading
 import time
 
@@ -48,20 +51,10 @@ def test_runs_in_threads_are_the_runs_of_one_thread():
     assert out == [one] * 4
 
 
-def test_ctrl_c_stops_a_sweep(tmp_path):
-    """SIGINT during a long sweep raises KeyboardInterrupt within a chunk of points."""
-    import signal
-    import subprocess
-    import sys
-
-    script = (
-        "import evdevs, sys\n"
-        "print('started', flush=True)\n"
-        "evdevs.sweep({'topology': 'models/bev_bolt.ron', 'cycles': ['udds'], 'parameters': [\n"
-        "  {'path': 'wheels.road_load.mass_kg', 'values': {'Linspace': {'start': 1400, 'end': 2000, 'count': 100000}}}]},\n"
-        "  jobs=1)\n"
-        "print('finished', flush=True)\n"
-    )
+def interrupted(script, within_s):
+    """Runs `script` (which prints `started` first) in a child Python, sends it SIGINT a second
+    after it started, and checks that it stops within `within_s` with a KeyboardInterrupt,
+    before printing `finished`."""
     p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         assert p.stdout.readline().strip() == "started"
@@ -69,12 +62,25 @@ def test_ctrl_c_stops_a_sweep(tmp_path):
         t0 = time.monotonic()
         p.send_signal(signal.SIGINT)
         out, err = p.communicate(timeout=60)
-        assert time.monotonic() - t0 < 20
+        assert time.monotonic() - t0 < within_s
         assert p.returncode != 0 and "KeyboardInterrupt" in err, err
         assert "finished" not in out
     finally:
         p.kill()
         p.wait()
+
+
+def test_ctrl_c_stops_a_sweep():
+    """SIGINT during a long sweep raises KeyboardInterrupt within a chunk of points."""
+    interrupted(
+        "import evdevs, sys\n"
+        "print('started', flush=True)\n"
+        "evdevs.sweep({'topology': 'models/bev_bolt.ron', 'cycles': ['udds'], 'parameters': [\n"
+        "  {'path': 'wheels.road_load.mass_kg', 'values': {'Linspace': {'start': 1400, 'end': 2000, 'count': 100000}}}]},\n"
+        "  jobs=1)\n"
+        "print('finished', flush=True)\n",
+        within_s=20,
+    )
 
 
 def test_a_model_may_be_changed_while_it_runs_in_another_thread():
@@ -92,29 +98,13 @@ def test_a_model_may_be_changed_while_it_runs_in_another_thread():
     assert out[0].summary["fuel_l_per_100km"] in (base, m.run(cycle="udds", charge_sustaining=True).summary["fuel_l_per_100km"])
 
 
-def test_ctrl_c_stops_a_long_run(tmp_path):
+def test_ctrl_c_stops_a_long_run():
     """SIGINT during one long run (a long `until`) raises KeyboardInterrupt within a second."""
-    import signal
-    import subprocess
-    import sys
-
-    script = (
+    interrupted(
         "import evdevs\n"
         "m = evdevs.Model.from_file('models/series_hybrid.ron')\n"
         "print('started', flush=True)\n"
         "m.run(cycle='udds', until=1.0e7, sample=1000.0)\n"
-        "print('finished', flush=True)\n"
+        "print('finished', flush=True)\n",
+        within_s=10,
     )
-    p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        assert p.stdout.readline().strip() == "started"
-        time.sleep(1.0)
-        t0 = time.monotonic()
-        p.send_signal(signal.SIGINT)
-        out, err = p.communicate(timeout=60)
-        assert time.monotonic() - t0 < 10
-        assert p.returncode != 0 and "KeyboardInterrupt" in err, err
-        assert "finished" not in out
-    finally:
-        p.kill()
-        p.wait()

@@ -320,12 +320,24 @@ impl DriveCycle {
     /// the file stem.
     pub fn from_path(path: impl AsRef<Path>) -> Result<Self, CycleError> {
         let path = path.as_ref();
-        let file = path.display().to_string();
-        let bytes = crate::text::read_input(path).map_err(|error| CycleError::Io {
-            file: file.clone(),
+        Self::from_file_bytes(path, &Self::read_file(path)?)
+    }
+
+    /// The bytes of the cycle file `path`, read as [`from_path`](Self::from_path) reads them
+    /// (a regular file of at most [`MAX_INPUT_BYTES`](crate::text::MAX_INPUT_BYTES): a FIFO
+    /// or a device is refused, not read).
+    pub fn read_file(path: &Path) -> Result<Vec<u8>, CycleError> {
+        crate::text::read_input(path).map_err(|error| CycleError::Io {
+            file: path.display().to_string(),
             error,
-        })?;
-        if let Err((offset, line, column)) = crate::text::utf8(&bytes) {
+        })
+    }
+
+    /// The cycle of the CSV file `path` whose bytes ([`read_file`](Self::read_file)) are
+    /// `bytes`; the name is the file stem, errors name the path.
+    pub fn from_file_bytes(path: &Path, bytes: &[u8]) -> Result<Self, CycleError> {
+        let file = path.display().to_string();
+        if let Err((offset, line, column)) = crate::text::utf8(bytes) {
             return Err(CycleError::InvalidUtf8 {
                 file,
                 line,
@@ -336,7 +348,7 @@ impl DriveCycle {
         let name = path
             .file_stem()
             .map_or(file.clone(), |s| s.to_string_lossy().into_owned());
-        parse_csv(&name, &file, &bytes)
+        parse_csv(&name, &file, bytes)
     }
 
     /// Parses CSV text; `name` names the cycle and labels errors.
