@@ -38,20 +38,10 @@ create_exception!(
     "A study (sweep, perf, label, optimum) that cannot be prepared or run."
 );
 
-/// The error and its causes, `outer: inner: …`, each message once (library errors often quote
-/// their source already): the text the CLI prints after `error: `.
+/// The error and its causes as the CLI prints them after `error: `
+/// ([`evdevs::report::error_chain`]).
 pub fn chain(e: &(dyn std::error::Error + 'static)) -> String {
-    let mut text = e.to_string();
-    let mut cause = e.source();
-    while let Some(c) = cause {
-        let msg = c.to_string();
-        if !text.contains(&msg) {
-            text.push_str(": ");
-            text.push_str(&msg);
-        }
-        cause = c.source();
-    }
-    text
+    evdevs::report::error_chain(std::iter::successors(Some(e), |e| e.source()))
 }
 
 /// `e` as a `ModelError`.

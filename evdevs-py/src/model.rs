@@ -31,10 +31,7 @@ pub struct Model {
 impl Model {
     /// The directory a bundled cycle name is first looked up in (`<dir>/cycles/NAME.csv`).
     pub fn models_dir(&self) -> PathBuf {
-        match self.path.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-            _ => PathBuf::from("."),
-        }
+        evdevs::cycle::models_dir(&self.path)
     }
 
     /// The label of this model in messages: the file.

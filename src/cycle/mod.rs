@@ -315,6 +315,15 @@ fn models_cycles(models_dir: Option<&Path>) -> Vec<(String, PathBuf)> {
     found
 }
 
+/// The directory whose `cycles/*.csv` a topology's cycle names are looked up in
+/// ([`DriveCycle::resolve`]): the topology file's directory.
+pub fn models_dir(topology: &Path) -> PathBuf {
+    topology
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("."))
+}
+
 impl DriveCycle {
     /// Loads a cycle from a CSV file (see the [module docs](self) for the format); the name is
     /// the file stem.

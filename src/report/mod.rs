@@ -27,6 +27,25 @@ pub use plot::{render_svg, render_svg_string, PlotSpec};
 pub use series::{column_unit, CsvSink, NullSink, Rescale, Series, SeriesSink};
 pub use summary::{ChargeSustaining, PackSummary, Summary, SummaryInputs, Warning};
 
+/// An error and its causes as one line, `outer: inner: …`, each message once (a library error
+/// often quotes its source in its own message already): what the CLI prints after `error: `
+/// and the Python package raises. `causes` is the error first, then its sources.
+pub fn error_chain<'a>(
+    causes: impl IntoIterator<Item = &'a (dyn std::error::Error + 'static)>,
+) -> String {
+    let mut text = String::new();
+    for cause in causes {
+        let msg = cause.to_string();
+        if !text.contains(&msg) {
+            if !text.is_empty() {
+                text.push_str(": ");
+            }
+            text.push_str(&msg);
+        }
+    }
+    text
+}
+
 /// An error of the report layer. Every variant concerning a file names it.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]

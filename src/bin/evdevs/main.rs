@@ -232,12 +232,7 @@ fn init_tracing(trace_json: Option<std::fs::File>) {
         .init();
 }
 
-pub(crate) fn models_dir(topology: &Path) -> PathBuf {
-    topology
-        .parent()
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| PathBuf::from("."))
-}
+pub(crate) use evdevs::cycle::models_dir;
 
 pub(crate) fn resolve_cycle(name: &str, topology: &Path) -> Result<DriveCycle> {
     Ok(DriveCycle::resolve(name, Some(&models_dir(topology)))?)
@@ -856,22 +851,6 @@ fn devstone_cmd(kind: devstone::Kind, width: usize, depth: usize, json: bool) ->
     Ok(())
 }
 
-/// The error and its causes, `outer: inner: …`, each cause once: library errors often quote
-/// their source in their own message already.
-fn error_chain(e: &anyhow::Error) -> String {
-    let mut text = String::new();
-    for cause in e.chain() {
-        let msg = cause.to_string();
-        if !text.contains(&msg) {
-            if !text.is_empty() {
-                text.push_str(": ");
-            }
-            text.push_str(&msg);
-        }
-    }
-    text
-}
-
 fn main() -> ExitCode {
     let cli = Cli::parse();
     // The JSON trace goes to an unlinked spool file while the run goes on, copied into its
@@ -943,7 +922,11 @@ fn main() -> ExitCode {
         }
         Err(e) => {
             // Not eprintln!: a closed stderr must not turn an error into a panic.
-            let _ = writeln!(std::io::stderr(), "error: {}", error_chain(&e));
+            let _ = writeln!(
+                std::io::stderr(),
+                "error: {}",
+                report::error_chain(e.chain())
+            );
             ExitCode::FAILURE
         }
     }
