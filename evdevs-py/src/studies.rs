@@ -183,13 +183,8 @@ pub fn sweep(
 #[pyfunction]
 #[pyo3(signature = (model, hold=None))]
 pub fn perf(model: &Bound<'_, Model>, hold: Option<f64>) -> PyResult<String> {
+    // The library checks the range (a `StudyError` naming the topology).
     let hold = hold.unwrap_or(perf_study::HOLD_S);
-    let (lo, hi) = (perf_study::HOLD_RATE_WINDOW_S, perf_study::ACCEL_MAX_S);
-    if !(hold.is_finite() && (lo..=hi).contains(&hold)) {
-        return Err(PyValueError::new_err(format!(
-            "hold={hold}: must be between {lo} and {hi} s"
-        )));
-    }
     let (file, path) = snapshot(model);
     model.py().detach(|| {
         errors::guard("perf", || {

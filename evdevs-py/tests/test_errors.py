@@ -86,7 +86,8 @@ CASES = [
     ("study unknown parameter", lambda t: evdevs.sweep({"topology": BOLT, "cycles": ["udds"], "parameters": [
         {"path": "wheels.road_load.mas_kg", "values": {"List": [1500]}}]}), evdevs.StudyError, r"mas_kg"),
     ("study jobs 0", lambda t: evdevs.sweep({"topology": BOLT, "cycles": ["udds"]}, jobs=0), ValueError, r"jobs=0"),
-    ("perf hold", lambda t: evdevs.perf(BOLT, hold=5), ValueError, r"hold=5"),
+    ("perf hold", lambda t: evdevs.perf(BOLT, hold=5), evdevs.StudyError,
+     r"models/bev_bolt\.ron: hold time 5 s: must be between 10 and 300 s"),
     ("optimum of a BEV", lambda t: evdevs.optimum(BOLT, "udds", soc_points=11, controls=5), evdevs.StudyError,
      r"models/bev_bolt\.ron: the DP optimum needs a hybrid with wheels, an engine, a battery pack and a fuel: no Engine"),
     ("optimum negative grid", lambda t: evdevs.optimum(PRIUS, "udds", soc_points=-1), ValueError, r"soc_points=-1"),

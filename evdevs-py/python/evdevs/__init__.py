@@ -192,15 +192,8 @@ def _model_from_ron(text: str, path: str, allow_slow: bool) -> "Model":
 
 
 def _cycle_arg(cycle: Any) -> Any:
-    if cycle is None or isinstance(cycle, _native.Cycle):
-        return cycle
-    if isinstance(cycle, Cycle):
-        return cycle._c
-    if isinstance(cycle, (str, os.PathLike)):
-        return os.fspath(cycle)
-    raise TypeError(
-        f"cycle: expected an evdevs.Cycle, a bundled cycle name or a CSV path, got {type(cycle).__name__}"
-    )
+    # The native module takes its own Cycle, a str or a path, and refuses anything else.
+    return cycle._c if isinstance(cycle, Cycle) else cycle
 
 
 def _path_arg(what: str, p: Any) -> Optional[str]:
